@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.25)
+# C as well as C++: PCL's io component pulls VTK 9.1, whose config wants MPI::MPI_C.
+project(pointfan VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the Python module links the static module libraries
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_program(PF_CCACHE ccache)
+if(PF_CCACHE)
+  set(CMAKE_C_COMPILER_LAUNCHER ${PF_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${PF_CCACHE})
+endif()
+
+# The heavy modules can be left out (the asan preset builds the core and its tests only).
+option(PF_WITH_REGISTRATION "Build registration/ (PCL, OpenCV)" ON)
+option(PF_WITH_BASELINES "Build baselines/ (CGAL, PCL, Open3D)" ON)
+option(PF_WITH_EVAL "Build eval/ (Embree, OpenCV)" ON)
+option(PF_WITH_PYTHON "Build the pybind11 module" ON)
+option(PF_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PF_BUILD_BENCH "Build the Google Benchmark targets" ON)
+
+# Where the default data is looked up when PF_DATA_DIR is not set at run time.
+set(PF_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/data" CACHE PATH "Default data (CGAL demo data unpacked by scripts/setup)")
+set(PF_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Stanford scans used by tests and benchmarks")
+
+# Core dependencies. Eigen first, in CONFIG mode: Open3D's config needs the Eigen3::Eigen target.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nanoflann REQUIRED)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings for our own targets only.
+add_library(pointfan_warnings INTERFACE)
+target_compile_options(pointfan_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter)
+
+add_subdirectory(pointcloud)
+if(PF_WITH_REGISTRATION AND EXISTS ${CMAKE_SOURCE_DIR}/registration/CMakeLists.txt)
+  add_subdirectory(registration)
+endif()
+if(PF_WITH_BASELINES AND EXISTS ${CMAKE_SOURCE_DIR}/baselines/CMakeLists.txt)
+  add_subdirectory(baselines)
+endif()
+if(PF_WITH_EVAL AND EXISTS ${CMAKE_SOURCE_DIR}/eval/CMakeLists.txt)
+  add_subdirectory(eval)
+endif()
+add_subdirectory(apps/pointfan)
+if(PF_WITH_PYTHON AND EXISTS ${CMAKE_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
+endif()
+
+if(PF_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PF_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,132 @@
+#pragma once
+// What every `pointfan` command shares: global options, the JSON figures, progress bars,
+// timing, outputs that appear whole or not at all, and exit codes (see ../shared/CLI.md).
+
+#include "pointcloud/io.h"
+#include "pointcloud/progress.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace pf::cli {
+
+/// Exit codes of the program.
+enum ExitCode : int { kOk = 0, kFailed = 1, kBadInput = 2, kInterrupted = 130 };
+
+/// The job ran but did not succeed (registration did not converge, a method failed): the
+/// command exits with 1 and prints the reason.
+class JobFailed : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Wall-clock stopwatch in seconds.
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+/// Global options and services of one run of the program.
+class Cli {
+ public:
+  // Global options (set by the parser).
+  std::string jsonPath;     ///< --json PATH ("-" = stdout)
+  int threads = 0;          ///< --threads N, 0 = all cores
+  std::uint64_t seed = 1;   ///< --seed N
+  bool quiet = false;       ///< --quiet
+  bool dropInvalid = false; ///< --drop-invalid
+
+  /// The command's figures, written by finish() to --json.
+  nlohmann::json json = nlohmann::json::object();
+
+  /// Where human-readable text goes: stdout, or stderr when the JSON goes to stdout.
+  std::ostream& out() const;
+
+  /// A progress callback: draws a bar on stderr when it is a terminal and not --quiet, and
+  /// asks the work to stop once SIGINT arrived.
+  ProgressCallback progress() const;
+
+  /// Read options carrying --drop-invalid and the progress callback.
+  pointcloud::ReadOptions readOptions() const;
+
+  /// Reads a file as readFile does, adding `dropped` to the JSON when --drop-invalid was used.
+  pointcloud::ReadResult read(const std::filesystem::path& path);
+
+  /// Registers an output path the command is about to write: after an interrupt, temporary
+  /// files for it are removed before the program exits.
+  void declareOutput(const std::filesystem::path& path);
+
+  /// Records a step's time as json["seconds"][name].
+  void time(const std::string& name, double seconds) { json["seconds"][name] = seconds; }
+
+  /// Runs `work`, records its duration under `name`, and returns its result.
+  template <typename F>
+  auto timed(const std::string& name, F&& work) -> decltype(work()) {
+    Stopwatch watch;
+    if constexpr (std::is_void_v<decltype(work())>) {
+      work();
+      time(name, watch.seconds());
+    } else {
+      auto result = work();
+      time(name, watch.seconds());
+      return result;
+    }
+  }
+
+  /// Sets the action the chosen subcommand runs after parsing.
+  void setAction(std::function<int()> action) { action_ = std::move(action); }
+
+  /// Runs the action, then writes the JSON (seconds.total added); maps exceptions to exit codes.
+  int run();
+
+  /// Whether SIGINT was received.
+  static bool interrupted();
+
+  const std::vector<std::filesystem::path>& outputs() const { return outputs_; }
+
+ private:
+  std::function<int()> action_;
+  std::vector<std::filesystem::path> outputs_;
+  Stopwatch total_;
+};
+
+/// Adds `--threads`, `--seed`, `--quiet`, `--json`, `--drop-invalid` to `app` (inherited by
+/// subcommands, accepted before or after the command name).
+void addGlobalOptions(CLI::App& app, Cli& cli);
+
+/// Installs the SIGINT handler and the watchdog that ends the program with 130 within a
+/// second of Ctrl-C even when the running step does not report progress.
+void installInterruptHandling(Cli& cli);
+
+/// Throws InputError "PATH: no such file" unless `path` is an existing regular file.
+void requireInputFile(const std::filesystem::path& path);
+
+/// Converts an Eigen vector to a JSON array.
+template <typename V>
+nlohmann::json toJson(const V& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+// One function per command, defined in cmd_NAME.cpp, each adding its subcommand to `app`.
+#define PF_COMMAND(name) void add_##name##_command(CLI::App& app, Cli& cli);
+#include "apps/pointfan/commands.inc"
+#undef PF_COMMAND
+
+}  // namespace pf::cli

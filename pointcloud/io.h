@@ -1,0 +1,66 @@
+#pragma once
+// Reading and writing point clouds and meshes: PLY (ascii, binary little / big endian),
+// OFF, XYZ, PCD (ascii, binary, binary_compressed); PLY written binary by default. See ../shared/CLI.md for what each accepts.
+
+#include "pointcloud/point_cloud.h"
+#include "pointcloud/progress.h"
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+
+namespace pf::pointcloud {
+
+/// How to read a file.
+struct ReadOptions {
+  /// Drop vertices whose coordinates are not finite (counted in ReadResult::dropped) instead
+  /// of refusing the file. Faces that use a dropped vertex are dropped too.
+  bool dropInvalid = false;
+  ProgressCallback progress;
+};
+
+/// What was read. For a point-cloud file `mesh.faces` is empty.
+struct ReadResult {
+  TriangleMesh mesh;
+  std::string format;        ///< "ply-ascii", "ply-binary-le", "ply-binary-be", "off", "xyz", "pcd"
+  std::size_t dropped = 0;   ///< vertices dropped by ReadOptions::dropInvalid
+  std::size_t droppedFaces = 0;
+  std::vector<std::string> comments;  ///< PLY `comment` and `obj_info` lines, in order
+};
+
+/// Reads any supported file, chosen by extension (.ply, .off, .xyz, .pcd). Throws InputError naming the file and what is
+/// wrong (missing, empty, truncated, counts the file cannot hold, indices out of range,
+/// non-finite coordinates without dropInvalid, unknown extension).
+ReadResult readFile(const std::filesystem::path& path, const ReadOptions& options = {});
+
+/// readFile(...).mesh.vertices: a mesh given where a cloud is wanted gives its vertices.
+PointCloud readPointCloud(const std::filesystem::path& path, const ReadOptions& options = {});
+
+/// readFile(...).mesh.
+TriangleMesh readMesh(const std::filesystem::path& path, const ReadOptions& options = {});
+
+/// How to write a PLY file.
+struct WriteOptions {
+  bool ascii = false;  ///< ascii instead of binary little endian
+  std::vector<std::string> comments;
+  ProgressCallback progress;
+};
+
+/// Writes `mesh` (its faces may be empty) as PLY with every attribute the vertices carry
+/// (normals as nx ny nz float, colours as red green blue uchar, scalars with their plyType,
+/// the range grid as the Stanford `range_grid` element). Writes to a temporary file beside
+/// `path` and renames it at the end: on any error (disk full, unwritable folder, Cancelled)
+/// nothing is left at `path` and the temporary file is removed. Throws InputError when the
+/// folder cannot be written.
+void writePly(const std::filesystem::path& path, const TriangleMesh& mesh,
+              const WriteOptions& options = {});
+
+/// writePly of a mesh with no faces.
+void writePly(const std::filesystem::path& path, const PointCloud& cloud,
+              const WriteOptions& options = {});
+
+/// Writes by extension: .ply (as writePly), .off, .xyz (x y z [nx ny nz]); same guarantees.
+void writeFile(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const WriteOptions& options = {});
+
+}  // namespace pf::pointcloud

@@ -1,0 +1,62 @@
+#pragma once
+// Section 3 of Linsen (2001): neighbourhoods chosen with the angle criterion.
+
+#include "pointcloud/progress.h"
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace pf::pointcloud {
+
+/// A contiguous run of point indices (one neighbourhood ring).
+struct IndexRange {
+  const std::uint32_t* first = nullptr;
+  const std::uint32_t* last = nullptr;
+  const std::uint32_t* begin() const { return first; }
+  const std::uint32_t* end() const { return last; }
+  std::size_t size() const { return static_cast<std::size_t>(last - first); }
+  bool empty() const { return first == last; }
+  std::uint32_t operator[](std::size_t i) const { return first[i]; }
+};
+
+/// Options of computeNeighbourhoods.
+struct NeighbourhoodOptions {
+  int k = 8;                     ///< neighbours chosen per point
+  int candidates = 0;            ///< k' nearest points searched (> k); 0 = 3k
+  double maxAngle = M_PI / 2.0;  ///< angle criterion: largest gap between successive neighbours, radians
+  int threads = 0;               ///< 0 = all cores
+  ProgressCallback progress;
+};
+
+/// Every point's neighbourhood, stored flat: the ring of point i is
+/// `indices[offsets[i] .. offsets[i + 1])`, sorted counter-clockwise by angle around
+/// `planeNormals[i]` in the least-squares plane of the point and its candidates. For a
+/// boundary point (the candidates cannot close the ring under the angle criterion) the ring is
+/// rotated so that the gap larger than the limit lies between the last and the first entry.
+/// Indices refer to the caller's point order.
+struct Neighbourhoods {
+  std::vector<std::uint64_t> offsets;        ///< n + 1 entries
+  std::vector<std::uint32_t> indices;        ///< ring members
+  std::vector<std::uint8_t> boundary;        ///< 1 where the ring does not close
+  std::vector<Eigen::Vector3f> planeNormals; ///< unit normal of the fitted plane, not oriented
+
+  std::size_t size() const { return offsets.empty() ? 0 : offsets.size() - 1; }
+  IndexRange ring(std::size_t i) const {
+    return {indices.data() + offsets[i], indices.data() + offsets[i + 1]};
+  }
+  bool isBoundary(std::size_t i) const { return boundary[i] != 0; }
+};
+
+/// Computes the neighbourhoods of all points (Linsen 2001, Section 3): the k' nearest
+/// candidates, their least-squares plane (PCA of coordinates centred on the point, so that
+/// survey coordinates far from the origin keep their precision), projection, angular sort and
+/// the choice of k neighbours, nearest first, such that no angular gap exceeds maxAngle.
+/// Throws InputError when k < 3, candidates <= k, or maxAngle is not in (0, pi).
+Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options = {});
+
+}  // namespace pf::pointcloud

@@ -1,0 +1,35 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests find the Stanford scans and the CGAL demo data through these; a test whose data is
+# absent is skipped with a message saying which path it looked for.
+set(PF_TEST_DEFINITIONS
+  PF_SHARED_DATA_DIR="${PF_SHARED_DATA_DIR}"
+  PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}"
+  PF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  PF_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# pf_add_test(NAME SOURCES src... LIBS lib...): one GoogleTest executable, cases discovered.
+function(pf_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} pf_test_support GTest::gtest GTest::gtest_main pointfan_warnings)
+  target_compile_definitions(${name} PRIVATE ${PF_TEST_DEFINITIONS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+add_library(pf_test_support STATIC support/test_data.cpp)
+target_link_libraries(pf_test_support PUBLIC pf::pointcloud GTest::gtest)
+target_compile_definitions(pf_test_support PRIVATE ${PF_TEST_DEFINITIONS})
+
+add_subdirectory(pointcloud)
+add_subdirectory(cli)
+if(PF_WITH_REGISTRATION AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/registration/CMakeLists.txt)
+  add_subdirectory(registration)
+endif()
+if(PF_WITH_BASELINES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/baselines/CMakeLists.txt)
+  add_subdirectory(baselines)
+endif()
+if(PF_WITH_EVAL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
+  add_subdirectory(eval)
+endif()

@@ -1,0 +1,10 @@
+# End-to-end tests of the `pointfan` program: run it as a user does and check exit codes,
+# messages, JSON keys and that failed runs leave no output behind.
+foreach(t cli io_commands bad_input fans_commands smooth_commands)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)
+    pf_add_test(cli_${t}_test SOURCES ${t}_test.cpp run_pointfan.cpp
+                LIBS pf::pointcloud nlohmann_json::nlohmann_json)
+    target_compile_definitions(cli_${t}_test PRIVATE PF_POINTFAN="$<TARGET_FILE:pointfan>")
+    add_dependencies(cli_${t}_test pointfan)
+  endif()
+endforeach()
