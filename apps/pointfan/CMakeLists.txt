@@ -1,5 +1,5 @@
 # The `pointfan` command-line program: one file per command (cmd_NAME.cpp), on top of every module.
-set(PF_COMMANDS info convert fans normals smooth reduce refine edit filter csg scan merge
+set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
                 reconstruct render evaluate table1 demo)
 set(PF_COMMAND_SOURCES)
 set(PF_COMMANDS_INC "")

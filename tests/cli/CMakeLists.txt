@@ -1,6 +1,7 @@
 # End-to-end tests of the `pointfan` program: run it as a user does and check exit codes,
 # messages, JSON keys and that failed runs leave no output behind.
-foreach(t cli io_commands bad_input fans_commands smooth_commands)
+foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
+          reconstruct_commands eval_commands merge_commands)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)
     pf_add_test(cli_${t}_test SOURCES ${t}_test.cpp run_pointfan.cpp
                 LIBS pf::pointcloud nlohmann_json::nlohmann_json)
