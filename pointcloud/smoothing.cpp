@@ -1,0 +1,328 @@
+#include "pointcloud/smoothing.h"
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+namespace pf::pointcloud {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// A rhombus is skipped when an opposite vertex lies this close to the hinge line, relative to
+// its distance from p: the plane of the triangle (and with it the flattening) is undefined
+// there, and the near-zero area would only inject rounding noise.
+constexpr double kCollinearSine = 1e-9;
+// The least-squares problem is singular when sum_e c_{e,j}^2 (units: length^4) is this small
+// relative to the fourth power of the ring's size; then the uniform weights are used.
+constexpr double kSingularRelative = 1e-20;
+// Points per parallel task: large enough to amortise scheduling, small enough for two cores
+// to balance and for progress / cancellation to be seen well within a second.
+constexpr std::size_t kGrain = 2048;
+
+// The geometric weights on ring positions `rel` given relative to p (p at the origin, which
+// keeps full precision far from the origin). Writes gamma[0..k) and returns the number of
+// rhombi used, 0 when the problem is degenerate (gamma then untouched beyond zeroing).
+//
+// Boundary points (closed == false): the ring is open between its last and first member, so
+// the first edge (p, q_1) has no q_0 and the last (p, q_k) no q_{k+1}. Only the edges with a
+// complete rhombus, (p, q_2) .. (p, q_{k-1}), enter the least-squares problem. This keeps the
+// defining property (a planar boundary neighbourhood is a fixed point) without inventing
+// geometry beyond the gap; q_1 and q_k still get weights as opposite vertices.
+int geometricWeights(const Eigen::Vector3d* rel, int k, bool closed, double* gamma) {
+  std::fill(gamma, gamma + k, 0.0);
+  if (k < 3) return 0;
+  double sumCj2 = 0.0;
+  double scale2 = 0.0;
+  int used = 0;
+  const int first = closed ? 0 : 1;
+  const int last = closed ? k : k - 1;
+  for (int m = first; m < last; ++m) {
+    const int ii = (m + k - 1) % k;
+    const int ll = (m + 1) % k;
+    const Eigen::Vector3d& qi = rel[ii];
+    const Eigen::Vector3d& qk = rel[m];
+    const Eigen::Vector3d& ql = rel[ll];
+    const double dJK = qk.norm();
+    scale2 = std::max(scale2, dJK * dJK);
+    if (!(dJK > 0.0) || !std::isfinite(dJK)) continue;
+    const Eigen::Vector3d u = qk / dJK;
+    // Flattening: j = p at the origin, the hinge along +x, i in the upper half plane and l
+    // rotated about the hinge into the lower half plane (the side opposite i).
+    const double xi = qi.dot(u);
+    const double yi = (qi - xi * u).norm();
+    const double xl = ql.dot(u);
+    const double yl = -(ql - xl * u).norm();
+    if (!(yi > kCollinearSine * qi.norm()) || !(-yl > kCollinearSine * ql.norm())) continue;
+    // Signed areas, A_xyz = ((y - x) x (z - x)) / 2, with j = (0, 0), k = (dJK, 0).
+    const double aIJK = 0.5 * yi * dJK;
+    const double aLKJ = -0.5 * yl * dJK;
+    const double aKIL = 0.5 * ((xi - dJK) * yl - yi * (xl - dJK));
+    const double aJLI = 0.5 * (xl * yi - yl * xi);
+    const double dIL = std::hypot(xi - xl, yi - yl);  // > 0: i and l lie on opposite sides
+    const double f = dJK / dIL;
+    const double ci = f * aLKJ;
+    const double cj = -f * aKIL;
+    const double ck = -f * aJLI;
+    const double cl = f * aIJK;  // + sign: READING.md, Section 4 (the conversion printed -)
+    // d/dp sum_e |c_j p + r_e|^2 = 0  =>  p* = -sum_e c_j r_e / sum_e c_j^2, and the weight of
+    // ring member x is -sum_e c_{e,j} c_{e,x} / sum_e c_{e,j}^2.
+    gamma[ii] -= cj * ci;
+    gamma[m] -= cj * ck;
+    gamma[ll] -= cj * cl;
+    sumCj2 += cj * cj;
+    ++used;
+  }
+  if (used == 0 || !std::isfinite(sumCj2) || !(sumCj2 > kSingularRelative * scale2 * scale2)) {
+    std::fill(gamma, gamma + k, 0.0);
+    return 0;
+  }
+  for (int x = 0; x < k; ++x) gamma[x] /= sumCj2;
+  return used;
+}
+
+void requireFinite(const std::vector<Eigen::Vector3d>& positions) {
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (!positions[i].allFinite()) {
+      std::ostringstream message;
+      message << "smoothing: point " << i << " has non-finite coordinates (" << positions[i].x()
+              << ", " << positions[i].y() << ", " << positions[i].z() << ")";
+      throw InputError(message.str());
+    }
+  }
+}
+
+void checkOptions(const PointCloud& cloud, const SmoothingOptions& options) {
+  if (options.iterations < 0) {
+    throw InputError("smoothing: iterations must be >= 0, got " +
+                     std::to_string(options.iterations));
+  }
+  if (!std::isfinite(options.lambda) || !(options.lambda > 0.0)) {
+    throw InputError("smoothing: lambda must be a finite number > 0, got " +
+                     std::to_string(options.lambda));
+  }
+  if (!std::isfinite(options.mu)) {
+    throw InputError("smoothing: mu must be finite, got " + std::to_string(options.mu));
+  }
+  if (options.rebuildEvery < 0) {
+    throw InputError("smoothing: rebuildEvery must be >= 0, got " +
+                     std::to_string(options.rebuildEvery));
+  }
+  if (!options.mask.empty() && options.mask.size() != cloud.size()) {
+    throw InputError("smoothing: mask has " + std::to_string(options.mask.size()) +
+                     " entries for " + std::to_string(cloud.size()) + " points");
+  }
+  requireFinite(cloud.positions);
+}
+
+void checkNeighbourhoods(const PointCloud& cloud, const Neighbourhoods& nb) {
+  const std::size_t n = cloud.size();
+  if (nb.offsets.size() != n + 1 || nb.boundary.size() != n) {
+    throw InputError("smoothing: neighbourhoods are for " + std::to_string(nb.size()) +
+                     " points, the cloud has " + std::to_string(n));
+  }
+  if (nb.offsets.front() != 0 || nb.offsets.back() != nb.indices.size()) {
+    throw InputError("smoothing: neighbourhood offsets do not span the index list");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (nb.offsets[i + 1] < nb.offsets[i]) {
+      throw InputError("smoothing: neighbourhood offsets decrease at point " + std::to_string(i));
+    }
+  }
+  for (std::size_t t = 0; t < nb.indices.size(); ++t) {
+    if (nb.indices[t] >= n) {
+      throw InputError("smoothing: neighbourhood entry " + std::to_string(t) + " is point " +
+                       std::to_string(nb.indices[t]) + ", the cloud has " + std::to_string(n));
+    }
+  }
+}
+
+NeighbourhoodOptions neighbourhoodOptions(const SmoothingOptions& options) {
+  NeighbourhoodOptions nbOptions = options.neighbourhood;
+  nbOptions.threads = options.threads;
+  nbOptions.progress = options.progress;
+  return nbOptions;
+}
+
+// One Jacobi step: out[i] = in[i] + factor * (p*_i - in[i]) for the points the mask lets move.
+// Each point reads only `in`, so the order of evaluation (and the thread count) cannot change
+// a single bit of the result.
+void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& out,
+          const Neighbourhoods& nb, const SmoothingOptions& options, double factor,
+          std::vector<std::uint8_t>& fellBack, ProgressCounter& counter) {
+  const std::size_t n = in.size();
+  const bool geometric = options.op == SmoothingOperator::Linsen;
+  const bool fixBoundary = options.boundary == BoundaryPolicy::Fixed;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, n, kGrain),
+      [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<Eigen::Vector3d> rel;
+        std::vector<double> gamma;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const IndexRange ring = nb.ring(i);
+          const bool moves = (options.mask.empty() || options.mask[i]) && !ring.empty() &&
+                             !(fixBoundary && nb.isBoundary(i));
+          if (!moves) {
+            out[i] = in[i];
+            continue;
+          }
+          const int k = static_cast<int>(ring.size());
+          rel.resize(k);
+          gamma.resize(k);
+          for (int x = 0; x < k; ++x) rel[x] = in[ring[x]] - in[i];
+          bool uniform = !geometric;
+          if (geometric && geometricWeights(rel.data(), k, !nb.isBoundary(i), gamma.data()) == 0) {
+            uniform = true;
+            fellBack[i] = 1;
+          }
+          // p* - p = sum gamma_x (q_x - p), since sum gamma_x = 1.
+          Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+          if (uniform) {
+            for (int x = 0; x < k; ++x) delta += rel[x];
+            delta /= double(k);
+          } else {
+            for (int x = 0; x < k; ++x) delta += gamma[x] * rel[x];
+          }
+          out[i] = in[i] + factor * delta;
+        }
+        counter.add(range.size());
+      });
+}
+
+SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
+                    const SmoothingOptions& options) {
+  checkOptions(cloud, options);
+  const std::size_t n = cloud.size();
+  const std::size_t kMin = static_cast<std::size_t>(std::max(options.neighbourhood.k, 0)) + 1;
+  if (!given && n < kMin) {
+    throw InputError("smoothing: k = " + std::to_string(options.neighbourhood.k) +
+                     " needs at least " + std::to_string(kMin) + " points, the cloud has " +
+                     std::to_string(n));
+  }
+  if (given) checkNeighbourhoods(cloud, *given);
+
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  const NeighbourhoodOptions nbOptions = neighbourhoodOptions(options);
+
+  SmoothingResult result;
+  Neighbourhoods own;
+  const Neighbourhoods* nb = given;
+  auto rebuild = [&](const std::vector<Eigen::Vector3d>& positions) {
+    const auto start = Clock::now();
+    own = computeNeighbourhoods(positions, nbOptions);
+    nb = &own;
+    ++result.neighbourhoodBuilds;
+    result.secondsNeighbourhoods += secondsSince(start);
+  };
+  if (!nb) rebuild(cloud.positions);
+
+  std::vector<Eigen::Vector3d> current = cloud.positions;
+  std::vector<Eigen::Vector3d> next(n);
+  std::vector<std::uint8_t> fellBack(n, 0);
+  const bool twoSteps = options.op != SmoothingOperator::Laplace;
+  const std::size_t steps = std::size_t(options.iterations) * (twoSteps ? 2 : 1);
+  {
+    ProgressCounter counter(options.progress, "smoothing", steps * n);
+    for (int it = 0; it < options.iterations; ++it) {
+      if (it > 0 && options.rebuildEvery > 0 && it % options.rebuildEvery == 0) {
+        rebuild(current);
+      }
+      const auto start = Clock::now();
+      arena.execute([&] {
+        step(current, next, *nb, options, options.lambda, fellBack, counter);
+        current.swap(next);
+        if (twoSteps) {
+          step(current, next, *nb, options, options.mu, fellBack, counter);
+          current.swap(next);
+        }
+      });
+      result.secondsSmoothing += secondsSince(start);
+      ++result.iterations;
+    }
+    counter.finish();
+  }
+
+  result.cloud = cloud;
+  result.cloud.positions = current;
+  result.cloud.normals.clear();
+  if (cloud.hasNormals() && options.updateNormals && n >= kMin) {
+    // The plane normals of the smoothed positions carry no orientation; the input normal of
+    // the same point does, and smoothing moves a point far less than it turns its surface.
+    rebuild(current);
+    result.cloud.normals = cloud.normals;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!options.mask.empty() && !options.mask[i]) continue;
+      Eigen::Vector3f normal = own.planeNormals[i];
+      if (!normal.allFinite() || normal.squaredNorm() == 0.0f) continue;
+      if (normal.dot(cloud.normals[i]) < 0.0f) normal = -normal;
+      result.cloud.normals[i] = normal;
+    }
+  }
+
+  double sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!options.mask.empty() && !options.mask[i]) continue;
+    const double d = (current[i] - cloud.positions[i]).norm();
+    sum += d;
+    result.maxDisplacement = std::max(result.maxDisplacement, d);
+    ++result.smoothedPoints;
+    result.fallbacks += fellBack[i];
+  }
+  result.meanDisplacement = result.smoothedPoints ? sum / double(result.smoothedPoints) : 0.0;
+  return result;
+}
+
+}  // namespace
+
+RingWeights linsenWeights(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring,
+                          bool closed) {
+  RingWeights weights;
+  const int k = static_cast<int>(ring.size());
+  weights.gamma.assign(ring.size(), 0.0);
+  if (k == 0) {
+    weights.fallback = true;
+    return weights;
+  }
+  std::vector<Eigen::Vector3d> rel(ring.size());
+  for (int x = 0; x < k; ++x) rel[x] = ring[x] - p;
+  weights.edgesUsed = geometricWeights(rel.data(), k, closed, weights.gamma.data());
+  if (weights.edgesUsed == 0) {
+    weights.fallback = true;
+    std::fill(weights.gamma.begin(), weights.gamma.end(), 1.0 / double(k));
+  }
+  return weights;
+}
+
+Eigen::Vector3d linsenPoint(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring,
+                            bool closed) {
+  const RingWeights weights = linsenWeights(p, ring, closed);
+  Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+  for (std::size_t x = 0; x < ring.size(); ++x) delta += weights.gamma[x] * (ring[x] - p);
+  return p + delta;
+}
+
+SmoothingResult smoothPointCloud(const PointCloud& cloud, const SmoothingOptions& options) {
+  if (cloud.empty()) throw InputError("smoothing: the cloud has no points");
+  return run(cloud, nullptr, options);
+}
+
+SmoothingResult smoothPointCloud(const PointCloud& cloud, const Neighbourhoods& neighbourhoods,
+                                 const SmoothingOptions& options) {
+  return run(cloud, &neighbourhoods, options);
+}
+
+}  // namespace pf::pointcloud
