@@ -1,0 +1,589 @@
+// Section 5.1-5.2 of Linsen (2001): reduction by information content, with detail vectors.
+
+#include "pointcloud/reduction.h"
+
+#include "pointcloud/smoothing.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <nanoflann.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <string>
+#include <utility>
+
+namespace pf::pointcloud {
+
+namespace {
+
+// The kd-tree sees the points through a list of ids (the points present when it was built).
+struct TreeAdaptor {
+  const std::vector<Eigen::Vector3d>* positions = nullptr;
+  const std::vector<std::uint32_t>* ids = nullptr;
+  std::size_t kdtree_get_point_count() const { return ids->size(); }
+  double kdtree_get_pt(std::uint32_t slot, std::size_t dim) const {
+    return (*positions)[(*ids)[slot]][dim];
+  }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
+};
+
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, TreeAdaptor>,
+                                                 TreeAdaptor, 3, std::uint32_t>;
+
+// The distance the kd-tree computes (nanoflann's L2_Simple_Adaptor: left to right), so that a
+// linear scan and the tree agree bit for bit.
+inline double squaredDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  double r = 0;
+  for (int i = 0; i < 3; ++i) {
+    const double d = a[i] - b[i];
+    r += d * d;
+  }
+  return r;
+}
+
+// k nearest by (distance, index), skipping absent points. worstDist() is inflated slightly so
+// that the tree also hands over points tied with the current k-th, which are then ordered by
+// index here: the result does not depend on the tree's layout.
+class FilteredKnn {
+ public:
+  FilteredKnn(std::size_t capacity, const char* present, const std::uint32_t* slots,
+              std::uint32_t exclude, std::vector<std::pair<double, std::uint32_t>>& items)
+      : capacity_(capacity), present_(present), slots_(slots), exclude_(exclude), items_(items) {
+    items_.clear();
+  }
+  bool addPoint(double dist, std::uint32_t slot) {
+    offer(dist, slots_ ? slots_[slot] : slot);
+    return true;
+  }
+  void offer(double dist, std::uint32_t id) {
+    if (!present_[id] || id == exclude_) return;
+    const std::pair<double, std::uint32_t> item{dist, id};
+    if (items_.size() == capacity_) {
+      if (!(item < items_.back())) return;
+      items_.pop_back();
+    }
+    items_.insert(std::upper_bound(items_.begin(), items_.end(), item), item);
+  }
+  double worstDist() const {
+    if (items_.size() < capacity_) return std::numeric_limits<double>::max();
+    // Relative slack well above the rounding of nanoflann's incremental box distances.
+    constexpr double kTieSlack = 1e-9;
+    return items_.back().first * (1 + kTieSlack) + std::numeric_limits<double>::min();
+  }
+  bool full() const { return items_.size() == capacity_; }
+
+ private:
+  std::size_t capacity_;
+  const char* present_;
+  const std::uint32_t* slots_;
+  std::uint32_t exclude_;
+  std::vector<std::pair<double, std::uint32_t>>& items_;
+};
+
+template <typename F>
+void parallelFor(std::size_t n, int threads, F&& body) {
+  auto run = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
+                      });
+  };
+  if (threads > 0) {
+    tbb::task_arena arena(threads);
+    arena.execute(run);
+  } else {
+    run();
+  }
+}
+
+// Closest distance from x to triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
+double pointTriangleDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& a,
+                             const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = x - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return (x - a).norm();
+  const Eigen::Vector3d bp = x - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return (x - b).norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (x - (a + ab * (d1 / (d1 - d3)))).norm();
+  const Eigen::Vector3d cp = x - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return (x - c).norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (x - (a + ac * (d2 / (d2 - d6)))).norm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (x - (b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))))).norm();
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) return std::min({(x - a).norm(), (x - b).norm(), (x - c).norm()});
+  const double v = vb / denom, w = vc / denom;
+  return (x - (a + ab * v + ac * w)).norm();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// MutableKnn
+
+struct MutableKnn::Impl {
+  const std::vector<Eigen::Vector3d>* positions = nullptr;
+  std::vector<char> present;
+  std::vector<char> inTree;
+  std::vector<std::uint32_t> treeIds;
+  std::vector<std::uint32_t> recent;  // added since the last build, searched linearly
+  std::size_t absentInTree = 0;
+  std::size_t count = 0;
+  std::size_t builds = 0;
+  TreeAdaptor adaptor;
+  std::unique_ptr<Tree> tree;
+
+  void rebuild() {
+    treeIds.clear();
+    recent.clear();
+    std::fill(inTree.begin(), inTree.end(), 0);
+    for (std::size_t i = 0; i < present.size(); ++i)
+      if (present[i]) {
+        treeIds.push_back(std::uint32_t(i));
+        inTree[i] = 1;
+      }
+    absentInTree = 0;
+    adaptor.positions = positions;
+    adaptor.ids = &treeIds;
+    tree.reset();
+    if (!treeIds.empty()) {
+      tree = std::make_unique<Tree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+      tree->buildIndex();
+    }
+    ++builds;
+  }
+};
+
+MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
+                       const std::vector<bool>* present)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->positions = &positions;
+  impl_->present.assign(positions.size(), 1);
+  if (present)
+    for (std::size_t i = 0; i < positions.size(); ++i) impl_->present[i] = (*present)[i] ? 1 : 0;
+  impl_->inTree.assign(positions.size(), 0);
+  impl_->count = std::size_t(std::count(impl_->present.begin(), impl_->present.end(), 1));
+  impl_->rebuild();
+}
+
+MutableKnn::~MutableKnn() = default;
+
+void MutableKnn::remove(std::uint32_t i) {
+  Impl& m = *impl_;
+  if (!m.present[i]) return;
+  m.present[i] = 0;
+  --m.count;
+  if (m.inTree[i]) ++m.absentInTree;
+  // Absent points cost search time while they stay in the tree: rebuild once they are half.
+  constexpr std::size_t kMinRebuild = 64;
+  if (m.treeIds.size() > kMinRebuild && 2 * m.absentInTree > m.treeIds.size()) m.rebuild();
+}
+
+void MutableKnn::add(std::uint32_t i) {
+  Impl& m = *impl_;
+  if (i >= m.present.size()) {
+    m.present.resize(i + 1, 0);
+    m.inTree.resize(i + 1, 0);
+  }
+  if (m.present[i]) return;
+  m.present[i] = 1;
+  ++m.count;
+  if (m.inTree[i]) {
+    --m.absentInTree;
+    return;
+  }
+  m.recent.push_back(i);
+  // A linear scan of the recent points is cheap while they are few against the tree.
+  constexpr std::size_t kMinRecent = 256;
+  if (m.recent.size() > std::max(kMinRecent, m.treeIds.size() / 8)) m.rebuild();
+}
+
+bool MutableKnn::present(std::uint32_t i) const {
+  return i < impl_->present.size() && impl_->present[i];
+}
+
+std::size_t MutableKnn::presentCount() const {
+  return impl_->count;
+}
+
+std::size_t MutableKnn::rebuilds() const {
+  return impl_->builds;
+}
+
+void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint32_t exclude,
+                         std::vector<std::uint32_t>& out) const {
+  const Impl& m = *impl_;
+  out.clear();
+  if (k == 0) return;
+  thread_local std::vector<std::pair<double, std::uint32_t>> items;
+  FilteredKnn result(k, m.present.data(), m.treeIds.data(), exclude, items);
+  if (m.tree) m.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
+  for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
+  for (const auto& it : items) out.push_back(it.second);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rings
+
+LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                   const std::vector<std::uint32_t>& nearest, double maxAngle) {
+  LocalRing ring;
+  const Eigen::Vector3d& p = positions[centre];
+  const std::size_t m = nearest.size();
+  thread_local std::vector<Eigen::Vector3d> pts;
+  pts.clear();
+  for (std::uint32_t q : nearest) pts.push_back(positions[q]);
+  ring.normal = leastSquaresNormal(p, pts);
+  if (m == 0) return ring;
+  const Eigen::Vector3d& n = ring.normal;
+  // In-plane axes from the nearest neighbour whose projection is not negligible.
+  Eigen::Vector3d e1 = Eigen::Vector3d::Zero();
+  double scale2 = 0;
+  for (const auto& q : pts) scale2 = std::max(scale2, (q - p).squaredNorm());
+  constexpr double kNegligible = 1e-24;
+  for (const auto& q : pts) {
+    const Eigen::Vector3d d = q - p;
+    const Eigen::Vector3d t = d - d.dot(n) * n;
+    if (t.squaredNorm() > kNegligible * scale2 && t.squaredNorm() > 0) {
+      e1 = t.normalized();
+      break;
+    }
+  }
+  if (e1.squaredNorm() == 0) e1 = n.unitOrthogonal();
+  const Eigen::Vector3d e2 = n.cross(e1);
+  thread_local std::vector<std::pair<double, std::uint32_t>> byAngle;
+  byAngle.clear();
+  for (std::size_t j = 0; j < m; ++j) {
+    const Eigen::Vector3d d = pts[j] - p;
+    double a = std::atan2(d.dot(e2), d.dot(e1));
+    if (a < 0) a += 2 * M_PI;
+    byAngle.emplace_back(a, std::uint32_t(j));  // j: nearness rank breaks angle ties
+  }
+  std::sort(byAngle.begin(), byAngle.end());
+  // The largest gap, the closing one (last to first, across 2 pi) included.
+  std::size_t gapAfter = m - 1;
+  double largest = 2 * M_PI - byAngle[m - 1].first + byAngle[0].first;
+  for (std::size_t j = 0; j + 1 < m; ++j) {
+    const double gap = byAngle[j + 1].first - byAngle[j].first;
+    if (gap > largest) {
+      largest = gap;
+      gapAfter = j;
+    }
+  }
+  ring.closed = m >= 3 && largest <= maxAngle;
+  const std::size_t start = ring.closed ? 0 : (gapAfter + 1) % m;
+  ring.ids.reserve(m);
+  for (std::size_t j = 0; j < m; ++j) ring.ids.push_back(nearest[byAngle[(start + j) % m].second]);
+  return ring;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reduction
+
+namespace {
+
+struct QueueEntry {
+  double m;
+  std::uint32_t id;
+  std::uint32_t version;
+};
+// std::priority_queue keeps the largest on top: "larger" = higher M, then higher index.
+struct LaterFirst {
+  bool operator()(const QueueEntry& a, const QueueEntry& b) const {
+    return a.m > b.m || (a.m == b.m && a.id > b.id);
+  }
+};
+
+class Reducer {
+ public:
+  Reducer(const PointCloud& cloud, const ReductionOptions& options)
+      : cloud_(cloud),
+        opt_(options),
+        pos_(cloud.positions),
+        n_(cloud.size()),
+        useColour_(cloud.hasColors() && options.weights.colour > 0) {}
+
+  ReductionResult run();
+
+ private:
+  std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, knn_->presentCount() - 1); }
+  void computeRing(std::uint32_t i, std::vector<std::uint32_t>& scratch) {
+    knn_->nearest(pos_[i], ringSize(), i, scratch);
+    LocalRing r = sortRing(pos_, i, scratch, opt_.maxAngle);
+    rings_[i] = std::move(r.ids);
+    normals_[i] = r.normal;
+    closed_[i] = r.closed;
+  }
+  double information(std::uint32_t i) const {
+    thread_local std::vector<Eigen::Vector3d> qs, ns;
+    thread_local std::vector<Eigen::Vector3f> cs;
+    qs.clear();
+    ns.clear();
+    cs.clear();
+    for (std::uint32_t q : rings_[i]) {
+      qs.push_back(pos_[q]);
+      ns.push_back(normals_[q]);
+      if (useColour_) cs.push_back(cloud_.colors[q]);
+    }
+    const InformationTerms t =
+        informationTerms(pos_[i], normals_[i], qs, ns, useColour_ ? &cloud_.colors[i] : nullptr,
+                         useColour_ ? &cs : nullptr);
+    return t.total(opt_.weights);
+  }
+  void recordDetail(std::uint32_t id, MultiresolutionHierarchy& h);
+
+  const PointCloud& cloud_;
+  const ReductionOptions& opt_;
+  const std::vector<Eigen::Vector3d>& pos_;
+  const std::size_t n_;
+  const bool useColour_;
+  std::unique_ptr<MutableKnn> knn_;
+  std::vector<std::vector<std::uint32_t>> rings_;
+  std::vector<std::vector<std::uint32_t>> reverse_;  // reverse_[q]: points whose ring holds q
+  std::vector<Eigen::Vector3d> normals_;
+  std::vector<char> closed_;
+};
+
+void eraseValue(std::vector<std::uint32_t>& v, std::uint32_t x) {
+  const auto it = std::find(v.begin(), v.end(), x);
+  if (it != v.end()) {
+    *it = v.back();
+    v.pop_back();
+  }
+}
+
+void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
+  thread_local std::vector<Eigen::Vector3d> ring;
+  ring.clear();
+  for (std::uint32_t q : rings_[id]) ring.push_back(pos_[q]);
+  std::vector<float> gamma(ring.size());
+  if (!ring.empty()) {
+    const RingWeights w = linsenWeights(pos_[id], ring, closed_[id] != 0);
+    bool usable = w.gamma.size() == ring.size();
+    for (double g : w.gamma) usable = usable && std::isfinite(g);
+    for (std::size_t j = 0; j < ring.size(); ++j)
+      gamma[j] = usable ? float(w.gamma[j]) : float(1.0 / double(ring.size()));
+  }
+  // The weights are stored in single precision; p' is computed from the stored values so that
+  // reinsertion reproduces it bit for bit.
+  const DetailFrame frame = detailFrame(ring);
+  const Eigen::Vector3d base =
+      ring.empty() ? frame.origin : detailBasePoint(frame, ring, gamma.data());
+  h.recordIds.push_back(id);
+  h.recordClosed.push_back(closed_[id] ? 1 : 0);
+  h.ringIds.insert(h.ringIds.end(), rings_[id].begin(), rings_[id].end());
+  h.ringOffsets.push_back(h.ringIds.size());
+  h.gammas.insert(h.gammas.end(), gamma.begin(), gamma.end());
+  h.details.push_back(frame.axes.transpose() * (pos_[id] - base));
+  if (cloud_.hasNormals()) h.recordNormals.push_back(cloud_.normals[id]);
+  if (cloud_.hasColors()) h.recordColors.push_back(cloud_.colors[id]);
+  if (cloud_.hasScanIds()) h.recordScanIds.push_back(cloud_.scanIds[id]);
+  for (std::size_t f = 0; f < cloud_.scalars.size(); ++f)
+    h.recordScalars[f].push_back(cloud_.scalars[f].values[id]);
+}
+
+ReductionResult Reducer::run() {
+  ReductionResult result;
+  MultiresolutionHierarchy& h = result.hierarchy;
+  h.totalPoints = n_;
+  h.recordScalars.assign(cloud_.scalars.size(), {});
+  std::vector<bool> deletable(n_, true);
+  if (!opt_.mask.empty()) deletable = opt_.mask;
+  const std::size_t deletableCount =
+      std::size_t(std::count(deletable.begin(), deletable.end(), true));
+  std::size_t target = opt_.targetPoints;
+  if (target == 0) target = std::size_t(std::llround(opt_.keepFraction * double(n_)));
+  target = std::clamp<std::size_t>(target, std::min<std::size_t>(1, n_), n_);
+  const std::size_t toDelete = std::min(n_ - target, deletableCount);
+
+  auto watch = [] { return std::chrono::steady_clock::now(); };
+  auto since = [](auto t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto t0 = watch();
+  knn_ = std::make_unique<MutableKnn>(pos_);
+  rings_.assign(n_, {});
+  reverse_.assign(n_, {});
+  normals_.assign(n_, Eigen::Vector3d::UnitZ());
+  closed_.assign(n_, 0);
+  std::vector<double> info(n_, 0.0);
+  std::vector<std::uint32_t> version(n_, 0);
+  if (toDelete > 0) {
+    ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
+    parallelFor(n_, opt_.threads, [&](std::size_t i) {
+      thread_local std::vector<std::uint32_t> scratch;
+      computeRing(std::uint32_t(i), scratch);
+      rings.add(1);
+    });
+    parallelFor(n_, opt_.threads, [&](std::size_t i) {
+      if (deletable[i]) info[i] = information(std::uint32_t(i));
+      rings.add(1);
+    });
+    for (std::size_t i = 0; i < n_; ++i)
+      for (std::uint32_t q : rings_[i]) reverse_[q].push_back(std::uint32_t(i));
+    rings.finish();
+  }
+  result.secondsNeighbourhoods = since(t0);
+
+  t0 = watch();
+  std::vector<QueueEntry> entries;
+  entries.reserve(deletableCount);
+  for (std::size_t i = 0; i < n_; ++i)
+    if (deletable[i]) entries.push_back({info[i], std::uint32_t(i), 0});
+  std::priority_queue<QueueEntry, std::vector<QueueEntry>, LaterFirst> queue(LaterFirst{},
+                                                                             std::move(entries));
+  std::vector<char> deleted(n_, 0);
+  std::vector<std::uint32_t> stamp(n_, 0);
+  std::uint32_t round = 0;
+  std::vector<std::uint32_t> affected, update, scratch;
+  reportProgress(opt_.progress, "reduction", 0.0);
+  constexpr std::size_t kProgressEvery = 4096;
+  while (result.deletionOrder.size() < toDelete && !queue.empty()) {
+    const QueueEntry top = queue.top();
+    queue.pop();
+    if (deleted[top.id] || top.version != version[top.id]) {
+      ++result.staleEntries;
+      continue;
+    }
+    const std::uint32_t del = top.id;
+    if (opt_.recordDetails) recordDetail(del, h);
+    deleted[del] = 1;
+    result.deletionOrder.push_back(del);
+    knn_->remove(del);
+    for (std::uint32_t q : rings_[del]) eraseValue(reverse_[q], del);
+    affected.swap(reverse_[del]);
+    reverse_[del].clear();
+    rings_[del].clear();
+    rings_[del].shrink_to_fit();
+    for (std::uint32_t a : affected) {
+      for (std::uint32_t q : rings_[a])
+        if (q != del) eraseValue(reverse_[q], a);
+      computeRing(a, scratch);
+      for (std::uint32_t q : rings_[a]) reverse_[q].push_back(a);
+    }
+    result.ringUpdates += affected.size();
+    // M of a point depends on its ring and on its neighbours' normals: the affected points and
+    // every point whose ring holds one of them.
+    if (++round == 0) {
+      std::fill(stamp.begin(), stamp.end(), 0);
+      round = 1;
+    }
+    update.clear();
+    for (std::uint32_t a : affected) {
+      if (stamp[a] != round) stamp[a] = round, update.push_back(a);
+      for (std::uint32_t b : reverse_[a])
+        if (stamp[b] != round) stamp[b] = round, update.push_back(b);
+    }
+    for (std::uint32_t b : update) {
+      if (!deletable[b]) continue;
+      queue.push({information(b), b, ++version[b]});
+      ++result.informationUpdates;
+    }
+    affected.clear();
+    if (result.deletionOrder.size() % kProgressEvery == 0)
+      reportProgress(opt_.progress, "reduction",
+                     double(result.deletionOrder.size()) / double(toDelete));
+  }
+  reportProgress(opt_.progress, "reduction", 1.0);
+  result.secondsReduction = since(t0);
+  result.treeRebuilds = knn_->rebuilds();
+
+  std::vector<bool> keep(n_);
+  for (std::size_t i = 0; i < n_; ++i) {
+    keep[i] = !deleted[i];
+    if (keep[i]) result.keptIds.push_back(std::uint32_t(i));
+  }
+  result.cloud = selectPoints(cloud_, keep);
+  if (opt_.recordDetails) {
+    h.coarse = result.cloud;
+    h.coarse.rangeGrid.reset();
+    h.coarseIds = result.keptIds;
+  } else {
+    h = MultiresolutionHierarchy{};
+  }
+  return result;
+}
+
+}  // namespace
+
+ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options) {
+  checkConsistent(cloud);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (!cloud.positions[i].allFinite())
+      throw InputError("reduce: point " + std::to_string(i) + " has a non-finite coordinate");
+  if (options.k < 1)
+    throw InputError("reduce: k = " + std::to_string(options.k) + " (must be >= 1)");
+  if (options.targetPoints == 0 && !(options.keepFraction > 0 && options.keepFraction <= 1))
+    throw InputError("reduce: keep fraction " + std::to_string(options.keepFraction) +
+                     " is not in (0, 1]");
+  if (!options.mask.empty() && options.mask.size() != cloud.size())
+    throw InputError("reduce: mask has " + std::to_string(options.mask.size()) + " entries for " +
+                     std::to_string(cloud.size()) + " points");
+  if (cloud.size() > std::numeric_limits<std::uint32_t>::max() - 1)
+    throw InputError("reduce: more than 2^32 - 2 points");
+  Reducer reducer(cloud, options);
+  return reducer.run();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Distance to fans
+
+FanDistance distanceToFans(const std::vector<Eigen::Vector3d>& points, const PointCloud& cloud,
+                           int k, int searchPoints, int threads) {
+  FanDistance out;
+  if (points.empty() || cloud.empty()) return out;
+  const auto& pos = cloud.positions;
+  MutableKnn knn(pos);
+  const std::size_t ringK = std::min<std::size_t>(std::size_t(std::max(k, 1)), pos.size() - 1);
+  std::vector<LocalRing> rings(pos.size());
+  parallelFor(pos.size(), threads, [&](std::size_t i) {
+    thread_local std::vector<std::uint32_t> scratch;
+    knn.nearest(pos[i], ringK, std::uint32_t(i), scratch);
+    rings[i] = sortRing(pos, std::uint32_t(i), scratch);
+  });
+  std::vector<double> dist(points.size());
+  const std::size_t search =
+      std::min<std::size_t>(std::size_t(std::max(searchPoints, 1)), pos.size());
+  parallelFor(points.size(), threads, [&](std::size_t i) {
+    thread_local std::vector<std::uint32_t> near;
+    const Eigen::Vector3d& x = points[i];
+    knn.nearest(x, search, std::numeric_limits<std::uint32_t>::max(), near);
+    double best = (x - pos[near[0]]).norm();
+    for (std::uint32_t c : near) {
+      const LocalRing& r = rings[c];
+      const std::size_t m = r.ids.size();
+      if (m < 2) continue;
+      const std::size_t tris = r.closed ? m : m - 1;
+      for (std::size_t j = 0; j < tris; ++j)
+        best = std::min(best,
+                        pointTriangleDistance(x, pos[c], pos[r.ids[j]], pos[r.ids[(j + 1) % m]]));
+    }
+    dist[i] = best;
+  });
+  double sum = 0;
+  for (double d : dist) {
+    sum += d;
+    out.max = std::max(out.max, d);
+  }
+  out.mean = sum / double(dist.size());
+  const std::size_t at =
+      std::min(dist.size() - 1, std::size_t(std::ceil(0.95 * double(dist.size()))) - 1);
+  std::nth_element(dist.begin(), dist.begin() + std::ptrdiff_t(at), dist.end());
+  out.p95 = dist[at];
+  return out;
+}
+
+}  // namespace pf::pointcloud

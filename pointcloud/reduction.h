@@ -1,0 +1,138 @@
+#pragma once
+// Section 5.1-5.2 of Linsen (2001): reducing a point cloud by deleting the point of least
+// information content first, recording the detail vectors that let the deleted points be
+// reinserted (the multiresolution hierarchy of pointcloud/hierarchy.h).
+
+#include "pointcloud/hierarchy.h"
+#include "pointcloud/information.h"
+#include "pointcloud/point_cloud.h"
+#include "pointcloud/progress.h"
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace pf::pointcloud {
+
+/// Exact k-nearest-neighbour queries over a point set that changes: points can be removed and
+/// appended. Distances are squared Euclidean, evaluated as dx*dx + dy*dy + dz*dz (left to right),
+/// and ties are broken by the smaller index, so that the answer is one well-defined list that a
+/// brute-force search reproduces bit for bit. Removed points stay in the kd-tree, skipped, until
+/// they make up half of it; appended points are searched linearly until there are enough of
+/// them to rebuild. Holds a pointer to `positions`, which may grow (append) but must outlive it.
+class MutableKnn {
+ public:
+  /// Every index of `positions` is present at the start unless `present` (same size) says no.
+  explicit MutableKnn(const std::vector<Eigen::Vector3d>& positions,
+                      const std::vector<bool>* present = nullptr);
+  ~MutableKnn();
+  MutableKnn(const MutableKnn&) = delete;
+  MutableKnn& operator=(const MutableKnn&) = delete;
+
+  /// Removes point `i` (present) from the searchable set.
+  void remove(std::uint32_t i);
+  /// Adds point `i`, which must be positions.size() - 1 (just appended) or a removed point.
+  void add(std::uint32_t i);
+  bool present(std::uint32_t i) const;
+  std::size_t presentCount() const;
+
+  /// The `k` nearest present points to `query` other than `exclude`, nearest first (ties by
+  /// index); fewer when fewer are present. Not thread-safe against remove/add.
+  void nearest(const Eigen::Vector3d& query, std::size_t k, std::uint32_t exclude,
+               std::vector<std::uint32_t>& out) const;
+
+  std::size_t rebuilds() const;  ///< kd-tree builds so far (the first included)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A point's neighbourhood as reduction and refinement use it: its k nearest present points,
+/// sorted counter-clockwise by angle in the least-squares plane of the point and those
+/// neighbours (angle measured from the first-nearest neighbour, so the order is unique), and
+/// that plane's unit normal (sign arbitrary). `closed` is false when some angular gap between
+/// successive neighbours exceeds the limit (a boundary point); the ring is then rotated so that
+/// the largest gap lies between the last and the first member, as in Section 3.
+struct LocalRing {
+  std::vector<std::uint32_t> ids;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  bool closed = true;
+};
+
+/// Sorts `nearest` (indices into `positions`, nearest first) into the LocalRing of point
+/// `centre` with the gap limit `maxAngle` (radians).
+LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                   const std::vector<std::uint32_t>& nearest, double maxAngle = M_PI / 2.0);
+
+/// Options of reducePointCloud.
+struct ReductionOptions {
+  InformationWeights weights;    ///< alpha of M (Section 5.1); M_colour counts only with colours
+  int k = 8;                     ///< neighbours per point (>= 1)
+  double maxAngle = M_PI / 2.0;  ///< gap limit of the rings (boundary detection), radians
+  /// Points to keep; 0 = use keepFraction. Clamped to at least 1 (a non-empty input keeps a
+  /// point) and, with a mask, to the points the mask protects.
+  std::size_t targetPoints = 0;
+  double keepFraction = 0.5;  ///< fraction of the points kept, in (0, 1], when targetPoints = 0
+  /// Which points may be deleted: empty = all, else one entry per point. Unmasked points are
+  /// never deleted but serve as neighbours of every point (registration reduces the overlap of
+  /// merged scans this way).
+  std::vector<bool> mask;
+  bool recordDetails = true;  ///< build the hierarchy (detail vectors, Section 5.2)
+  int threads = 0;            ///< for the initial neighbourhoods; 0 = all cores
+  ProgressCallback progress;  ///< stages "neighbourhoods", "reduction"
+};
+
+/// What reducePointCloud did.
+struct ReductionResult {
+  /// The kept points in their input order, every attribute unchanged (positions, normals,
+  /// colours, scalars, scan ids; the range grid remapped as selectPoints does).
+  PointCloud cloud;
+  std::vector<std::uint32_t> keptIds;        ///< input index of each kept point (ascending)
+  std::vector<std::uint32_t> deletionOrder;  ///< input indices in the order they were deleted
+  /// The multiresolution representation (when recordDetails): coarse level = `cloud`.
+  MultiresolutionHierarchy hierarchy;
+  std::size_t ringUpdates = 0;         ///< neighbourhoods recomputed after deletions
+  std::size_t informationUpdates = 0;  ///< M values recomputed after deletions
+  std::size_t staleEntries = 0;        ///< queue entries skipped as outdated (lazy updates)
+  std::size_t treeRebuilds = 0;        ///< kd-tree builds
+  double secondsNeighbourhoods = 0;    ///< initial rings, normals and M
+  double secondsReduction = 0;         ///< the deletion loop
+};
+
+/// Reduces `cloud` (Linsen 2001, Section 5.1): every point gets its LocalRing (k nearest present
+/// points), the plane normal of that ring and its information content M (informationTerms with
+/// `weights`); then, repeatedly, the point of least M (ties: smaller index) among the deletable
+/// ones is deleted, and the rings and normals of the points whose ring contained it, and M of
+/// those points and of every point whose ring contains one of them, are recomputed from the
+/// remaining points. The result is exactly the one a brute-force recomputation of everything
+/// after each deletion gives (pinned by a test). A priority queue with a version counter per
+/// point skips outdated entries. With recordDetails the deleted point's detail vector is stored
+/// (Section 5.2): p' from the geometric operator at lambda = 1 over its ring (linsenWeights of
+/// pointcloud/smoothing.h, falling back to uniform weights where it does), d = F^T (p - p') in
+/// the DetailFrame F of the ring. Throws InputError for a non-finite coordinate (naming the
+/// point), k < 1, keepFraction outside (0, 1] or a mask of the wrong size; Cancelled when
+/// progress asks. An empty cloud gives an empty result; a cloud with at most k points is
+/// reduced with all the others as neighbours.
+ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options = {});
+
+/// Distance from points to the triangle fans of a cloud, the reduction error of Figure 7.
+struct FanDistance {
+  double mean = 0;  ///< mean unsigned distance, model units
+  double p95 = 0;   ///< 95th percentile
+  double max = 0;   ///< largest
+};
+
+/// Distance from each of `points` to the surface made of the triangle fans (p, q_i, q_{i+1}) of
+/// `cloud` (every point with its LocalRing of `k` neighbours; open rings give no triangle across
+/// their gap): for each query point, the triangles of the fans of its `searchPoints` nearest
+/// points of `cloud` are tested exactly (point-to-triangle distance); with no triangle near, the
+/// distance to the nearest point. In parallel (threads, 0 = all cores).
+FanDistance distanceToFans(const std::vector<Eigen::Vector3d>& points, const PointCloud& cloud,
+                           int k = 8, int searchPoints = 8, int threads = 0);
+
+}  // namespace pf::pointcloud
