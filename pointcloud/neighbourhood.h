@@ -25,10 +25,11 @@ struct IndexRange {
 
 /// Options of computeNeighbourhoods.
 struct NeighbourhoodOptions {
-  int k = 8;                     ///< neighbours chosen per point
-  int candidates = 0;            ///< k' nearest points searched (> k); 0 = 3k
-  double maxAngle = M_PI / 2.0;  ///< angle criterion: largest gap between successive neighbours, radians
-  int threads = 0;               ///< 0 = all cores
+  int k = 8;           ///< neighbours chosen per point
+  int candidates = 0;  ///< k' nearest points searched (> k); 0 = 3k
+  /// Angle criterion: largest gap between successive neighbours, radians, in (0, pi).
+  double maxAngle = M_PI / 2.0;
+  int threads = 0;  ///< 0 = all cores
   ProgressCallback progress;
 };
 
@@ -37,12 +38,14 @@ struct NeighbourhoodOptions {
 /// `planeNormals[i]` in the least-squares plane of the point and its candidates. For a
 /// boundary point (the candidates cannot close the ring under the angle criterion) the ring is
 /// rotated so that the gap larger than the limit lies between the last and the first entry.
-/// Indices refer to the caller's point order.
+/// Indices refer to the caller's point order. A ring has k members where the k nearest
+/// candidates already surround the point; it can be longer where gap fillers were needed and
+/// cannot be thinned back to k without opening a gap (see the rule at computeNeighbourhoods).
 struct Neighbourhoods {
-  std::vector<std::uint64_t> offsets;        ///< n + 1 entries
-  std::vector<std::uint32_t> indices;        ///< ring members
-  std::vector<std::uint8_t> boundary;        ///< 1 where the ring does not close
-  std::vector<Eigen::Vector3f> planeNormals; ///< unit normal of the fitted plane, not oriented
+  std::vector<std::uint64_t> offsets;         ///< n + 1 entries
+  std::vector<std::uint32_t> indices;         ///< ring members
+  std::vector<std::uint8_t> boundary;         ///< 1 where the ring does not close
+  std::vector<Eigen::Vector3f> planeNormals;  ///< unit normal of the fitted plane, not oriented
 
   std::size_t size() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   IndexRange ring(std::size_t i) const {
@@ -55,7 +58,18 @@ struct Neighbourhoods {
 /// candidates, their least-squares plane (PCA of coordinates centred on the point, so that
 /// survey coordinates far from the origin keep their precision), projection, angular sort and
 /// the choice of k neighbours, nearest first, such that no angular gap exceeds maxAngle.
-/// Throws InputError when k < 3, candidates <= k, or maxAngle is not in (0, pi).
+///
+/// The choice (the paper leaves it open): take the k nearest candidates; while a gap exceeds
+/// maxAngle, add further candidates in distance order that lie strictly inside such a gap;
+/// once the ring closes, remove surplus members back towards k, each time the one whose
+/// removal leaves the smallest merged gap (ties: the farther point, then the larger index),
+/// never opening a gap above maxAngle. A ring that cannot close is a boundary ring.
+/// Candidates at distance 0 (duplicates of the point) or straight above it along the normal
+/// have no direction and are never ring members; a point without usable candidates has an
+/// empty boundary ring and the plane normal +z. With fewer than k' + 1 points, all other
+/// points are the candidates. Normals and rings do not depend on the thread count.
+/// Throws InputError when k < 3, candidates <= k, maxAngle is not in (0, pi), or a coordinate
+/// is not finite (naming the point).
 Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
                                      const NeighbourhoodOptions& options = {});
 

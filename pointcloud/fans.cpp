@@ -1,0 +1,111 @@
+#include "pointcloud/fans.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+
+namespace pf::pointcloud {
+
+namespace {
+
+// Whether the fan of `c` holds the triangle {c, a, b}: a and b successive in c's ring (in
+// either order), the wrap-around pair only for a closed ring.
+bool fanHolds(const Neighbourhoods& nb, std::uint32_t c, std::uint32_t a, std::uint32_t b) {
+  const IndexRange ring = nb.ring(c);
+  const std::size_t m = ring.size();
+  if (m < 2) return false;
+  const bool closed = !nb.isBoundary(c) && m >= 3;
+  for (std::size_t j = 0; j < m; ++j) {
+    if (ring[j] != a) continue;
+    if (j + 1 < m ? ring[j + 1] == b : (closed && ring[0] == b)) return true;
+    if (j > 0 ? ring[j - 1] == b : (closed && ring[m - 1] == b)) return true;
+    return false;  // a ring holds each point once
+  }
+  return false;
+}
+
+// Visits the fan triangles of p that p keeps (it is their smallest producing corner); returns
+// how many triangles p's fan has in all.
+template <typename Emit>
+std::size_t visitKeptTriangles(const Neighbourhoods& nb, std::uint32_t p, Emit&& emit) {
+  const IndexRange ring = nb.ring(p);
+  const std::size_t m = ring.size();
+  if (m < 2) return 0;
+  const bool closed = !nb.isBoundary(p) && m >= 3;
+  const std::size_t count = closed ? m : m - 1;
+  for (std::size_t j = 0; j < count; ++j) {
+    const std::uint32_t a = ring[j], b = ring[(j + 1) % m];
+    if (a < p && fanHolds(nb, a, p, b)) continue;
+    if (b < p && fanHolds(nb, b, p, a)) continue;
+    emit(Triangle{p, a, b});
+  }
+  return count;
+}
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+FanTriangles fanTriangles(const Neighbourhoods& nb, int threads) {
+  const std::size_t n = nb.size();
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  // Two passes (count, then write at known offsets) so that the triangles are stored once and
+  // in point order whatever the thread count; the check is cheap next to the memory it saves.
+  std::vector<std::uint64_t> kept(blocks + 1, 0), all(blocks, 0);
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        std::uint64_t keptHere = 0, allHere = 0;
+        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
+          allHere += visitKeptTriangles(nb, std::uint32_t(p), [&](const Triangle&) { ++keptHere; });
+        kept[b + 1] = keptHere;
+        all[b] = allHere;
+      }
+    });
+  });
+  std::partial_sum(kept.begin(), kept.end(), kept.begin());
+  FanTriangles result;
+  result.beforeDedup = std::accumulate(all.begin(), all.end(), std::uint64_t{0});
+  result.triangles.resize(kept[blocks]);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        Triangle* out = result.triangles.data() + kept[b];
+        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
+          visitKeptTriangles(nb, std::uint32_t(p), [&](const Triangle& t) { *out++ = t; });
+      }
+    });
+  });
+  return result;
+}
+
+FanResult computeFans(PointCloud cloud, const FanOptions& options) {
+  FanResult result;
+  NormalResult normals = computeOrientedNormals(cloud, options.normals);
+  result.secondsNeighbourhoods = normals.secondsNeighbourhoods;
+  result.secondsNormals = normals.secondsNormals;
+  result.secondsOrientation = normals.secondsOrientation;
+  result.components = normals.components;
+  const auto& boundary = normals.neighbourhoods.boundary;
+  result.boundaryPoints = std::size_t(std::count(boundary.begin(), boundary.end(), 1));
+
+  const auto start = std::chrono::steady_clock::now();
+  reportProgress(options.normals.neighbourhood.progress, "fans", 0.0);
+  FanTriangles fans = fanTriangles(normals.neighbourhoods, options.normals.neighbourhood.threads);
+  result.trianglesBeforeDedup = fans.beforeDedup;
+  result.mesh.faces = std::move(fans.triangles);
+  result.mesh.vertices = std::move(cloud);
+  result.mesh.vertices.normals = std::move(normals.normals);
+  reportProgress(options.normals.neighbourhood.progress, "fans", 1.0);
+  result.secondsFans = secondsSince(start);
+  return result;
+}
+
+}  // namespace pf::pointcloud

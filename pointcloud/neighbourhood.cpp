@@ -1,0 +1,249 @@
+#include "pointcloud/neighbourhood.h"
+
+#include "pointcloud/knn.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+namespace pf::pointcloud {
+
+namespace {
+
+constexpr double kTwoPi = 2.0 * M_PI;
+
+// Gaps are differences of atan2 values, exact to a few ulps of 2 pi; a regular grid's gaps of
+// exactly pi/2 must count as meeting a limit of pi/2.
+constexpr double kAngleSlack = 1e-9;
+
+// A candidate whose projection onto the plane is shorter than this fraction of its distance
+// lies (numerically) on the normal line through p: it has no direction around p.
+constexpr double kMinProjectedFraction = 1e-9;
+
+// Used when the candidates do not span a plane (one point, all points equal): a defined,
+// finite normal instead of whatever the eigen solver makes of a zero matrix.
+const Eigen::Vector3d kFallbackNormal(0.0, 0.0, 1.0);
+
+// A candidate with its direction in the plane.
+struct Candidate {
+  std::uint32_t index;
+  double distance;  // from p, model units
+  double angle;     // in the plane, (-pi, pi], counter-clockwise about the plane normal
+};
+
+// Working memory of one thread.
+struct Scratch {
+  KnnScratch knn;
+  std::vector<Neighbour> found;
+  std::vector<Candidate> candidates;
+  std::vector<Candidate> ring;  // kept sorted by angle
+};
+
+// The ccw angle from a to b in [0, 2 pi).
+double ccwGap(double a, double b) {
+  double g = b - a;
+  if (g < 0) g += kTwoPi;
+  return g;
+}
+
+// Largest gap of a ring sorted by angle, and the position i whose gap is ring[i] -> ring[i+1].
+std::pair<double, std::size_t> largestGap(const std::vector<Candidate>& ring) {
+  if (ring.size() < 2) return {kTwoPi, ring.empty() ? 0 : 0};
+  double best = -1;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < ring.size(); ++i) {
+    const double g = ccwGap(ring[i].angle, ring[(i + 1) % ring.size()].angle);
+    if (g > best) best = g, at = i;
+  }
+  return {best, at};
+}
+
+void insertSorted(std::vector<Candidate>& ring, const Candidate& c) {
+  auto it =
+      std::upper_bound(ring.begin(), ring.end(), c,
+                       [](const Candidate& a, const Candidate& b) { return a.angle < b.angle; });
+  ring.insert(it, c);
+}
+
+// Whether c lies strictly inside a gap of `ring` wider than `limit`.
+bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double limit) {
+  if (ring.empty()) return true;
+  if (ring.size() == 1) return c.angle != ring[0].angle;
+  auto it = std::upper_bound(ring.begin(), ring.end(), c.angle,
+                             [](double a, const Candidate& b) { return a < b.angle; });
+  const Candidate& next = it == ring.end() ? ring.front() : *it;
+  const Candidate& prev = it == ring.begin() ? ring.back() : *(it - 1);
+  if (prev.angle == c.angle || next.angle == c.angle) return false;
+  return ccwGap(prev.angle, next.angle) > limit + kAngleSlack;
+}
+
+// The selection rule of the angle criterion (Linsen 2001, Section 3). The paper asks for k
+// neighbours, near ones first, with no angle between successive ones above the limit, but does
+// not say how to choose among candidates. Chosen here, because every step is defined and it
+// reduces to the plain k nearest wherever those already surround p:
+//   1. take the k nearest candidates;
+//   2. while some gap exceeds the limit, go on through the candidates in distance order and
+//      add a candidate only if it lies strictly inside a gap wider than the limit (gaps only
+//      shrink, so a skipped candidate never becomes useful later);
+//   3. if the ring closed with more than k members, drop members one by one back towards k,
+//      always the one whose removal leaves the smallest merged gap (ties: the farther, then
+//      the larger index), never one whose removal would open a gap above the limit. This
+//      thins out the one-sided cluster of Figure 1 of the paper instead of keeping it.
+// A ring that cannot close is a boundary ring: steps 1 and 2 only, rotated so that its
+// largest gap runs from the last member to the first. Pinned by neighbourhood_test.cpp
+// (Figure1CaseIsRepaired, SelectionRuleIsPinned).
+void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out, bool& boundary) {
+  auto& cands = s.candidates;
+  auto& ring = s.ring;
+  ring.clear();
+  const std::size_t nk = std::min<std::size_t>(std::size_t(k), cands.size());
+  for (std::size_t j = 0; j < nk; ++j) insertSorted(ring, cands[j]);
+  double gap = largestGap(ring).first;
+  for (std::size_t j = nk; j < cands.size() && gap > limit + kAngleSlack; ++j) {
+    if (!fillsWideGap(ring, cands[j], limit)) continue;
+    insertSorted(ring, cands[j]);
+    gap = largestGap(ring).first;
+  }
+  boundary = ring.size() < 2 || gap > limit + kAngleSlack;
+  if (!boundary) {
+    while (ring.size() > std::size_t(k)) {
+      std::size_t best = ring.size();
+      double bestGap = 0;
+      const std::size_t m = ring.size();
+      for (std::size_t i = 0; i < m; ++i) {
+        const double merged = ccwGap(ring[(i + m - 1) % m].angle, ring[(i + 1) % m].angle);
+        if (merged > limit + kAngleSlack) continue;
+        const bool better =
+            best == m || merged < bestGap ||
+            (merged == bestGap &&
+             (ring[i].distance > ring[best].distance ||
+              (ring[i].distance == ring[best].distance && ring[i].index > ring[best].index)));
+        if (better) best = i, bestGap = merged;
+      }
+      if (best == m) break;
+      ring.erase(ring.begin() + std::ptrdiff_t(best));
+    }
+  }
+  out.clear();
+  std::size_t start = 0;
+  if (boundary && ring.size() >= 2) start = (largestGap(ring).second + 1) % ring.size();
+  for (std::size_t j = 0; j < ring.size(); ++j)
+    out.push_back(ring[(start + j) % ring.size()].index);
+}
+
+// Plane of p and its candidates by PCA of the coordinates relative to p (double), then the
+// candidates' directions in that plane.
+Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std::uint32_t i,
+                              Scratch& s) {
+  const Eigen::Vector3d& p = positions[i];
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // of p (at 0) and the candidates, relative to p
+  for (const Neighbour& nb : s.found) mean += positions[nb.index] - p;
+  const double count = double(s.found.size() + 1);
+  mean /= count;
+  Eigen::Matrix3d cov = mean * mean.transpose();  // p's own term: (0 - mean)(0 - mean)^T
+  for (const Neighbour& nb : s.found) {
+    const Eigen::Vector3d d = positions[nb.index] - p - mean;
+    cov += d * d.transpose();
+  }
+  Eigen::Vector3d normal = kFallbackNormal;
+  if (s.found.size() >= 2 && cov.allFinite() && cov.trace() > 0) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(cov / cov.trace());
+    const Eigen::Vector3d v = eig.eigenvectors().col(0);
+    if (v.allFinite() && v.norm() > 0.5) normal = v.normalized();
+  }
+  const Eigen::Vector3d u = normal.unitOrthogonal();
+  const Eigen::Vector3d w = normal.cross(u);
+  s.candidates.clear();
+  for (const Neighbour& nb : s.found) {
+    if (nb.squaredDistance == 0) continue;  // a duplicate of p: no direction, a zero-area fan
+    const Eigen::Vector3d d = positions[nb.index] - p;
+    const double x = d.dot(u), y = d.dot(w);
+    const double dist = std::sqrt(nb.squaredDistance);
+    if (std::hypot(x, y) <= kMinProjectedFraction * dist) continue;
+    s.candidates.push_back({nb.index, dist, std::atan2(y, x)});
+  }
+  return normal;
+}
+
+}  // namespace
+
+Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options) {
+  if (options.k < 3)
+    throw InputError("neighbourhoods: k = " + std::to_string(options.k) + ", must be at least 3");
+  if (options.candidates != 0 && options.candidates <= options.k)
+    throw InputError("neighbourhoods: candidates = " + std::to_string(options.candidates) +
+                     ", must exceed k = " + std::to_string(options.k));
+  if (!(options.maxAngle > 0 && options.maxAngle < M_PI))
+    throw InputError("neighbourhoods: max angle = " + std::to_string(options.maxAngle) +
+                     " rad, must lie in (0, pi)");
+  const std::size_t n = positions.size();
+  Neighbourhoods result;
+  result.offsets.assign(n + 1, 0);
+  result.boundary.assign(n, 0);
+  result.planeNormals.assign(n, kFallbackNormal.cast<float>());
+  if (n == 0) return result;
+  const int kPrime = options.candidates != 0 ? options.candidates : 3 * options.k;
+
+  reportProgress(options.progress, "neighbourhoods", 0.0);
+  const KnnIndex index(positions, options.threads);
+  const auto& order = index.order();
+
+  // Rings are gathered per block of Morton-ordered points (so the work stays cache friendly),
+  // then scattered into the caller's order once all sizes are known.
+  constexpr std::size_t kBlock = 1024;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::uint32_t>> blockRings(blocks);
+  ProgressCounter counter(options.progress, "neighbourhoods", n);
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      Scratch s;
+      std::vector<std::uint32_t> ring;
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        auto& data = blockRings[b];
+        data.reserve(kBlock * std::size_t(options.k));
+        const std::size_t end = std::min(n, (b + 1) * kBlock);
+        for (std::size_t slot = b * kBlock; slot < end; ++slot) {
+          const std::uint32_t i = order[slot];
+          index.nearestOfPoint(i, kPrime, s.found, s.knn);
+          const Eigen::Vector3d normal = fitAndProject(positions, i, s);
+          bool boundary = true;
+          selectRing(s, options.k, options.maxAngle, ring, boundary);
+          result.planeNormals[i] = normal.cast<float>();
+          result.boundary[i] = boundary ? 1 : 0;
+          result.offsets[i + 1] = ring.size();
+          data.insert(data.end(), ring.begin(), ring.end());
+        }
+        counter.add(end - b * kBlock);
+      }
+    });
+  });
+  std::partial_sum(result.offsets.begin(), result.offsets.end(), result.offsets.begin());
+  result.indices.resize(result.offsets[n]);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        const std::uint32_t* src = blockRings[b].data();
+        const std::size_t end = std::min(n, (b + 1) * kBlock);
+        for (std::size_t slot = b * kBlock; slot < end; ++slot) {
+          const std::uint32_t i = order[slot];
+          const std::size_t m = result.offsets[i + 1] - result.offsets[i];
+          std::copy(src, src + m, result.indices.begin() + std::ptrdiff_t(result.offsets[i]));
+          src += m;
+        }
+        std::vector<std::uint32_t>().swap(blockRings[b]);
+      }
+    });
+  });
+  counter.finish();
+  return result;
+}
+
+}  // namespace pf::pointcloud
