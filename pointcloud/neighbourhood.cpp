@@ -44,20 +44,21 @@ struct Scratch {
   std::vector<Candidate> ring;  // kept sorted by angle
 };
 
-// The ccw angle from a to b in [0, 2 pi).
-double ccwGap(double a, double b) {
-  double g = b - a;
-  if (g < 0) g += kTwoPi;
-  return g;
+// The ccw gap of a ring sorted by angle from member `from` to member `to`; the step that passes
+// the end of the array is the one across the branch cut of atan2 and adds a full turn (also
+// when all angles are equal: a ring of points in one direction has one gap of 2 pi).
+double gapBetween(const std::vector<Candidate>& ring, std::size_t from, std::size_t to) {
+  const double g = ring[to].angle - ring[from].angle;
+  return to > from ? g : g + kTwoPi;
 }
 
 // Largest gap of a ring sorted by angle, and the position i whose gap is ring[i] -> ring[i+1].
 std::pair<double, std::size_t> largestGap(const std::vector<Candidate>& ring) {
-  if (ring.size() < 2) return {kTwoPi, ring.empty() ? 0 : 0};
+  if (ring.size() < 2) return {kTwoPi, 0};
   double best = -1;
   std::size_t at = 0;
   for (std::size_t i = 0; i < ring.size(); ++i) {
-    const double g = ccwGap(ring[i].angle, ring[(i + 1) % ring.size()].angle);
+    const double g = gapBetween(ring, i, (i + 1) % ring.size());
     if (g > best) best = g, at = i;
   }
   return {best, at};
@@ -73,13 +74,14 @@ void insertSorted(std::vector<Candidate>& ring, const Candidate& c) {
 // Whether c lies strictly inside a gap of `ring` wider than `limit`.
 bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double limit) {
   if (ring.empty()) return true;
-  if (ring.size() == 1) return c.angle != ring[0].angle;
   auto it = std::upper_bound(ring.begin(), ring.end(), c.angle,
                              [](double a, const Candidate& b) { return a < b.angle; });
-  const Candidate& next = it == ring.end() ? ring.front() : *it;
-  const Candidate& prev = it == ring.begin() ? ring.back() : *(it - 1);
-  if (prev.angle == c.angle || next.angle == c.angle) return false;
-  return ccwGap(prev.angle, next.angle) > limit + kAngleSlack;
+  const std::size_t next = it == ring.end() ? 0 : std::size_t(it - ring.begin());
+  const std::size_t prev =
+      it == ring.begin() ? ring.size() - 1 : std::size_t(it - ring.begin()) - 1;
+  if (ring[prev].angle == c.angle || ring[next].angle == c.angle) return false;
+  const double gap = ring.size() == 1 ? kTwoPi : gapBetween(ring, prev, next);
+  return gap > limit + kAngleSlack;
 }
 
 // The selection rule of the angle criterion (Linsen 2001, Section 3). The paper asks for k
@@ -116,7 +118,7 @@ void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out
       double bestGap = 0;
       const std::size_t m = ring.size();
       for (std::size_t i = 0; i < m; ++i) {
-        const double merged = ccwGap(ring[(i + m - 1) % m].angle, ring[(i + 1) % m].angle);
+        const double merged = gapBetween(ring, (i + m - 1) % m, (i + 1) % m);
         if (merged > limit + kAngleSlack) continue;
         const bool better =
             best == m || merged < bestGap ||
