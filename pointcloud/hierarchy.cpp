@@ -6,6 +6,7 @@
 #include "pointcloud/progress.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>

@@ -5,6 +5,7 @@
 #include "pointcloud/progress.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include <cmath>
 #include <cstdlib>

@@ -1,0 +1,420 @@
+// pointcloud/reduction.h: reduction by information content (Section 5.1), the detail vectors
+// it records (5.2), the exact mutable kNN, and the paper's Figure 7 claim on the bunny.
+
+#include "pointcloud/reduction.h"
+
+#include "pointcloud/io.h"
+#include "tests/support/test_data.h"
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+
+namespace pf::pointcloud {
+namespace {
+
+// Reinsertion recomputes the same frame and base point from the same (or rigidly moved)
+// doubles: the error is a few ulps of the coordinates times the ring size.
+constexpr double kRestoreTolerance = 1e-9;
+
+double squared(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  double r = 0;
+  for (int i = 0; i < 3; ++i) {
+    const double d = a[i] - b[i];
+    r += d * d;
+  }
+  return r;
+}
+
+// A bumpy height field with random sampling: no symmetric ties, real curvature.
+PointCloud bumpySurface(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = u(rng), y = u(rng);
+    c.positions.emplace_back(x, y, 0.15 * std::sin(6 * x) * std::cos(5 * y));
+  }
+  return c;
+}
+
+// The reference: after every deletion, recompute every ring, normal and M from scratch.
+std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const ReductionOptions& opt,
+                                           std::size_t toDelete) {
+  const std::size_t n = cloud.size();
+  const auto& pos = cloud.positions;
+  std::vector<bool> alive(n, true);
+  std::vector<std::uint32_t> order;
+  const bool colour = cloud.hasColors() && opt.weights.colour > 0;
+  for (std::size_t step = 0; step < toDelete; ++step) {
+    const std::size_t present = n - step;
+    const std::size_t k = std::min<std::size_t>(opt.k, present - 1);
+    std::vector<LocalRing> rings(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!alive[i]) continue;
+      std::vector<std::pair<double, std::uint32_t>> byDistance;
+      for (std::size_t j = 0; j < n; ++j)
+        if (alive[j] && j != i) byDistance.emplace_back(squared(pos[i], pos[j]), std::uint32_t(j));
+      std::sort(byDistance.begin(), byDistance.end());
+      std::vector<std::uint32_t> nearest;
+      for (std::size_t j = 0; j < k; ++j) nearest.push_back(byDistance[j].second);
+      rings[i] = sortRing(pos, std::uint32_t(i), nearest, opt.maxAngle);
+    }
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t bestId = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!alive[i] || (!opt.mask.empty() && !opt.mask[i])) continue;
+      std::vector<Eigen::Vector3d> qs, ns;
+      std::vector<Eigen::Vector3f> cs;
+      for (std::uint32_t q : rings[i].ids) {
+        qs.push_back(pos[q]);
+        ns.push_back(rings[q].normal);
+        if (colour) cs.push_back(cloud.colors[q]);
+      }
+      const double m = informationTerms(pos[i], rings[i].normal, qs, ns,
+                                        colour ? &cloud.colors[i] : nullptr, colour ? &cs : nullptr)
+                           .total(opt.weights);
+      if (m < best) best = m, bestId = std::uint32_t(i);
+    }
+    alive[bestId] = false;
+    order.push_back(bestId);
+  }
+  return order;
+}
+
+TEST(MutableKnn, MatchesBruteForceThroughRemovalsAndAdditions) {
+  PointCloud c = bumpySurface(600, 3);
+  // Exact ties: duplicates and a regular row.
+  for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[i]);
+  for (int i = 0; i < 10; ++i) c.positions.emplace_back(0.5 + 0.01 * i, 0.5, 0.0);
+  std::vector<Eigen::Vector3d> pos = c.positions;
+  pos.reserve(pos.size() + 2000);  // appended below
+  MutableKnn knn(pos);
+  std::vector<bool> alive(pos.size(), true);
+  std::mt19937 rng(5);
+  auto check = [&](std::size_t k) {
+    for (std::uint32_t i = 0; i < pos.size(); i += 7) {
+      std::vector<std::pair<double, std::uint32_t>> all;
+      for (std::uint32_t j = 0; j < pos.size(); ++j)
+        if (alive[j] && j != i) all.emplace_back(squared(pos[i], pos[j]), j);
+      std::sort(all.begin(), all.end());
+      std::vector<std::uint32_t> want, got;
+      for (std::size_t j = 0; j < std::min(k, all.size()); ++j) want.push_back(all[j].second);
+      knn.nearest(pos[i], k, i, got);
+      ASSERT_EQ(got, want) << "query " << i;
+    }
+  };
+  check(8);
+  for (int round = 0; round < 5; ++round) {
+    for (int r = 0; r < 100; ++r) {
+      const std::uint32_t i = std::uniform_int_distribution<std::uint32_t>(0, pos.size() - 1)(rng);
+      knn.remove(i);
+      alive[i] = false;
+    }
+    for (int a = 0; a < 150; ++a) {
+      pos.push_back(pos[std::uniform_int_distribution<std::size_t>(0, 600)(rng)] +
+                    Eigen::Vector3d(0.001 * a, 0, 0));
+      alive.push_back(true);
+      knn.add(std::uint32_t(pos.size() - 1));
+    }
+    check(8);
+    check(3);
+  }
+  EXPECT_EQ(knn.presentCount(), std::size_t(std::count(alive.begin(), alive.end(), true)));
+  EXPECT_GT(knn.rebuilds(), 1u);
+}
+
+TEST(Reduction, LazyQueueEqualsBruteForceRecomputation) {
+  PointCloud c = bumpySurface(160, 1);
+  c.positions.push_back(c.positions[10]);  // a duplicate
+  for (std::size_t i = 0; i < c.size(); ++i)
+    c.colors.emplace_back(float(i % 3 == 0), 0.5f, c.positions[i].x() > 0.5 ? 1.0f : 0.0f);
+  ReductionOptions opt;
+  opt.targetPoints = 20;
+  const auto fast = reducePointCloud(c, opt);
+  ASSERT_EQ(fast.deletionOrder.size(), c.size() - 20);
+  EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 20));
+  EXPECT_GT(fast.staleEntries, 0u);  // the lazy updates did happen
+  // With a mask, only masked points go, and the order is still exact.
+  opt.mask.assign(c.size(), false);
+  for (std::size_t i = 0; i < c.size(); i += 2) opt.mask[i] = true;
+  opt.targetPoints = 100;
+  const auto masked = reducePointCloud(c, opt);
+  EXPECT_EQ(masked.deletionOrder, bruteForceOrder(c, opt, masked.deletionOrder.size()));
+  for (std::uint32_t d : masked.deletionOrder) EXPECT_TRUE(opt.mask[d]);
+}
+
+TEST(Reduction, PlaneLosesInteriorBeforeBoundaryAndKeepsCorners) {
+  // On a plane M_p and M_c vanish, so under M_d + M_p + M_c the order is that of M_d:
+  // boundary points have one-sided, farther neighbours and a larger M_d. Asserted: M_p and M_c
+  // are 0 for every point; the first tenth of the deletions are interior points; all four
+  // corners survive a reduction to 40 %; the share of boundary points kept exceeds the share of
+  // interior points kept.
+  const int nx = 24, ny = 20;
+  PointCloud grid = test::planeGrid(nx, ny, 0.1);
+  ReductionOptions opt;
+  opt.weights = InformationWeights{1, 1, 1, 0, 0};
+  opt.keepFraction = 0.4;
+  auto onBoundary = [&](std::uint32_t i) {
+    const int x = int(i) % nx, y = int(i) / nx;
+    return x == 0 || y == 0 || x == nx - 1 || y == ny - 1;
+  };
+  {
+    MutableKnn knn(grid.positions);
+    std::vector<LocalRing> rings(grid.size());
+    for (std::uint32_t i = 0; i < grid.size(); ++i) {
+      std::vector<std::uint32_t> near;
+      knn.nearest(grid.positions[i], 8, i, near);
+      rings[i] = sortRing(grid.positions, i, near);
+    }
+    for (std::uint32_t i = 0; i < grid.size(); ++i) {
+      std::vector<Eigen::Vector3d> qs, ns;
+      for (auto q : rings[i].ids) qs.push_back(grid.positions[q]), ns.push_back(rings[q].normal);
+      const auto t = informationTerms(grid.positions[i], rings[i].normal, qs, ns);
+      EXPECT_LT(t.p, 1e-20);
+      EXPECT_LT(t.c, 1e-20);
+    }
+  }
+  const auto r = reducePointCloud(grid, opt);
+  ASSERT_EQ(r.cloud.size(), std::size_t(std::llround(0.4 * nx * ny)));
+  const std::size_t firstTenth = r.deletionOrder.size() / 10;
+  for (std::size_t s = 0; s < firstTenth; ++s) EXPECT_FALSE(onBoundary(r.deletionOrder[s])) << s;
+  const std::set<std::uint32_t> kept(r.keptIds.begin(), r.keptIds.end());
+  for (std::uint32_t corner :
+       {0u, std::uint32_t(nx - 1), std::uint32_t(nx * (ny - 1)), std::uint32_t(nx * ny - 1)})
+    EXPECT_TRUE(kept.count(corner)) << "corner " << corner;
+  double boundaryKept = 0, boundary = 0, interiorKept = 0, interior = 0;
+  for (std::uint32_t i = 0; i < grid.size(); ++i) {
+    (onBoundary(i) ? boundary : interior) += 1;
+    if (kept.count(i)) (onBoundary(i) ? boundaryKept : interiorKept) += 1;
+  }
+  EXPECT_GT(boundaryKept / boundary, interiorKept / interior);
+}
+
+TEST(Reduction, ReinsertionRestoresEveryPoint) {
+  PointCloud c = test::sphere(3000, 2.0, Eigen::Vector3d(5, -3, 1), 9);
+  ReductionOptions opt;
+  opt.keepFraction = 0.1;
+  const auto r = reducePointCloud(c, opt);
+  ASSERT_EQ(r.hierarchy.records(), c.size() - r.cloud.size());
+  const LevelCloud full = reinsert(r.hierarchy, c.size());
+  ASSERT_EQ(full.cloud.size(), c.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    EXPECT_EQ(full.ids[i], i);
+    worst = std::max(worst, (full.cloud.positions[i] - c.positions[i]).norm());
+  }
+  EXPECT_LT(worst, kRestoreTolerance);
+  // An intermediate level holds the last-deleted points exactly too.
+  const LevelCloud half = reinsert(r.hierarchy, c.size() / 2);
+  ASSERT_EQ(half.cloud.size(), c.size() / 2);
+  for (std::size_t i = 0; i < half.cloud.size(); ++i)
+    EXPECT_LT((half.cloud.positions[i] - c.positions[half.ids[i]]).norm(), kRestoreTolerance);
+}
+
+TEST(Reduction, DetailsFollowARigidMotionOfTheCoarseLevel) {
+  PointCloud c = test::torus(2500, 1.0, 0.35, 4);
+  ReductionOptions opt;
+  opt.keepFraction = 0.15;
+  const auto r = reducePointCloud(c, opt);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.9, Eigen::Vector3d(0.3, -1, 2).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(10, 20, -5);
+  std::vector<Eigen::Vector3d> moved;
+  for (const auto& p : r.cloud.positions) moved.push_back(R * p + t);
+  const LevelCloud full = reinsert(r.hierarchy, c.size(), &moved);
+  ASSERT_EQ(full.cloud.size(), c.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    worst = std::max(worst, (full.cloud.positions[i] - (R * c.positions[i] + t)).norm());
+  // Frames are refitted from rotated coordinates: eigenvectors agree to ~1e-13, amplified a
+  // little through the chain of reinsertions.
+  constexpr double kMotionTolerance = 1e-7;
+  EXPECT_LT(worst, kMotionTolerance);
+}
+
+TEST(Reduction, KeptPointsKeepEveryAttribute) {
+  PointCloud c = test::sphere(800, 1.0, Eigen::Vector3d::Zero(), 2, true);
+  ScalarField conf{"confidence", "float", {}};
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    c.colors.emplace_back(float(i % 5) / 5.0f, 0.25f, 1.0f);
+    c.scanIds.push_back(std::uint32_t(i % 3));
+    conf.values.push_back(double(i) * 0.5);
+  }
+  c.scalars.push_back(conf);
+  c.scanners = {Eigen::Vector3d(0, 0, 5), Eigen::Vector3d(5, 0, 0), Eigen::Vector3d(0, 5, 0)};
+  ReductionOptions opt;
+  opt.keepFraction = 0.3;
+  const auto r = reducePointCloud(c, opt);
+  ASSERT_EQ(r.cloud.size(), r.keptIds.size());
+  for (std::size_t j = 0; j < r.cloud.size(); ++j) {
+    const std::uint32_t i = r.keptIds[j];
+    EXPECT_EQ(r.cloud.positions[j], c.positions[i]);
+    EXPECT_EQ(r.cloud.normals[j], c.normals[i]);
+    EXPECT_EQ(r.cloud.colors[j], c.colors[i]);
+    EXPECT_EQ(r.cloud.scanIds[j], c.scanIds[i]);
+    EXPECT_EQ(r.cloud.scalars[0].values[j], c.scalars[0].values[i]);
+  }
+  EXPECT_EQ(r.cloud.scanners, c.scanners);
+  const LevelCloud full = reinsert(r.hierarchy, c.size());
+  EXPECT_EQ(full.cloud.normals, c.normals);
+  EXPECT_EQ(full.cloud.colors, c.colors);
+  EXPECT_EQ(full.cloud.scanIds, c.scanIds);
+  EXPECT_EQ(full.cloud.scalars[0].values, c.scalars[0].values);
+}
+
+TEST(Reduction, ColourTermKeepsPointsAlongAColourEdge) {
+  // A plane, red for x < 1.45, blue beyond: with M_colour the points next to the edge carry more
+  // information and more of them survive.
+  const int nx = 30, ny = 30;
+  const double h = 0.1;
+  PointCloud c = test::planeGrid(nx, ny, h);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> jitter(-0.2 * h, 0.2 * h);
+  for (auto& p : c.positions) p += Eigen::Vector3d(jitter(rng), jitter(rng), 0);
+  const double edge = 1.45;
+  for (const auto& p : c.positions)
+    c.colors.push_back(p.x() < edge ? Eigen::Vector3f(1, 0, 0) : Eigen::Vector3f(0, 0, 1));
+  auto nearEdge = [&](const PointCloud& r) {
+    int count = 0;
+    for (const auto& p : r.positions) count += std::abs(p.x() - edge) < 1.5 * h;
+    return count;
+  };
+  ReductionOptions opt;
+  opt.keepFraction = 0.3;
+  opt.weights = InformationWeights{1, 1, 1, 1, 0};
+  const auto without = reducePointCloud(c, opt);
+  opt.weights.colour = 1;
+  const auto with = reducePointCloud(c, opt);
+  ASSERT_EQ(with.cloud.size(), without.cloud.size());
+  // The edge band holds 3 of 30 columns; without colour it keeps about its share, with colour
+  // clearly more: asked for at least 1.5 times as many.
+  constexpr double kEdgeGain = 1.5;
+  EXPECT_GT(nearEdge(with.cloud), kEdgeGain * nearEdge(without.cloud));
+}
+
+TEST(Reduction, DegenerateInputsAreDefined) {
+  PointCloud empty;
+  const auto e = reducePointCloud(empty);
+  EXPECT_TRUE(e.cloud.empty());
+  EXPECT_TRUE(e.deletionOrder.empty());
+
+  PointCloud one;
+  one.positions = {{1, 2, 3}};
+  ReductionOptions opt;
+  opt.keepFraction = 0.1;
+  const auto o = reducePointCloud(one, opt);
+  EXPECT_EQ(o.cloud.size(), 1u);  // a non-empty input keeps at least one point
+
+  // Fewer than k + 1 points: everybody is everybody's neighbour; still exact reinsertion.
+  PointCloud few;
+  few.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0.2}, {0.5, 0.5, 0.5}};
+  opt.targetPoints = 2;
+  const auto f = reducePointCloud(few, opt);
+  EXPECT_EQ(f.cloud.size(), 2u);
+  EXPECT_EQ(f.deletionOrder, bruteForceOrder(few, opt, 3));
+  const auto fr = reinsert(f.hierarchy, few.size());
+  for (std::size_t i = 0; i < few.size(); ++i)
+    EXPECT_LT((fr.cloud.positions[i] - few.positions[i]).norm(), kRestoreTolerance);
+
+  // Collinear points.
+  PointCloud line;
+  for (int i = 0; i < 30; ++i) line.positions.emplace_back(0.1 * i, 0.2 * i, 0.0);
+  opt.targetPoints = 5;
+  const auto l = reducePointCloud(line, opt);
+  EXPECT_EQ(l.cloud.size(), 5u);
+  const auto lr = reinsert(l.hierarchy, line.size());
+  for (std::size_t i = 0; i < line.size(); ++i)
+    EXPECT_LT((lr.cloud.positions[i] - line.positions[i]).norm(), kRestoreTolerance);
+
+  // Duplicates: a point with a twin has M_d of only k - 1 real distances, so the twins go first
+  // (one of each pair), and reinsertion puts them back on top of each other.
+  PointCloud dup = test::fibonacciSphere(400);
+  for (std::uint32_t i = 0; i < 5; ++i) dup.positions.push_back(dup.positions[i * 50]);
+  ReductionOptions d;
+  d.weights = InformationWeights{1, 0, 0, 0, 0};
+  d.targetPoints = 400;
+  const auto dr = reducePointCloud(dup, d);
+  std::set<std::uint32_t> pairs;
+  for (std::uint32_t x : dr.deletionOrder) pairs.insert(x >= 400 ? (x - 400) * 50 : x);
+  EXPECT_EQ(pairs, (std::set<std::uint32_t>{0, 50, 100, 150, 200}));
+  const auto drr = reinsert(dr.hierarchy, dup.size());
+  for (std::size_t i = 0; i < dup.size(); ++i)
+    EXPECT_LT((drr.cloud.positions[i] - dup.positions[i]).norm(), kRestoreTolerance);
+}
+
+TEST(Reduction, BadInputIsAnInputError) {
+  PointCloud c = bumpySurface(50, 2);
+  ReductionOptions opt;
+  opt.k = 0;
+  EXPECT_THROW(reducePointCloud(c, opt), InputError);
+  opt = {};
+  opt.keepFraction = 0;
+  EXPECT_THROW(reducePointCloud(c, opt), InputError);
+  opt = {};
+  opt.keepFraction = 1.5;
+  EXPECT_THROW(reducePointCloud(c, opt), InputError);
+  opt = {};
+  opt.mask.assign(3, true);
+  EXPECT_THROW(reducePointCloud(c, opt), InputError);
+  c.positions[7].y() = std::numeric_limits<double>::quiet_NaN();
+  try {
+    reducePointCloud(c);
+    FAIL() << "NaN accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("point 7"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Reduction, CancelledWhenProgressSaysStop) {
+  PointCloud c = bumpySurface(5000, 8);
+  ReductionOptions opt;
+  opt.keepFraction = 0.1;
+  opt.progress = [](const std::string& stage, double f) {
+    return !(stage == "reduction" && f > 0);
+  };
+  EXPECT_THROW(reducePointCloud(c, opt), Cancelled);
+}
+
+TEST(DistanceToFans, ZeroOnTheCloudAndTheHeightAboveAPlane) {
+  PointCloud grid = test::planeGrid(10, 10, 1.0);
+  const auto onIt = distanceToFans(grid.positions, grid);
+  EXPECT_LT(onIt.max, 1e-12);
+  std::vector<Eigen::Vector3d> above;
+  for (int i = 2; i < 7; ++i) above.emplace_back(i + 0.3, 4.6, 0.25);
+  const auto d = distanceToFans(above, grid);
+  EXPECT_NEAR(d.mean, 0.25, 1e-12);
+  EXPECT_NEAR(d.p95, 0.25, 1e-12);
+}
+
+// Linsen (2001), Figure 7: reducing to 42 % by M_d alone loses fine detail that the full M keeps.
+// Measured as the distance from the original vertices to the fans of the reduced cloud.
+TEST(Reduction, Figure7FullInformationBeatsDistancesAloneOnTheBunny) {
+  PF_REQUIRE_DATA(path, test::sharedData("stanford-bunny/reconstruction/bun_zipper.ply"));
+  const PointCloud bunny = readPointCloud(path);
+  ReductionOptions opt;
+  opt.keepFraction = 0.42;
+  opt.recordDetails = false;
+  opt.weights = InformationWeights{1, 0, 0, 0, 0};
+  const auto byDistance = reducePointCloud(bunny, opt);
+  opt.weights = InformationWeights{};
+  const auto byInformation = reducePointCloud(bunny, opt);
+  const auto dd = distanceToFans(bunny.positions, byDistance.cloud);
+  const auto di = distanceToFans(bunny.positions, byInformation.cloud);
+  RecordProperty("mean_d_only", std::to_string(dd.mean));
+  RecordProperty("mean_full", std::to_string(di.mean));
+  std::cout << "bunny 42 %: M_d only mean " << dd.mean << " p95 " << dd.p95 << "; full M mean "
+            << di.mean << " p95 " << di.p95 << "\n";
+  // The full M must win by a clear margin, not by rounding.
+  constexpr double kMargin = 0.05;
+  EXPECT_LT(di.mean, (1 - kMargin) * dd.mean);
+  EXPECT_LT(di.p95, (1 - kMargin) * dd.p95);
+}
+
+}  // namespace
+}  // namespace pf::pointcloud
