@@ -1,6 +1,7 @@
 #pragma once
 // Reading and writing point clouds and meshes: PLY (ascii, binary little / big endian),
-// OFF, XYZ, PCD (ascii, binary, binary_compressed); PLY written binary by default. See ../shared/CLI.md for what each accepts.
+// OFF, XYZ, PCD (ascii, binary, binary_compressed); PLY written binary by default. See
+// ../shared/CLI.md for what each accepts.
 
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
@@ -22,15 +23,15 @@ struct ReadOptions {
 /// What was read. For a point-cloud file `mesh.faces` is empty.
 struct ReadResult {
   TriangleMesh mesh;
-  std::string format;        ///< "ply-ascii", "ply-binary-le", "ply-binary-be", "off", "xyz", "pcd"
-  std::size_t dropped = 0;   ///< vertices dropped by ReadOptions::dropInvalid
+  std::string format;       ///< "ply-ascii", "ply-binary-le", "ply-binary-be", "off", "xyz", "pcd"
+  std::size_t dropped = 0;  ///< vertices dropped by ReadOptions::dropInvalid
   std::size_t droppedFaces = 0;
   std::vector<std::string> comments;  ///< PLY `comment` and `obj_info` lines, in order
 };
 
-/// Reads any supported file, chosen by extension (.ply, .off, .xyz, .pcd). Throws InputError naming the file and what is
-/// wrong (missing, empty, truncated, counts the file cannot hold, indices out of range,
-/// non-finite coordinates without dropInvalid, unknown extension).
+/// Reads any supported file, chosen by extension (.ply, .off, .xyz, .pcd). Throws InputError naming
+/// the file and what is wrong (missing, empty, truncated, counts the file cannot hold, indices out
+/// of range, non-finite coordinates without dropInvalid, unknown extension).
 ReadResult readFile(const std::filesystem::path& path, const ReadOptions& options = {});
 
 /// readFile(...).mesh.vertices: a mesh given where a cloud is wanted gives its vertices.
