@@ -7,8 +7,10 @@
 #include "pointcloud/progress.h"
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace pf::pointcloud {
 
@@ -63,5 +65,39 @@ void writePly(const std::filesystem::path& path, const PointCloud& cloud,
 /// Writes by extension: .ply (as writePly), .off, .xyz (x y z [nx ny nz]); same guarantees.
 void writeFile(const std::filesystem::path& path, const TriangleMesh& mesh,
                const WriteOptions& options = {});
+
+// Shared by the format readers (ply_io, off_io, xyz_io, pcd_io).
+
+/// The whole content of an input file, mapped read-only into memory (so that large binary
+/// bodies are decoded in place, without a copy). The mapping ends with the object.
+class FileBytes {
+ public:
+  /// Maps `path`; throws InputError "PATH: no such file", "PATH: is a directory, not a file" or
+  /// "PATH: cannot be read (reason)". An empty file gives size() == 0.
+  explicit FileBytes(const std::filesystem::path& path);
+  ~FileBytes();
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  const char* data() const { return data_; }
+  std::size_t size() const { return size_; }
+
+ private:
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+  bool mapped_ = false;
+};
+
+/// Enforces the non-finite-coordinate rule on a freshly read `result` from `file` (the name
+/// used in messages): without ReadOptions::dropInvalid throws InputError
+/// "FILE: vertex I: coordinate is not finite (nan)"; with it, removes those vertices with all
+/// their attributes, and the faces that use them, counting both in `result`.
+void applyInvalidPolicy(const std::string& file, ReadResult& result, const ReadOptions& options);
+
+/// `a * b`, or UINT64_MAX when that overflows: declared counts (up to 2^64 - 1) are compared
+/// against the bytes a file holds without wrapping around.
+inline std::uint64_t saturatingMultiply(std::uint64_t a, std::uint64_t b) {
+  if (a != 0 && b > UINT64_MAX / a) return UINT64_MAX;
+  return a * b;
+}
 
 }  // namespace pf::pointcloud
