@@ -1,0 +1,255 @@
+#include "eval/closest_point.h"
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <Eigen/Geometry>
+#include <nanoflann.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace pf::eval {
+
+namespace {
+
+Eigen::Vector3d closestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                 const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  if (!(len2 > 0.0)) return a;
+  const double t = std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
+  return a + t * ab;
+}
+
+struct CloudAdaptor {
+  const std::vector<Eigen::Vector3d>* points;
+  std::size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][dim]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
+                                        CloudAdaptor, 3, std::uint32_t>;
+
+void checkFinite(const pointcloud::PointCloud& cloud) {
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!cloud.positions[i].allFinite()) {
+      throw InputError("closest point: vertex " + std::to_string(i) +
+                       " has a non-finite coordinate");
+    }
+  }
+}
+
+}  // namespace
+
+Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a;
+  // Degenerate (zero-area) triangles make the barycentric denominators vanish.
+  const double area2 = ab.cross(ac).squaredNorm();
+  const double scale2 = std::max({ab.squaredNorm(), ac.squaredNorm(), (c - b).squaredNorm()});
+  if (!(area2 > 1e-24 * scale2 * scale2)) {
+    Eigen::Vector3d best = closestOnSegment(p, a, b);
+    for (const Eigen::Vector3d& q : {closestOnSegment(p, b, c), closestOnSegment(p, c, a)}) {
+      if ((q - p).squaredNorm() < (best - p).squaredNorm()) best = q;
+    }
+    return best;
+  }
+  const Eigen::Vector3d ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + (d1 / (d1 - d3)) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+struct ClosestPointIndex::Impl {
+  // Faces.
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<pointcloud::Triangle> faces;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // Embree holds vertices relative to it
+  // Points.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3f> pointNormals;
+  CloudAdaptor adaptor{&points};
+  std::unique_ptr<KdTree> tree;
+
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+namespace {
+
+struct QueryState {
+  const std::vector<Eigen::Vector3d>* vertices;
+  const std::vector<pointcloud::Triangle>* faces;
+  Eigen::Vector3d p;
+  ClosestHit best;
+};
+
+bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
+  auto* state = static_cast<QueryState*>(args->userPtr);
+  const auto& f = (*state->faces)[args->primID];
+  const auto& v = *state->vertices;
+  const Eigen::Vector3d q = closestPointOnTriangle(state->p, v[f[0]], v[f[1]], v[f[2]]);
+  const double d = (q - state->p).norm();
+  if (d < state->best.distance) {
+    state->best.distance = d;
+    state->best.point = q;
+    state->best.primitive = args->primID;
+    // Embree's bounds are single precision: keep the search sphere a little larger than the
+    // exact distance so that no closer face is culled by rounding.
+    args->query->radius = float(d * (1.0 + 1e-5) + 1e-7);
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+ClosestPointIndex::ClosestPointIndex(const pointcloud::TriangleMesh& mesh)
+    : impl_(std::make_unique<Impl>()) {
+  if (mesh.faces.empty()) throw InputError("closest point: the mesh has no faces");
+  checkFinite(mesh.vertices);
+  const std::size_t nv = mesh.vertices.size();
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (std::uint32_t index : mesh.faces[f]) {
+      if (index >= nv) {
+        throw InputError("closest point: face " + std::to_string(f) + " uses vertex " +
+                         std::to_string(index) + " of " + std::to_string(nv));
+      }
+    }
+  }
+  impl_->vertices = mesh.vertices.positions;
+  impl_->faces = mesh.faces;
+  const auto box = pointcloud::boundingBox(impl_->vertices);
+  impl_->origin = 0.5 * (box.min + box.max);
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw std::runtime_error("closest point: Embree device could not be created");
+  impl_->scene = rtcNewScene(impl_->device);
+  RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+  for (std::size_t i = 0; i < nv; ++i) {
+    const Eigen::Vector3f p = (impl_->vertices[i] - impl_->origin).cast<float>();
+    for (int c = 0; c < 3; ++c) vertices[3 * i + c] = p[c];
+  }
+  auto* indices = static_cast<unsigned*>(
+      rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                              3 * sizeof(unsigned), mesh.faces.size()));
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int c = 0; c < 3; ++c) indices[3 * f + c] = mesh.faces[f][c];
+  }
+  rtcCommitGeometry(geometry);
+  rtcAttachGeometry(impl_->scene, geometry);
+  rtcReleaseGeometry(geometry);
+  rtcCommitScene(impl_->scene);
+}
+
+ClosestPointIndex::ClosestPointIndex(const pointcloud::PointCloud& cloud)
+    : impl_(std::make_unique<Impl>()) {
+  if (cloud.empty()) throw InputError("closest point: the point cloud is empty");
+  checkFinite(cloud);
+  impl_->points = cloud.positions;
+  if (cloud.hasNormals()) impl_->pointNormals = cloud.normals;
+  impl_->tree =
+      std::make_unique<KdTree>(3, impl_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+}
+
+ClosestPointIndex::~ClosestPointIndex() = default;
+
+bool ClosestPointIndex::overFaces() const {
+  return impl_->scene != nullptr;
+}
+
+ClosestHit ClosestPointIndex::closest(const Eigen::Vector3d& p) const {
+  if (!overFaces()) {
+    std::uint32_t index = 0;
+    double d2 = 0.0;
+    impl_->tree->knnSearch(p.data(), 1, &index, &d2);
+    ClosestHit hit;
+    hit.distance = std::sqrt(d2);
+    hit.point = impl_->points[index];
+    hit.primitive = index;
+    if (!impl_->pointNormals.empty())
+      hit.normal = impl_->pointNormals[index].cast<double>().normalized();
+    return hit;
+  }
+  QueryState state{&impl_->vertices, &impl_->faces, p, {}};
+  RTCPointQuery query;
+  const Eigen::Vector3f local = (p - impl_->origin).cast<float>();
+  query.x = local.x();
+  query.y = local.y();
+  query.z = local.z();
+  query.time = 0.0f;
+  query.radius = std::numeric_limits<float>::infinity();
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(impl_->scene, &query, &context, pointQueryCallback, &state);
+  if (state.best.primitive >= 0) {
+    const auto& f = impl_->faces[state.best.primitive];
+    const auto& v = impl_->vertices;
+    const Eigen::Vector3d n = (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]);
+    if (n.norm() > 0.0) state.best.normal = n.normalized();
+  }
+  return state.best;
+}
+
+double ClosestPointIndex::nearestOther(std::size_t i) const {
+  if (overFaces()) throw std::logic_error("nearestOther: the index is over faces");
+  if (impl_->points.size() < 2) return std::numeric_limits<double>::infinity();
+  std::uint32_t indices[2];
+  double d2[2];
+  const std::size_t found = impl_->tree->knnSearch(impl_->points[i].data(), 2, indices, d2);
+  // The query point itself is one of the two (or a duplicate at distance 0 is).
+  for (std::size_t j = 0; j < found; ++j) {
+    if (indices[j] != i) return std::sqrt(d2[j]);
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+std::vector<ClosestHit> ClosestPointIndex::closestAll(const std::vector<Eigen::Vector3d>& queries,
+                                                      int threads, const ProgressCallback& progress,
+                                                      const std::string& stage) const {
+  std::vector<ClosestHit> hits(queries.size());
+  ProgressCounter counter(progress, stage, queries.size());
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1024),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        for (std::size_t i = range.begin(); i < range.end(); ++i) {
+                          hits[i] = closest(queries[i]);
+                        }
+                        counter.add(range.size());
+                      });
+  });
+  counter.finish();
+  return hits;
+}
+
+}  // namespace pf::eval
