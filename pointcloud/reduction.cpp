@@ -241,14 +241,16 @@ void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint3
 // Rings
 
 LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
-                   const std::vector<std::uint32_t>& nearest, double maxAngle) {
+                   const std::vector<std::uint32_t>& nearest, double maxAngle,
+                   std::size_t ringMembers) {
   LocalRing ring;
   const Eigen::Vector3d& p = positions[centre];
-  const std::size_t m = nearest.size();
   thread_local std::vector<Eigen::Vector3d> pts;
   pts.clear();
   for (std::uint32_t q : nearest) pts.push_back(positions[q]);
   ring.normal = leastSquaresNormal(p, pts);
+  const std::size_t m = std::min(ringMembers, nearest.size());
+  pts.resize(m);
   if (m == 0) return ring;
   const Eigen::Vector3d& n = ring.normal;
   // In-plane axes from the nearest neighbour whose projection is not negligible.

@@ -65,9 +65,12 @@ struct LocalRing {
 };
 
 /// Sorts `nearest` (indices into `positions`, nearest first) into the LocalRing of point
-/// `centre` with the gap limit `maxAngle` (radians).
+/// `centre` with the gap limit `maxAngle` (radians). The plane is fitted to the centre and all of
+/// `nearest`; the ring is made of the first `ringMembers` of them (all by default), as Section 3
+/// fits the plane to k' candidates and keeps k.
 LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
-                   const std::vector<std::uint32_t>& nearest, double maxAngle = M_PI / 2.0);
+                   const std::vector<std::uint32_t>& nearest, double maxAngle = M_PI / 2.0,
+                   std::size_t ringMembers = SIZE_MAX);
 
 /// Options of reducePointCloud.
 struct ReductionOptions {
