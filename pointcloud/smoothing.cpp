@@ -158,49 +158,86 @@ NeighbourhoodOptions neighbourhoodOptions(const SmoothingOptions& options) {
   return nbOptions;
 }
 
-// One Jacobi step: out[i] = in[i] + factor * (p*_i - in[i]) for the points the mask lets move.
-// Each point reads only `in`, so the order of evaluation (and the thread count) cannot change
-// a single bit of the result.
-void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& out,
-          const Neighbourhoods& nb, const SmoothingOptions& options, double factor,
-          std::vector<std::uint8_t>& fellBack, ProgressCounter& counter) {
-  const std::size_t n = in.size();
+// The per-point weights of one operator, flat like the rings (gamma[offsets[i] + x] belongs to
+// ring member x of point i), and the step scale of each point.
+struct StepWeights {
+  std::vector<double> gamma;
+  std::vector<double> scale;  // 0 = the point does not move
+};
+
+// Computes the weights of every point the mask lets move from `positions`. Each point reads
+// only `positions` and writes only its own entries, so neither order nor thread count can
+// change a bit.
+void computeWeights(const std::vector<Eigen::Vector3d>& positions, const Neighbourhoods& nb,
+                    const SmoothingOptions& options, StepWeights& weights,
+                    std::vector<std::uint8_t>& fellBack) {
+  const std::size_t n = positions.size();
   const bool geometric = options.op == SmoothingOperator::Linsen;
   const bool fixBoundary = options.boundary == BoundaryPolicy::Fixed;
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, n, kGrain),
-      [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<Eigen::Vector3d> rel;
-        std::vector<double> gamma;
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const IndexRange ring = nb.ring(i);
-          const bool moves = (options.mask.empty() || options.mask[i]) && !ring.empty() &&
-                             !(fixBoundary && nb.isBoundary(i));
-          if (!moves) {
-            out[i] = in[i];
-            continue;
-          }
-          const int k = static_cast<int>(ring.size());
-          rel.resize(k);
-          gamma.resize(k);
-          for (int x = 0; x < k; ++x) rel[x] = in[ring[x]] - in[i];
-          bool uniform = !geometric;
-          if (geometric && geometricWeights(rel.data(), k, !nb.isBoundary(i), gamma.data()) == 0) {
-            uniform = true;
-            fellBack[i] = 1;
-          }
-          // p* - p = sum gamma_x (q_x - p), since sum gamma_x = 1.
-          Eigen::Vector3d delta = Eigen::Vector3d::Zero();
-          if (uniform) {
-            for (int x = 0; x < k; ++x) delta += rel[x];
-            delta /= double(k);
-          } else {
-            for (int x = 0; x < k; ++x) delta += gamma[x] * rel[x];
-          }
-          out[i] = in[i] + factor * delta;
-        }
-        counter.add(range.size());
-      });
+  weights.gamma.resize(nb.indices.size());
+  weights.scale.resize(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<Eigen::Vector3d> rel;
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        const IndexRange ring = nb.ring(i);
+                        double* gamma = weights.gamma.data() + nb.offsets[i];
+                        const int k = static_cast<int>(ring.size());
+                        const bool moves = (options.mask.empty() || options.mask[i]) && k > 0 &&
+                                           !(fixBoundary && nb.isBoundary(i));
+                        weights.scale[i] = moves ? 1.0 : 0.0;
+                        if (!moves) continue;
+                        if (geometric) {
+                          rel.resize(k);
+                          for (int x = 0; x < k; ++x) rel[x] = positions[ring[x]] - positions[i];
+                          if (geometricWeights(rel.data(), k, !nb.isBoundary(i), gamma) > 0) {
+                            if (options.normaliseSteps) {
+                              // Taubin's lambda|mu analysis assumes the spectrum of I - W within
+                              // [0, 2], as for convex weights. The geometric weights take both
+                              // signs (on a square lattice ring of eight they are +1/2 and -1/4,
+                              // sum |gamma| = 3, and the symbol of I - W reaches 4), so the mu step
+                              // would amplify the highest frequencies. Scaling the point's step by
+                              // 2 / (1 + sum |gamma|) keeps its Gershgorin disc within Re <= 2; the
+                              // fixed points (planes) are unchanged and convex weights (a regular
+                              // ring: the uniform Laplacian) are not scaled.
+                              double radius = 0.0;
+                              for (int x = 0; x < k; ++x) radius += std::abs(gamma[x]);
+                              weights.scale[i] = 1.0 / std::max(1.0, 0.5 * (1.0 + radius));
+                            }
+                            continue;
+                          }
+                          fellBack[i] = 1;
+                        }
+                        std::fill(gamma, gamma + k, 1.0 / double(k));
+                      }
+                    });
+}
+
+// One Jacobi step: out[i] = in[i] + factor * scale_i * (p*_i - in[i]), with
+// p*_i - in[i] = sum_x gamma_x (q_x - in[i]) (equal because sum_x gamma_x = 1, and exact far
+// from the origin). Each point reads only `in`.
+void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& out,
+          const Neighbourhoods& nb, const StepWeights& weights, double factor,
+          ProgressCounter& counter) {
+  const std::size_t n = in.size();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (weights.scale[i] == 0.0) {
+                          out[i] = in[i];
+                          continue;
+                        }
+                        const IndexRange ring = nb.ring(i);
+                        const double* gamma = weights.gamma.data() + nb.offsets[i];
+                        const Eigen::Vector3d p = in[i];
+                        Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+                        for (std::size_t x = 0; x < ring.size(); ++x) {
+                          delta += gamma[x] * (in[ring[x]] - p);
+                        }
+                        out[i] = p + (factor * weights.scale[i]) * delta;
+                      }
+                      counter.add(range.size());
+                    });
 }
 
 SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
@@ -233,6 +270,7 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   std::vector<Eigen::Vector3d> current = cloud.positions;
   std::vector<Eigen::Vector3d> next(n);
   std::vector<std::uint8_t> fellBack(n, 0);
+  StepWeights weights;
   const bool twoSteps = options.op != SmoothingOperator::Laplace;
   const std::size_t steps = std::size_t(options.iterations) * (twoSteps ? 2 : 1);
   {
@@ -241,12 +279,16 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
       if (it > 0 && options.rebuildEvery > 0 && it % options.rebuildEvery == 0) {
         rebuild(current);
       }
+      const bool rebuilt = it == 0 || (options.rebuildEvery > 0 && it % options.rebuildEvery == 0);
       const auto start = Clock::now();
       arena.execute([&] {
-        step(current, next, *nb, options, options.lambda, fellBack, counter);
+        if (rebuilt || options.updateWeights)
+          computeWeights(current, *nb, options, weights, fellBack);
+        step(current, next, *nb, weights, options.lambda, counter);
         current.swap(next);
         if (twoSteps) {
-          step(current, next, *nb, options, options.mu, fellBack, counter);
+          if (options.updateWeights) computeWeights(current, *nb, options, weights, fellBack);
+          step(current, next, *nb, weights, options.mu, counter);
           current.swap(next);
         }
       });

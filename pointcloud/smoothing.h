@@ -82,6 +82,13 @@ struct SmoothingOptions {
   /// positions (and normals) bit-identical but still serve as neighbours of the others.
   std::vector<bool> mask;
   BoundaryPolicy boundary = BoundaryPolicy::Smooth;
+  /// Linsen: recompute the geometric weights from the current positions before every step
+  /// (true), or only when the neighbourhoods are built (false: Guskov et al.'s choice, weights
+  /// of the input geometry; the operator is then linear between rebuilds).
+  bool updateWeights = false;
+  /// Linsen: scale each point's step by 2 / (1 + sum_i |gamma_i|) where that is below 1, so
+  /// that Taubin's lambda|mu steps stay stable with weights of both signs (see smoothing.cpp).
+  bool normaliseSteps = true;
   /// When the input has normals: refit them on the smoothed positions (plane normals of
   /// fresh neighbourhoods, each flipped to agree with the point's input normal). When false,
   /// or when the input has none, the result has no normals (the old ones would be stale).
