@@ -1,6 +1,8 @@
 #include "pointcloud/io.h"
 
+#include "pointcloud/off_io.h"
 #include "pointcloud/ply_io.h"
+#include "pointcloud/xyz_io.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -112,6 +114,8 @@ void applyInvalidPolicy(const std::string& file, ReadResult& result, const ReadO
 ReadResult readFile(const fs::path& path, const ReadOptions& options) {
   const std::string ext = lowerExtension(path);
   if (ext == ".ply") return readPly(path, options);
+  if (ext == ".off") return readOff(path, options);
+  if (ext == ".xyz") return readXyz(path, options);
   throw InputError(path.string() + ": unknown format '" + path.extension().string() +
                    "' (supported: .ply .off .xyz .pcd)");
 }
@@ -127,6 +131,8 @@ TriangleMesh readMesh(const fs::path& path, const ReadOptions& options) {
 void writeFile(const fs::path& path, const TriangleMesh& mesh, const WriteOptions& options) {
   const std::string ext = lowerExtension(path);
   if (ext == ".ply") return writePly(path, mesh, options);
+  if (ext == ".off") return writeOff(path, mesh, options);
+  if (ext == ".xyz") return writeXyz(path, mesh.vertices, options);
   throw InputError(path.string() + ": cannot write format '" + path.extension().string() +
                    "' (supported: .ply .off .xyz)");
 }
