@@ -13,7 +13,7 @@ endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/apps/pointfan/commands.inc
      CONTENT "${PF_COMMANDS_INC}")
 
-add_executable(pointfan main.cpp cli.cpp ${PF_COMMAND_SOURCES})
+add_executable(pointfan main.cpp cli.cpp subprocess.cpp report.cpp ${PF_COMMAND_SOURCES})
 target_include_directories(pointfan PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(pointfan PRIVATE PF_VERSION="${PROJECT_VERSION}"
                                             PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
