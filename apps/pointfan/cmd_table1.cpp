@@ -107,9 +107,12 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       const std::size_t total = a.sizes.size() * (a.methods.size() + 1);
       for (std::size_t n : a.sizes) {
         const fs::path sample = dir / "runs" / ("bunny-" + std::to_string(n) + ".ply");
+        // Sampling is not a measured method: it runs with the time limit only.
+        ChildLimits sampleLimits;
+        sampleLimits.seconds = a.timeLimit;
         auto s = runChild({"sample", source.string(), "--points", std::to_string(n), "--out",
                            sample.string(), "--seed", seed},
-                          limits, dir / "runs" / "sample.json");
+                          sampleLimits, dir / "runs" / "sample.json");
         reportProgress(cli.progress(), "table1", double(++done) / total);
         if (!s.ok())
           throw JobFailed("sampling " + source.string() + " failed: " + s.describe() + " " +

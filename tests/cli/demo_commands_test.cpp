@@ -1,0 +1,106 @@
+// `pointfan demo`: the whole workbench end to end (quick mode), and the report it writes,
+// checked in a real browser when Chromium is installed.
+
+#include "tests/cli/run_pointfan.h"
+#include "tests/support/test_data.h"
+
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+namespace pf::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string readText(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class DemoCommand : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!defaultData("meshes/bunny00.off")) return;
+    dir_ = new TempDir();
+    result_ =
+        new RunResult(runPointfan({"demo", "--quick", "--out", (dir_->path() / "demo").string(),
+                                   "--json", (dir_->path() / "demo.json").string()}));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete result_;
+  }
+  void SetUp() override {
+    if (!dir_) GTEST_SKIP() << "test data not found: meshes/bunny00.off (run scripts/setup)";
+    ASSERT_EQ(result_->exitCode, 0) << result_->err;
+  }
+  static fs::path demo() { return dir_->path() / "demo"; }
+  static TempDir* dir_;
+  static RunResult* result_;
+};
+TempDir* DemoCommand::dir_ = nullptr;
+RunResult* DemoCommand::result_ = nullptr;
+
+TEST_F(DemoCommand, RunsEveryStepAndReportsRegistrationErrors) {
+  std::ifstream in(dir_->path() / "demo.json");
+  const auto j = nlohmann::json::parse(in);
+  std::set<std::string> names;
+  for (const auto& s : j["steps"]) names.insert(s["step"].get<std::string>());
+  for (const char* step :
+       {"scan", "merge", "smooth", "reduce", "fans", "normals", "evaluate", "table1"})
+    EXPECT_TRUE(names.count(step)) << step;
+  ASSERT_FALSE(j["registration_errors"].empty());
+  // The virtual scans start 3 degrees off; registration must bring every scan closer.
+  for (const auto& e : j["registration_errors"])
+    EXPECT_LE(e["rotation_deg"].get<double>(), e["start_rotation_deg"].get<double>() + 1e-9)
+        << e.dump();
+}
+
+TEST_F(DemoCommand, ReportReferencesOnlyFilesThatExist) {
+  const std::string html = readText(demo() / "report.html");
+  ASSERT_FALSE(html.empty());
+  const std::regex src(R"(src="([^"]+)\")");
+  int images = 0;
+  for (std::sregex_iterator it(html.begin(), html.end(), src), end; it != end; ++it, ++images)
+    EXPECT_TRUE(fs::exists(demo() / (*it)[1].str())) << (*it)[1].str();
+  EXPECT_GT(images, 10) << "the picture grid should be there";
+  EXPECT_NE(html.find("Stanford"), std::string::npos) << "credit for the data";
+}
+
+TEST_F(DemoCommand, EveryImageLoadsInABrowser) {
+  const char* chromium = "/usr/bin/chromium";
+  if (!fs::exists(chromium)) GTEST_SKIP() << "chromium not installed (scripts/setup installs it)";
+  const fs::path profile = dir_->path() / "profile";
+  const std::string flags =
+      std::string(chromium) +
+      " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
+      " --disable-background-networking --disable-component-update --disable-sync"
+      " --user-data-dir=" +
+      profile.string() + " --virtual-time-budget=15000";
+  const fs::path dom = dir_->path() / "dom.html";
+  const std::string url = "file://" + (demo() / "report.html").string();
+  ASSERT_EQ(
+      std::system((flags + " --dump-dom " + url + " > " + dom.string() + " 2>/dev/null").c_str()),
+      0);
+  const std::string text = readText(dom);
+  EXPECT_NE(text.find("data-images-failed=\"0\""), std::string::npos) << "some image did not load";
+  const fs::path shot = dir_->path() / "report.png";
+  ASSERT_EQ(std::system((flags + " --window-size=1400,2400 --screenshot=" + shot.string() + " " +
+                         url + " > /dev/null 2>&1")
+                            .c_str()),
+            0);
+  ASSERT_TRUE(fs::exists(shot));
+  EXPECT_GT(fs::file_size(shot), 20000u) << "the screenshot should show the page";
+}
+
+}  // namespace
+}  // namespace pf::test
