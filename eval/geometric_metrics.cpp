@@ -174,7 +174,12 @@ pointcloud::PointCloud distanceCloud(const pointcloud::PointCloud& points,
   field.name = "distance";
   field.plyType = "float";
   field.values = distances;
+  // CloudCompare's command line loads only PLY properties named scalar_* as scalar fields:
+  // the same values under that name make the file open there with its distances.
+  pointcloud::ScalarField forCloudCompare = field;
+  forCloudCompare.name = "scalar_distance";
   out.scalars.push_back(std::move(field));
+  out.scalars.push_back(std::move(forCloudCompare));
   out.colors.resize(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     float rgb[3];

@@ -74,7 +74,8 @@ GeometricMetrics compareGeometry(const pointcloud::TriangleMesh& reference,
                                  const pointcloud::TriangleMesh& candidate,
                                  const GeometricOptions& options = {});
 
-/// `points` with the float scalar property `distance` and colours on a blue (0) to red
+/// `points` with the float scalar property `distance` (and a copy named `scalar_distance`,
+/// the name CloudCompare's command line loads as a scalar field) and colours on a blue (0) to red
 /// (>= colourMax) ramp, for MeshLab and CloudCompare; colourMax <= 0 uses the largest
 /// distance. `distances` has one entry per point.
 pointcloud::PointCloud distanceCloud(const pointcloud::PointCloud& points,
