@@ -1,0 +1,132 @@
+"""pointfan: L. Linsen, *Point Cloud Representation* (2001), from Python.
+
+The C++ core (neighbourhoods with the angle criterion, MST-oriented normals, triangle fans,
+the paper's smoothing operator, information-content reduction with its multiresolution
+hierarchy) on NumPy arrays. Point attributes are NumPy views of the C++ storage (no copies);
+options are keyword arguments with the C++ defaults; the GIL is released during the C++ work,
+and Ctrl-C stops it (raising :class:`Cancelled`, a ``KeyboardInterrupt``). Bad input raises
+:class:`InputError` (a ``ValueError``) with the same message as the command line.
+
+What ``pointfan fans``, ``smooth`` and ``reduce`` do, in ten lines::
+
+    import numpy as np
+    import pointfan
+
+    bunny = pointfan.read_mesh("data/meshes/bunny00.off")
+    cloud = pointfan.sample(bunny, 200_000, seed=1)          # points on the surface
+    mesh = pointfan.fans(cloud, k=8).mesh                    # pointfan fans --out fans.ply
+    pointfan.write("fans.ply", mesh)
+    smoothed = pointfan.smooth(cloud, iterations=10).cloud   # pointfan smooth
+    reduced = pointfan.reduce(cloud, keep=0.1)               # pointfan reduce --keep 0.1
+    pointfan.write("reduced.ply", reduced.cloud)
+    print(pointfan.distance_to_fans(cloud, reduced.cloud).mean, np.asarray(mesh.faces).shape)
+
+Large clouds are processed in tiles on a Dask cluster by ``python3 -m pointfan.distributed``
+(see :mod:`pointfan.distributed`).
+"""
+
+import types as _types
+
+from . import _pointfan
+from ._pointfan import (  # noqa: F401  (re-exported)
+    Cancelled,
+    Cloud,
+    Hierarchy,
+    InputError,
+    Mesh,
+    distance_to_fans,
+    knn,
+    nearest_distances,
+    parse_weights,
+    read,
+    read_file,
+    read_hierarchy,
+    read_mesh,
+    sample,
+    write,
+    write_hierarchy,
+)
+
+__all__ = [
+    "Cancelled", "Cloud", "Hierarchy", "InputError", "Mesh", "Result",
+    "distance_to_fans", "fans", "knn", "nearest_distances", "normals", "parse_weights",
+    "read", "read_file", "read_hierarchy", "read_mesh", "reduce", "sample", "smooth",
+    "write", "write_hierarchy",
+]
+
+have_baselines = _pointfan.have_baselines
+
+
+class Result(_types.SimpleNamespace):
+    """The figures and outputs of one algorithm run, as attributes (and ``result["key"]``)."""
+
+    def __getitem__(self, key):
+        return getattr(self, key)
+
+    def keys(self):
+        return self.__dict__.keys()
+
+
+def normals(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", threads=0,
+            progress=None):
+    """Neighbourhoods (Section 3, angle criterion) and oriented normals.
+
+    ``orientation``: ``"mst"`` (Hoppe et al. 1992: propagated along a minimal spanning tree,
+    each component seeded at its highest point with the normal pointing +z), ``"scanner"``
+    (towards the cloud's scanner positions) or ``"none"``. ``candidates`` 0 means 3k.
+    Returns a :class:`Result` with ``normals`` ((n, 3) float32), ``boundary`` ((n,) uint8),
+    ``ring_offsets``/``ring_indices`` (the rings, flat, counter-clockwise about the normals),
+    ``components`` and ``seconds``.
+    """
+    return Result(**_pointfan.normals(cloud, k=k, candidates=candidates,
+                                      max_angle_deg=max_angle_deg, orientation=orientation,
+                                      threads=threads, progress=progress))
+
+
+def fans(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", threads=0,
+         progress=None):
+    """Triangle fans over the neighbourhoods, duplicates removed (Section 3; ``pointfan fans``).
+
+    Returns a :class:`Result` with ``mesh`` (a :class:`Mesh` whose vertices are the points with
+    their oriented normals), ``triangles``, ``triangles_before_dedup``, ``boundary_points``,
+    ``components`` and ``seconds``.
+    """
+    return Result(**_pointfan.fans(cloud, k=k, candidates=candidates,
+                                   max_angle_deg=max_angle_deg, orientation=orientation,
+                                   threads=threads, progress=progress))
+
+
+def smooth(cloud, *, operator="linsen", iterations=10, lambda_=0.6307, mu=-0.6732, k=8,
+           candidates=0, max_angle_deg=90.0, rebuild_every=0, mask=None, boundary="smooth",
+           update_normals=True, threads=0, progress=None):
+    """Section 4 smoothing (``pointfan smooth``).
+
+    ``operator``: ``"linsen"`` (the paper's geometric operator with Taubin's lambda|mu steps),
+    ``"taubin"`` (uniform Laplacian, lambda|mu) or ``"laplace"`` (uniform Laplacian, lambda
+    only). ``mask``: which points may move (None = all). ``boundary``: ``"smooth"`` or
+    ``"fixed"``. Returns a :class:`Result` with ``cloud``, ``iterations``,
+    ``mean_displacement``, ``max_displacement`` (model units), ``smoothed_points``,
+    ``fallbacks`` and ``seconds``.
+    """
+    return Result(**_pointfan.smooth(cloud, operator=operator, iterations=iterations,
+                                     lambda_=lambda_, mu=mu, k=k, candidates=candidates,
+                                     max_angle_deg=max_angle_deg, rebuild_every=rebuild_every,
+                                     mask=mask, boundary=boundary,
+                                     update_normals=update_normals, threads=threads,
+                                     progress=progress))
+
+
+def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, mask=None,
+           record_details=True, threads=0, progress=None):
+    """Section 5.1-5.2 reduction (``pointfan reduce``).
+
+    Keeps ``points`` points (or the fraction ``keep`` when ``points`` is 0), deleting the point
+    of least information content first. ``weights``: ``"d=1,p=1,c=1,u=1,colour=1"`` or a dict.
+    Returns a :class:`Result` with ``cloud``, ``points_in``, ``points_out``, ``kept_ids``,
+    ``deletion_order``, ``hierarchy`` (a :class:`Hierarchy`, when ``record_details``) and
+    ``seconds``.
+    """
+    return Result(**_pointfan.reduce(cloud, keep=keep, points=points, weights=weights, k=k,
+                                     max_angle_deg=max_angle_deg, mask=mask,
+                                     record_details=record_details, threads=threads,
+                                     progress=progress))

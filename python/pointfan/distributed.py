@@ -1,0 +1,769 @@
+"""Tiled processing of large point clouds on Dask distributed.
+
+Usage::
+
+    python3 -m pointfan.distributed OP IN --out OUT [--scheduler ADDRESS] [--tile-points N]
+        [--workers N] [--work-dir DIR] [--k 8] ...
+
+OP is ``normals``, ``fans``, ``smooth`` or ``reduce``. Without ``--scheduler`` a LocalCluster
+is started on this machine (processes, one thread per worker, ``--memory-limit`` each).
+
+The stages (each a set of Dask tasks; data goes through files in the work folder, which must be
+a shared file system on a cluster, and only small summaries through the scheduler):
+
+1. *scan*: every worker reads a byte range of the binary PLY input (fixed record size from the
+   header), returns its bounding box, a uniform sample of its points and, for a few hundred
+   query points spread over the file, the distances to their nearest points in the chunk.
+2. The client merges these: a kd split of the sample into tiles of about ``--tile-points`` own
+   points each, the exact k-th and k'-th neighbour distances of the query points, and from
+   their 99 % quantile the halo the operator needs (:func:`pointfan.tiling.halo_width`).
+3. *partition*: every chunk writes its points sorted by tile (own and halo copies).
+4. *tiles*: every tile gathers its points, sorted by global index, and runs the C++ entry point
+   (python/src/tiles.cpp), which verifies that the halo held every neighbourhood the own points
+   depend on; a tile that fails is run again with twice the halo, read straight from the
+   input, up to three times, then refused.
+5. *orientation* (normals, fans): each tile's normals are MST-oriented inside the tile; every
+   tile compares its normals on the halo points whose neighbourhoods it has exactly with their
+   owners' normals, and the client solves the small global problem: a maximum spanning tree
+   over the graph of (tile, connected component) pieces weighted by |agreements -
+   disagreements|, whose root is the piece holding the highest point (seeded +z, as on one
+   machine), and flips whole pieces. No spanning tree over all points is built.
+6. *write*: the workers write their rows into one binary PLY file (vertices at their global
+   index; faces at offsets from the tile counts), written under a temporary name and renamed.
+
+Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
+computed once, over a halo wide enough for all steps (no exchange between iterations), and
+writes positions (and colours) without normals. Reduction deletes own points only, never halo
+points, so tiles stay independent; its output lists the kept points tile by tile.
+
+Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
+counts, halo sizes and the seconds per stage.
+"""
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import resource
+import shutil
+import socket
+import sys
+import tempfile
+import time
+import uuid
+
+import numpy as np
+
+from . import tiling
+from .tiling import TilingError
+
+#: Query points whose exact neighbour distances size the halo.
+HALO_QUERIES = 512
+#: Sample points per tile for the kd split (plus a floor for small runs).
+SAMPLE_PER_TILE = 2000
+SAMPLE_FLOOR = 20000
+#: Times a tile whose verification failed is run again, each with twice the halo.
+MAX_RETRIES = 3
+
+_FACE_DTYPE = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
+
+
+def _candidates(k, candidates):
+    return candidates if candidates > 0 else 3 * k
+
+
+def _atomic_save(path, **arrays):
+    tmp = f"{path}.{uuid.uuid4().hex}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def _task_info(start):
+    return {"seconds": time.perf_counter() - start, "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "max_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}
+
+
+# ---------------------------------------------------------------------------------------------
+# Tasks (run on the workers).
+
+
+def _scan_chunk(chunk, layout, queries, k_plus, sample_fraction, seed):
+    import pointfan
+
+    start_time = time.perf_counter()
+    start, count = chunk
+    records = tiling.read_records(layout, start, count)
+    positions, _, _ = tiling.columns(records, layout)
+    tiling.check_finite(positions, start, layout.path)
+    rng = np.random.default_rng([seed, start])
+    take = rng.random(count) < sample_fraction
+    distances = pointfan.nearest_distances(positions, queries, k_plus, threads=1)
+    info = _task_info(start_time)
+    info.update(lo=positions.min(axis=0), hi=positions.max(axis=0), sample=positions[take],
+                distances=distances)
+    return info
+
+
+def _record_dtype(layout):
+    fields = [("id", "<i8"), ("owner", "<i4"), ("pos", "<f8", (3,))]
+    if layout.has_normals:
+        fields.append(("normal", "<f4", (3,)))
+    if layout.has_colors:
+        fields.append(("color", "<f4", (3,)))
+    return np.dtype(fields)
+
+
+def _records(layout, ids, owner, positions, normals, colors):
+    out = np.empty(len(ids), dtype=_record_dtype(layout))
+    out["id"] = ids
+    out["owner"] = owner
+    out["pos"] = positions
+    if normals is not None:
+        out["normal"] = normals
+    if colors is not None:
+        out["color"] = colors
+    return out
+
+
+def _partition_chunk(chunk, index, layout, tiles, halo, folder):
+    start_time = time.perf_counter()
+    start, count = chunk
+    records = tiling.read_records(layout, start, count)
+    positions, normals, colors = tiling.columns(records, layout)
+    owner = tiles.owner(positions)
+    halos = tiling.halo_members(positions, owner, tiles, halo)
+    parts, counts = [], np.zeros((len(tiles), 2), dtype=np.int64)
+    for t in range(len(tiles)):
+        members = np.concatenate([np.flatnonzero(owner == t), halos[t]])
+        counts[t] = (np.count_nonzero(owner == t), len(halos[t]))
+        parts.append(members)
+    members = np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum([len(p) for p in parts])])
+    data = _records(layout, start + members, owner[members], positions[members],
+                    None if normals is None else normals[members],
+                    None if colors is None else colors[members])
+    _atomic_save(os.path.join(folder, f"part-{index:06d}.npz"), records=data, offsets=offsets)
+    info = _task_info(start_time)
+    info["counts"] = counts
+    return info
+
+
+def _gather_partitions(t, chunks, folder):
+    parts = []
+    for index in range(chunks):
+        with np.load(os.path.join(folder, f"part-{index:06d}.npz")) as f:
+            offsets = f["offsets"]
+            parts.append(f["records"][offsets[t]:offsets[t + 1]])
+    data = np.concatenate(parts)
+    return data[np.argsort(data["id"], kind="stable")]
+
+
+def _gather_direct(t, layout, chunk_list, tiles, ext_lo, ext_hi):
+    """A tile's points within (ext_lo, ext_hi) read straight from the input (a retry with a
+    halo wider than the partition's)."""
+    parts = []
+    for start, count in chunk_list:
+        records = tiling.read_records(layout, start, count)
+        positions, normals, colors = tiling.columns(records, layout)
+        inside = np.flatnonzero(tiling.in_box(positions, ext_lo, ext_hi))
+        p = positions[inside]
+        parts.append(_records(layout, start + inside, tiles.owner(p), p,
+                              None if normals is None else normals[inside],
+                              None if colors is None else colors[inside]))
+    data = np.concatenate(parts)
+    return data[np.argsort(data["id"], kind="stable")]
+
+
+def _run_operator(op, data, own, ext_lo, ext_hi, own_lo, own_hi, params):
+    import pointfan._pointfan as core
+
+    positions = np.ascontiguousarray(data["pos"])
+    common = dict(ext_lo=ext_lo.tolist(), ext_hi=ext_hi.tolist(), own_lo=own_lo.tolist(),
+                  own_hi=own_hi.tolist(), threads=params["threads"])
+    if op == "normals":
+        return core.tile_normals(positions, own, k=params["k"], candidates=params["candidates"],
+                                 max_angle_deg=params["max_angle_deg"], **common)
+    if op == "fans":
+        return core.tile_fans(positions, own, k=params["k"], candidates=params["candidates"],
+                              max_angle_deg=params["max_angle_deg"], **common)
+    if op == "smooth":
+        return core.tile_smooth(positions, own, operator=params["operator"],
+                                iterations=params["iterations"], lambda_=params["lambda_"],
+                                mu=params["mu"], k=params["k"], candidates=params["candidates"],
+                                max_angle_deg=params["max_angle_deg"],
+                                boundary=params["boundary"], **common)
+    if op == "reduce":
+        names = data.dtype.names
+        return core.tile_reduce(
+            positions, own,
+            normals=np.ascontiguousarray(data["normal"]) if "normal" in names else None,
+            colors=np.ascontiguousarray(data["color"]) if "color" in names else None,
+            keep=params["keep"], weights=params["weights"], k=params["k"],
+            max_angle_deg=params["max_angle_deg"], **common)
+    raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
+
+
+def _empty_result(op):
+    empty3 = np.empty((0, 3), dtype=np.float32)
+    empty = np.empty(0, dtype=np.int32)
+    return {"halo_failures": 0, "seconds": {}, "normals": empty3, "labels": empty,
+            "exact": empty.astype(np.uint8), "components": 0, "boundary": empty.astype(np.uint8),
+            "triangles": np.empty((0, 3), dtype=np.uint32), "triangles_before_dedup": 0,
+            "positions": empty3.astype(np.float64), "kept": empty.astype(np.uint32)}
+
+
+def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
+    start_time = time.perf_counter()
+    own_lo, own_hi = tiles.lo[t], tiles.hi[t]
+    width = float(halo[t])
+    data = _gather_partitions(t, len(chunk_list), folder)
+    retries = 0
+    while len(data):
+        own = data["owner"] == t
+        ext_lo, ext_hi = own_lo - width, own_hi + width
+        result = _run_operator(op, data, own, ext_lo, ext_hi, own_lo, own_hi, params)
+        if result["halo_failures"] == 0:
+            break
+        if retries == MAX_RETRIES:
+            raise TilingError(
+                f"tile {t}: {result['halo_failures']} own points have neighbourhoods reaching "
+                f"beyond a halo of {width:.6g} even after {MAX_RETRIES} widenings; use larger "
+                "tiles (--tile-points)")
+        retries += 1
+        width *= 2.0
+        data = _gather_direct(t, layout, chunk_list, tiles, own_lo - width, own_hi + width)
+
+    if not len(data):
+        # A cell the sample put no point in: nothing to compute, an empty fragment.
+        own = np.zeros(0, dtype=bool)
+        result = _empty_result(op)
+    ids = data["id"]
+    own_idx = np.flatnonzero(own)
+    summary = {"tile": t, "own": int(len(own_idx)), "halo_points": int(len(ids) - len(own_idx)),
+               "halo_width": width, "retries": retries, "cpp_seconds": result["seconds"]}
+    arrays = {"ids": ids[own_idx]}
+    if op in ("normals", "fans"):
+        normals, labels, exact = result["normals"], result["labels"], result["exact"]
+        arrays.update(normals=normals[own_idx], labels=labels[own_idx])
+        z = data["pos"][own_idx, 2]
+        pieces = {}
+        for label in np.unique(labels[own_idx]):
+            sel = labels[own_idx] == label
+            pieces[int(label)] = float(z[sel].max())
+        summary["pieces"] = pieces
+        summary["components"] = int(result["components"])
+        shared = np.flatnonzero(~own & (exact != 0))
+        arrays.update(halo_ids=ids[shared], halo_owner=data["owner"][shared],
+                      halo_normals=normals[shared], halo_labels=labels[shared])
+        if "colors" in params["output"] and "color" in data.dtype.names:
+            arrays["colors"] = data["color"][own_idx]
+        arrays["positions"] = data["pos"][own_idx]
+        if op == "fans":
+            tri = result["triangles"].astype(np.int64)
+            arrays["triangles"] = ids[tri]
+            arrays["triangle_labels"] = labels[tri.min(axis=1)] if len(tri) else np.empty(
+                0, dtype=np.int32)
+            summary["triangles"] = int(len(tri))
+            summary["triangles_before_dedup"] = int(result["triangles_before_dedup"])
+            summary["boundary_points"] = int(np.count_nonzero(result["boundary"][own_idx]))
+    elif op == "smooth":
+        moved = result["positions"][own_idx]
+        before = data["pos"][own_idx]
+        summary["displacement_sum"] = float(np.linalg.norm(moved - before, axis=1).sum())
+        arrays["positions"] = moved
+        if "color" in data.dtype.names:
+            arrays["colors"] = data["color"][own_idx]
+    elif op == "reduce":
+        kept = result["kept"].astype(np.int64)
+        summary["kept"] = int(len(kept))
+        arrays["ids"] = ids[kept]
+        arrays["positions"] = data["pos"][kept]
+        if "normal" in data.dtype.names:
+            arrays["normals"] = data["normal"][kept]
+        if "color" in data.dtype.names:
+            arrays["colors"] = data["color"][kept]
+    _atomic_save(os.path.join(folder, f"tile-{t:06d}.npz"), **arrays)
+    summary.update(_task_info(start_time))
+    return summary
+
+
+def _compare_tile(t, folder):
+    """Agreement of tile t's normals with their owners' on the shared exact points:
+    [(t, label_t, owner, label_owner, agree, disagree)]."""
+    start_time = time.perf_counter()
+    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
+        ids, owners = f["halo_ids"], f["halo_owner"]
+        normals, labels = f["halo_normals"], f["halo_labels"]
+    edges = []
+    for u in np.unique(owners):
+        sel = owners == u
+        with np.load(os.path.join(folder, f"tile-{int(u):06d}.npz")) as g:
+            uids, unormals, ulabels = g["ids"], g["normals"], g["labels"]
+        pos = np.searchsorted(uids, ids[sel])
+        pos = np.minimum(pos, len(uids) - 1)
+        found = uids[pos] == ids[sel]
+        dots = np.einsum("ij,ij->i", normals[sel][found], unormals[pos[found]])
+        la, lb = labels[sel][found], ulabels[pos[found]]
+        for a, b in set(zip(la.tolist(), lb.tolist())):
+            m = (la == a) & (lb == b)
+            edges.append((t, a, int(u), b, int(np.count_nonzero(dots[m] > 0)),
+                          int(np.count_nonzero(dots[m] < 0))))
+    info = _task_info(start_time)
+    info["edges"] = edges
+    return info
+
+
+def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, header_len,
+                vertex_dtype, vertex_count):
+    start_time = time.perf_counter()
+    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
+        arrays = {name: f[name] for name in f.files}
+    ids = arrays["ids"]
+    rows = np.empty(len(ids), dtype=vertex_dtype)
+    for a, name in enumerate("xyz"):
+        rows[name] = arrays["positions"][:, a]
+    normals = arrays.get("normals")
+    if normals is not None and "nx" in vertex_dtype.names:
+        if op in ("normals", "fans"):
+            sign = np.ones(len(ids), dtype=np.float32)
+            for label in flips:
+                sign[arrays["labels"] == label] = -1.0
+            normals = normals * sign[:, None]
+        for a, name in enumerate(("nx", "ny", "nz")):
+            rows[name] = normals[:, a]
+    if "red" in vertex_dtype.names:
+        colors = np.clip(np.rint(arrays["colors"] * 255.0), 0, 255).astype(np.uint8)
+        for a, name in enumerate(("red", "green", "blue")):
+            rows[name] = colors[:, a]
+    vertices = np.memmap(tmp_path, dtype=vertex_dtype, mode="r+", offset=header_len,
+                         shape=(vertex_count,))
+    if op == "reduce":
+        vertices[vertex_offset:vertex_offset + len(ids)] = rows
+    else:
+        vertices[ids] = rows
+    vertices.flush()
+    del vertices
+    if op == "fans" and len(arrays["triangles"]):
+        tri = arrays["triangles"]
+        flipped = np.isin(arrays["triangle_labels"], list(flips)) if flips else np.zeros(
+            len(tri), dtype=bool)
+        tri = np.where(flipped[:, None], tri[:, [0, 2, 1]], tri)
+        faces = np.memmap(tmp_path, dtype=_FACE_DTYPE, mode="r+",
+                          offset=header_len + vertex_count * vertex_dtype.itemsize +
+                          face_offset * _FACE_DTYPE.itemsize, shape=(len(tri),))
+        faces["n"] = 3
+        faces["v"] = tri
+        faces.flush()
+        del faces
+    return _task_info(start_time)
+
+
+# ---------------------------------------------------------------------------------------------
+# The client side.
+
+
+def _solve_orientation(summaries, edges):
+    """Flips per tile: {tile: set(labels)} from the pieces' agreement graph (module docs)."""
+    nodes = {}
+    for s in summaries:
+        for label, z in s["pieces"].items():
+            nodes[(s["tile"], int(label))] = z
+    weights = {}
+    for t, a, u, b, agree, disagree in edges:
+        key = tuple(sorted([(t, int(a)), (u, int(b))]))
+        w = weights.setdefault(key, [0, 0])
+        w[0] += agree
+        w[1] += disagree
+        for node in key:
+            nodes.setdefault(node, -math.inf)
+    parent = {n: n for n in nodes}
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    tree = {n: [] for n in nodes}
+    for key, (agree, disagree) in sorted(weights.items(), key=lambda kv: -abs(kv[1][0] - kv[1][1])):
+        if agree == disagree:
+            continue
+        a, b = key
+        ra, rb = find(a), find(b)
+        if ra == rb:
+            continue
+        parent[ra] = rb
+        relation = disagree > agree
+        tree[a].append((b, relation))
+        tree[b].append((a, relation))
+    groups = {}
+    for n in nodes:
+        groups.setdefault(find(n), []).append(n)
+    flip = {}
+    for members in groups.values():
+        root = max(members, key=lambda n: (nodes[n], -n[0], -n[1]))
+        flip[root] = False
+        stack = [root]
+        while stack:
+            n = stack.pop()
+            for m, relation in tree[n]:
+                if m not in flip:
+                    flip[m] = flip[n] != relation
+                    stack.append(m)
+    result = {}
+    for (t, label), f in flip.items():
+        if f:
+            result.setdefault(t, set()).add(label)
+    return result, len(groups)
+
+
+def _vertex_dtype(op, layout):
+    fields = [("x", "<f8"), ("y", "<f8"), ("z", "<f8")]
+    if op in ("normals", "fans") or (op == "reduce" and layout.has_normals):
+        fields += [("nx", "<f4"), ("ny", "<f4"), ("nz", "<f4")]
+    if layout.has_colors:
+        fields += [("red", "u1"), ("green", "u1"), ("blue", "u1")]
+    return np.dtype(fields)
+
+
+def _ply_header(vertex_dtype, vertices, faces):
+    types = {"<f8": "double", "<f4": "float", "|u1": "uchar"}
+    lines = ["ply", "format binary_little_endian 1.0", "comment written by pointfan.distributed",
+             f"element vertex {vertices}"]
+    for name in vertex_dtype.names:
+        lines.append(f"property {types[vertex_dtype[name].str]} {name}")
+    if faces is not None:
+        lines += [f"element face {faces}", "property list uchar int vertex_indices"]
+    lines.append("end_header")
+    return ("\n".join(lines) + "\n").encode("ascii")
+
+
+def _wait(client, futures, show):
+    from distributed import progress
+
+    if show:
+        with contextlib.redirect_stdout(sys.stderr):
+            progress(futures)
+            print(file=sys.stderr)
+    return client.gather(futures)
+
+
+class _Stages:
+    def __init__(self):
+        self.seconds = {}
+        self.tasks = {}
+
+    @contextlib.contextmanager
+    def stage(self, name):
+        start = time.perf_counter()
+        yield
+        self.seconds[name] = time.perf_counter() - start
+
+    def record(self, name, infos, workers):
+        task_seconds = [i["seconds"] for i in infos]
+        wall = self.seconds.get(name, 0.0)
+        self.tasks[name] = {
+            "tasks": len(infos), "task_seconds_sum": float(sum(task_seconds)),
+            "task_seconds_max": float(max(task_seconds)) if task_seconds else 0.0,
+            # Wall time the workers were not running tasks of this stage, per task.
+            "overhead_per_task": (max(0.0, wall * workers - sum(task_seconds)) / len(infos)
+                                  if infos else 0.0),
+        }
+
+
+def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
+        memory_limit="4GiB", tile_points=1_000_000, chunk_points=2_000_000, work_dir=None,
+        keep_work=False, k=8, candidates=0, max_angle_deg=90.0, operator="linsen",
+        iterations=10, lambda_=0.6307, mu=-0.6732, boundary="smooth", keep=0.1, weights=None,
+        index_path=None, seed=1, show_progress=None, log=None):
+    """Runs OP on IN in tiles and writes OUT and the JSON index; returns the index (a dict).
+    Uses `client` when given, else connects to `scheduler`, else starts a LocalCluster of
+    `workers` processes with one thread and `memory_limit` each. Raises TilingError (a
+    ValueError) or pointfan.InputError for bad input."""
+    import pointfan
+
+    total_start = time.perf_counter()
+    if op not in ("normals", "fans", "smooth", "reduce"):
+        raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
+    input_path, output_path = os.fspath(input_path), os.fspath(output_path)
+    if not output_path.endswith(".ply"):
+        raise TilingError(f"{output_path}: the output must be a .ply file")
+    out_dir = os.path.dirname(os.path.abspath(output_path))
+    if not os.path.isdir(out_dir):
+        raise TilingError(f"{output_path}: folder {out_dir} does not exist")
+    kc = _candidates(k, candidates)
+    if k < 3:
+        raise TilingError(f"--k {k}: must be at least 3")
+    if kc <= k:
+        raise TilingError(f"--candidates {kc}: must be larger than --k {k}")
+    if tile_points < kc + 1:
+        raise TilingError(f"--tile-points {tile_points} is smaller than a neighbourhood: a tile "
+                          f"must hold at least k' + 1 = {kc + 1} points (k' = {kc} candidates)")
+    if chunk_points < 1:
+        raise TilingError(f"--chunk-points {chunk_points}: must be positive")
+    if op == "reduce" and not (0.0 < keep <= 1.0):
+        raise TilingError(f"--keep {keep}: must be in (0, 1]")
+    if op == "smooth" and iterations < 0:
+        raise TilingError(f"--iterations {iterations}: must not be negative")
+    if weights is not None:
+        pointfan.parse_weights(weights)
+    if show_progress is None:
+        show_progress = sys.stderr.isatty()
+    log = log or (lambda text: None)
+
+    base = work_dir or out_dir
+    if work_dir and not os.path.isdir(work_dir):
+        raise TilingError(f"--work-dir {work_dir}: no such folder")
+    folder = tempfile.mkdtemp(prefix="pointfan-work-", dir=base)
+    tmp_output = os.path.join(out_dir, f".{os.path.basename(output_path)}.{uuid.uuid4().hex}.tmp")
+    cluster = None
+    own_client = client is None
+    stages = _Stages()
+    try:
+        with stages.stage("prepare"):
+            layout = tiling.ply_layout(input_path)
+            converted = False
+            if layout is None:
+                # Not a binary PLY with fixed-size vertices: read here once (ascii PLY, OFF,
+                # XYZ, PCD are small formats) and written as one for the workers.
+                cloud = pointfan.read(input_path)
+                copy = os.path.join(folder, "input.ply")
+                pointfan.write(copy, cloud)
+                layout = tiling.ply_layout(copy)
+                converted = True
+            if layout.count == 0:
+                raise TilingError(f"{input_path}: has no points")
+            chunk_list = tiling.chunk_ranges(layout.count, chunk_points)
+            query_ids = tiling.query_indices(layout.count, HALO_QUERIES)
+            queries, _, _ = tiling.columns(
+                np.concatenate([tiling.read_records(layout, int(i), 1) for i in query_ids]),
+                layout)
+            tiling.check_finite(queries, 0, input_path)
+            n_tiles = tiling.tile_count(layout.count, tile_points)
+
+        if own_client:
+            from distributed import Client, LocalCluster
+
+            if scheduler:
+                client = Client(scheduler)
+            else:
+                cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
+                                       memory_limit=memory_limit, dashboard_address=None
+                                       if not _have_bokeh() else ":0")
+                client = Client(cluster)
+            link = getattr(client, "dashboard_link", None)
+            if link and _have_bokeh():
+                log(f"dashboard: {link}")
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        run_key = uuid.uuid4().hex[:8]
+
+        with stages.stage("scan"):
+            sample_fraction = min(1.0, (SAMPLE_FLOOR + SAMPLE_PER_TILE * n_tiles) / layout.count)
+            futures = client.map(_scan_chunk, chunk_list, layout=layout, queries=queries,
+                                 k_plus=kc + 1, sample_fraction=sample_fraction, seed=seed,
+                                 key=[f"scan-{run_key}-{i}" for i in range(len(chunk_list))])
+            scans = _wait(client, futures, show_progress)
+        stages.record("scan", scans, n_workers)
+
+        with stages.stage("tiling"):
+            sample = np.concatenate([s["sample"] for s in scans])
+            if len(sample) == 0:
+                sample = queries
+            tiles = tiling.kd_split(sample, n_tiles)
+            distances = tiling.merge_neighbour_distances([s["distances"] for s in scans], kc)
+            finite = np.isfinite(distances[:, -1])
+            if not finite.any():
+                raise TilingError(f"{input_path}: has fewer than {kc + 1} points, fewer than a "
+                                  "neighbourhood")
+            r_k = float(np.quantile(distances[finite, k - 1], tiling.HALO_QUANTILE))
+            r_c = float(np.quantile(distances[finite, kc - 1], tiling.HALO_QUANTILE))
+            steps = 0
+            if op == "smooth":
+                steps = iterations if operator == "laplace" else 2 * iterations
+            halo = np.full(len(tiles), tiling.halo_width(op, r_k, r_c, steps))
+            bbox_lo = np.min([s["lo"] for s in scans], axis=0)
+            bbox_hi = np.max([s["hi"] for s in scans], axis=0)
+
+        with stages.stage("partition"):
+            futures = client.map(_partition_chunk, chunk_list, range(len(chunk_list)),
+                                 layout=layout, tiles=tiles, halo=halo, folder=folder,
+                                 key=[f"partition-{run_key}-{i}" for i in range(len(chunk_list))])
+            partitions = _wait(client, futures, show_progress)
+        stages.record("partition", partitions, n_workers)
+
+        params = {"k": k, "candidates": candidates, "max_angle_deg": max_angle_deg,
+                  "threads": 1, "operator": operator, "iterations": iterations,
+                  "lambda_": lambda_, "mu": mu, "boundary": boundary, "keep": keep,
+                  "weights": weights, "output": ("colors",) if layout.has_colors else ()}
+        with stages.stage("tiles"):
+            order = list(range(len(tiles)))
+            futures = client.map(_process_tile, order, op=op, layout=layout,
+                                 chunk_list=chunk_list, tiles=tiles, halo=halo, folder=folder,
+                                 params=params,
+                                 key=[f"tile-{run_key}-{t}" for t in order])
+            summaries = _wait(client, futures, show_progress)
+        stages.record("tiles", summaries, n_workers)
+
+        flips, groups = {}, None
+        if op in ("normals", "fans"):
+            with stages.stage("orientation"):
+                futures = client.map(_compare_tile, order, folder=folder,
+                                     key=[f"compare-{run_key}-{t}" for t in order])
+                compares = _wait(client, futures, show_progress)
+                edges = [e for c in compares for e in c["edges"]]
+                flips, groups = _solve_orientation(summaries, edges)
+            stages.record("orientation", compares, n_workers)
+
+        with stages.stage("write"):
+            vertex_dtype = _vertex_dtype(op, layout)
+            if op == "reduce":
+                counts = [s["kept"] for s in summaries]
+            else:
+                counts = [s["own"] for s in summaries]
+            vertex_count = int(sum(counts)) if op == "reduce" else layout.count
+            vertex_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+            face_counts = [s.get("triangles", 0) for s in summaries]
+            face_offsets = np.concatenate([[0], np.cumsum(face_counts)]).astype(np.int64)
+            faces = int(face_offsets[-1]) if op == "fans" else None
+            header = _ply_header(vertex_dtype, vertex_count, faces)
+            size = len(header) + vertex_count * vertex_dtype.itemsize + (
+                (faces or 0) * _FACE_DTYPE.itemsize)
+            with open(tmp_output, "wb") as f:
+                f.write(header)
+                f.truncate(size)
+            futures = client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
+                                 [int(face_offsets[t]) for t in order],
+                                 [sorted(flips.get(t, ())) for t in order], op=op,
+                                 folder=folder, tmp_path=tmp_output, header_len=len(header),
+                                 vertex_dtype=vertex_dtype, vertex_count=vertex_count,
+                                 key=[f"write-{run_key}-{t}" for t in order])
+            writes = _wait(client, futures, show_progress)
+            os.replace(tmp_output, output_path)
+        stages.record("write", writes, n_workers)
+
+        seconds = dict(stages.seconds)
+        seconds["total"] = time.perf_counter() - total_start
+        peak = {}
+        for infos in (scans, partitions, summaries, writes):
+            for i in infos:
+                key = f"{i['host']}:{i['pid']}"
+                peak[key] = max(peak.get(key, 0), int(i["max_rss"]))
+        index = {
+            "op": op, "input": input_path, "output": output_path, "points": layout.count,
+            "points_out": vertex_count, "converted_input": converted,
+            "chunks": len(chunk_list), "workers": n_workers, "tile_points": tile_points,
+            "k": k, "candidates": kc,
+            "bbox_min": bbox_lo.tolist(), "bbox_max": bbox_hi.tolist(),
+            "neighbour_radius": {"k": r_k, "candidates": r_c, "quantile": tiling.HALO_QUANTILE,
+                                 "queries": int(len(queries))},
+            "halo": float(halo[0]), "retries": int(sum(s["retries"] for s in summaries)),
+            "tiles": [{key: s[key] for key in ("tile", "own", "halo_points", "halo_width",
+                                                "retries", "seconds", "host", "pid")}
+                      | {"own_lo": tiles.lo[s["tile"]].tolist(),
+                         "own_hi": tiles.hi[s["tile"]].tolist()} for s in summaries],
+            "seconds": seconds, "stages": stages.tasks, "peak_rss_per_worker": peak,
+        }
+        if op == "fans":
+            index["triangles"] = int(face_offsets[-1])
+            index["triangles_before_dedup"] = int(sum(s["triangles_before_dedup"]
+                                                      for s in summaries))
+            index["boundary_points"] = int(sum(s["boundary_points"] for s in summaries))
+        if op in ("normals", "fans"):
+            index["orientation_groups"] = groups
+            index["flipped_pieces"] = int(sum(len(v) for v in flips.values()))
+        if op == "smooth":
+            index["iterations"] = iterations
+            index["mean_displacement"] = float(sum(s["displacement_sum"] for s in summaries) /
+                                               layout.count)
+        if op == "reduce":
+            index["points_in"] = layout.count
+        index_path = index_path or os.path.splitext(output_path)[0] + ".json"
+        tmp_index = f"{index_path}.{uuid.uuid4().hex}.tmp"
+        with open(tmp_index, "w") as f:
+            json.dump(index, f, indent=1)
+        os.replace(tmp_index, index_path)
+        return index
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(tmp_output)
+        if not keep_work:
+            shutil.rmtree(folder, ignore_errors=True)
+        if own_client and client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _have_bokeh():
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog="python3 -m pointfan.distributed",
+        description="Tiled normals, fans, smoothing or reduction of a large point cloud on Dask.")
+    parser.add_argument("op", choices=["normals", "fans", "smooth", "reduce"])
+    parser.add_argument("input", metavar="IN")
+    parser.add_argument("--out", required=True, metavar="OUT", help="output .ply file")
+    parser.add_argument("--scheduler", help="address of a running Dask scheduler")
+    parser.add_argument("--tile-points", type=int, default=1_000_000,
+                        help="own points per tile (default 1000000)")
+    parser.add_argument("--chunk-points", type=int, default=2_000_000,
+                        help="points per read of the input (default 2000000)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="LocalCluster workers when no --scheduler (default 2)")
+    parser.add_argument("--memory-limit", default="4GiB", help="per LocalCluster worker")
+    parser.add_argument("--work-dir", help="folder for fragments (shared on a cluster)")
+    parser.add_argument("--keep-work", action="store_true", help="keep the fragments")
+    parser.add_argument("--index", help="JSON index path (default OUT with .json)")
+    parser.add_argument("--k", type=int, default=8)
+    parser.add_argument("--candidates", type=int, default=0, help="k' (default 3k)")
+    parser.add_argument("--max-angle-deg", type=float, default=90.0)
+    parser.add_argument("--operator", choices=["linsen", "taubin", "laplace"], default="linsen")
+    parser.add_argument("--iterations", type=int, default=10)
+    parser.add_argument("--lambda", dest="lambda_", type=float, default=0.6307)
+    parser.add_argument("--mu", type=float, default=-0.6732)
+    parser.add_argument("--boundary", choices=["smooth", "fixed"], default="smooth")
+    parser.add_argument("--keep", type=float, default=0.1, help="reduce: fraction kept")
+    parser.add_argument("--weights", help="reduce: d=1,p=1,c=1,u=1,colour=1")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    def log(text):
+        if not args.quiet:
+            print(text, file=sys.stderr)
+
+    try:
+        import pointfan
+
+        try:
+            index = run(args.op, args.input, args.out, scheduler=args.scheduler,
+                        workers=args.workers, memory_limit=args.memory_limit,
+                        tile_points=args.tile_points, chunk_points=args.chunk_points,
+                        work_dir=args.work_dir, keep_work=args.keep_work, k=args.k,
+                        candidates=args.candidates, max_angle_deg=args.max_angle_deg,
+                        operator=args.operator, iterations=args.iterations,
+                        lambda_=args.lambda_, mu=args.mu, boundary=args.boundary,
+                        keep=args.keep, weights=args.weights, index_path=args.index,
+                        seed=args.seed, show_progress=(not args.quiet) and sys.stderr.isatty(),
+                        log=log)
+        except pointfan.Cancelled:
+            raise KeyboardInterrupt from None
+    except (TilingError, ValueError) as error:
+        print(f"pointfan: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pointfan: interrupted", file=sys.stderr)
+        return 130
+    log(f"{args.op}: {index['points']} points in {len(index['tiles'])} tiles "
+        f"(halo {index['halo']:.4g}) -> {args.out}, {index['seconds']['total']:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

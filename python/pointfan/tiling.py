@@ -1,0 +1,341 @@
+"""Tiling of large point clouds for :mod:`pointfan.distributed`.
+
+* Binary PLY files are read in byte ranges: the header gives a fixed record size, so chunk
+  ``[start, start + count)`` of the vertices is at ``offset + start * record_size`` and every
+  worker reads its own chunk; the client reads only the header and a few hundred records.
+* Tiles are the leaves of a kd split by point count, made on a uniform sample of the points:
+  each split halves the points of a box at the quantile of its longest axis. Leaves are
+  half-open boxes ``lo <= x < hi`` whose outer faces are at infinity, so every point has
+  exactly one owner tile.
+* The halo of a tile is a margin ``h`` around its box; the tile holds its own points plus all
+  points within the extended box. ``h`` is measured from the data (the distance to the k-th
+  and k'-th nearest neighbours of a sample of the points, found exactly over all chunks) and
+  checked per tile by the C++ entry points (see python/src/tiles.cpp).
+"""
+
+import math
+import os
+import re
+
+import numpy as np
+
+#: Quantile of the neighbour distances the halo is sized from: nearly every point's
+#: neighbourhood fits; the rest is caught by the per-tile verification and a retry.
+HALO_QUANTILE = 0.99
+#: Safety factor on the measured radius: points near a sparse patch need more.
+HALO_SAFETY = 1.5
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+class TilingError(ValueError):
+    """Input the tiling cannot take (the driver prints it and exits with 2)."""
+
+
+class PlyLayout:
+    """Where the vertices of a binary PLY file are: byte offset, record dtype and count."""
+
+    def __init__(self, path, count, dtype, offset, faces):
+        self.path = str(path)
+        self.count = count
+        self.dtype = dtype
+        self.offset = offset
+        self.faces = faces
+
+    @property
+    def has_normals(self):
+        return all(n in self.dtype.names for n in ("nx", "ny", "nz"))
+
+    @property
+    def has_colors(self):
+        return all(n in self.dtype.names for n in ("red", "green", "blue"))
+
+    def __getstate__(self):
+        return {"path": self.path, "count": self.count, "dtype": self.dtype.descr,
+                "offset": self.offset, "faces": self.faces}
+
+    def __setstate__(self, state):
+        self.__init__(state["path"], state["count"], np.dtype(state["dtype"]), state["offset"],
+                      state["faces"])
+
+
+def ply_layout(path):
+    """The vertex layout of a binary PLY file whose vertex element has fixed-size properties
+    only (x, y, z required), or None when the file is not such a PLY file (ascii, lists in the
+    vertex element, vertices after a variable-size element). Raises TilingError for a file
+    that does not exist or whose header is damaged."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise TilingError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+    if not head.startswith(b"ply"):
+        return None
+    end = head.find(b"end_header")
+    if end < 0:
+        raise TilingError(f"{path}: PLY header has no end_header in its first 64 KiB")
+    newline = head.find(b"\n", end)
+    if newline < 0:
+        raise TilingError(f"{path}: PLY header is truncated")
+    offset = newline + 1
+    lines = head[:end].decode("ascii", "replace").splitlines()
+    fmt = None
+    elements = []  # [name, count, [(type, name) or None for lists]]
+    for line in lines:
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "format":
+            fmt = words[1] if len(words) > 1 else None
+        elif words[0] == "element" and len(words) >= 3:
+            try:
+                elements.append([words[1], int(words[2]), []])
+            except ValueError:
+                raise TilingError(f"{path}: element {words[1]}: count '{words[2]}' is not a "
+                                  "number") from None
+        elif words[0] == "property" and elements:
+            if words[1] == "list":
+                elements[-1][2].append(None)
+            elif words[1] in _PLY_TYPES and len(words) >= 3:
+                elements[-1][2].append((words[1], words[2]))
+            else:
+                raise TilingError(f"{path}: property '{' '.join(words[1:])}' has an unknown type")
+    if fmt not in ("binary_little_endian", "binary_big_endian"):
+        return None
+    order = "<" if fmt == "binary_little_endian" else ">"
+    faces = 0
+    vertex = None
+    for name, count, props in elements:
+        if name == "vertex":
+            if any(p is None for p in props):
+                return None
+            dtype = np.dtype([(pname, order + _PLY_TYPES[ptype]) for ptype, pname in props])
+            if not all(n in dtype.names for n in ("x", "y", "z")):
+                raise TilingError(f"{path}: vertex element has no x, y, z properties")
+            vertex = (count, dtype, offset)
+        elif vertex is None:
+            if any(p is None for p in props):
+                return None
+            size = sum(np.dtype(_PLY_TYPES[p[0]]).itemsize for p in props)
+            offset += size * count
+        if name == "face":
+            faces = count
+    if vertex is None:
+        raise TilingError(f"{path}: PLY file has no vertex element")
+    count, dtype, offset = vertex
+    needed = offset + count * dtype.itemsize
+    size = os.path.getsize(path)
+    if size < needed:
+        raise TilingError(f"{path}: truncated: {count} vertices need {needed} bytes, the file "
+                          f"has {size}")
+    return PlyLayout(path, count, dtype, offset, faces)
+
+
+def chunk_ranges(count, chunk_points):
+    """[(start, count)] covering ``count`` vertices in chunks of at most ``chunk_points``."""
+    return [(s, min(chunk_points, count - s)) for s in range(0, count, chunk_points)]
+
+
+def read_records(layout, start, count):
+    """Records ``[start, start + count)`` of the vertex element, read from their byte range."""
+    with open(layout.path, "rb") as f:
+        f.seek(layout.offset + start * layout.dtype.itemsize)
+        data = np.fromfile(f, dtype=layout.dtype, count=count)
+    if len(data) != count:
+        raise TilingError(f"{layout.path}: truncated at vertex {start + len(data)}")
+    return data
+
+
+def columns(records, layout):
+    """(positions float64 (n, 3), normals float32 or None, colours float32 in [0, 1] or None)
+    of a block of records."""
+    positions = np.empty((len(records), 3), dtype=np.float64)
+    for a, name in enumerate("xyz"):
+        positions[:, a] = records[name]
+    normals = None
+    if layout.has_normals:
+        normals = np.empty((len(records), 3), dtype=np.float32)
+        for a, name in enumerate(("nx", "ny", "nz")):
+            normals[:, a] = records[name]
+    colors = None
+    if layout.has_colors:
+        colors = np.empty((len(records), 3), dtype=np.float32)
+        for a, name in enumerate(("red", "green", "blue")):
+            kind = records.dtype[name]
+            scale = 255.0 if kind.kind == "u" and kind.itemsize == 1 else (
+                65535.0 if kind.kind == "u" else 1.0)
+            colors[:, a] = records[name] / scale
+    return positions, normals, colors
+
+
+def check_finite(positions, start, path):
+    """Raises TilingError naming the first vertex whose coordinates are not finite."""
+    bad = ~np.isfinite(positions).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise TilingError(f"{path}: vertex {start + i}: coordinate is not finite "
+                          f"({positions[i].tolist()})")
+
+
+class KdTiles:
+    """Leaves of a kd split: ``lo``/``hi`` (T, 3) own boxes, half-open, outer faces infinite;
+    ``nodes`` the split tree (axis, value, left, right; leaves have axis -1 and left = tile)."""
+
+    def __init__(self, lo, hi, nodes):
+        self.lo = np.asarray(lo, dtype=np.float64)
+        self.hi = np.asarray(hi, dtype=np.float64)
+        self.nodes = np.asarray(nodes, dtype=np.float64).reshape(-1, 4)
+
+    def __len__(self):
+        return len(self.lo)
+
+    def owner(self, positions):
+        """Index of the tile owning each position (x < value goes left)."""
+        node = np.zeros(len(positions), dtype=np.int64)
+        nodes = self.nodes
+        while True:
+            axis = nodes[node, 0].astype(np.int64)
+            inner = axis >= 0
+            if not inner.any():
+                break
+            idx = np.flatnonzero(inner)
+            a = axis[idx]
+            go_left = positions[idx, a] < nodes[node[idx], 1]
+            node[idx] = np.where(go_left, nodes[node[idx], 2], nodes[node[idx], 3]).astype(
+                np.int64)
+        return nodes[node, 2].astype(np.int64)
+
+
+def kd_split(sample, tiles):
+    """Splits space into ``tiles`` boxes holding about equal shares of ``sample`` (m, 3):
+    recursive bisection at the quantile ``floor(t / 2) / t`` of the longest axis of the box's
+    sample points. Needs at least one sample point."""
+    sample = np.asarray(sample, dtype=np.float64)
+    inf = np.full(3, np.inf)
+    lo_list, hi_list, nodes = [], [], []
+
+    def build(points, lo, hi, t):
+        me = len(nodes)
+        nodes.append([-1.0, 0.0, 0.0, 0.0])
+        if t == 1 or len(points) < 2:
+            # A box with no sample points left to split keeps the remaining tiles merged.
+            nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
+            lo_list.append(lo.copy())
+            hi_list.append(hi.copy())
+            return me
+        extent = points.max(axis=0) - points.min(axis=0)
+        axis = int(np.argmax(extent))
+        left_t = t // 2
+        value = float(np.quantile(points[:, axis], left_t / t))
+        left_mask = points[:, axis] < value
+        if not left_mask.any() or left_mask.all():
+            value = float(np.median(points[:, axis]))
+            left_mask = points[:, axis] < value
+            if not left_mask.any():  # all equal along the axis: nothing to split on
+                nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
+                lo_list.append(lo.copy())
+                hi_list.append(hi.copy())
+                return me
+        left_hi = hi.copy()
+        left_hi[axis] = value
+        right_lo = lo.copy()
+        right_lo[axis] = value
+        left = build(points[left_mask], lo, left_hi, left_t)
+        right = build(points[~left_mask], right_lo, hi, t - left_t)
+        nodes[me] = [float(axis), value, float(left), float(right)]
+        return me
+
+    build(sample, -inf, inf, int(tiles))
+    return KdTiles(lo_list, hi_list, nodes)
+
+
+def extended_boxes(tiles, halo):
+    """(lo, hi) of every tile's box grown by ``halo`` (a number or one per tile)."""
+    halo = np.broadcast_to(np.asarray(halo, dtype=np.float64), (len(tiles),))[:, None]
+    return tiles.lo - halo, tiles.hi + halo
+
+
+def in_box(positions, lo, hi):
+    """Mask of the positions inside the closed box [lo, hi]."""
+    return np.all((positions >= lo) & (positions <= hi), axis=1)
+
+
+def halo_members(positions, owner, tiles, halo):
+    """For every tile, the indices of ``positions`` (with owner tile ``owner``) that lie in its
+    extended box but are owned by another tile. Only points closer than the halo to a face of
+    their own box can be in another tile's halo, so only those are tested against every box."""
+    halo = np.broadcast_to(np.asarray(halo, dtype=np.float64), (len(tiles),))
+    own_lo, own_hi = tiles.lo[owner], tiles.hi[owner]
+    margin = np.minimum(positions - own_lo, own_hi - positions).min(axis=1)
+    near = np.flatnonzero(margin <= halo.max())
+    result = [np.empty(0, dtype=np.int64) for _ in range(len(tiles))]
+    if len(near) == 0:
+        return result
+    p = positions[near]
+    ext_lo, ext_hi = extended_boxes(tiles, halo)
+    for t in range(len(tiles)):
+        mask = in_box(p, ext_lo[t], ext_hi[t]) & (owner[near] != t)
+        result[t] = near[mask]
+    return result
+
+
+def query_indices(count, queries):
+    """Global indices of the sample points whose neighbour distances size the halo: evenly
+    spread over the file (a file in scan order then still gives queries everywhere)."""
+    queries = max(1, min(int(queries), int(count)))
+    return np.unique(np.linspace(0, count - 1, queries).round().astype(np.int64))
+
+
+def merge_neighbour_distances(parts, k):
+    """Per query, the ``k + 1`` smallest of the distances found in every chunk ((q, k + 1)
+    arrays), without the first (the query point itself, found at distance 0 in its chunk):
+    (q, k) distances to the k nearest other points."""
+    stacked = np.concatenate(parts, axis=1)
+    stacked.sort(axis=1)
+    return stacked[:, 1:k + 1]
+
+
+def halo_width(op, r_k, r_candidates, steps=0):
+    """The halo an operator needs, from the measured neighbour radii (model units):
+
+    * normals: one candidate ball (k' nearest) around every own point;
+    * fans: two, since a point whose candidates hold an own point can produce a triangle with
+      an own corner;
+    * smooth: one candidate ball plus ``steps`` ring hops (one Jacobi step reads the ring, so
+      after S steps an own point depends on points S hops away), a hop being about r_k;
+    * reduce: one candidate ball (the k nearest are well inside it) as context.
+    """
+    if op == "normals":
+        return HALO_SAFETY * r_candidates
+    if op == "fans":
+        return 2.0 * HALO_SAFETY * r_candidates
+    if op == "smooth":
+        return HALO_SAFETY * (r_candidates + steps * r_k)
+    if op == "reduce":
+        return HALO_SAFETY * r_candidates
+    raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
+
+
+def tile_count(points, tile_points):
+    """Tiles for ``points`` points at about ``tile_points`` own points each."""
+    return max(1, int(math.ceil(points / float(tile_points))))
+
+
+_SIZE = re.compile(r"^\s*([0-9.]+)\s*([kmgt]?i?b?)?\s*$", re.IGNORECASE)
+
+
+def parse_size(text):
+    """Bytes of a size like '4GiB', '512MB', '1e9' (Dask's memory_limit syntax)."""
+    m = _SIZE.match(str(text))
+    if not m:
+        raise TilingError(f"memory limit '{text}' is not a size like 4GiB")
+    value = float(m.group(1))
+    unit = (m.group(2) or "").lower().rstrip("b")
+    factor = {"": 1, "k": 1e3, "m": 1e6, "g": 1e9, "t": 1e12,
+              "ki": 1024, "mi": 1024 ** 2, "gi": 1024 ** 3, "ti": 1024 ** 4}[unit]
+    return int(value * factor)

@@ -1,0 +1,435 @@
+// Per-tile entry points of the distributed driver (python/pointfan/distributed.py).
+//
+// A tile is the points of one cell of the tiling ("own") plus every point within the halo
+// around it, sorted by global index, so that the kNN tie rule (smaller index first) and
+// therefore every neighbourhood ring is the same as on one machine wherever the tile holds the
+// whole neighbourhood. Each entry point computes on all tile points, returns results for the
+// caller to keep for its own points only, and verifies that the halo was wide enough:
+//
+//   * a point is *exact* when the ball through its k'-th nearest tile point (k' = candidates
+//     of the angle criterion) lies strictly inside the tile's extended box (own box + halo):
+//     every point of the cloud in that ball is then in the tile, so its candidates, plane,
+//     normal and ring are the single-machine ones;
+//   * normals need every own point exact; fans need that too and that no inexact point could
+//     have an own point among its candidates (its candidate ball does not reach the own box),
+//     so that every triangle with an own corner is produced exactly as on one machine;
+//   * smoothing (S Jacobi steps) needs every point within S - 1 ring hops of an own point
+//     exact; reduction needs the own points' k-nearest balls inside the extended box.
+//
+// `halo_failures` counts the points that break the rule; the driver widens the halo and runs
+// the tile again when it is not 0.
+
+#include "common.h"
+
+#include "pointcloud/fans.h"
+#include "pointcloud/knn.h"
+#include "pointcloud/neighbourhood.h"
+#include "pointcloud/normals.h"
+#include "pointcloud/orientation.h"
+#include "pointcloud/reduction.h"
+#include "pointcloud/smoothing.h"
+
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace pf::python {
+
+namespace {
+
+using namespace pointcloud;
+using Box = std::array<double, 3>;
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// The points and boxes of one tile, checked.
+struct Tile {
+  PointCloud cloud;
+  std::vector<bool> own;
+  Box extLo{}, extHi{}, ownLo{}, ownHi{};
+  std::size_t ownCount = 0;
+};
+
+Tile makeTile(const py::object& positions, const py::object& own, const Box& extLo,
+              const Box& extHi, const Box& ownLo, const Box& ownHi) {
+  Tile t;
+  t.cloud.positions = rowsFromNumpy<double>(positions, "tile positions");
+  t.own = maskFromPython(own, t.cloud.size(), "tile own mask");
+  if (t.own.empty()) t.own.assign(t.cloud.size(), true);
+  t.extLo = extLo;
+  t.extHi = extHi;
+  t.ownLo = ownLo;
+  t.ownHi = ownHi;
+  t.ownCount = std::size_t(std::count(t.own.begin(), t.own.end(), true));
+  for (std::size_t i = 0; i < t.cloud.size(); ++i)
+    for (int a = 0; a < 3; ++a) {
+      const double v = t.cloud.positions[i][a];
+      if (!std::isfinite(v))
+        throw InputError("tile positions: point " + std::to_string(i) +
+                         ": coordinate is not finite");
+      if (v < extLo[a] || v > extHi[a])
+        throw InputError("tile positions: point " + std::to_string(i) +
+                         " lies outside the tile's extended box");
+    }
+  return t;
+}
+
+/// Distance from p (inside the extended box) to the nearest face of the box that has space
+/// beyond it; infinite where the box is unbounded on every side.
+double distanceToOutside(const Eigen::Vector3d& p, const Tile& t) {
+  double d = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (std::isfinite(t.extLo[a])) d = std::min(d, p[a] - t.extLo[a]);
+    if (std::isfinite(t.extHi[a])) d = std::min(d, t.extHi[a] - p[a]);
+  }
+  return d;
+}
+
+/// Euclidean distance from p to the own box (0 inside it).
+double distanceToOwnBox(const Eigen::Vector3d& p, const Tile& t) {
+  double s = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double below = t.ownLo[a] - p[a], above = p[a] - t.ownHi[a];
+    const double d = std::max({0.0, below, above});
+    s += d * d;
+  }
+  return std::sqrt(s);
+}
+
+/// Per point, the distance to its `k`-th nearest other tile point (infinite when the tile has
+/// fewer than k others: then the tile cannot tell whether points outside belong).
+std::vector<double> kthDistances(const std::vector<Eigen::Vector3d>& positions, int k,
+                                 int threads) {
+  std::vector<double> r(positions.size(), std::numeric_limits<double>::infinity());
+  if (positions.size() < 2 || k < 1) return r;
+  KnnIndex index(positions, threads);
+  KnnOptions options;
+  options.threads = threads;
+  const KnnGraph g = index.allNearest(k, options);
+  if (g.k < k) return r;
+  for (std::size_t i = 0; i < positions.size(); ++i)
+    r[i] = std::sqrt(g.squaredDistances[i * std::size_t(g.k) + std::size_t(g.k - 1)]);
+  return r;
+}
+
+/// 1 where the ball of radius r[i] around point i lies strictly inside the extended box.
+std::vector<std::uint8_t> exactFlags(const Tile& t, const std::vector<double>& r) {
+  std::vector<std::uint8_t> exact(t.cloud.size());
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    const double d = distanceToOutside(t.cloud.positions[i], t);
+    exact[i] = (std::isinf(d) || r[i] < d) ? 1 : 0;
+  }
+  return exact;
+}
+
+std::size_t ownNotExact(const Tile& t, const std::vector<std::uint8_t>& exact) {
+  std::size_t failures = 0;
+  for (std::size_t i = 0; i < exact.size(); ++i)
+    if (t.own[i] && !exact[i]) ++failures;
+  return failures;
+}
+
+/// Connected components of the symmetric ring graph (the graph the MST orientation runs on,
+/// so each component was oriented on its own): a label per point, 0 .. components - 1 in the
+/// order of each component's smallest index.
+std::vector<std::int32_t> componentLabels(const Neighbourhoods& nbh) {
+  const std::size_t n = nbh.size();
+  std::vector<std::uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t j : nbh.ring(i)) {
+      const std::uint32_t a = find(std::uint32_t(i)), b = find(j);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  std::vector<std::int32_t> label(n, -1);
+  std::int32_t next = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t root = find(std::uint32_t(i));
+    if (label[root] < 0) label[root] = next++;
+    label[i] = label[root];
+  }
+  return label;
+}
+
+NeighbourhoodOptions tileNeighbourhoodOptions(int k, int candidates, double maxAngleDeg,
+                                              int threads) {
+  NeighbourhoodOptions o;
+  o.k = k;
+  o.candidates = candidates;
+  o.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
+  o.threads = threads;
+  return o;
+}
+
+int candidateCount(const NeighbourhoodOptions& o) {
+  return o.candidates > 0 ? o.candidates : 3 * o.k;
+}
+
+/// Normals with the per-tile MST orientation, their exactness and component labels.
+struct TileNormals {
+  NormalResult normals;
+  std::vector<std::uint8_t> exact;
+  std::vector<double> radius;
+  std::vector<std::int32_t> labels;
+  double secondsKnn = 0;
+};
+
+TileNormals tileNormalsImpl(const Tile& t, const NeighbourhoodOptions& nopts) {
+  TileNormals out;
+  auto start = std::chrono::steady_clock::now();
+  out.radius = kthDistances(t.cloud.positions, candidateCount(nopts), nopts.threads);
+  out.exact = exactFlags(t, out.radius);
+  out.secondsKnn = secondsSince(start);
+  NormalOptions options;
+  options.neighbourhood = nopts;
+  options.orientation = Orientation::MinimalSpanningTree;
+  out.normals = computeOrientedNormals(t.cloud, options);
+  out.labels = componentLabels(out.normals.neighbourhoods);
+  return out;
+}
+
+py::dict normalsDict(TileNormals& tn, std::size_t failures) {
+  py::dict out;
+  const auto n = static_cast<py::ssize_t>(tn.exact.size());
+  out["halo_failures"] = failures;
+  out["components"] = tn.normals.components;
+  out["seconds"] = py::dict(py::arg("verification") = tn.secondsKnn,
+                            py::arg("neighbourhoods") = tn.normals.secondsNeighbourhoods,
+                            py::arg("normals") = tn.normals.secondsNormals,
+                            py::arg("orientation") = tn.normals.secondsOrientation);
+  out["boundary"] = moveToNumpy<std::uint8_t>(std::move(tn.normals.neighbourhoods.boundary), {n});
+  out["normals"] = moveRowsToNumpy<float>(std::move(tn.normals.normals));
+  out["exact"] = moveToNumpy<std::uint8_t>(std::move(tn.exact), {n});
+  out["labels"] = moveToNumpy<std::int32_t>(std::move(tn.labels), {n});
+  return out;
+}
+
+}  // namespace
+
+void registerTiles(py::module_& m) {
+  static const char* kTileArgs =
+      " positions: (m, 3) float64 of the tile's points sorted by global index; own: (m,) bool, "
+      "true for the points of the tile's cell; ext_lo/ext_hi: the extended box (own box + halo, "
+      "+-inf where unbounded); own_lo/own_hi: the own box.";
+
+  m.def(
+      "tile_normals",
+      [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
+         int candidates, double maxAngleDeg, int threads) {
+        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
+        const auto nopts = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        TileNormals tn;
+        std::size_t failures = 0;
+        {
+          py::gil_scoped_release release;
+          tn = tileNormalsImpl(t, nopts);
+          failures = ownNotExact(t, tn.exact);
+        }
+        return normalsDict(tn, failures);
+      },
+      py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
+      py::arg("own_hi"), py::arg("k") = 8, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      (std::string("Normals of one tile, MST-oriented inside the tile: dict with normals (m, 3), "
+                   "exact (m,) uint8, labels (m,) int32 (the tile's connected components, "
+                   "oriented separately; the driver flips whole components to agree across "
+                   "tiles), boundary, components, halo_failures, seconds.") +
+       kTileArgs)
+          .c_str());
+
+  m.def(
+      "tile_fans",
+      [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
+         int candidates, double maxAngleDeg, int threads) {
+        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
+        const auto nopts = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        TileNormals tn;
+        std::size_t failures = 0, beforeDedup = 0;
+        std::vector<Triangle> kept;
+        double secondsFans = 0;
+        {
+          py::gil_scoped_release release;
+          tn = tileNormalsImpl(t, nopts);
+          failures = ownNotExact(t, tn.exact);
+          for (std::size_t i = 0; i < t.cloud.size(); ++i)
+            if (!tn.exact[i] && distanceToOwnBox(t.cloud.positions[i], t) <= tn.radius[i])
+              ++failures;
+          const auto start = std::chrono::steady_clock::now();
+          FanTriangles fans = fanTriangles(tn.normals.neighbourhoods, threads);
+          // Local order is global order, so the smallest local corner is the smallest global
+          // index: the tile owning it emits the triangle, every other tile drops it.
+          for (const Triangle& tri : fans.triangles) {
+            const std::uint32_t smallest = std::min({tri[0], tri[1], tri[2]});
+            if (t.own[smallest]) kept.push_back(tri);
+          }
+          // Copies counted per producing point, for the own points only, so that the tiles'
+          // counts add up to the single-machine beforeDedup.
+          const auto& nbh = tn.normals.neighbourhoods;
+          for (std::size_t i = 0; i < t.cloud.size(); ++i) {
+            if (!t.own[i]) continue;
+            const std::size_t ring = nbh.ring(i).size();
+            if (ring < 2) continue;  // the same count as fanTriangles makes per point
+            beforeDedup += (!nbh.isBoundary(i) && ring >= 3) ? ring : ring - 1;
+          }
+          secondsFans = secondsSince(start);
+        }
+        py::dict out = normalsDict(tn, failures);
+        out["seconds"]["fans"] = secondsFans;
+        out["triangles_before_dedup"] = beforeDedup;
+        const auto count = static_cast<py::ssize_t>(kept.size());
+        out["triangles"] = moveToNumpy<std::uint32_t>(std::move(kept), {count, 3});
+        return out;
+      },
+      py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
+      py::arg("own_hi"), py::arg("k") = 8, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      (std::string("Fans of one tile: tile_normals plus triangles (t, 3) uint32 in local "
+                   "indices, only those whose smallest corner is an own point (each triangle "
+                   "emitted by exactly one tile), counter-clockwise about the tile's normals, "
+                   "and triangles_before_dedup of the own points' fans.") +
+       kTileArgs)
+          .c_str());
+
+  m.def(
+      "tile_smooth",
+      [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi,
+         const std::string& op, int iterations, double lambda, double mu, int k, int candidates,
+         double maxAngleDeg, const std::string& boundary, int threads) {
+        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
+        SmoothingOptions options;
+        if (op == "linsen")
+          options.op = SmoothingOperator::Linsen;
+        else if (op == "taubin")
+          options.op = SmoothingOperator::Taubin;
+        else if (op == "laplace")
+          options.op = SmoothingOperator::Laplace;
+        else
+          throw InputError("operator: '" + op + "' is not one of linsen, taubin, laplace");
+        if (boundary != "smooth" && boundary != "fixed")
+          throw InputError("boundary: '" + boundary + "' is not one of smooth, fixed");
+        options.boundary = boundary == "fixed" ? BoundaryPolicy::Fixed : BoundaryPolicy::Smooth;
+        options.iterations = iterations;
+        options.lambda = lambda;
+        options.mu = mu;
+        options.updateNormals = false;
+        options.threads = threads;
+        options.neighbourhood = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        const int steps = options.op == SmoothingOperator::Laplace ? iterations : 2 * iterations;
+        std::size_t failures = 0;
+        SmoothingResult r;
+        double secondsVerification = 0, secondsNeighbourhoods = 0;
+        {
+          py::gil_scoped_release release;
+          auto start = std::chrono::steady_clock::now();
+          const auto radius =
+              kthDistances(t.cloud.positions, candidateCount(options.neighbourhood), threads);
+          const auto exact = exactFlags(t, radius);
+          secondsVerification = secondsSince(start);
+          start = std::chrono::steady_clock::now();
+          const Neighbourhoods nbh =
+              computeNeighbourhoods(t.cloud.positions, options.neighbourhood);
+          secondsNeighbourhoods = secondsSince(start);
+          // good[i] after s rounds: point i's position after s steps is the single-machine one.
+          std::vector<std::uint8_t> good(t.cloud.size(), 1), next(t.cloud.size());
+          for (int s = 0; s < steps; ++s) {
+            for (std::size_t i = 0; i < t.cloud.size(); ++i) {
+              bool g = exact[i] != 0;
+              for (std::uint32_t j : nbh.ring(i)) g = g && good[j];
+              next[i] = g ? 1 : 0;
+            }
+            std::swap(good, next);
+          }
+          for (std::size_t i = 0; i < t.cloud.size(); ++i)
+            if (t.own[i] && !good[i]) ++failures;
+          r = smoothPointCloud(t.cloud, nbh, options);
+        }
+        py::dict out;
+        out["halo_failures"] = failures;
+        out["positions"] = moveRowsToNumpy<double>(std::move(r.cloud.positions));
+        out["fallbacks"] = r.fallbacks;
+        out["seconds"] = py::dict(py::arg("verification") = secondsVerification,
+                                  py::arg("neighbourhoods") = secondsNeighbourhoods,
+                                  py::arg("smoothing") = r.secondsSmoothing);
+        return out;
+      },
+      py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
+      py::arg("own_hi"), py::arg("operator") = "linsen", py::arg("iterations") = 10,
+      py::arg("lambda_") = 0.6307, py::arg("mu") = -0.6732, py::arg("k") = 8,
+      py::arg("candidates") = 0, py::arg("max_angle_deg") = 90.0, py::arg("boundary") = "smooth",
+      py::arg("threads") = 1,
+      (std::string("Smoothing of one tile with neighbourhoods computed once (rebuild_every 0) "
+                   "and without the normal refit: positions (m, 3) after all steps; the own "
+                   "rows equal the single-machine ones when halo_failures is 0 (the halo holds "
+                   "every point within 2 * iterations ring hops, no exchange between "
+                   "iterations).") +
+       kTileArgs)
+          .c_str());
+
+  m.def(
+      "tile_reduce",
+      [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi,
+         py::object normals, py::object colors, double keep, py::object weights, int k,
+         double maxAngleDeg, int threads) {
+        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
+        if (!normals.is_none()) t.cloud.normals = rowsFromNumpy<float>(normals, "tile normals");
+        if (!colors.is_none()) t.cloud.colors = rowsFromNumpy<float>(colors, "tile colours");
+        pointcloud::checkConsistent(t.cloud);
+        if (!(keep > 0.0 && keep <= 1.0))
+          throw InputError("keep: " + std::to_string(keep) + " is not in (0, 1]");
+        ReductionOptions options;
+        if (!weights.is_none())
+          options.weights = parseInformationWeights(weights.cast<std::string>());
+        options.k = k;
+        options.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
+        options.mask = t.own;  // halo points are never deleted: tiles stay independent
+        const std::size_t ownKeep = std::max<std::size_t>(
+            t.ownCount ? 1 : 0, std::size_t(std::llround(keep * double(t.ownCount))));
+        options.targetPoints = std::max<std::size_t>(1, ownKeep + (t.cloud.size() - t.ownCount));
+        options.recordDetails = false;
+        options.threads = threads;
+        std::size_t failures = 0;
+        ReductionResult r;
+        double secondsVerification = 0;
+        {
+          py::gil_scoped_release release;
+          auto start = std::chrono::steady_clock::now();
+          const auto radius = kthDistances(t.cloud.positions, k, threads);
+          failures = ownNotExact(t, exactFlags(t, radius));
+          secondsVerification = secondsSince(start);
+          if (!t.cloud.empty()) r = reducePointCloud(t.cloud, options);
+        }
+        std::vector<std::uint32_t> keptOwn;
+        for (std::uint32_t i : r.keptIds)
+          if (t.own[i]) keptOwn.push_back(i);
+        py::dict out;
+        out["halo_failures"] = failures;
+        const auto count = static_cast<py::ssize_t>(keptOwn.size());
+        out["kept"] = moveToNumpy<std::uint32_t>(std::move(keptOwn), {count});
+        out["seconds"] = py::dict(py::arg("verification") = secondsVerification,
+                                  py::arg("neighbourhoods") = r.secondsNeighbourhoods,
+                                  py::arg("reduction") = r.secondsReduction);
+        return out;
+      },
+      py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
+      py::arg("own_hi"), py::arg("normals") = py::none(), py::arg("colors") = py::none(),
+      py::arg("keep") = 0.5, py::arg("weights") = py::none(), py::arg("k") = 8,
+      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      (std::string("Reduction of one tile (Section 5.1): only own points are deleted (the halo "
+                   "is kept as context), to round(keep * own) own points; kept = local indices "
+                   "of the kept own points, ascending.") +
+       kTileArgs)
+          .c_str());
+}
+
+}  // namespace pf::python
