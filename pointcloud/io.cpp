@@ -1,6 +1,7 @@
 #include "pointcloud/io.h"
 
 #include "pointcloud/off_io.h"
+#include "pointcloud/pcd_io.h"
 #include "pointcloud/ply_io.h"
 #include "pointcloud/xyz_io.h"
 
@@ -116,6 +117,7 @@ ReadResult readFile(const fs::path& path, const ReadOptions& options) {
   if (ext == ".ply") return readPly(path, options);
   if (ext == ".off") return readOff(path, options);
   if (ext == ".xyz") return readXyz(path, options);
+  if (ext == ".pcd") return readPcd(path, options);
   throw InputError(path.string() + ": unknown format '" + path.extension().string() +
                    "' (supported: .ply .off .xyz .pcd)");
 }
