@@ -1,0 +1,190 @@
+// Smoothing benchmark (Linsen 2001, Section 4): our geometric operator and Taubin's lambda|mu
+// against CGAL's jet and bilateral smoothing, in the same run, on noisy area-uniform samples of
+// the bunny (bunny00.off). Reports seconds per iteration and the distance to the true surface
+// (CGAL AABB tree, point-to-triangle) before and after smoothing.
+//
+//   smoothing_bench [--sizes 170000,1000000] [--iterations 10] [--cgal-iterations 3]
+//                   [--threads 2] [--mesh PATH] [--noise 0.0025]
+//
+// JSON on stdout, a table on stderr.
+
+#include "bench/smoothing/cgal_peer.h"
+#include "pointcloud/io.h"
+#include "pointcloud/point_cloud.h"
+#include "pointcloud/sampling.h"
+#include "pointcloud/smoothing.h"
+
+#include <oneapi/tbb/global_control.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using pf::pointcloud::PointCloud;
+
+struct Args {
+  std::vector<std::size_t> sizes = {170000, 1000000};
+  int iterations = 10;
+  int cgalIterations = 3;
+  int threads = 2;
+  int cgalK = 16;
+  double noise = 0.0025;  // Gaussian sigma per axis, fraction of the bbox diagonal
+  std::string mesh = std::string(PF_DEFAULT_DATA_DIR) + "/meshes/bunny00.off";
+};
+
+Args parseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string key = argv[i];
+    if (i + 1 >= argc) throw std::invalid_argument(key + ": missing value");
+    const std::string value = argv[++i];
+    if (key == "--sizes") {
+      a.sizes.clear();
+      std::stringstream s(value);
+      std::string item;
+      while (std::getline(s, item, ',')) a.sizes.push_back(std::stoull(item));
+    } else if (key == "--iterations") {
+      a.iterations = std::stoi(value);
+    } else if (key == "--cgal-iterations") {
+      a.cgalIterations = std::stoi(value);
+    } else if (key == "--threads") {
+      a.threads = std::stoi(value);
+    } else if (key == "--mesh") {
+      a.mesh = value;
+    } else if (key == "--noise") {
+      a.noise = std::stod(value);
+    } else {
+      throw std::invalid_argument(key + ": unknown option");
+    }
+  }
+  return a;
+}
+
+struct Distance {
+  double mean = 0;
+  double rms = 0;
+};
+
+Distance summarise(const std::vector<double>& d) {
+  Distance s;
+  for (double x : d) {
+    s.mean += x;
+    s.rms += x * x;
+  }
+  s.mean /= double(d.size());
+  s.rms = std::sqrt(s.rms / double(d.size()));
+  return s;
+}
+
+nlohmann::json toJson(const Distance& d) {
+  return {{"mean", d.mean}, {"rms", d.rms}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  try {
+    args = parseArgs(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "smoothing_bench: " << e.what() << "\n";
+    return 2;
+  }
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, args.threads);
+  const pf::pointcloud::TriangleMesh mesh = pf::pointcloud::readMesh(args.mesh);
+  std::vector<std::array<std::uint32_t, 3>> faces(mesh.faces.begin(), mesh.faces.end());
+  const pf::bench::MeshDistance distance(mesh.vertices.positions, faces);
+  const double diagonal = pf::pointcloud::boundingBox(mesh.vertices.positions).diagonal().norm();
+
+  nlohmann::json out;
+  out["mesh"] = args.mesh;
+  out["threads"] = args.threads;
+  out["iterations"] = args.iterations;
+  out["cgal_iterations"] = args.cgalIterations;
+  out["noise_sigma"] = args.noise * diagonal;
+  out["runs"] = nlohmann::json::array();
+  std::fprintf(stderr, "%-22s %9s %12s %12s %14s %14s\n", "method", "points", "s/iteration",
+               "s total", "mean dist", "rms dist");
+  auto row = [](const std::string& name, std::size_t n, double perIteration, double total,
+                const Distance& d) {
+    std::fprintf(stderr, "%-22s %9zu %12.4f %12.3f %14.4e %14.4e\n", name.c_str(), n, perIteration,
+                 total, d.mean, d.rms);
+  };
+
+  for (std::size_t n : args.sizes) {
+    PointCloud clean = pf::pointcloud::sampleSurface(mesh, n, /*seed=*/1);
+    PointCloud noisy = clean;
+    std::mt19937_64 rng(2);
+    std::normal_distribution<double> g(0.0, args.noise * diagonal);
+    for (auto& p : noisy.positions) p += Eigen::Vector3d(g(rng), g(rng), g(rng));
+    noisy.normals.clear();  // the smoothers get positions only (bilateral: CGAL's jet normals)
+
+    nlohmann::json run;
+    run["points"] = n;
+    const Distance before = summarise(distance.distances(noisy.positions));
+    run["distance_before"] = toJson(before);
+    row("noisy input", n, 0, 0, before);
+
+    for (auto [name, op] : {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
+                            std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
+      pf::pointcloud::SmoothingOptions o;
+      o.op = op;
+      o.iterations = args.iterations;
+      o.threads = args.threads;
+      const auto r = pf::pointcloud::smoothPointCloud(noisy, o);
+      const Distance after = summarise(distance.distances(r.cloud.positions));
+      const double total = r.secondsNeighbourhoods + r.secondsSmoothing;
+      run[name] = {{"seconds_neighbourhoods", r.secondsNeighbourhoods},
+                   {"seconds_smoothing", r.secondsSmoothing},
+                   {"seconds_per_iteration", total / args.iterations},
+                   {"seconds_per_iteration_smoothing_only", r.secondsSmoothing / args.iterations},
+                   {"fallbacks", r.fallbacks},
+                   {"distance_after", toJson(after)}};
+      row(std::string("pointfan ") + name + " k=8", n, total / args.iterations, total, after);
+    }
+
+    {
+      std::vector<Eigen::Vector3d> pts = noisy.positions;
+      double total = 0;
+      nlohmann::json passes = nlohmann::json::array();
+      for (int it = 0; it < args.cgalIterations; ++it) {
+        total += pf::bench::cgalJetSmooth(pts, args.cgalK);
+        const Distance d = summarise(distance.distances(pts));
+        passes.push_back(toJson(d));
+        row("cgal jet k=16 pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+      }
+      run["cgal_jet"] = {{"seconds_per_iteration", total / args.cgalIterations},
+                         {"seconds_total", total},
+                         {"distance_after_pass", passes}};
+    }
+    {
+      std::vector<Eigen::Vector3d> pts = noisy.positions, normals;
+      const double normalSeconds =
+          pf::bench::cgalJetNormals(pts, clean.normals, args.cgalK, normals);
+      double total = 0;
+      nlohmann::json passes = nlohmann::json::array();
+      for (int it = 0; it < args.cgalIterations; ++it) {
+        total += pf::bench::cgalBilateralSmooth(pts, normals, args.cgalK);
+        const Distance d = summarise(distance.distances(pts));
+        passes.push_back(toJson(d));
+        row("cgal bilateral pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+      }
+      run["cgal_bilateral"] = {{"seconds_normals", normalSeconds},
+                               {"seconds_per_iteration", total / args.cgalIterations},
+                               {"seconds_total", total},
+                               {"distance_after_pass", passes}};
+    }
+    out["runs"].push_back(run);
+  }
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
