@@ -2,10 +2,12 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <chrono>
 #include <numeric>
+#include <string>
 
 namespace pf::pointcloud {
 
@@ -27,23 +29,43 @@ bool fanHolds(const Neighbourhoods& nb, std::uint32_t c, std::uint32_t a, std::u
   return false;
 }
 
+// A triangle whose corners are collinear to this relative precision (sine of its angle at p)
+// has no area and no normal: it is left out. Rings never hold two points in one direction, so
+// this happens only where a ring spans a straight angle (points on a line).
+constexpr double kCollinearSine = 1e-12;
+
+bool collinear(const std::vector<Eigen::Vector3d>& x, std::uint32_t p, std::uint32_t a,
+               std::uint32_t b) {
+  const Eigen::Vector3d u = x[a] - x[p], v = x[b] - x[p];
+  return u.cross(v).squaredNorm() <=
+         kCollinearSine * kCollinearSine * u.squaredNorm() * v.squaredNorm();
+}
+
 // Visits the fan triangles of p that p keeps (it is their smallest producing corner); returns
-// how many triangles p's fan has in all.
+// how many triangles p's fan has in all. With `positions`, collinear triangles are skipped (by
+// every producer alike, so the deduplication stays exact).
 template <typename Emit>
-std::size_t visitKeptTriangles(const Neighbourhoods& nb, std::uint32_t p, Emit&& emit) {
+std::size_t visitKeptTriangles(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>* x,
+                               std::uint32_t p, Emit&& emit) {
   const IndexRange ring = nb.ring(p);
   const std::size_t m = ring.size();
   if (m < 2) return 0;
   const bool closed = !nb.isBoundary(p) && m >= 3;
   const std::size_t count = closed ? m : m - 1;
+  std::size_t all = 0;
   for (std::size_t j = 0; j < count; ++j) {
     const std::uint32_t a = ring[j], b = ring[(j + 1) % m];
+    if (x && collinear(*x, p, a, b)) continue;
+    ++all;
     if (a < p && fanHolds(nb, a, p, b)) continue;
     if (b < p && fanHolds(nb, b, p, a)) continue;
     emit(Triangle{p, a, b});
   }
-  return count;
+  return all;
 }
+
+FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>* x,
+                            int threads);
 
 double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -52,6 +74,21 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 FanTriangles fanTriangles(const Neighbourhoods& nb, int threads) {
+  return fanTrianglesOf(nb, nullptr, threads);
+}
+
+FanTriangles fanTriangles(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>& positions,
+                          int threads) {
+  if (positions.size() != nb.size())
+    throw InputError("fans: " + std::to_string(positions.size()) + " positions for " +
+                     std::to_string(nb.size()) + " neighbourhoods");
+  return fanTrianglesOf(nb, &positions, threads);
+}
+
+namespace {
+
+FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>* x,
+                            int threads) {
   const std::size_t n = nb.size();
   constexpr std::size_t kBlock = 4096;
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
@@ -64,7 +101,8 @@ FanTriangles fanTriangles(const Neighbourhoods& nb, int threads) {
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         std::uint64_t keptHere = 0, allHere = 0;
         for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
-          allHere += visitKeptTriangles(nb, std::uint32_t(p), [&](const Triangle&) { ++keptHere; });
+          allHere +=
+              visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle&) { ++keptHere; });
         kept[b + 1] = keptHere;
         all[b] = allHere;
       }
@@ -79,12 +117,14 @@ FanTriangles fanTriangles(const Neighbourhoods& nb, int threads) {
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         Triangle* out = result.triangles.data() + kept[b];
         for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
-          visitKeptTriangles(nb, std::uint32_t(p), [&](const Triangle& t) { *out++ = t; });
+          visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle& t) { *out++ = t; });
       }
     });
   });
   return result;
 }
+
+}  // namespace
 
 FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanResult result;
@@ -98,7 +138,8 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
 
   const auto start = std::chrono::steady_clock::now();
   reportProgress(options.normals.neighbourhood.progress, "fans", 0.0);
-  FanTriangles fans = fanTriangles(normals.neighbourhoods, options.normals.neighbourhood.threads);
+  FanTriangles fans =
+      fanTriangles(normals.neighbourhoods, cloud.positions, options.normals.neighbourhood.threads);
   result.trianglesBeforeDedup = fans.beforeDedup;
   result.mesh.faces = std::move(fans.triangles);
   result.mesh.vertices = std::move(cloud);

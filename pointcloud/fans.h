@@ -28,6 +28,13 @@ struct FanTriangles {
 /// `threads` 0 = all cores.
 FanTriangles fanTriangles(const Neighbourhoods& neighbourhoods, int threads = 0);
 
+/// fanTriangles, leaving out triangles whose corners are collinear (relative 1e-12: no area, no
+/// normal; they arise only where a ring spans a straight angle, e.g. points on a line), from
+/// the counts before and after deduplication alike. `positions` are those the neighbourhoods
+/// were computed from; throws InputError when the sizes differ.
+FanTriangles fanTriangles(const Neighbourhoods& neighbourhoods,
+                          const std::vector<Eigen::Vector3d>& positions, int threads = 0);
+
 /// Options of computeFans.
 struct FanOptions {
   NormalOptions normals;  ///< neighbourhoods (k, angle limit, threads, progress) and orientation
@@ -47,7 +54,8 @@ struct FanResult {
   double secondsFans = 0;            ///< fans and deduplication
 };
 
-/// Neighbourhoods, oriented normals and deduplicated fans of a cloud (Linsen 2001, Section 3).
+/// Neighbourhoods, oriented normals and deduplicated fans of a cloud (Linsen 2001, Section 3),
+/// collinear triangles left out.
 /// The cloud is taken by value so that a caller done with it can move it in: its positions then
 /// become the mesh's vertices without a copy (10^6 points are 24 MB). Existing normals are
 /// replaced by the computed ones.

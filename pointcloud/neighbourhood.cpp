@@ -72,6 +72,15 @@ void insertSorted(std::vector<Candidate>& ring, const Candidate& c) {
   ring.insert(it, c);
 }
 
+// Whether c lies in the direction of a ring member (it would only add a zero-area triangle).
+bool sharesDirection(const std::vector<Candidate>& ring, const Candidate& c) {
+  for (const Candidate& r : ring) {
+    const double d = std::abs(r.angle - c.angle);
+    if (d <= kAngleSlack || d >= kTwoPi - kAngleSlack) return true;
+  }
+  return false;
+}
+
 // Whether c lies strictly inside a gap of `ring` wider than `limit`.
 bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double limit) {
   if (ring.empty()) return true;
@@ -80,7 +89,7 @@ bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double
   const std::size_t next = it == ring.end() ? 0 : std::size_t(it - ring.begin());
   const std::size_t prev =
       it == ring.begin() ? ring.size() - 1 : std::size_t(it - ring.begin()) - 1;
-  if (ring[prev].angle == c.angle || ring[next].angle == c.angle) return false;
+  if (sharesDirection(ring, c)) return false;
   const double gap = ring.size() == 1 ? kTwoPi : gapBetween(ring, prev, next);
   return gap > limit + kAngleSlack;
 }
@@ -89,7 +98,8 @@ bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double
 // neighbours, near ones first, with no angle between successive ones above the limit, but does
 // not say how to choose among candidates. Chosen here, because every step is defined and it
 // reduces to the plain k nearest wherever those already surround p:
-//   1. take the k nearest candidates;
+//   1. take the k nearest candidates, skipping any in the direction of one already taken (it
+//      would only add a zero-area triangle);
 //   2. while some gap exceeds the limit, go on through the candidates in distance order and
 //      add a candidate only if it lies strictly inside a gap wider than the limit (gaps only
 //      shrink, so a skipped candidate never becomes useful later);
@@ -104,10 +114,11 @@ void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out
   auto& cands = s.candidates;
   auto& ring = s.ring;
   ring.clear();
-  const std::size_t nk = std::min<std::size_t>(std::size_t(k), cands.size());
-  for (std::size_t j = 0; j < nk; ++j) insertSorted(ring, cands[j]);
+  std::size_t j = 0;
+  for (; j < cands.size() && ring.size() < std::size_t(k); ++j)
+    if (!sharesDirection(ring, cands[j])) insertSorted(ring, cands[j]);
   double gap = largestGap(ring).first;
-  for (std::size_t j = nk; j < cands.size() && gap > limit + kAngleSlack; ++j) {
+  for (; j < cands.size() && gap > limit + kAngleSlack; ++j) {
     if (!fillsWideGap(ring, cands[j], limit)) continue;
     insertSorted(ring, cands[j]);
     gap = largestGap(ring).first;
@@ -169,6 +180,12 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
     const double x = d.dot(u), y = d.dot(w);
     const double dist = std::sqrt(nb.squaredDistance);
     if (std::hypot(x, y) <= kMinProjectedFraction * dist) continue;
+    // A second copy of an accepted candidate (duplicates in the cloud) would make a
+    // zero-area triangle; copies have equal distances and come one after another.
+    bool copy = false;
+    for (auto it = s.candidates.rbegin(); it != s.candidates.rend() && it->distance == dist; ++it)
+      copy = copy || positions[it->index] == positions[nb.index];
+    if (copy) continue;
     s.candidates.push_back({nb.index, dist, std::atan2(y, x)});
   }
   return normal;

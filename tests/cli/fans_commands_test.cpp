@@ -1,0 +1,129 @@
+// End-to-end tests of `pointfan fans`, `pointfan normals` and `pointfan sample`.
+
+#include "tests/cli/run_pointfan.h"
+
+#include "pointcloud/io.h"
+#include "tests/support/test_data.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+namespace pf::test {
+namespace {
+
+namespace fs = std::filesystem;
+using pointcloud::PointCloud;
+
+nlohmann::json parseJson(const RunResult& r) {
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  return nlohmann::json::parse(r.out);
+}
+
+TEST(FansCommand, WritesAMeshWithNormalsAndTheFigures) {
+  TempDir dir;
+  const PointCloud s = sphere(3000, 1.0, Eigen::Vector3d::Zero(), 2, true);
+  pointcloud::writePly(dir / "in.ply", s);
+  const auto r = runPointfan({"fans", (dir / "in.ply").string(), "--out",
+                              (dir / "out.ply").string(), "--k", "6", "--json", "-"});
+  const auto j = parseJson(r);
+  EXPECT_EQ(j["points"], 3000);
+  for (const char* key :
+       {"triangles", "triangles_before_dedup", "boundary_points", "components", "peak_rss_bytes"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  for (const char* key :
+       {"neighbourhoods", "normals", "orientation", "fans", "total", "read", "write"})
+    EXPECT_TRUE(j["seconds"].contains(key)) << key;
+  EXPECT_LE(j["triangles"].get<std::size_t>(), j["triangles_before_dedup"].get<std::size_t>());
+  const pointcloud::TriangleMesh m = pointcloud::readMesh(dir / "out.ply");
+  EXPECT_EQ(m.faces.size(), j["triangles"].get<std::size_t>());
+  ASSERT_TRUE(m.vertices.hasNormals());
+  for (std::size_t i = 0; i < m.vertices.size(); ++i)
+    EXPECT_GT(m.vertices.normals[i].dot(s.normals[i]), 0.0f) << "oriented outward";
+}
+
+TEST(NormalsCommand, OrientsByMstOrTowardsAGivenScanner) {
+  TempDir dir;
+  pointcloud::writePly(dir / "grid.ply", planeGrid(12, 12));
+  const auto mst = runPointfan(
+      {"normals", (dir / "grid.ply").string(), "--out", (dir / "mst.ply").string(), "--json", "-"});
+  const auto j = parseJson(mst);
+  EXPECT_EQ(j["points"], 144);
+  EXPECT_EQ(j["components"], 1);
+  for (const auto& n : pointcloud::readPointCloud(dir / "mst.ply").normals) EXPECT_EQ(n.z(), 1.0f);
+
+  const auto below =
+      runPointfan({"normals", (dir / "grid.ply").string(), "--out", (dir / "below.ply").string(),
+                   "--orient", "scanner", "--scanner", "5", "5", "-3"});
+  ASSERT_EQ(below.exitCode, 0) << below.err;
+  for (const auto& n : pointcloud::readPointCloud(dir / "below.ply").normals)
+    EXPECT_EQ(n.z(), -1.0f);
+
+  const auto none = runPointfan({"normals", (dir / "grid.ply").string(), "--out",
+                                 (dir / "x.ply").string(), "--orient", "scanner"});
+  EXPECT_EQ(none.exitCode, 2) << "no scanner position";
+  EXPECT_EQ(none.err.rfind("pointfan: error: ", 0), 0u) << none.err;
+  EXPECT_FALSE(fs::exists(dir / "x.ply"));
+}
+
+TEST(SampleCommand, SamplesTheRequestedPointsRepeatably) {
+  TempDir dir;
+  pointcloud::TriangleMesh m;
+  m.vertices.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  m.faces = {{0, 1, 2}};
+  pointcloud::writePly(dir / "tri.ply", m);
+  const auto a = runPointfan({"sample", (dir / "tri.ply").string(), "--points", "500", "--out",
+                              (dir / "a.ply").string(), "--seed", "7", "--json", "-"});
+  const auto j = parseJson(a);
+  EXPECT_EQ(j["points"], 500);
+  EXPECT_TRUE(j["seconds"].contains("total"));
+  const auto b = runPointfan({"sample", (dir / "tri.ply").string(), "--points", "500", "--out",
+                              (dir / "b.ply").string(), "--seed", "7"});
+  ASSERT_EQ(b.exitCode, 0) << b.err;
+  const PointCloud pa = pointcloud::readPointCloud(dir / "a.ply");
+  EXPECT_EQ(pa.positions, pointcloud::readPointCloud(dir / "b.ply").positions);
+  ASSERT_TRUE(pa.hasNormals());
+  for (const auto& n : pa.normals) EXPECT_EQ(n, Eigen::Vector3f(0, 0, 1));
+
+  pointcloud::writePly(dir / "cloud.ply", planeGrid(3, 3));
+  const auto noFaces = runPointfan({"sample", (dir / "cloud.ply").string(), "--points", "10",
+                                    "--out", (dir / "c.ply").string()});
+  EXPECT_EQ(noFaces.exitCode, 2);
+  EXPECT_FALSE(fs::exists(dir / "c.ply"));
+}
+
+TEST(FansCommand, BadInputExitsTwoAndLeavesNoOutput) {
+  TempDir dir;
+  pointcloud::writePly(dir / "in.ply", planeGrid(5, 5));
+  const std::string in = (dir / "in.ply").string(), out = (dir / "out.ply").string();
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"fans", in, "--out", out, "--k", "2"},
+        {"fans", in, "--out", out, "--max-angle-deg", "180"},
+        {"fans", in, "--out", out, "--candidates", "4"},
+        {"fans", (dir / "missing.ply").string(), "--out", out},
+        {"fans", in, "--out", (dir / "no-such-folder" / "out.ply").string()},
+        {"fans", in, "--out", in}}) {
+    const auto r = runPointfan(args);
+    EXPECT_EQ(r.exitCode, 2) << args.back() << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("pointfan: error: ", 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  EXPECT_EQ(pointcloud::readPointCloud(in).size(), 25u) << "the input is untouched";
+}
+
+TEST(FansCommand, DegenerateInputsGiveDefinedResults) {
+  TempDir dir;
+  PointCloud same;
+  same.positions.assign(5, Eigen::Vector3d(1, 1, 1));
+  pointcloud::writePly(dir / "same.ply", same);
+  const auto r = runPointfan(
+      {"fans", (dir / "same.ply").string(), "--out", (dir / "out.ply").string(), "--json", "-"});
+  const auto j = parseJson(r);
+  EXPECT_EQ(j["triangles"], 0);
+  EXPECT_EQ(j["boundary_points"], 5);
+}
+
+}  // namespace
+}  // namespace pf::test
