@@ -1,0 +1,5 @@
+# Rendering throughput: fans of 10^6 points against plain Embree primary rays, same run.
+add_executable(bench_eval_render render_bench.cpp)
+target_link_libraries(bench_eval_render PRIVATE pf::eval pf::pointcloud benchmark::benchmark
+                                                pointfan_warnings)
+target_compile_definitions(bench_eval_render PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")

@@ -1,0 +1,113 @@
+// Render time per 1024 x 1024 view of the fans of 10^6 points (bunny00 sampled, or a sphere
+// when the data is absent), against the plain Embree ray throughput on the same scene: the
+// same primary rays, tiles and threads, no shading and no image buffers.
+//
+//   bench_eval_render [--points N] [--size S] [benchmark flags]
+//
+// The figure of merit is Mrays/s of BM_Render over Mrays/s of BM_PrimaryRays (target >= 0.8).
+
+#include "eval/camera.h"
+#include "eval/geometric_metrics.h"
+#include "eval/renderer.h"
+#include "pointcloud/fans.h"
+#include "pointcloud/io.h"
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+namespace {
+
+std::size_t gPoints = 1000000;
+int gSize = 1024;
+
+struct Scene {
+  std::unique_ptr<pf::eval::Renderer> renderer;
+  std::vector<pf::eval::Camera> cameras;
+  std::size_t triangles = 0;
+};
+
+Scene& scene() {
+  static Scene s = [] {
+    Scene s;
+    const std::filesystem::path bunny =
+        std::filesystem::path(PF_DEFAULT_DATA_DIR) / "meshes/bunny00.off";
+    pf::pointcloud::PointCloud points;
+    if (std::filesystem::exists(bunny)) {
+      points = pf::eval::sampleSurface(pf::pointcloud::readMesh(bunny), gPoints, 1);
+      std::cerr << "fans of " << gPoints << " points sampled from " << bunny << "\n";
+    } else {
+      points.positions.resize(gPoints);
+      for (std::size_t i = 0; i < gPoints; ++i) {
+        const double z = 1.0 - 2.0 * (i + 0.5) / gPoints, r = std::sqrt(1.0 - z * z);
+        const double phi = 2.399963229728653 * i;
+        points.positions[i] = Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), z);
+      }
+      std::cerr << "fans of " << gPoints << " points on a sphere (" << bunny << " absent)\n";
+    }
+    points.normals.clear();
+    auto fans = pf::pointcloud::computeFans(std::move(points));
+    s.triangles = fans.mesh.faces.size();
+    std::cerr << s.triangles << " fan triangles\n";
+    s.renderer = std::make_unique<pf::eval::Renderer>();
+    s.renderer->addMesh(fans.mesh);
+    pf::eval::OrbitOptions orbit;
+    orbit.views = 8;
+    orbit.width = orbit.height = gSize;
+    s.cameras = pf::eval::orbitCameras(s.renderer->bounds(), orbit);
+    return s;
+  }();
+  return s;
+}
+
+void BM_PrimaryRays(benchmark::State& state) {
+  Scene& s = scene();
+  std::size_t view = 0, hits = 0;
+  for (auto _ : state) {
+    hits += s.renderer->castPrimaryRays(s.cameras[view++ % s.cameras.size()]);
+  }
+  benchmark::DoNotOptimize(hits);
+  state.SetItemsProcessed(state.iterations() * std::int64_t(gSize) * gSize);
+  state.counters["triangles"] = double(s.triangles);
+}
+
+void BM_Render(benchmark::State& state) {
+  Scene& s = scene();
+  std::size_t view = 0;
+  for (auto _ : state) {
+    auto image = s.renderer->render(s.cameras[view++ % s.cameras.size()]);
+    benchmark::DoNotOptimize(image.shaded.data);
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(gSize) * gSize);
+  state.counters["triangles"] = double(s.triangles);
+}
+
+BENCHMARK(BM_PrimaryRays)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_Render)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Our own flags first; the rest go to Google Benchmark.
+  std::vector<char*> rest = {argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--points") && i + 1 < argc) {
+      gPoints = std::strtoull(argv[++i], nullptr, 10);
+    } else if (!std::strcmp(argv[i], "--size") && i + 1 < argc) {
+      gSize = std::atoi(argv[++i]);
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  int count = int(rest.size());
+  benchmark::Initialize(&count, rest.data());
+  scene();  // build outside the timed loops
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
