@@ -34,7 +34,6 @@ from ._pointfan import (  # noqa: F401  (re-exported)
     Hierarchy,
     InputError,
     Mesh,
-    distance_to_fans,
     knn,
     nearest_distances,
     parse_weights,
@@ -130,3 +129,11 @@ def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, 
                                      max_angle_deg=max_angle_deg, mask=mask,
                                      record_details=record_details, threads=threads,
                                      progress=progress))
+
+
+def distance_to_fans(points, cloud, *, k=8, search_points=8, threads=0):
+    """Distance from ``points`` (a Cloud or an (n, 3) array) to the surface of the triangle
+    fans of ``cloud`` (the reduction error of Figure 7): a :class:`Result` with ``mean``,
+    ``p95`` and ``max``, in model units."""
+    return Result(**_pointfan.distance_to_fans(points, cloud, k=k, search_points=search_points,
+                                               threads=threads))

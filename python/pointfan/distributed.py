@@ -33,8 +33,10 @@ a shared file system on a cluster, and only small summaries through the schedule
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
-writes positions (and colours) without normals. Reduction deletes own points only, never halo
-points, so tiles stay independent; its output lists the kept points tile by tile.
+writes positions (and colours) without normals. Reduction runs on all points of a tile (the
+halo thins out with the own points, as it would on one machine) until round(keep * own) own
+points are left; only own points are output, so a tile never removes a point it does not own
+and tiles stay independent. Its output lists the kept points tile by tile.
 
 Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
 counts, halo sizes and the seconds per stage.
@@ -144,7 +146,13 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     data = _records(layout, start + members, owner[members], positions[members],
                     None if normals is None else normals[members],
                     None if colors is None else colors[members])
-    _atomic_save(os.path.join(folder, f"part-{index:06d}.npz"), records=data, offsets=offsets)
+    # Plain .npy files (not .npz): a tile reads its slice of every chunk through a memory map
+    # without loading the rest of the chunk.
+    for name, array in (("records", data), ("offsets", offsets)):
+        path = os.path.join(folder, f"part-{index:06d}-{name}.npy")
+        tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
+        np.save(tmp, array)
+        os.replace(tmp, path)
     info = _task_info(start_time)
     info["counts"] = counts
     return info
@@ -153,9 +161,10 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
 def _gather_partitions(t, chunks, folder):
     parts = []
     for index in range(chunks):
-        with np.load(os.path.join(folder, f"part-{index:06d}.npz")) as f:
-            offsets = f["offsets"]
-            parts.append(f["records"][offsets[t]:offsets[t + 1]])
+        offsets = np.load(os.path.join(folder, f"part-{index:06d}-offsets.npy"))
+        records = np.load(os.path.join(folder, f"part-{index:06d}-records.npy"), mmap_mode="r")
+        parts.append(np.array(records[offsets[t]:offsets[t + 1]]))
+        del records
     data = np.concatenate(parts)
     return data[np.argsort(data["id"], kind="stable")]
 
@@ -660,7 +669,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                  "queries": int(len(queries))},
             "halo": float(halo[0]), "retries": int(sum(s["retries"] for s in summaries)),
             "tiles": [{key: s[key] for key in ("tile", "own", "halo_points", "halo_width",
-                                                "retries", "seconds", "host", "pid")}
+                                                "retries", "seconds", "cpp_seconds", "host",
+                                                "pid")}
                       | {"own_lo": tiles.lo[s["tile"]].tolist(),
                          "own_hi": tiles.hi[s["tile"]].tolist()} for s in summaries],
             "seconds": seconds, "stages": stages.tasks, "peak_rss_per_worker": peak,

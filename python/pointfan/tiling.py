@@ -308,7 +308,10 @@ def halo_width(op, r_k, r_candidates, steps=0):
       an own corner;
     * smooth: one candidate ball plus ``steps`` ring hops (one Jacobi step reads the ring, so
       after S steps an own point depends on points S hops away), a hop being about r_k;
-    * reduce: one candidate ball (the k nearest are well inside it) as context.
+    * reduce: two candidate balls of context: the deletion order of a point depends on its
+      neighbours' information content, which depends on theirs, so a wider margin keeps the
+      tile border's own effect on the deletions away from the own points (measured on the
+      bunny: one ball gave a distance to the original 4 % above the single-machine one).
     """
     if op == "normals":
         return HALO_SAFETY * r_candidates
@@ -317,7 +320,7 @@ def halo_width(op, r_k, r_candidates, steps=0):
     if op == "smooth":
         return HALO_SAFETY * (r_candidates + steps * r_k)
     if op == "reduce":
-        return HALO_SAFETY * r_candidates
+        return 2.0 * HALO_SAFETY * r_candidates
     raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
 
 

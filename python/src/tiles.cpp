@@ -45,6 +45,12 @@ namespace {
 using namespace pointcloud;
 using Box = std::array<double, 3>;
 
+/// tile_reduce runs the deletion to this share of keep * (tile points), below the own target
+/// (own points are about the same share of the tile's points as kept ones, and the halo border
+/// keeps a few more), then takes back the own points deleted last: the result is exactly
+/// round(keep * own) own points unless the border kept more than 1 / 0.8 of its share.
+constexpr double kReduceOvershoot = 0.8;
+
 double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -392,10 +398,14 @@ void registerTiles(py::module_& m) {
           options.weights = parseInformationWeights(weights.cast<std::string>());
         options.k = k;
         options.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
-        options.mask = t.own;  // halo points are never deleted: tiles stay independent
+        // Every tile point takes part in the deletion, so that the density around the own
+        // points thins out as it does on one machine (a halo kept whole makes the own points
+        // next to it look redundant and empties a band along every tile border); the output
+        // holds own points only, so a tile never removes a point it does not own.
         const std::size_t ownKeep = std::max<std::size_t>(
             t.ownCount ? 1 : 0, std::size_t(std::llround(keep * double(t.ownCount))));
-        options.targetPoints = std::max<std::size_t>(1, ownKeep + (t.cloud.size() - t.ownCount));
+        options.targetPoints =
+            std::max<std::size_t>(1, std::size_t(kReduceOvershoot * keep * double(t.cloud.size())));
         options.recordDetails = false;
         options.threads = threads;
         std::size_t failures = 0;
@@ -409,9 +419,15 @@ void registerTiles(py::module_& m) {
           secondsVerification = secondsSince(start);
           if (!t.cloud.empty()) r = reducePointCloud(t.cloud, options);
         }
+        // The run went past the own target; the own points deleted last are the ones the
+        // sequential deletion still held when exactly ownKeep own points were left.
         std::vector<std::uint32_t> keptOwn;
         for (std::uint32_t i : r.keptIds)
           if (t.own[i]) keptOwn.push_back(i);
+        for (auto it = r.deletionOrder.rbegin();
+             it != r.deletionOrder.rend() && keptOwn.size() < ownKeep; ++it)
+          if (t.own[*it]) keptOwn.push_back(*it);
+        std::sort(keptOwn.begin(), keptOwn.end());
         py::dict out;
         out["halo_failures"] = failures;
         const auto count = static_cast<py::ssize_t>(keptOwn.size());
@@ -425,9 +441,11 @@ void registerTiles(py::module_& m) {
       py::arg("own_hi"), py::arg("normals") = py::none(), py::arg("colors") = py::none(),
       py::arg("keep") = 0.5, py::arg("weights") = py::none(), py::arg("k") = 8,
       py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
-      (std::string("Reduction of one tile (Section 5.1): only own points are deleted (the halo "
-                   "is kept as context), to round(keep * own) own points; kept = local indices "
-                   "of the kept own points, ascending.") +
+      (std::string("Reduction of one tile (Section 5.1): all tile points take part in the "
+                   "deletion (the halo thins out like the own points, as on one machine), "
+                   "run until round(keep * own) own points are left; kept = local indices of "
+                   "those own points, ascending. Only own points are output, so no tile "
+                   "removes another tile's point.") +
        kTileArgs)
           .c_str());
 }

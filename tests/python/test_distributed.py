@@ -1,0 +1,205 @@
+"""Tiled processing on Dask (pointfan.distributed) against the single-machine module.
+
+A 200,000-point bunny sampling (fixed seed) in 8 tiles on a LocalCluster of 2 workers.
+"""
+
+import glob
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import pointfan
+from pointfan import distributed
+from conftest import BUNNY_POINTS, BUNNY_TILES
+
+#: Normals (with their orientation) equal to the single-machine ones for this share of points.
+NORMALS_AGREEMENT = 0.9999
+#: Fan triangles (as vertex sets) in common with the single-machine ones: rings equal exactly
+#: wherever the tile holds the neighbourhood, so only kNN ties could differ.
+FANS_AGREEMENT = 0.999
+#: Smoothed positions within this fraction of the bounding-box diagonal of the single-machine
+#: result (the tiles run the same Jacobi steps on the same rings).
+SMOOTH_TOLERANCE = 1e-6
+#: Iterations of the smoothing test: each needs a halo of two ring hops more, and the suite
+#: must stay within a few minutes on 2 cores.
+SMOOTH_ITERATIONS = 3
+#: The tiled reduction deletes per tile (halo points kept as context), so it is not the same
+#: point set; its distance to the original is within this fraction of the single-machine one.
+REDUCE_DISTANCE_RATIO = 0.05
+REDUCE_KEEP = 0.1
+#: A normal counts as equal when the cosine to the single-machine one exceeds this (both are
+#: float32 plane normals of the same candidates, so equal up to rounding).
+SAME_NORMAL_COSINE = 0.999
+
+
+@pytest.fixture(scope="session")
+def tile_points():
+    return BUNNY_POINTS // BUNNY_TILES
+
+
+def _run(dask_client, op, bunny_ply, tmp_path, tile_points, **options):
+    out = str(tmp_path / f"{op}.ply")
+    index = distributed.run(op, bunny_ply, out, client=dask_client, tile_points=tile_points,
+                            work_dir=str(tmp_path), chunk_points=BUNNY_POINTS // 2, **options)
+    assert len(index["tiles"]) == BUNNY_TILES
+    assert os.path.isfile(os.path.splitext(out)[0] + ".json")
+    return out, index
+
+
+@pytest.fixture(scope="session")
+def distributed_normals(dask_client, bunny_ply, tmp_path_factory, tile_points):
+    return _run(dask_client, "normals", bunny_ply, tmp_path_factory.mktemp("normals"),
+                tile_points)
+
+
+def _sorted_rows(faces):
+    rows = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
+    return rows[np.lexsort(rows.T[::-1])]
+
+
+def _common_rows(a, b):
+    """Rows (sorted triples) present in both sorted arrays of unique rows."""
+    key = lambda r: (r[:, 0] * BUNNY_POINTS + r[:, 1]) * BUNNY_POINTS + r[:, 2]
+    return len(np.intersect1d(key(a), key(b), assume_unique=True))
+
+
+def test_normals_equal_the_single_machine_ones(bunny_cloud, distributed_normals):
+    out, index = distributed_normals
+    single = pointfan.normals(bunny_cloud).normals
+    tiled = pointfan.read(out)
+    np.testing.assert_array_equal(tiled.positions, bunny_cloud.positions)
+    cosine = np.einsum("ij,ij->i", tiled.normals, single)
+    agreement = np.count_nonzero(cosine > SAME_NORMAL_COSINE) / len(cosine)
+    assert agreement >= NORMALS_AGREEMENT, (
+        f"{np.count_nonzero(cosine <= SAME_NORMAL_COSINE)} normals differ "
+        f"({np.count_nonzero(cosine < -SAME_NORMAL_COSINE)} flipped)")
+    assert index["retries"] == 0 and all(t["halo_points"] > 0 for t in index["tiles"])
+
+
+def test_fan_triangles_equal_the_single_machine_ones(dask_client, bunny_cloud, bunny_ply,
+                                                     tmp_path, tile_points):
+    out, index = _run(dask_client, "fans", bunny_ply, tmp_path, tile_points)
+    single = pointfan.fans(bunny_cloud)
+    tiled = pointfan.read_mesh(out)
+    a, b = _sorted_rows(single.mesh.faces), _sorted_rows(tiled.faces)
+    common = _common_rows(a, b)
+    differ = len(a) + len(b) - 2 * common
+    print(f"fans: {len(a)} single-machine, {len(b)} tiled triangles, {differ} differ")
+    assert common / max(len(a), len(b)) >= FANS_AGREEMENT, f"{differ} triangles differ"
+    assert index["triangles"] == len(b)
+    assert index["triangles_before_dedup"] == single.triangles_before_dedup
+    # Orientation: every tiled triangle is counter-clockwise about its vertices' normals.
+    faces = tiled.faces.astype(np.int64)
+    p, n = tiled.vertices.positions, tiled.vertices.normals
+    face_normal = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    facing = np.einsum("ij,ij->i", face_normal, n[faces].sum(axis=1))
+    assert np.count_nonzero(facing > 0) / len(faces) >= FANS_AGREEMENT
+
+
+def test_smoothing_equals_the_single_machine_result(dask_client, bunny_cloud, bunny_ply,
+                                                    tmp_path, tile_points):
+    out, index = _run(dask_client, "smooth", bunny_ply, tmp_path, tile_points,
+                      iterations=SMOOTH_ITERATIONS)
+    single = pointfan.smooth(bunny_cloud, iterations=SMOOTH_ITERATIONS,
+                             update_normals=False).cloud.positions
+    tiled = pointfan.read(out).positions
+    lo, hi = bunny_cloud.bbox
+    diagonal = float(np.linalg.norm(hi - lo))
+    worst = float(np.abs(tiled - single).max())
+    assert worst <= SMOOTH_TOLERANCE * diagonal, f"largest difference {worst}"
+    assert index["iterations"] == SMOOTH_ITERATIONS
+
+
+def test_reduction_is_as_close_to_the_original_as_on_one_machine(dask_client, bunny_cloud,
+                                                                 bunny_ply, tmp_path,
+                                                                 tile_points):
+    out, index = _run(dask_client, "reduce", bunny_ply, tmp_path, tile_points, keep=REDUCE_KEEP)
+    tiled = pointfan.read(out)
+    single = pointfan.reduce(bunny_cloud, keep=REDUCE_KEEP, record_details=False).cloud
+    assert abs(len(tiled) - len(single)) <= BUNNY_TILES  # one rounding per tile
+    d_single = pointfan.distance_to_fans(bunny_cloud, single).mean
+    d_tiled = pointfan.distance_to_fans(bunny_cloud, tiled).mean
+    assert abs(d_tiled - d_single) <= REDUCE_DISTANCE_RATIO * d_single, (d_tiled, d_single)
+    # Every kept point is an original point.
+    originals = {tuple(p) for p in bunny_cloud.positions[:: 1].tolist()}
+    assert all(tuple(p) in originals for p in tiled.positions[:1000].tolist())
+
+
+def test_a_worker_killed_during_the_run_does_not_change_the_output(
+        dask_client, bunny_ply, tmp_path, tile_points, distributed_normals):
+    reference, _ = distributed_normals
+    out = str(tmp_path / "killed.ply")
+    outcome = {}
+
+    def work():
+        try:
+            outcome["index"] = distributed.run("normals", bunny_ply, out, client=dask_client,
+                                               tile_points=tile_points, work_dir=str(tmp_path),
+                                               chunk_points=BUNNY_POINTS // 2)
+        except BaseException as error:  # reported by the assertion below
+            outcome["error"] = error
+
+    thread = threading.Thread(target=work)
+    thread.start()
+    deadline = time.time() + 120
+    killed = None
+    while time.time() < deadline and thread.is_alive():
+        if glob.glob(str(tmp_path / "pointfan-work-*" / "tile-*.npz")):
+            pids = dask_client.run(os.getpid)
+            killed = sorted(pids.values())[0]
+            os.kill(killed, signal.SIGKILL)
+            break
+        time.sleep(0.05)
+    thread.join(300)
+    assert killed is not None, "the run ended before a tile was done"
+    assert "error" not in outcome, repr(outcome.get("error"))
+    with open(reference, "rb") as a, open(out, "rb") as b:
+        assert a.read() == b.read()
+    dask_client.wait_for_workers(2, timeout=60)
+
+
+def test_a_tile_smaller_than_a_neighbourhood_is_refused(bunny_ply, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "pointfan.distributed", "fans", bunny_ply, "--out",
+         str(tmp_path / "x.ply"), "--tile-points", "10"], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "smaller than a neighbourhood" in result.stderr
+    assert result.stderr.startswith("pointfan: error:") and result.stderr.count("\n") == 1
+    assert not os.path.exists(tmp_path / "x.ply")
+
+
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path):
+    missing = str(tmp_path / "missing.ply")
+    result = subprocess.run([sys.executable, "-m", "pointfan.distributed", "normals", missing,
+                             "--out", str(tmp_path / "x.ply")], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr == f"pointfan: error: {missing}: no such file\n"
+
+
+def test_halo_verification_widens_a_too_small_halo(dask_client, tmp_path):
+    """A halo made too narrow on purpose is detected per tile and widened; the result is
+    still the single-machine one."""
+    rng = np.random.default_rng(2)
+    n = 6000
+    points = np.column_stack([rng.random(n), rng.random(n), 0.01 * rng.random(n)])
+    cloud = pointfan.Cloud(points)
+    path = str(tmp_path / "slab.ply")
+    pointfan.write(path, cloud)
+    old = distributed.tiling.HALO_SAFETY
+    distributed.tiling.HALO_SAFETY = 0.2
+    try:
+        out = str(tmp_path / "slab-normals.ply")
+        index = distributed.run("normals", path, out, client=dask_client, tile_points=n // 4,
+                                work_dir=str(tmp_path))
+    finally:
+        distributed.tiling.HALO_SAFETY = old
+    assert index["retries"] > 0
+    single = pointfan.normals(cloud).normals
+    cosine = np.einsum("ij,ij->i", pointfan.read(out).normals, single)
+    assert (np.abs(cosine) > SAME_NORMAL_COSINE).all()

@@ -1,0 +1,303 @@
+"""The Python module: NumPy views, construction, pickling, files, algorithms, errors."""
+
+import gc
+import json
+import os
+import pickle
+import subprocess
+
+import numpy as np
+import pytest
+
+import pointfan
+
+#: Rounding of plane fits and float32 normals on exact grids (float32 has 24 bits).
+NORMAL_TOLERANCE = 1e-5
+#: A planar configuration is a fixed point of every smoothing operator up to double rounding
+#: of coordinates of order 1.
+PLANAR_TOLERANCE = 1e-12
+
+
+def plane_grid(n=20, spacing=0.1, z=0.0):
+    x, y = np.meshgrid(np.arange(n) * spacing, np.arange(n) * spacing)
+    return np.column_stack([x.ravel(), y.ravel(), np.full(n * n, z)])
+
+
+def fibonacci_sphere(n=2000, radius=1.0):
+    i = np.arange(n) + 0.5
+    phi = np.arccos(1 - 2 * i / n)
+    theta = np.pi * (1 + 5 ** 0.5) * i
+    return radius * np.column_stack(
+        [np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
+
+
+# --- NumPy views -----------------------------------------------------------------------------
+
+
+def test_positions_are_a_view_sharing_memory_with_the_cloud():
+    cloud = pointfan.Cloud(plane_grid(5))
+    view = cloud.positions
+    assert view.dtype == np.float64 and view.shape == (25, 3)
+    assert np.shares_memory(view, cloud.positions)
+    assert isinstance(view.base, pointfan.Cloud)
+    view[3, 2] = 7.5
+    assert cloud.positions[3, 2] == 7.5
+
+
+def test_a_view_keeps_its_cloud_alive():
+    cloud = pointfan.Cloud(plane_grid(5))
+    view = cloud.positions
+    expected = view.copy()
+    del cloud
+    gc.collect()
+    np.testing.assert_array_equal(view, expected)
+
+
+def test_normals_and_colours_are_float32_views_and_absent_as_none():
+    points = plane_grid(4)
+    cloud = pointfan.Cloud(points)
+    assert cloud.normals is None and cloud.colors is None and not cloud.has_normals
+    normals = np.tile([0.0, 0.0, 1.0], (16, 1))
+    cloud.normals = normals
+    assert cloud.normals.dtype == np.float32 and cloud.has_normals
+    view = cloud.normals
+    cloud.normals = -normals  # copied in place: the earlier view sees it
+    assert np.shares_memory(view, cloud.normals)
+    assert view[0, 2] == -1.0
+
+
+def test_mesh_vertices_share_memory_with_the_mesh():
+    mesh = pointfan.Mesh(plane_grid(3), np.array([[0, 1, 4], [0, 4, 3]]))
+    positions = mesh.vertices.positions
+    positions[0, 0] = -1.0
+    assert mesh.vertices.positions[0, 0] == -1.0
+    assert mesh.faces.dtype == np.uint32 and mesh.faces.shape == (2, 3)
+    del mesh
+    gc.collect()
+    assert positions[0, 0] == -1.0
+
+
+def test_construction_refuses_wrong_shapes_and_sizes():
+    with pytest.raises(pointfan.InputError, match=r"shape \(n, 3\)"):
+        pointfan.Cloud(np.zeros((4, 2)))
+    cloud = pointfan.Cloud(np.zeros((4, 3)))
+    with pytest.raises(pointfan.InputError, match="4 points"):
+        cloud.normals = np.zeros((3, 3))
+    with pytest.raises(ValueError, match="vertex index 9"):
+        pointfan.Mesh(np.zeros((4, 3)), np.array([[0, 1, 9]]))
+    assert issubclass(pointfan.InputError, ValueError)
+
+
+def test_an_empty_cloud_has_empty_views():
+    cloud = pointfan.Cloud(np.empty((0, 3)))
+    assert len(cloud) == 0 and cloud.positions.shape == (0, 3)
+    lo, hi = cloud.bbox
+    assert (lo > hi).all()
+
+
+# --- pickling --------------------------------------------------------------------------------
+
+
+def test_cloud_pickles_with_every_attribute():
+    rng = np.random.default_rng(5)
+    points = rng.normal(size=(100, 3))
+    normals = points / np.linalg.norm(points, axis=1)[:, None]
+    cloud = pointfan.Cloud(points, normals=normals, colors=rng.random((100, 3)))
+    cloud.set_scalar("confidence", rng.random(100), "double")
+    cloud.scanners = np.array([[0.0, 0.0, 5.0]])
+    copy = pickle.loads(pickle.dumps(cloud))
+    np.testing.assert_array_equal(copy.positions, cloud.positions)
+    np.testing.assert_array_equal(copy.normals, cloud.normals)
+    np.testing.assert_array_equal(copy.colors, cloud.colors)
+    np.testing.assert_array_equal(copy.scalars["confidence"], cloud.scalars["confidence"])
+    np.testing.assert_array_equal(copy.scanners, cloud.scanners)
+    assert not np.shares_memory(copy.positions, cloud.positions)
+
+
+def test_mesh_pickles():
+    mesh = pointfan.Mesh(plane_grid(3), np.array([[0, 1, 4], [0, 4, 3]]))
+    copy = pickle.loads(pickle.dumps(mesh))
+    np.testing.assert_array_equal(copy.faces, mesh.faces)
+    np.testing.assert_array_equal(copy.vertices.positions, mesh.vertices.positions)
+
+
+# --- files -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("ascii_ply", [False, True])
+def test_ply_round_trip_keeps_positions_and_normals(tmp_path, ascii_ply):
+    points = fibonacci_sphere(300)
+    cloud = pointfan.Cloud(points, normals=points)
+    path = str(tmp_path / "sphere.ply")
+    pointfan.write(path, cloud, ascii=ascii_ply)
+    back = pointfan.read(path)
+    np.testing.assert_array_equal(back.positions, cloud.positions)
+    np.testing.assert_array_equal(back.normals, cloud.normals)
+
+
+def test_reading_a_missing_file_names_it(tmp_path):
+    missing = str(tmp_path / "nothing.ply")
+    with pytest.raises(pointfan.InputError, match="nothing.ply"):
+        pointfan.read(missing)
+
+
+def test_non_finite_coordinates_are_refused_or_dropped(tmp_path):
+    path = tmp_path / "nan.xyz"
+    path.write_text("0 0 0\n1 0 0\nnan 0 0\n0 1 0\n")
+    with pytest.raises(pointfan.InputError, match="vertex 2"):
+        pointfan.read(str(path))
+    mesh, info = pointfan.read_file(str(path), drop_invalid=True)
+    assert len(mesh.vertices) == 3 and info["dropped"] == 1
+
+
+# --- algorithms ------------------------------------------------------------------------------
+
+
+def test_plane_normals_are_plus_z_after_mst_orientation():
+    result = pointfan.normals(pointfan.Cloud(plane_grid(20)), k=8)
+    assert result.normals.shape == (400, 3)
+    np.testing.assert_allclose(result.normals[:, 2], 1.0, atol=NORMAL_TOLERANCE)
+    assert result.components == 1
+
+
+def test_sphere_normals_point_outwards():
+    points = fibonacci_sphere(2000)
+    result = pointfan.normals(pointfan.Cloud(points))
+    radial = np.einsum("ij,ij->i", result.normals, points)
+    assert (radial > 0.99).all()
+
+
+def test_fans_of_a_sphere_agree_with_the_outward_normals():
+    points = fibonacci_sphere(2000)
+    result = pointfan.fans(pointfan.Cloud(points))
+    faces = result.mesh.faces.astype(np.int64)
+    assert result.triangles == len(faces) and result.triangles_before_dedup >= len(faces)
+    a, b, c = (points[faces[:, i]] for i in range(3))
+    face_normals = np.cross(b - a, c - a)
+    centre = (a + b + c) / 3
+    assert (np.einsum("ij,ij->i", face_normals, centre) > 0).all()
+    # Each distinct triangle once.
+    assert len(np.unique(np.sort(faces, axis=1), axis=0)) == len(faces)
+
+
+@pytest.mark.parametrize("operator", ["linsen", "taubin", "laplace"])
+def test_smoothing_leaves_the_inside_of_a_plane_in_the_plane(operator):
+    cloud = pointfan.Cloud(plane_grid(15, z=0.25))
+    result = pointfan.smooth(cloud, operator=operator, iterations=3, boundary="fixed")
+    np.testing.assert_allclose(result.cloud.positions[:, 2], 0.25, atol=PLANAR_TOLERANCE)
+    assert result.iterations == 3
+
+
+def test_smoothing_is_the_same_for_any_thread_count():
+    rng = np.random.default_rng(3)
+    points = fibonacci_sphere(1500) + rng.normal(scale=0.01, size=(1500, 3))
+    one = pointfan.smooth(pointfan.Cloud(points), iterations=2, threads=1).cloud.positions
+    two = pointfan.smooth(pointfan.Cloud(points), iterations=2, threads=2).cloud.positions
+    np.testing.assert_array_equal(one, two)
+
+
+def test_reduction_keeps_the_asked_fraction_and_a_hierarchy_that_reinserts_all():
+    points = fibonacci_sphere(1000)
+    cloud = pointfan.Cloud(points)
+    result = pointfan.reduce(cloud, keep=0.25)
+    assert result.points_in == 1000 and result.points_out == 250
+    assert len(result.kept_ids) == 250 and len(result.deletion_order) == 750
+    np.testing.assert_array_equal(result.cloud.positions, points[result.kept_ids])
+    level, ids = result.hierarchy.reinsert(1000)
+    np.testing.assert_allclose(level.positions, points[ids], atol=1e-9)
+
+
+def test_sampling_is_repeatable_and_on_the_mesh():
+    mesh = pointfan.Mesh(plane_grid(2, spacing=1.0), np.array([[0, 1, 3], [0, 3, 2]]))
+    a = pointfan.sample(mesh, 500, seed=7)
+    b = pointfan.sample(mesh, 500, seed=7)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert (a.positions[:, 2] == 0).all()
+    assert ((a.positions[:, :2] >= 0) & (a.positions[:, :2] <= 1)).all()
+
+
+def test_knn_finds_grid_neighbours_at_the_spacing():
+    spacing = 0.1
+    indices, squared = pointfan.knn(plane_grid(10, spacing), 4)
+    assert indices.shape == (100, 4)
+    np.testing.assert_allclose(np.sqrt(squared[55]), spacing, rtol=1e-12)
+
+
+def test_nearest_distances_with_fewer_points_than_k_are_infinite():
+    d = pointfan.nearest_distances(np.zeros((2, 3)), np.array([[0.0, 0.0, 1.0]]), 3)
+    np.testing.assert_array_equal(d[0, :2], [1.0, 1.0])
+    assert np.isinf(d[0, 2])
+
+
+# --- errors ----------------------------------------------------------------------------------
+
+
+def test_bad_options_raise_input_error_with_the_cli_message():
+    cloud = pointfan.Cloud(plane_grid(5))
+    with pytest.raises(pointfan.InputError, match="orientation"):
+        pointfan.normals(cloud, orientation="sideways")
+    with pytest.raises(pointfan.InputError):
+        pointfan.normals(cloud, k=2)
+    with pytest.raises(pointfan.InputError):
+        pointfan.smooth(pointfan.Cloud(np.empty((0, 3))))
+    with pytest.raises(pointfan.InputError, match="weights"):
+        pointfan.reduce(cloud, weights="q=1")
+
+
+def test_a_progress_callback_returning_false_cancels_as_a_keyboard_interrupt():
+    cloud = pointfan.Cloud(fibonacci_sphere(3000))
+    stages = []
+
+    def stop(stage, fraction):
+        stages.append(stage)
+        return False
+
+    with pytest.raises(pointfan.Cancelled):
+        pointfan.smooth(cloud, progress=stop)
+    assert issubclass(pointfan.Cancelled, KeyboardInterrupt) and stages
+
+
+# --- the CLI, where built --------------------------------------------------------------------
+
+
+def _has_command(binary, command):
+    if binary is None:
+        return False
+    return subprocess.run([binary, command, "--help"], capture_output=True).returncode == 0
+
+
+def test_fans_equal_the_cli_on_the_same_input(pointfan_binary, tmp_path):
+    if not _has_command(pointfan_binary, "fans"):
+        pytest.skip("the pointfan program with its fans command is not built")
+    points = fibonacci_sphere(3000)
+    path, out, report = (str(tmp_path / n) for n in ("in.ply", "out.ply", "out.json"))
+    pointfan.write(path, pointfan.Cloud(points))
+    subprocess.run([pointfan_binary, "fans", path, "--out", out, "--json", report], check=True,
+                   capture_output=True)
+    cli = pointfan.read_mesh(out)
+    module = pointfan.fans(pointfan.read(path)).mesh
+    np.testing.assert_array_equal(cli.faces, module.faces)
+    np.testing.assert_array_equal(cli.vertices.normals, module.vertices.normals)
+    with open(report) as f:
+        assert json.load(f)["triangles"] == len(module.faces)
+
+
+def test_smooth_equals_the_cli_on_the_same_input(pointfan_binary, tmp_path):
+    if not _has_command(pointfan_binary, "smooth"):
+        pytest.skip("the pointfan program with its smooth command is not built")
+    rng = np.random.default_rng(11)
+    points = fibonacci_sphere(3000) + rng.normal(scale=0.005, size=(3000, 3))
+    path, out = str(tmp_path / "in.ply"), str(tmp_path / "out.ply")
+    pointfan.write(path, pointfan.Cloud(points))
+    subprocess.run([pointfan_binary, "smooth", path, "--out", out], check=True,
+                   capture_output=True)
+    cli = pointfan.read(out)
+    module = pointfan.smooth(pointfan.read(path)).cloud
+    np.testing.assert_array_equal(cli.positions, module.positions)
+
+
+def test_module_docstring_example_names_exist():
+    for name in ("read_mesh", "sample", "fans", "smooth", "reduce", "write", "distance_to_fans"):
+        assert hasattr(pointfan, name)
+    assert "ten lines" in pointfan.__doc__
+    assert os.path.basename(pointfan.__file__) == "__init__.py"
