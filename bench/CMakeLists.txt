@@ -1,7 +1,13 @@
 # Benchmarks: Google Benchmark targets and peer programs, one folder per area, each measured
 # against the peer library in the same run.
 find_package(benchmark REQUIRED)
-foreach(area io fans smoothing reduction baselines registration eval)
+# CGAL's support modules (CGAL_TBB_support, CGAL_Eigen3_support) sit beside its config; a second
+# find_package(CGAL) in a subfolder does not put them on the module path again.
+find_package(CGAL QUIET)
+if(CGAL_DIR)
+  list(APPEND CMAKE_MODULE_PATH "${CGAL_DIR}")
+endif()
+foreach(area io fans smoothing reduction baselines registration eval modelling large)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

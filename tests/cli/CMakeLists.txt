@@ -6,7 +6,8 @@ set(PF_TEST_NEEDS_eval_commands eval)
 set(PF_TEST_NEEDS_merge_commands registration)
 set(PF_TEST_NEEDS_demo_commands registration eval baselines)
 foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
-          reconstruct_commands eval_commands merge_commands table1_commands demo_commands)
+          reconstruct_commands eval_commands merge_commands table1_commands demo_commands
+          modelling_commands)
   set(available TRUE)
   foreach(module ${PF_TEST_NEEDS_${t}})
     if(NOT TARGET pf::${module})
