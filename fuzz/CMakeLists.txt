@@ -1,0 +1,47 @@
+# libFuzzer targets for every reader (the fuzz preset: clang, the whole build compiled with
+# -fsanitize=fuzzer-no-link,address,undefined; each target linked with -fsanitize=fuzzer).
+# scripts/fuzz builds them and runs each for a bounded time.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "fuzz/: libFuzzer needs clang (use the fuzz preset: cmake --preset fuzz)")
+endif()
+
+# pf_add_fuzzer(NAME SOURCES src... LIBS lib...)
+function(pf_add_fuzzer name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${F_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE pf::pointcloud ${F_LIBS} pointfan_warnings)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+endfunction()
+
+# Point-cloud and mesh readers, through readFile (dispatch by extension).
+foreach(format ply off xyz pcd)
+  pf_add_fuzzer(fuzz_${format} SOURCES fuzz_${format}.cpp)
+endforeach()
+
+# The .pfh hierarchy reader and reinsertion.
+pf_add_fuzzer(fuzz_pfh SOURCES fuzz_pfh.cpp)
+
+# The registration module's parsers, compiled here without the module (which links PCL).
+set(PF_REGISTRATION_DIR ${PROJECT_SOURCE_DIR}/registration)
+if(EXISTS ${PF_REGISTRATION_DIR}/conf.cpp)
+  pf_add_fuzzer(fuzz_conf SOURCES fuzz_conf.cpp ${PF_REGISTRATION_DIR}/conf.cpp)
+endif()
+# depth_image_io.cpp needs OpenCV (the image) and, for depthImageToScan, range_scan.cpp and
+# nearest.cpp (nanoflann); none of them needs PCL.
+find_package(OpenCV QUIET COMPONENTS core imgcodecs)
+if(OpenCV_FOUND AND EXISTS ${PF_REGISTRATION_DIR}/depth_image_io.cpp)
+  pf_add_fuzzer(fuzz_depth_sidecar
+    SOURCES fuzz_depth_sidecar.cpp ${PF_REGISTRATION_DIR}/depth_image_io.cpp
+            ${PF_REGISTRATION_DIR}/range_scan.cpp ${PF_REGISTRATION_DIR}/nearest.cpp
+            ${PF_REGISTRATION_DIR}/conf.cpp
+    LIBS ${OpenCV_LIBS} nlohmann_json::nlohmann_json nanoflann::nanoflann TBB::tbb)
+  target_include_directories(fuzz_depth_sidecar SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+else()
+  message(STATUS "fuzz: OpenCV not found, fuzz_depth_sidecar left out")
+endif()
+
+# The edit JSON of `pointfan edit` (pointcloud/editing.h parseEdit), once it exists.
+if(EXISTS ${PROJECT_SOURCE_DIR}/pointcloud/editing.h AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_edit.cpp)
+  pf_add_fuzzer(fuzz_edit SOURCES fuzz_edit.cpp)
+endif()
