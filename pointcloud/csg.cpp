@@ -1,0 +1,623 @@
+// Section 6.3 of Linsen (2001): CSG of closed point clouds by spanning-tree propagation of
+// inside/outside across the other cloud's triangle fans.
+
+#include "pointcloud/csg.h"
+
+#include "pointcloud/fans.h"
+#include "pointcloud/knn.h"
+#include "pointcloud/neighbourhood.h"
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_sort.h>
+#include <oneapi/tbb/task_arena.h>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+namespace pf::pointcloud {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// -------------------------------------------------------------------------------------------
+// The fans of a cloud as a bounding-volume hierarchy of triangles.
+//
+// Why a BVH of our own: every tree edge of one cloud (10^5 - 10^6 of them) is tested against
+// the fan triangles of the other, and the root votes cast rays through the whole cloud; brute
+// force is O(edges x triangles). The core may not link Embree (STYLE.md: it belongs to eval/),
+// and a uniform grid suits the short tree edges but not the long root rays nor scans of very
+// uneven density. A median-split BVH handles segments and rays alike in O(log n) each, builds
+// in O(n log n), and in double precision its hits agree with the exact triangle test.
+class TriangleBvh {
+ public:
+  TriangleBvh(const std::vector<Eigen::Vector3d>& positions, const std::vector<Triangle>& tris) {
+    const std::size_t n = tris.size();
+    std::vector<std::uint32_t> order(n);
+    std::iota(order.begin(), order.end(), 0u);
+    std::vector<Eigen::Vector3d> centroid(n);
+    for (std::size_t t = 0; t < n; ++t)
+      centroid[t] = (positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0;
+    nodes_.reserve(n > 0 ? 2 * (n / kLeafSize + 1) : 0);
+    if (n > 0) {
+      struct Task {
+        std::uint32_t node, first, count;
+      };
+      std::vector<Task> stack;
+      nodes_.push_back({});
+      stack.push_back({0, 0, std::uint32_t(n)});
+      while (!stack.empty()) {
+        const Task task = stack.back();
+        stack.pop_back();
+        Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY);
+        Eigen::Vector3d hi = Eigen::Vector3d::Constant(-INFINITY);
+        Eigen::Vector3d clo = lo, chi = hi;
+        for (std::uint32_t i = task.first; i < task.first + task.count; ++i) {
+          const Triangle& tri = tris[order[i]];
+          const Eigen::Vector3d& m = centroid[order[i]];
+          for (int c = 0; c < 3; ++c) {
+            // The grown triangle's corner, a little further out for rounding.
+            const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[tri[c]] - m);
+            lo = lo.cwiseMin(v);
+            hi = hi.cwiseMax(v);
+          }
+          clo = clo.cwiseMin(centroid[order[i]]);
+          chi = chi.cwiseMax(centroid[order[i]]);
+        }
+        Node& node = nodes_[task.node];
+        node.lo = lo;
+        node.hi = hi;
+        int axis = 0;
+        (chi - clo).maxCoeff(&axis);
+        if (task.count <= kLeafSize || !(chi[axis] > clo[axis])) {
+          node.first = task.first;
+          node.count = task.count;
+          continue;
+        }
+        const std::uint32_t half = task.count / 2;
+        auto begin = order.begin() + task.first;
+        std::nth_element(begin, begin + half, begin + task.count,
+                         [&](std::uint32_t x, std::uint32_t y) {
+                           return centroid[x][axis] < centroid[y][axis];
+                         });
+        const std::uint32_t left = std::uint32_t(nodes_.size());
+        nodes_[task.node].first = left;  // children at left, left + 1
+        nodes_[task.node].count = 0;
+        nodes_.push_back({});
+        nodes_.push_back({});
+        stack.push_back({left, task.first, half});
+        stack.push_back({left + 1, task.first + half, task.count - half});
+      }
+    }
+    tris_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Triangle& tri = tris[order[i]];
+      tris_[i] = {positions[tri[0]], positions[tri[1]] - positions[tri[0]],
+                  positions[tri[2]] - positions[tri[0]]};
+    }
+  }
+
+  bool empty() const { return tris_.empty(); }
+
+  // Parameters t in [0, tmax] where origin + t dir meets a triangle, appended to `hits`.
+  void hits(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double tmax,
+            std::vector<double>& hits) const {
+    if (nodes_.empty()) return;
+    const Eigen::Vector3d inv(1.0 / dir[0], 1.0 / dir[1], 1.0 / dir[2]);
+    std::uint32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      if (!overlaps(node, origin, inv, tmax)) continue;
+      if (node.count > 0) {
+        for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
+          double t;
+          if (intersect(tris_[i], origin, dir, tmax, t)) hits.push_back(t);
+        }
+      } else if (top + 2 <= 128) {
+        stack[top++] = node.first;
+        stack[top++] = node.first + 1;
+      }
+    }
+  }
+
+ private:
+  static constexpr std::uint32_t kLeafSize = 4;
+  static constexpr double kGrow = 0.2;
+  struct Node {
+    Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+    std::uint32_t first = 0, count = 0;  // count 0: children at first, first + 1
+  };
+  struct Tri {
+    Eigen::Vector3d a, e1, e2;
+  };
+
+  static bool overlaps(const Node& n, const Eigen::Vector3d& o, const Eigen::Vector3d& inv,
+                       double tmax) {
+    double t0 = 0, t1 = tmax;
+    for (int a = 0; a < 3; ++a) {
+      double near = (n.lo[a] - o[a]) * inv[a];
+      double far = (n.hi[a] - o[a]) * inv[a];
+      if (std::isnan(near) || std::isnan(far)) {  // 0 * inf: the ray runs in the slab's plane
+        if (o[a] < n.lo[a] || o[a] > n.hi[a]) return false;
+        continue;
+      }
+      if (near > far) std::swap(near, far);
+      // A relative margin so that a hit exactly on a box face is never culled by rounding.
+      far *= 1 + 4e-16 * 4;
+      t0 = std::max(t0, near);
+      t1 = std::min(t1, far);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+
+  // Moeller-Trumbore on the triangle grown by kGrow in barycentric terms (each vertex moved
+  // away from the centroid by 3 kGrow of its distance). The fans of an irregular sample do not
+  // cover the surface everywhere: a tree edge of a random sample slipped through a gap beside
+  // a fan triangle (barycentric u + v = 1.08), which flips a whole subtree. The grown triangles
+  // close such gaps; hits of overlapping grown triangles merge into one crossing downstream,
+  // and a grown triangle still lies in its plane, so it is only met by edges that pass
+  // through the surface there.
+  static bool intersect(const Tri& tri, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                        double tmax, double& t) {
+    constexpr double kSlack = kGrow;
+    const Eigen::Vector3d p = d.cross(tri.e2);
+    const double det = tri.e1.dot(p);
+    const double scale = tri.e1.norm() * p.norm();
+    if (!(std::abs(det) > 1e-14 * scale)) return false;  // parallel to the triangle
+    const double invDet = 1.0 / det;
+    const Eigen::Vector3d s = o - tri.a;
+    const double u = s.dot(p) * invDet;
+    if (u < -kSlack) return false;
+    const Eigen::Vector3d q = s.cross(tri.e1);
+    const double v = d.dot(q) * invDet;
+    if (v < -kSlack || u + v > 1 + kSlack) return false;
+    t = tri.e2.dot(q) * invDet;
+    return t >= 0 && t <= tmax;
+  }
+
+  std::vector<Node> nodes_;
+  std::vector<Tri> tris_;
+};
+
+// The other cloud's surface: its fans in a BVH, and the distance below which hits along a line
+// are taken for one crossing. The fans of neighbouring points overlap (each point has its own
+// fan over its ring), so one passage through the surface meets up to a few triangles at about
+// the same place; Section 6.3 assumes a tree edge crosses the surface at most once, and hits
+// closer together than the surface's sample spacing cannot be told apart from such copies.
+struct Surface {
+  std::unique_ptr<TriangleBvh> bvh;
+  double mergeDistance = 0;               // model units
+  double longestEdge = 0;                 // longest fan-triangle edge, model units
+  std::vector<Eigen::Vector3d> vertices;  // the surface's points, for distances to it
+  std::size_t triangles = 0;
+};
+
+Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const Neighbourhoods& nb,
+                     int threads) {
+  Surface s;
+  const FanTriangles fans = fanTriangles(nb, positions, threads);
+  s.triangles = fans.triangles.size();
+  double sum = 0;
+  for (const Triangle& t : fans.triangles) {
+    const double e0 = (positions[t[1]] - positions[t[0]]).norm();
+    const double e1 = (positions[t[2]] - positions[t[0]]).norm();
+    const double e2 = (positions[t[2]] - positions[t[1]]).norm();
+    sum += e0 + e1;
+    s.longestEdge = std::max({s.longestEdge, e0, e1, e2});
+  }
+  s.vertices = positions;
+  s.mergeDistance = fans.triangles.empty() ? 0 : sum / double(2 * fans.triangles.size());
+  s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles);
+  return s;
+}
+
+// Number of separate crossings of origin + t dir, t in [0, tmax], with the surface.
+int crossings(const Surface& s, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+              double tmax, std::vector<double>& scratch) {
+  scratch.clear();
+  s.bvh->hits(origin, dir, tmax, scratch);
+  if (scratch.empty()) return 0;
+  std::sort(scratch.begin(), scratch.end());
+  const double gap = s.mergeDistance / dir.norm();  // in units of t
+  int count = 1;
+  for (std::size_t i = 1; i < scratch.size(); ++i)
+    if (scratch[i] - scratch[i - 1] > gap) ++count;
+  return count;
+}
+
+struct ClassifyStats {
+  std::size_t components = 0;     // pieces classified by a ray vote
+  std::size_t crossingEdges = 0;  // tree edges that cross the surface
+  std::size_t splitVotes = 0;     // votes whose rays disagreed
+};
+
+struct Edge {
+  double length2;
+  std::uint32_t a, b;
+  bool operator<(const Edge& o) const {
+    if (length2 != o.length2) return length2 < o.length2;
+    if (a != o.a) return a < o.a;
+    return b < o.b;
+  }
+};
+
+std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t x) {
+  while (parent[x] != x) {
+    parent[x] = parent[parent[x]];
+    x = parent[x];
+  }
+  return x;
+}
+
+// The points' inside/outside of `surface` (Section 6.3). The tree is the Euclidean minimal
+// spanning tree of the ring graph (i joined to every member of its ring): the paper's tree of
+// Section 3 is weighted by normal agreement for orientation, but here short edges matter, since
+// the method assumes an edge crosses the other surface at most once.
+std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
+                                   const Neighbourhoods& nb, const Surface& surface,
+                                   const CsgOptions& options, ClassifyStats& stats) {
+  const std::size_t n = points.size();
+  std::vector<std::uint8_t> inside(n, 0);
+  if (n == 0) return inside;
+  if (!surface.bvh || surface.bvh->empty()) {  // no surface: nothing is inside
+    return inside;
+  }
+  // Kruskal over the ring edges.
+  std::vector<Edge> edges;
+  edges.reserve(nb.indices.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t j : nb.ring(i)) {
+      const std::uint32_t a = std::min<std::uint32_t>(std::uint32_t(i), j);
+      const std::uint32_t b = std::max<std::uint32_t>(std::uint32_t(i), j);
+      if (a != b) edges.push_back({(points[a] - points[b]).squaredNorm(), a, b});
+    }
+  tbb::parallel_sort(edges.begin(), edges.end());
+  std::vector<std::uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> tree;
+  tree.reserve(n);
+  for (const Edge& e : edges) {
+    const std::uint32_t ra = findRoot(parent, e.a), rb = findRoot(parent, e.b);
+    if (ra == rb) continue;
+    parent[ra] = rb;
+    tree.emplace_back(e.a, e.b);
+  }
+  std::vector<Edge>().swap(edges);
+
+  // Every tree edge tested against the surface, in parallel.
+  std::vector<std::uint8_t> flips(tree.size(), 0);
+  reportProgress(options.progress, "classification", 0.0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tree.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<double> scratch;
+                      for (std::size_t e = range.begin(); e != range.end(); ++e) {
+                        const Eigen::Vector3d& p = points[tree[e].first];
+                        const Eigen::Vector3d d = points[tree[e].second] - p;
+                        flips[e] = std::uint8_t(crossings(surface, p, d, 1.0, scratch) & 1);
+                      }
+                    });
+  for (std::uint8_t f : flips) stats.crossingEdges += f;
+
+  // Adjacency of the tree (flat), then a breadth-first walk from each component's first point.
+  std::vector<std::uint32_t> offsets(n + 1, 0);
+  for (const auto& e : tree) ++offsets[e.first + 1], ++offsets[e.second + 1];
+  for (std::size_t i = 0; i < n; ++i) offsets[i + 1] += offsets[i];
+  std::vector<std::uint32_t> adjacent(offsets[n]), adjacentEdge(offsets[n]);
+  {
+    std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
+    for (std::uint32_t e = 0; e < tree.size(); ++e) {
+      const auto [a, b] = tree[e];
+      adjacent[fill[a]] = b, adjacentEdge[fill[a]++] = e;
+      adjacent[fill[b]] = a, adjacentEdge[fill[b]++] = e;
+    }
+  }
+
+  // Robustness. In the paper every edge test is trusted, and one edge that slips through a gap
+  // of irregular fans flips its whole subtree (measured on random sphere samples: up to 70 %
+  // of a cloud wrong). A tree edge can only meet the surface where it comes within the reach
+  // of a fan triangle of a surface point, so away from the surface the tree needs no tests:
+  // its pieces there are each classified by a ray vote, and the inside/outside is propagated
+  // along the tree, with the edge tests of Section 6.3, only through the band near the other
+  // surface. A failed edge test then affects only band points downstream of it.
+  const double grownEdge = (1 + 3 * 0.2) * surface.longestEdge;  // TriangleBvh::kGrow = 0.2
+  std::vector<double> distance(n, 0);
+  {
+    const KnnIndex index(surface.vertices, options.threads);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        for (std::size_t i = range.begin(); i != range.end(); ++i)
+                          distance[i] = std::sqrt(index.nearest(points[i], 1)[0].squaredDistance);
+                      });
+  }
+  // An edge is safe when neither end comes within reach of a triangle (with the edge's length).
+  std::vector<std::uint8_t> safe(tree.size(), 0);
+  for (std::size_t e = 0; e < tree.size(); ++e) {
+    const auto [a, b] = tree[e];
+    const double length = (points[a] - points[b]).norm();
+    safe[e] = std::min(distance[a], distance[b]) > grownEdge + length ? 1 : 0;
+  }
+  // Pieces joined by safe edges; a piece holding a point beyond reach gets a ray vote there.
+  std::vector<std::uint32_t> piece(n, UINT32_MAX);
+  std::vector<std::uint32_t> anchors;  // the voting point of each piece, or UINT32_MAX
+  std::vector<std::uint32_t> queue;
+  queue.reserve(n);
+  for (std::uint32_t start = 0; start < n; ++start) {
+    if (piece[start] != UINT32_MAX) continue;
+    const std::uint32_t c = std::uint32_t(anchors.size());
+    anchors.push_back(UINT32_MAX);
+    piece[start] = c;
+    queue.assign(1, start);
+    for (std::size_t head = 0; head < queue.size(); ++head) {
+      const std::uint32_t p = queue[head];
+      if (anchors[c] == UINT32_MAX && distance[p] > grownEdge) anchors[c] = p;
+      for (std::uint32_t x = offsets[p]; x < offsets[p + 1]; ++x) {
+        const std::uint32_t q = adjacent[x];
+        if (!safe[adjacentEdge[x]] || piece[q] != UINT32_MAX) continue;
+        piece[q] = c;
+        queue.push_back(q);
+      }
+    }
+  }
+
+  // The ray vote: rays in several fixed random directions, majority of the parities.
+  std::mt19937_64 rng(options.seed);
+  std::normal_distribution<double> gauss;
+  std::vector<Eigen::Vector3d> directions;
+  for (int r = 0; r < options.rays; ++r) {
+    Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+    directions.push_back(d.normalized());
+  }
+  std::atomic<std::size_t> splitVotes{0};
+  auto vote = [&](std::uint32_t point, std::vector<double>& scratch) {
+    int odd = 0;
+    for (const auto& d : directions)
+      odd += crossings(surface, points[point], d, INFINITY, scratch) & 1;
+    if (odd != 0 && odd != options.rays) splitVotes.fetch_add(1, std::memory_order_relaxed);
+    return std::uint8_t(2 * odd > options.rays);
+  };
+  std::vector<std::uint8_t> pieceInside(anchors.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, anchors.size(), 64),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<double> scratch;
+                      for (std::size_t c = range.begin(); c != range.end(); ++c)
+                        if (anchors[c] != UINT32_MAX) pieceInside[c] = vote(anchors[c], scratch);
+                    });
+  // Labels: the voted pieces, then breadth-first along the tree through the band, flipping at
+  // every edge that crosses the surface. A tree component entirely in the band is seeded by a
+  // vote at its first point.
+  std::vector<std::uint8_t> labelled(n, 0);
+  queue.clear();
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (anchors[piece[i]] != UINT32_MAX) {
+      inside[i] = pieceInside[piece[i]];
+      labelled[i] = 1;
+      queue.push_back(i);
+    }
+  std::vector<double> scratch;
+  std::size_t head = 0;
+  for (std::uint32_t seed = 0;; ++seed) {
+    for (; head < queue.size(); ++head) {
+      const std::uint32_t p = queue[head];
+      for (std::uint32_t x = offsets[p]; x < offsets[p + 1]; ++x) {
+        const std::uint32_t q = adjacent[x];
+        if (labelled[q]) continue;
+        labelled[q] = 1;
+        inside[q] = inside[p] ^ flips[adjacentEdge[x]];
+        queue.push_back(q);
+      }
+    }
+    while (seed < n && labelled[seed]) ++seed;
+    if (seed >= n) break;
+    inside[seed] = vote(seed, scratch);
+    labelled[seed] = 1;
+    queue.push_back(seed);
+    ++stats.components;  // counted below with the voted pieces
+  }
+  for (std::uint32_t a : anchors) stats.components += a != UINT32_MAX ? 1 : 0;
+  stats.splitVotes = splitVotes.load();
+  reportProgress(options.progress, "classification", 1.0);
+  return inside;
+}
+
+void checkOptions(const CsgOptions& o) {
+  if (o.k < 3) throw InputError("csg: k = " + std::to_string(o.k) + " must be at least 3");
+  if (o.rays < 1 || o.rays % 2 == 0)
+    throw InputError("csg: rays = " + std::to_string(o.rays) + " must be odd and positive");
+  if (!(o.maxBoundaryFraction >= 0 && o.maxBoundaryFraction <= 1))
+    throw InputError("csg: maxBoundaryFraction must be in [0, 1]");
+}
+
+Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, const CsgOptions& o) {
+  if (points.size() < 3) {  // no fan: every point alone
+    Neighbourhoods nb;
+    nb.offsets.assign(points.size() + 1, 0);
+    nb.boundary.assign(points.size(), 1);
+    nb.planeNormals.assign(points.size(), Eigen::Vector3f::UnitZ());
+    return nb;
+  }
+  NeighbourhoodOptions no;
+  no.k = o.k;
+  no.maxAngle = o.maxAngle;
+  no.threads = o.threads;
+  return computeNeighbourhoods(points, no);
+}
+
+std::size_t boundaryCount(const Neighbourhoods& nb) {
+  return std::size_t(std::count(nb.boundary.begin(), nb.boundary.end(), std::uint8_t(1)));
+}
+
+// The largest set of boundary points connected through their rings.
+std::size_t largestBoundaryRun(const Neighbourhoods& nb) {
+  const std::size_t n = nb.size();
+  std::vector<std::uint8_t> seen(n, 0);
+  std::vector<std::uint32_t> stack;
+  std::size_t largest = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!nb.isBoundary(i) || seen[i]) continue;
+    std::size_t size = 0;
+    seen[i] = 1;
+    stack.assign(1, std::uint32_t(i));
+    while (!stack.empty()) {
+      const std::uint32_t x = stack.back();
+      stack.pop_back();
+      ++size;
+      for (std::uint32_t j : nb.ring(x))
+        if (nb.isBoundary(j) && !seen[j]) seen[j] = 1, stack.push_back(j);
+    }
+    largest = std::max(largest, size);
+  }
+  return largest;
+}
+
+// The closedness check; returns the warning (empty when closed), throws without allowOpen.
+std::string checkClosed(const std::string& name, std::size_t boundary, std::size_t run,
+                        std::size_t n, const CsgOptions& o) {
+  const bool many = double(boundary) > o.maxBoundaryFraction * double(n);
+  const bool rim = n >= 3 && run >= o.maxBoundaryRun;
+  if (n == 0 || (!many && !rim)) return {};
+  std::ostringstream msg;
+  msg.precision(3);
+  msg << name << ": " << boundary << " of " << n << " points (" << 100.0 * double(boundary) / n
+      << " %) are boundary points";
+  if (many) msg << ", more than " << 100.0 * o.maxBoundaryFraction << " %";
+  if (rim) msg << ", " << run << " of them in one connected run (a rim)";
+  msg << ": the cloud is not closed, and CSG needs closed surfaces";
+  if (!o.allowOpen) throw InputError(msg.str());
+  return msg.str() + " (taken anyway: inside/outside may be wrong)";
+}
+
+template <typename F>
+auto inArena(int threads, F&& work) {
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  return arena.execute(std::forward<F>(work));
+}
+
+// A and B's kept points, attributes kept where both clouds have them.
+PointCloud mergeKept(const PointCloud& a, const std::vector<bool>& keepA, const PointCloud& b,
+                     const std::vector<bool>& keepB, bool flipB) {
+  PointCloud pa = selectPoints(a, keepA), pb = selectPoints(b, keepB);
+  PointCloud out;
+  out.positions = std::move(pa.positions);
+  out.positions.insert(out.positions.end(), pb.positions.begin(), pb.positions.end());
+  const bool normals = a.hasNormals() && b.hasNormals();
+  const bool colors = a.hasColors() && b.hasColors();
+  if (normals) {
+    out.normals = std::move(pa.normals);
+    for (const auto& nrm : pb.normals) out.normals.push_back(flipB ? Eigen::Vector3f(-nrm) : nrm);
+  }
+  if (colors) {
+    out.colors = std::move(pa.colors);
+    out.colors.insert(out.colors.end(), pb.colors.begin(), pb.colors.end());
+  }
+  for (const ScalarField& fa : pa.scalars) {
+    const ScalarField* fb = pb.scalar(fa.name);
+    if (!fb || fb->plyType != fa.plyType) continue;
+    ScalarField f = fa;
+    f.values.insert(f.values.end(), fb->values.begin(), fb->values.end());
+    out.scalars.push_back(std::move(f));
+  }
+  return out;
+}
+
+void checkFinite(const std::vector<Eigen::Vector3d>& points, const std::string& name) {
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (!points[i].allFinite())
+      throw InputError(name + ": point " + std::to_string(i) +
+                       " has a coordinate that is not "
+                       "finite");
+}
+
+}  // namespace
+
+CsgOperation parseCsgOperation(const std::string& name) {
+  if (name == "union") return CsgOperation::Union;
+  if (name == "intersection") return CsgOperation::Intersection;
+  if (name == "difference") return CsgOperation::Difference;
+  throw InputError("--op " + name + ": must be union, intersection or difference");
+}
+
+std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<Eigen::Vector3d>& surface,
+                                         const CsgOptions& options) {
+  checkOptions(options);
+  checkFinite(points, options.nameA);
+  checkFinite(surface, options.nameB);
+  return inArena(options.threads, [&] {
+    const Neighbourhoods nbPoints = neighbourhoodsOf(points, options);
+    const Neighbourhoods nbSurface = neighbourhoodsOf(surface, options);
+    const Surface s = buildSurface(surface, nbSurface, options.threads);
+    ClassifyStats stats;
+    return classify(points, nbPoints, s, options, stats);
+  });
+}
+
+CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
+              const CsgOptions& options) {
+  checkOptions(options);
+  checkFinite(a.positions, options.nameA);
+  checkFinite(b.positions, options.nameB);
+  CsgResult result;
+  inArena(options.threads, [&] {
+    auto start = std::chrono::steady_clock::now();
+    reportProgress(options.progress, "neighbourhoods", 0.0);
+    const Neighbourhoods nbA = neighbourhoodsOf(a.positions, options);
+    const Neighbourhoods nbB = neighbourhoodsOf(b.positions, options);
+    reportProgress(options.progress, "neighbourhoods", 1.0);
+    result.boundaryA = boundaryCount(nbA);
+    result.boundaryB = boundaryCount(nbB);
+    result.boundaryRunA = largestBoundaryRun(nbA);
+    result.boundaryRunB = largestBoundaryRun(nbB);
+    const std::string warnA =
+        checkClosed(options.nameA, result.boundaryA, result.boundaryRunA, a.size(), options);
+    const std::string warnB =
+        checkClosed(options.nameB, result.boundaryB, result.boundaryRunB, b.size(), options);
+    result.warning = warnA + (warnA.empty() || warnB.empty() ? "" : "; ") + warnB;
+    result.secondsNeighbourhoods = secondsSince(start);
+
+    start = std::chrono::steady_clock::now();
+    reportProgress(options.progress, "fans", 0.0);
+    const Surface surfaceA = buildSurface(a.positions, nbA, options.threads);
+    const Surface surfaceB = buildSurface(b.positions, nbB, options.threads);
+    result.trianglesA = surfaceA.triangles;
+    result.trianglesB = surfaceB.triangles;
+    reportProgress(options.progress, "fans", 1.0);
+    result.secondsFans = secondsSince(start);
+
+    start = std::chrono::steady_clock::now();
+    ClassifyStats statsA, statsB;
+    result.aInsideB = classify(a.positions, nbA, surfaceB, options, statsA);
+    result.bInsideA = classify(b.positions, nbB, surfaceA, options, statsB);
+    result.componentsA = statsA.components;
+    result.componentsB = statsB.components;
+    result.crossingsA = statsA.crossingEdges;
+    result.crossingsB = statsB.crossingEdges;
+    result.splitVotes = statsA.splitVotes + statsB.splitVotes;
+    result.secondsClassification = secondsSince(start);
+  });
+
+  // Which side of the other solid each operation keeps.
+  const bool keepAInside = operation == CsgOperation::Intersection;
+  const bool keepBInside = operation != CsgOperation::Union;
+  std::vector<bool> keepA(a.size()), keepB(b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) keepA[i] = (result.aInsideB[i] != 0) == keepAInside;
+  for (std::size_t i = 0; i < b.size(); ++i) keepB[i] = (result.bInsideA[i] != 0) == keepBInside;
+  result.keptA = std::size_t(std::count(keepA.begin(), keepA.end(), true));
+  result.keptB = std::size_t(std::count(keepB.begin(), keepB.end(), true));
+  result.cloud = mergeKept(a, keepA, b, keepB, operation == CsgOperation::Difference);
+  return result;
+}
+
+}  // namespace pf::pointcloud

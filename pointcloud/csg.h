@@ -1,0 +1,90 @@
+#pragma once
+// Section 6.3 of Linsen (2001): constructive solid geometry on closed point clouds. For each
+// cloud, walk a minimal spanning tree of its points and test every tree edge p -> q against the
+// triangle fans of the other cloud: a crossing flips inside/outside from p to q. The root of
+// each tree is classified by the parity of ray crossings with the other cloud's fans (several
+// rays, majority vote). The result is simply the points the operation keeps: no cutting and
+// stitching as with meshes.
+
+#include "pointcloud/point_cloud.h"
+#include "pointcloud/progress.h"
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace pf::pointcloud {
+
+/// The operations of CSG.
+enum class CsgOperation {
+  Union,         ///< A outside B, and B outside A
+  Intersection,  ///< A inside B, and B inside A
+  Difference,    ///< A minus B: A outside B, and B inside A (normals of B flipped)
+};
+
+/// "union", "intersection" or "difference"; InputError naming the word otherwise.
+CsgOperation parseCsgOperation(const std::string& name);
+
+/// Options of csg.
+struct CsgOptions {
+  int k = 8;  ///< neighbours per point for the fans and the tree (>= 3)
+  /// Gap limit of the rings, radians. Wider than Section 3's pi/2: random samples of closed
+  /// surfaces have gaps above pi/2 at ~4 % of their points (measured), which would leave holes
+  /// in the fans; true boundaries have gaps near pi.
+  double maxAngle = 0.75 * M_PI;
+  /// A cloud is not taken for closed when more than this fraction of its points are boundary
+  /// points (rings that do not close), or when boundary points form a connected run (through
+  /// the rings) of at least maxBoundaryRun points: an open surface's rim, where sampling
+  /// artefacts of closed surfaces give isolated boundary points (runs of <= 4 measured on
+  /// random spheres of 5,000 - 500,000 points). csg then throws InputError, or with allowOpen
+  /// proceeds with a warning.
+  double maxBoundaryFraction = 0.01;
+  std::size_t maxBoundaryRun = 16;
+  bool allowOpen = false;     ///< proceed on open clouds (CsgResult::warning says so)
+  int rays = 7;               ///< rays per tree root for the parity vote (odd, >= 1)
+  std::uint64_t seed = 1;     ///< directions of the rays
+  int threads = 0;            ///< 0 = all cores
+  std::string nameA = "A";    ///< how messages name the first cloud (its file)
+  std::string nameB = "B";    ///< how messages name the second cloud
+  ProgressCallback progress;  ///< stages "neighbourhoods", "fans", "classification"
+};
+
+/// What csg computed.
+struct CsgResult {
+  /// The kept points of A (in order, with their attributes), then those of B. Normals, colours
+  /// and scalars are kept where both clouds have them (a scalar field by name and type).
+  PointCloud cloud;
+  std::vector<std::uint8_t> aInsideB;              ///< per point of A: 1 = inside the solid of B
+  std::vector<std::uint8_t> bInsideA;              ///< per point of B: 1 = inside the solid of A
+  std::size_t keptA = 0, keptB = 0;                ///< points of each cloud in the result
+  std::size_t boundaryA = 0, boundaryB = 0;        ///< points whose ring does not close
+  std::size_t boundaryRunA = 0, boundaryRunB = 0;  ///< largest connected run of them
+  std::size_t trianglesA = 0, trianglesB = 0;      ///< fan triangles of each cloud
+  std::size_t componentsA = 0, componentsB = 0;    ///< spanning-tree components (roots voted)
+  std::size_t crossingsA = 0, crossingsB = 0;      ///< tree edges that cross the other surface
+  /// Roots whose rays disagreed (not unanimous): a sign of an open or self-overlapping surface.
+  std::size_t splitVotes = 0;
+  std::string warning;  ///< non-empty when an input was taken although it is not closed
+  double secondsNeighbourhoods = 0;  ///< rings of both clouds
+  double secondsFans = 0;            ///< fans and their bounding-volume hierarchies
+  double secondsClassification = 0;  ///< trees, edge tests, root rays, propagation
+};
+
+/// For each point of `points`, whether it lies inside the closed surface of `surface` (1) or
+/// not (0), by Section 6.3: the surface's fans (k neighbours), the points' minimal spanning tree
+/// over their own rings, edge crossings and a ray-parity vote at each root. The building block
+/// of csg, exposed for tests and tools.
+std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<Eigen::Vector3d>& surface,
+                                         const CsgOptions& options = {});
+
+/// CSG of the solids bounded by the closed clouds `a` and `b` (Linsen 2001, Section 6.3).
+/// Throws InputError for a non-finite coordinate, k < 3, an even or non-positive ray count, or
+/// (without allowOpen) a cloud with more than maxBoundaryFraction boundary points, naming the
+/// cloud. An empty cloud bounds nothing: every point of the other is outside it.
+CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
+              const CsgOptions& options = {});
+
+}  // namespace pf::pointcloud

@@ -1,0 +1,203 @@
+// Tests of pointcloud/csg.h (Linsen 2001, Section 6.3): union, intersection and difference of two
+// overlapping sampled spheres against the analytic inside/outside; clouds apart and nested;
+// open inputs refused or warned about; empty clouds and bad input.
+
+#include "pointcloud/csg.h"
+
+#include "tests/support/test_data.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace pf::pointcloud {
+namespace {
+
+// The fans approximate a sphere by chords, inside it by up to the ring's sag, and a tree edge
+// near the other surface may cross it where the fans and the true sphere disagree; points
+// within two sample spacings of the other sphere are not held to the analytic answer.
+// Spacing of n points on the unit sphere: sqrt(4 pi / n).
+double band(std::size_t n, double radius) {
+  return 2.0 * radius * std::sqrt(4 * M_PI / double(n));
+}
+
+struct Sphere {
+  Eigen::Vector3d center;
+  double radius;
+  bool inside(const Eigen::Vector3d& p) const { return (p - center).norm() < radius; }
+  double distance(const Eigen::Vector3d& p) const { return std::abs((p - center).norm() - radius); }
+};
+
+// Checks the classification of `points` against `other`, away from the band; returns the
+// points in the band that disagree.
+std::size_t expectAnalytic(const std::vector<Eigen::Vector3d>& points,
+                           const std::vector<std::uint8_t>& inside, const Sphere& other,
+                           double width, const char* what) {
+  std::size_t bandMisses = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const bool want = other.inside(points[i]);
+    if (other.distance(points[i]) > width)
+      EXPECT_EQ(inside[i] != 0, want) << what << " point " << i;
+    else
+      bandMisses += (inside[i] != 0) != want ? 1 : 0;
+  }
+  return bandMisses;
+}
+
+class TwoSpheres : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    a_ = test::fibonacciSphere(6000, sa_.radius, sa_.center, true);
+    b_ = test::fibonacciSphere(5000, sb_.radius, sb_.center, true);
+  }
+  const Sphere sa_{Eigen::Vector3d(0, 0, 0), 1.0};
+  const Sphere sb_{Eigen::Vector3d(0.9, 0.3, -0.2), 0.8};
+  PointCloud a_, b_;
+};
+
+TEST_F(TwoSpheres, ClassificationMatchesTheAnalyticSpheres) {
+  const CsgResult r = csg(a_, b_, CsgOperation::Union);
+  EXPECT_TRUE(r.warning.empty()) << r.warning;
+  EXPECT_GE(r.componentsA, 1u);  // pieces of the tree away from B, each voted by rays
+  EXPECT_GE(r.componentsB, 1u);
+  EXPECT_GT(r.crossingsA, 0u);
+  EXPECT_GT(r.crossingsB, 0u);
+  // A ray that grazes the other sphere meets it twice closer than the merge distance and counts
+  // one crossing, so a few votes are not unanimous; the majority decides.
+  EXPECT_LT(10 * r.splitVotes, r.componentsA + r.componentsB);
+  const std::size_t missA =
+      expectAnalytic(a_.positions, r.aInsideB, sb_, band(b_.size(), sb_.radius), "A in B");
+  const std::size_t missB =
+      expectAnalytic(b_.positions, r.bInsideA, sa_, band(a_.size(), sa_.radius), "B in A");
+  // Within the band the answer is still right for almost every point (a wrong tree edge there
+  // would flip a whole subtree, which the exact checks outside the band would catch).
+  EXPECT_LT(missA, a_.size() / 100);
+  EXPECT_LT(missB, b_.size() / 100);
+  // classifyInside is the same classification.
+  EXPECT_EQ(classifyInside(a_.positions, b_.positions), r.aInsideB);
+}
+
+TEST_F(TwoSpheres, UnionIntersectionDifferenceKeepTheRightParts) {
+  const CsgResult u = csg(a_, b_, CsgOperation::Union);
+  const CsgResult i = csg(a_, b_, CsgOperation::Intersection);
+  const CsgResult d = csg(a_, b_, CsgOperation::Difference);
+  std::size_t aIn = 0, bIn = 0;
+  for (auto x : u.aInsideB) aIn += x;
+  for (auto x : u.bInsideA) bIn += x;
+  EXPECT_EQ(u.keptA, a_.size() - aIn);  // A outside B
+  EXPECT_EQ(u.keptB, b_.size() - bIn);  // B outside A
+  EXPECT_EQ(i.keptA, aIn);
+  EXPECT_EQ(i.keptB, bIn);
+  EXPECT_EQ(d.keptA, a_.size() - aIn);
+  EXPECT_EQ(d.keptB, bIn);
+  EXPECT_EQ(u.cloud.size(), u.keptA + u.keptB);
+  EXPECT_EQ(i.cloud.size(), i.keptA + i.keptB);
+  EXPECT_EQ(d.cloud.size(), d.keptA + d.keptB);
+  // The analytic answer away from the band, point by point in the output.
+  const double wa = band(a_.size(), sa_.radius), wb = band(b_.size(), sb_.radius);
+  for (const auto& p : u.cloud.positions) {
+    if (sa_.distance(p) > wa && sb_.distance(p) > wb) {
+      EXPECT_FALSE(sa_.inside(p) && sb_.inside(p)) << "union kept an interior point";
+    }
+  }
+  for (const auto& p : i.cloud.positions)
+    if (sa_.distance(p) > wa && sb_.distance(p) > wb) EXPECT_TRUE(sa_.inside(p) || sb_.inside(p));
+  for (std::size_t k = 0; k < d.cloud.size(); ++k) {
+    const Eigen::Vector3d& p = d.cloud.positions[k];
+    const bool fromA = k < d.keptA;
+    if (fromA && sb_.distance(p) > wb) EXPECT_FALSE(sb_.inside(p));
+    if (!fromA && sa_.distance(p) > wa) EXPECT_TRUE(sa_.inside(p));
+    // Normals point out of the result: B's part is the wall of the cavity, facing B's centre.
+    if (!fromA)
+      EXPECT_LT(d.cloud.normals[k].cast<double>().dot(p - sb_.center), 0.0);
+    else
+      EXPECT_GT(d.cloud.normals[k].cast<double>().dot(p - sa_.center), 0.0);
+  }
+  ASSERT_TRUE(u.cloud.hasNormals());
+}
+
+TEST(Csg, CloudsApartAndNested) {
+  const PointCloud a = test::fibonacciSphere(3000);
+  const PointCloud far = test::fibonacciSphere(2000, 1.0, Eigen::Vector3d(3, 0.5, 0));
+  CsgResult u = csg(a, far, CsgOperation::Union);
+  EXPECT_EQ(u.cloud.size(), 5000u);
+  EXPECT_TRUE(csg(a, far, CsgOperation::Intersection).cloud.empty());
+  CsgResult d = csg(a, far, CsgOperation::Difference);
+  EXPECT_EQ(d.keptA, 3000u);
+  EXPECT_EQ(d.keptB, 0u);
+  EXPECT_EQ(u.crossingsA + u.crossingsB, 0u);
+
+  // A small sphere inside A: the union is A, the intersection the small one, the difference a
+  // hollow ball (both).
+  const PointCloud small = test::fibonacciSphere(1500, 0.4, Eigen::Vector3d(0.2, -0.1, 0.1));
+  u = csg(a, small, CsgOperation::Union);
+  EXPECT_EQ(u.keptA, 3000u);
+  EXPECT_EQ(u.keptB, 0u);
+  const CsgResult i = csg(a, small, CsgOperation::Intersection);
+  EXPECT_EQ(i.keptA, 0u);
+  EXPECT_EQ(i.keptB, 1500u);
+  d = csg(a, small, CsgOperation::Difference);
+  EXPECT_EQ(d.keptA, 3000u);
+  EXPECT_EQ(d.keptB, 1500u);
+  // And the other way round: the small one minus the big one is empty.
+  EXPECT_TRUE(csg(small, a, CsgOperation::Difference).cloud.empty());
+}
+
+TEST(Csg, OpenCloudsAreRefusedOrWarnedAbout) {
+  const PointCloud a = test::fibonacciSphere(3000);
+  PointCloud cap;  // the upper half of a sphere: an open surface with a boundary circle
+  for (const auto& p : test::fibonacciSphere(3000, 1.0, Eigen::Vector3d(0.8, 0, 0)).positions)
+    if (p.z() > 0) cap.positions.push_back(p);
+  CsgOptions o;
+  o.nameB = "cap.ply";
+  try {
+    csg(a, cap, CsgOperation::Union, o);
+    ADD_FAILURE() << "an open cloud was taken";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind("cap.ply: ", 0), 0u) << m;
+    EXPECT_NE(m.find("not closed"), std::string::npos) << m;
+  }
+  o.allowOpen = true;
+  const CsgResult r = csg(a, cap, CsgOperation::Union, o);
+  EXPECT_NE(r.warning.find("cap.ply"), std::string::npos) << r.warning;
+  EXPECT_GT(r.boundaryB, 0u);
+  EXPECT_EQ(r.boundaryA, 0u);
+}
+
+TEST(Csg, EmptyTinyAndBadInput) {
+  const PointCloud a = test::fibonacciSphere(1000, 1.0, Eigen::Vector3d::Zero(), true);
+  const CsgResult u = csg(a, PointCloud{}, CsgOperation::Union);
+  EXPECT_EQ(u.cloud.size(), a.size());
+  EXPECT_FALSE(u.cloud.hasNormals());  // B has none: attributes only where both have them
+  EXPECT_TRUE(csg(a, PointCloud{}, CsgOperation::Intersection).cloud.empty());
+  EXPECT_TRUE(csg(PointCloud{}, PointCloud{}, CsgOperation::Union).cloud.empty());
+  PointCloud two;
+  two.positions = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 0)};  // duplicates, inside A
+  CsgOptions open;
+  open.allowOpen = true;  // two points make no closed surface
+  const CsgResult i = csg(a, two, CsgOperation::Intersection, open);
+  EXPECT_EQ(i.keptB, 2u);
+  EXPECT_EQ(i.keptA, 0u);
+
+  PointCloud bad = test::fibonacciSphere(100);
+  bad.positions[5].y() = std::nan("");
+  CsgOptions named;
+  named.nameA = "bad.ply";
+  try {
+    csg(bad, a, CsgOperation::Union, named);
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.ply: point 5"), std::string::npos) << e.what();
+  }
+  CsgOptions even;
+  even.rays = 4;
+  EXPECT_THROW(csg(a, a, CsgOperation::Union, even), InputError);
+  EXPECT_EQ(parseCsgOperation("difference"), CsgOperation::Difference);
+  EXPECT_THROW(parseCsgOperation("xor"), InputError);
+}
+
+}  // namespace
+}  // namespace pf::pointcloud
