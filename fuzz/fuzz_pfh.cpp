@@ -83,7 +83,13 @@ void fixChecksums(std::vector<std::uint8_t>& b) {
   }
 }
 
+// Memory of reading and reinsertion grows with the declared total (one flag and one position per
+// point); a file may end inside its records and still be valid (progressive transmission), so a
+// small file can rightly announce a huge cloud. Such inputs would only measure the allocator.
+constexpr std::uint64_t kMaxDeclaredPoints = 1u << 22;
+
 void readAndReinsert(const std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() >= 16 && getAt<std::uint64_t>(bytes, 8) > kMaxDeclaredPoints) return;
   const std::filesystem::path path = pf::fuzz::writeInput("input.pfh", bytes.data(), bytes.size());
   try {
     const pf::pointcloud::HierarchyReadResult r = pf::pointcloud::readHierarchy(path);

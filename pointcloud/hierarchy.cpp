@@ -328,7 +328,10 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
   const auto flags = rd.get<std::uint32_t>();
   const auto fields = rd.get<std::uint32_t>();
   const auto scanners = rd.get<std::uint32_t>();
-  if (fields > kMaxFields || scanners > kMaxScanners || coarseCount + records > total ||
+  // Every point is either coarse or deleted with a record (a truncated file still announces
+  // them all); written without the sum, which a damaged count could make wrap around.
+  if (fields > kMaxFields || scanners > kMaxScanners || coarseCount > total ||
+      records != total - coarseCount ||
       total > std::numeric_limits<std::uint32_t>::max() ||
       (flags & ~(kFlagNormals | kFlagColors | kFlagScanIds)) != 0)
     throw InputError(name + ": damaged header (counts " + std::to_string(total) + " = " +
