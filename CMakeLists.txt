@@ -61,8 +61,10 @@ if(PF_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(PF_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
-  add_subdirectory(bench)
+# Benchmarks are not part of `all` (their CGAL, PCL and Open3D peers would double the build
+# that CI times): scripts/bench builds them by name (target `benchmarks`).
+if(PF_BUILD_BENCH)
+  add_subdirectory(bench EXCLUDE_FROM_ALL)
 endif()
 if(PF_BUILD_FUZZ)
   add_subdirectory(fuzz)

@@ -12,3 +12,12 @@ foreach(area io fans smoothing reduction baselines registration eval modelling l
     add_subdirectory(${area})
   endif()
 endforeach()
+
+# `cmake --build --preset release --target benchmarks` builds every benchmark program present.
+add_custom_target(benchmarks)
+foreach(t ply_read_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
+          bench_eval_render modelling_bench large_bench)
+  if(TARGET ${t})
+    add_dependencies(benchmarks ${t})
+  endif()
+endforeach()

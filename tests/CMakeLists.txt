@@ -15,12 +15,22 @@ function(pf_add_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} pf_test_support GTest::gtest GTest::gtest_main pointfan_warnings)
   target_compile_definitions(${name} PRIVATE ${PF_TEST_DEFINITIONS})
+  # No -fPIE/-fPIC flag on either side (the compiler's default applies), so that the
+  # precompiled header of pf_test_support is valid here.
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+  target_precompile_headers(${name} REUSE_FROM pf_test_support)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 
 add_library(pf_test_support STATIC support/test_data.cpp)
 target_link_libraries(pf_test_support PUBLIC pf::pointcloud GTest::gtest)
 target_compile_definitions(pf_test_support PRIVATE ${PF_TEST_DEFINITIONS})
+target_link_libraries(pf_test_support PRIVATE pointfan_warnings)
+set_target_properties(pf_test_support PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+# GoogleTest, Eigen and nlohmann-json are parsed once for the ~50 test programs, which reuse
+# this precompiled header (same flags: every test links pointfan_warnings too).
+target_precompile_headers(pf_test_support PRIVATE <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry>
+                          <nlohmann/json.hpp> <filesystem> <random> <string> <vector>)
 
 add_subdirectory(pointcloud)
 add_subdirectory(cli)

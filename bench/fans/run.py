@@ -1,0 +1,154 @@
+#!/usr/bin/python3
+"""The fan pipeline against its peers, whole processes with reading and writing, one run.
+
+    bench/fans/run.py BUILD_DIR [--sizes 37706,170000,1000000] [--out out/bench/fans.json]
+                      [--repeat 3] [--no-cloudcompare]
+
+For each size, bunny00.off (CGAL's demo data, unpacked by scripts/setup) is sampled
+area-uniformly with a fixed seed by `pointfan sample`, which also writes each sample's true
+normal (that of the face it lies on). Then, on the same file:
+  - `pointfan fans` (neighbourhoods + normals + MST orientation + fans + dedup, k = 8);
+  - CGAL jet_estimate_normals + mst_orient_normals (k = 8): bench/fans/cgal_normals_peer;
+  - CloudCompare -OCTREE_NORMALS R -ORIENT_NORMS_MST 8, R the radius holding about 8
+    neighbours (sqrt(8 / (pi * density)), density = points / mesh area).
+Each is timed as a whole process (median of --repeat runs) with its peak resident memory
+(wait4). Orientation is scored as the share of points whose normal has a positive dot product
+with the true normal (all three keep the input order). The fitted exponent of time against
+points (log-log least squares over the sizes) shows the growth. JSON on --out, a table on
+stdout.
+"""
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def run(command, env=None):
+    """Runs a command; returns (wall seconds, peak RSS bytes); raises on failure."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    out, err = proc.stdout.read(), proc.stderr.read()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed ({proc.returncode}): {err.decode()[-500:]}")
+    return wall, usage.ru_maxrss * 1024, out.decode()
+
+
+def fitted_exponent(sizes, seconds):
+    xs = [math.log(n) for n in sizes]
+    ys = [math.log(s) for s in seconds]
+    mx, my = statistics.fmean(xs), statistics.fmean(ys)
+    sxx = sum((x - mx) ** 2 for x in xs)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else float("nan")
+
+
+def mesh_area(pf, mesh):
+    import numpy as np
+    m = pf.read_mesh(mesh)
+    p = np.asarray(m.vertices.positions)
+    f = np.asarray(m.faces, dtype=np.int64)
+    cross = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    return 0.5 * float(np.linalg.norm(cross, axis=1).sum())
+
+
+def correct_share(pf, result, truth):
+    import numpy as np
+    n_true = np.asarray(truth.normals, dtype=np.float64)
+    got = pf.read_file(result)
+    cloud = got.vertices if hasattr(got, "vertices") else got
+    n = np.asarray(cloud.normals, dtype=np.float64)
+    if n.shape != n_true.shape:
+        return None
+    return float(np.mean(np.einsum("ij,ij->i", n, n_true) > 0))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("build")
+    ap.add_argument("--sizes", default="37706,170000,1000000")
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "bench", "fans.json"))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--mesh", default=os.path.join(ROOT, "data", "meshes", "bunny00.off"))
+    ap.add_argument("--no-cloudcompare", action="store_true")
+    args = ap.parse_args()
+
+    build = os.path.abspath(args.build)
+    sys.path.insert(0, os.path.join(build, "python"))
+    import pointfan as pf
+
+    pointfan = os.path.join(build, "apps", "pointfan", "pointfan")
+    cgal = os.path.join(build, "bench", "fans", "cgal_normals_peer")
+    cloudcompare = None if args.no_cloudcompare else "/usr/bin/CloudCompare"
+    if cloudcompare and not os.path.exists(cloudcompare):
+        print("CloudCompare not installed (Debian cloudcompare): left out", file=sys.stderr)
+        cloudcompare = None
+    area = mesh_area(pf, args.mesh)
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    sizes = [int(s) for s in args.sizes.split(",")]
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="pf-bench-fans-") as tmp:
+        for n in sizes:
+            sample = os.path.join(tmp, f"sample-{n}.ply")
+            run([pointfan, "sample", args.mesh, "--points", str(n), "--out", sample, "--seed", "1",
+                 "--quiet"])
+            truth = pf.read(sample)
+            radius = math.sqrt(8.0 / (math.pi * n / area))
+            methods = {
+                "pointfan fans": ([pointfan, "fans", sample, "--out", os.path.join(tmp, "fans.ply"),
+                                   "--k", "8", "--quiet"], os.path.join(tmp, "fans.ply")),
+                "CGAL jet normals + MST": ([cgal, sample, os.path.join(tmp, "cgal.ply"), "8"],
+                                           os.path.join(tmp, "cgal.ply")),
+            }
+            if cloudcompare:
+                cc_out = os.path.join(tmp, "cc.ply")
+                methods["CloudCompare normals + MST"] = (
+                    [cloudcompare, "-SILENT", "-AUTO_SAVE", "OFF", "-O", sample, "-OCTREE_NORMALS",
+                     f"{radius:.6g}", "-ORIENT_NORMS_MST", "8", "-C_EXPORT_FMT", "PLY",
+                     "-SAVE_CLOUDS", "FILE", cc_out], cc_out)
+            for name, (command, output) in methods.items():
+                walls, rss = [], 0
+                for _ in range(args.repeat):
+                    wall, peak, _ = run(command, env=env)
+                    walls.append(wall)
+                    rss = max(rss, peak)
+                row = {"method": name, "points": n, "seconds": statistics.median(walls),
+                       "seconds_all": walls, "peak_rss_bytes": rss,
+                       "bytes_per_point": rss / n, "correctly_oriented": correct_share(pf, output, truth)}
+                if name.startswith("CloudCompare"):
+                    row["radius"] = radius
+                rows.append(row)
+                print(f"{name:28s} {n:>9d} points  {row['seconds']:8.3f} s  "
+                      f"{rss / 2**20:8.1f} MiB ({row['bytes_per_point']:.0f} B/pt)  "
+                      f"oriented right: {row['correctly_oriented']}", flush=True)
+    summary = {}
+    for name in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == name]
+        summary[name] = {"fitted_exponent": fitted_exponent([r["points"] for r in mine],
+                                                            [r["seconds"] for r in mine])}
+    for r in rows:
+        if r["method"] != "pointfan fans":
+            ours = next(o for o in rows if o["method"] == "pointfan fans" and o["points"] == r["points"])
+            r["speedup_of_pointfan"] = r["seconds"] / ours["seconds"]
+    for name, s in summary.items():
+        print(f"{name:28s} time ~ n^{s['fitted_exponent']:.3f}")
+    for r in rows:
+        if "speedup_of_pointfan" in r:
+            print(f"pointfan fans is {r['speedup_of_pointfan']:.2f}x faster than {r['method']} at {r['points']}")
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump({"mesh": args.mesh, "threads": os.cpu_count(), "rows": rows, "summary": summary},
+                  f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
