@@ -4,7 +4,6 @@
 #include "pointcloud/csg.h"
 
 #include "pointcloud/fans.h"
-#include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood.h"
 
 #include <oneapi/tbb/blocked_range.h>
@@ -45,9 +44,20 @@ class TriangleBvh {
     const std::size_t n = tris.size();
     std::vector<std::uint32_t> order(n);
     std::iota(order.begin(), order.end(), 0u);
-    std::vector<Eigen::Vector3d> centroid(n);
-    for (std::size_t t = 0; t < n; ++t)
-      centroid[t] = (positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0;
+    std::vector<Eigen::Vector3d> centroid(n), boxLo(n), boxHi(n);
+    for (std::size_t t = 0; t < n; ++t) {
+      const Eigen::Vector3d m =
+          (positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0;
+      centroid[t] = m;
+      boxLo[t] = Eigen::Vector3d::Constant(INFINITY);
+      boxHi[t] = Eigen::Vector3d::Constant(-INFINITY);
+      for (int c = 0; c < 3; ++c) {
+        // The grown triangle's corner, a little further out for rounding.
+        const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[tris[t][c]] - m);
+        boxLo[t] = boxLo[t].cwiseMin(v);
+        boxHi[t] = boxHi[t].cwiseMax(v);
+      }
+    }
     nodes_.reserve(n > 0 ? 2 * (n / kLeafSize + 1) : 0);
     if (n > 0) {
       struct Task {
@@ -63,14 +73,8 @@ class TriangleBvh {
         Eigen::Vector3d hi = Eigen::Vector3d::Constant(-INFINITY);
         Eigen::Vector3d clo = lo, chi = hi;
         for (std::uint32_t i = task.first; i < task.first + task.count; ++i) {
-          const Triangle& tri = tris[order[i]];
-          const Eigen::Vector3d& m = centroid[order[i]];
-          for (int c = 0; c < 3; ++c) {
-            // The grown triangle's corner, a little further out for rounding.
-            const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[tri[c]] - m);
-            lo = lo.cwiseMin(v);
-            hi = hi.cwiseMax(v);
-          }
+          lo = lo.cwiseMin(boxLo[order[i]]);
+          hi = hi.cwiseMax(boxHi[order[i]]);
           clo = clo.cwiseMin(centroid[order[i]]);
           chi = chi.cwiseMax(centroid[order[i]]);
         }
@@ -333,22 +337,44 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
   // along the tree, with the edge tests of Section 6.3, only through the band near the other
   // surface. A failed edge test then affects only band points downstream of it.
   const double grownEdge = (1 + 3 * 0.2) * surface.longestEdge;  // TriangleBvh::kGrow = 0.2
-  std::vector<double> distance(n, 0);
-  {
-    const KnnIndex index(surface.vertices, options.threads);
+  // Which points are far from the surface, by a hash grid of its points with cells of the
+  // reach: a point whose cell and 26 neighbour cells hold no surface point is farther than one
+  // cell. (A conservative test in O(1) per point; exact nearest-point distances cost 10x more.)
+  double longestTreeEdge = 0;
+  for (const auto& [a, b] : tree)
+    longestTreeEdge = std::max(longestTreeEdge, (points[a] - points[b]).norm());
+  const double cell = grownEdge + longestTreeEdge;
+  std::vector<std::uint8_t> far(n, 0);
+  if (cell > 0 && std::isfinite(cell)) {
+    auto key = [&](const Eigen::Vector3d& p, int dx, int dy, int dz) {
+      const std::int64_t x = std::int64_t(std::floor(p.x() / cell)) + dx;
+      const std::int64_t y = std::int64_t(std::floor(p.y() / cell)) + dy;
+      const std::int64_t z = std::int64_t(std::floor(p.z() / cell)) + dz;
+      return std::uint64_t(x * 73856093) ^ std::uint64_t(y * 19349663) ^
+             std::uint64_t(z * 83492791);
+    };
+    // Cell keys hashed (collisions only make more points "near", never fewer).
+    std::vector<std::uint64_t> occupied;
+    occupied.reserve(surface.vertices.size());
+    for (const auto& v : surface.vertices) occupied.push_back(key(v, 0, 0, 0));
+    tbb::parallel_sort(occupied.begin(), occupied.end());
+    occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
                       [&](const tbb::blocked_range<std::size_t>& range) {
-                        for (std::size_t i = range.begin(); i != range.end(); ++i)
-                          distance[i] = std::sqrt(index.nearest(points[i], 1)[0].squaredDistance);
+                        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                          bool empty = true;
+                          for (int dx = -1; dx <= 1 && empty; ++dx)
+                            for (int dy = -1; dy <= 1 && empty; ++dy)
+                              for (int dz = -1; dz <= 1 && empty; ++dz)
+                                empty = !std::binary_search(occupied.begin(), occupied.end(),
+                                                            key(points[i], dx, dy, dz));
+                          far[i] = empty ? 1 : 0;
+                        }
                       });
   }
-  // An edge is safe when neither end comes within reach of a triangle (with the edge's length).
+  // An edge is safe when both ends are far: no triangle comes within its reach.
   std::vector<std::uint8_t> safe(tree.size(), 0);
-  for (std::size_t e = 0; e < tree.size(); ++e) {
-    const auto [a, b] = tree[e];
-    const double length = (points[a] - points[b]).norm();
-    safe[e] = std::min(distance[a], distance[b]) > grownEdge + length ? 1 : 0;
-  }
+  for (std::size_t e = 0; e < tree.size(); ++e) safe[e] = far[tree[e].first] & far[tree[e].second];
   // Pieces joined by safe edges; a piece holding a point beyond reach gets a ray vote there.
   std::vector<std::uint32_t> piece(n, UINT32_MAX);
   std::vector<std::uint32_t> anchors;  // the voting point of each piece, or UINT32_MAX
@@ -362,7 +388,7 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
     queue.assign(1, start);
     for (std::size_t head = 0; head < queue.size(); ++head) {
       const std::uint32_t p = queue[head];
-      if (anchors[c] == UINT32_MAX && distance[p] > grownEdge) anchors[c] = p;
+      if (anchors[c] == UINT32_MAX && far[p]) anchors[c] = p;
       for (std::uint32_t x = offsets[p]; x < offsets[p + 1]; ++x) {
         const std::uint32_t q = adjacent[x];
         if (!safe[adjacentEdge[x]] || piece[q] != UINT32_MAX) continue;

@@ -1,0 +1,144 @@
+// Modelling benchmark: `modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh]
+// [--threads T] [--json PATH]`.
+// Times (Linsen 2001, Section 6) a multiresolution edit (a rotation of a capped region with a
+// falloff, applied to the coarse level, every detail reinserted) and a low-pass filter on a
+// hierarchy of N = 1,000,000 points (a bumpy sphere, reduced to 5 %), and CSG (union) of two
+// overlapping spheres of M = 500,000 points each. The hierarchy is built once (not timed) and,
+// with --hierarchy, kept in that .pfh file for later runs. Prints one JSON object.
+
+#include "pointcloud/csg.h"
+#include "pointcloud/editing.h"
+#include "pointcloud/hierarchy.h"
+#include "pointcloud/reduction.h"
+#include "pointcloud/spectrum.h"
+
+#include <oneapi/tbb/global_control.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+
+namespace {
+
+using namespace pf;
+
+double seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// n points on a Fibonacci spiral of the sphere (near-uniform), radially bumped by `bump`.
+pointcloud::PointCloud sphere(std::size_t n, double radius, const Eigen::Vector3d& center,
+                              double bump) {
+  pointcloud::PointCloud c;
+  c.positions.reserve(n);
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (double(i) + 0.5) / double(n);
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const Eigen::Vector3d d(r * std::cos(golden * double(i)), r * std::sin(golden * double(i)), z);
+    const double s =
+        1.0 + bump * std::sin(20 * d.x()) * std::sin(20 * d.y()) * std::sin(20 * d.z());
+    c.positions.push_back(center + radius * s * d);
+  }
+  return c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::size_t n = 1000000, m = 500000;
+  int threads = 0;
+  std::string hierarchyPath, jsonPath;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--points" && i + 1 < argc)
+      n = std::stoul(argv[++i]);
+    else if (a == "--csg-points" && i + 1 < argc)
+      m = std::stoul(argv[++i]);
+    else if (a == "--hierarchy" && i + 1 < argc)
+      hierarchyPath = argv[++i];
+    else if (a == "--threads" && i + 1 < argc)
+      threads = std::stoi(argv[++i]);
+    else if (a == "--json" && i + 1 < argc)
+      jsonPath = argv[++i];
+    else {
+      std::cerr << "usage: modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh] "
+                   "[--threads T] [--json PATH]\n";
+      return 2;
+    }
+  }
+  std::unique_ptr<tbb::global_control> limit;
+  if (threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  threads);
+  nlohmann::json out;
+  out["points"] = n;
+  out["csg_points"] = m;
+
+  // The hierarchy (setup, not timed against the targets).
+  pointcloud::MultiresolutionHierarchy h;
+  auto start = std::chrono::steady_clock::now();
+  if (!hierarchyPath.empty() && std::filesystem::exists(hierarchyPath) &&
+      pointcloud::readHierarchy(hierarchyPath, 0).hierarchy.totalPoints == n) {
+    h = pointcloud::readHierarchy(hierarchyPath).hierarchy;
+    out["setup"] = {{"hierarchy_read_seconds", seconds(start)}};
+  } else {
+    pointcloud::ReductionOptions o;
+    o.keepFraction = 0.05;
+    o.threads = threads;
+    h = pointcloud::reducePointCloud(sphere(n, 1.0, Eigen::Vector3d::Zero(), 0.01), o).hierarchy;
+    out["setup"] = {{"reduction_seconds", seconds(start)}};
+    if (!hierarchyPath.empty()) pointcloud::writeHierarchy(hierarchyPath, h);
+  }
+  out["coarse_points"] = h.coarse.size();
+
+  // Edit: turn the cap around +z by 30 degrees about the z axis, smooth falloff.
+  pointcloud::Edit e;
+  e.kind = pointcloud::EditKind::Rotation;
+  e.axis = Eigen::Vector3d::UnitZ();
+  e.angle = M_PI / 6;
+  e.region.shape = pointcloud::RegionShape::Sphere;
+  e.region.center = Eigen::Vector3d(0, 0, 1);
+  e.region.radius = 0.5;
+  e.region.falloff = 0.3;
+  start = std::chrono::steady_clock::now();
+  const pointcloud::EditResult edited = pointcloud::editHierarchy(h, 0.0, {e}, threads);
+  out["edit"] = {{"seconds", seconds(start)},
+                 {"points_out", edited.cloud.size()},
+                 {"moved_points", edited.movedPoints},
+                 {"seconds_reinsertion", edited.secondsReinsertion}};
+
+  // Filter: low pass at the 25 % level.
+  start = std::chrono::steady_clock::now();
+  const pointcloud::LevelCloud filtered =
+      pointcloud::filteredCloud(h, pointcloud::lowPassFilter(0.25));
+  out["filter"] = {{"seconds", seconds(start)}, {"points_out", filtered.cloud.size()}};
+
+  // CSG: union of two overlapping unit spheres.
+  const pointcloud::PointCloud a = sphere(m, 1.0, Eigen::Vector3d::Zero(), 0.0);
+  const pointcloud::PointCloud b = sphere(m, 1.0, Eigen::Vector3d(1.0, 0.3, -0.2), 0.0);
+  pointcloud::CsgOptions co;
+  co.threads = threads;
+  start = std::chrono::steady_clock::now();
+  const pointcloud::CsgResult u = pointcloud::csg(a, b, pointcloud::CsgOperation::Union, co);
+  out["csg"] = {{"seconds", seconds(start)},
+                {"points_out", u.cloud.size()},
+                {"seconds_neighbourhoods", u.secondsNeighbourhoods},
+                {"seconds_fans", u.secondsFans},
+                {"seconds_classification", u.secondsClassification},
+                {"voted_pieces", u.componentsA + u.componentsB},
+                {"crossing_edges", u.crossingsA + u.crossingsB}};
+  out["target_seconds"] = 5.0;
+  const std::string text = out.dump(2);
+  if (jsonPath.empty() || jsonPath == "-") {
+    std::cout << text << "\n";
+  } else {
+    std::ofstream(jsonPath) << text << "\n";
+  }
+  return 0;
+}
