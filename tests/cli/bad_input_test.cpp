@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <csignal>
@@ -153,15 +154,22 @@ bool built(const std::string& command) {
 /// Small good inputs the commands combine with the bad one (a second scan, a reference, ...).
 struct GoodInputs {
   TempDir dir;
-  fs::path cloud = dir / "good.ply";  // an 8 x 8 grid, ascii PLY
-  fs::path edit = dir / "edit.json";  // the identity transform
+  fs::path cloud = dir / "good.ply";      // an 8 x 8 grid, ascii PLY
+  fs::path edit = dir / "edit.json";      // the identity transform
+  fs::path hierarchy = dir / "good.pfh";  // of `cloud`, by pointfan reduce --hierarchy
   GoodInputs() {
-    std::ofstream f(cloud);
-    f << "ply\nformat ascii 1.0\nelement vertex 64\nproperty float x\nproperty float y\n"
-         "property float z\nend_header\n";
-    for (int i = 0; i < 64; ++i) f << i % 8 << ' ' << i / 8 << " 0\n";
+    {
+      std::ofstream f(cloud);
+      f << "ply\nformat ascii 1.0\nelement vertex 64\nproperty float x\nproperty float y\n"
+           "property float z\nend_header\n";
+      for (int i = 0; i < 64; ++i) f << i % 8 << ' ' << i / 8 << ' ' << 0.01 * (i % 5) << "\n";
+    }
     std::ofstream(edit) << R"({"transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"
                         << "\n";
+    const RunResult r =
+        runPointfan({"reduce", cloud.string(), "--out", (dir / "coarse.ply").string(), "--keep",
+                     "0.5", "--hierarchy", hierarchy.string()});
+    EXPECT_EQ(r.exitCode, 0) << r.err;
   }
 };
 
@@ -241,6 +249,11 @@ std::vector<Command> commands() {
       {"refine", Kind::Hierarchy,
        [=](auto& in, auto& out, auto&) {
          return Args{"refine", in, "--out", file(out)};
+       }},
+      {"edit", Kind::Hierarchy,
+       [=](auto& in, auto& out, auto& good) {
+         return Args{"edit",  in,       "--level", "0.5", "--edit", good.edit.string(),
+                     "--out", file(out)};
        }},
       {"filter", Kind::Hierarchy,
        [=](auto& in, auto& out, auto&) {
@@ -360,8 +373,9 @@ std::vector<std::pair<std::string, std::vector<std::string>>> writers(const Good
       {"smooth", {"smooth", in, "--out", out}},
       {"reduce", {"reduce", in, "--out", out, "--keep", "0.5"}},
       {"refine", {"refine", in, "--factor", "1.5", "--out", out}},
+      {"refine", {"refine", good.hierarchy.string(), "--level", "1", "--out", out}},
       {"edit", {"edit", in, "--level", "0.5", "--edit", good.edit.string(), "--out", out}},
-      {"csg", {"csg", in, in, "--op", "union", "--out", out}},
+      {"filter", {"filter", good.hierarchy.string(), "--low-pass", "0.5", "--out", out}},
   };
   std::vector<std::pair<std::string, std::vector<std::string>>> present;
   for (auto& w : all)
@@ -414,6 +428,28 @@ TEST(BadInput, EveryWriterRefusesAnUnwritableOutput) {
   EXPECT_EQ(folderContents(dir.path()), std::vector<std::string>{"isfolder.ply"});
 }
 
+TEST(BadInput, AnOutputThatIsNotARegularFileIsNotReplaced) {
+  // `pointfan convert in.ply /dev/full` run as root must not replace the device with a regular
+  // file (the temporary file is renamed onto the destination); a FIFO in a temporary folder
+  // stands for the device here, harmlessly. Exit 2 and one line naming it.
+  const GoodInputs good;
+  TempDir dir;
+  const fs::path fifo = dir / "fifo.ply";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  for (const auto& [name, args] : writers(good, fifo.string())) {
+    SCOPED_TRACE(name);
+    const RunResult r = runPointfan(args);
+    EXPECT_EQ(r.exitCode, 2) << r.err;
+    EXPECT_EQ(r.err.rfind("pointfan: error: " + fifo.string() + ":", 0), 0u) << r.err;
+    EXPECT_TRUE(fs::is_fifo(fifo)) << "the FIFO was replaced by a regular file";
+    if (!fs::is_fifo(fifo)) {  // put it back for the next writer
+      fs::remove(fifo);
+      ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+    }
+  }
+  EXPECT_EQ(folderContents(dir.path()), std::vector<std::string>{"fifo.ply"});
+}
+
 /// Limits the size of files this process and its children may write (RLIMIT_FSIZE, soft limit
 /// only, so it can be lifted again) and ignores SIGXFSZ, so that a write beyond the limit fails
 /// with EFBIG as on a full disk instead of killing the writer. Pipes are not affected.
@@ -437,8 +473,8 @@ class FileSizeLimit {
 };
 
 TEST(BadInput, ADiskThatFillsUpMidWriteLeavesNoPartialFile) {
-  // A 40 x 40 grid written as binary PLY is 19 KB and more (with normals): a 4 KB limit stops
-  // every writer in the middle of its output.
+  // A 40 x 40 grid written as binary PLY is 19 KB and more (with normals), as are the levels of
+  // its hierarchy: a 4 KB limit stops every writer in the middle of its output.
   TempDir inputs;
   const fs::path in = inputs / "grid.ply";
   {
@@ -450,6 +486,11 @@ TEST(BadInput, ADiskThatFillsUpMidWriteLeavesNoPartialFile) {
   const std::string before = readBytes(in);
   GoodInputs good;
   good.cloud = in;
+  good.hierarchy = inputs / "grid.pfh";
+  const RunResult reduced =
+      runPointfan({"reduce", in.string(), "--out", (inputs / "coarse.ply").string(), "--keep",
+                   "0.5", "--hierarchy", good.hierarchy.string()});
+  ASSERT_EQ(reduced.exitCode, 0) << reduced.err;
   for (std::size_t i = 0; i < writers(good, "").size(); ++i) {
     TempDir out;
     const std::string target = (out / "out.ply").string();

@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -426,6 +427,32 @@ TEST(Degenerate, RefinementOfAPlaneStaysInThePlane) {
     const RefinementResult r = refinePointCloud(scaled(test::planeGrid(8, 8), scale));
     EXPECT_GT(r.inserted, 0u);
     for (const auto& p : r.cloud.positions) EXPECT_NEAR(p.z(), 0.0, 1e-12 * scale);
+  }
+}
+
+TEST(Degenerate, NonFiniteCoordinatesAreRefusedEverywhere) {
+  // Documented by each algorithm: a coordinate that is not finite is an InputError naming the
+  // point (here point 7 of a grid).
+  for (double bad : {std::nan(""), std::numeric_limits<double>::infinity(),
+                     -std::numeric_limits<double>::infinity()}) {
+    SCOPED_TRACE(bad);
+    PointCloud c = test::planeGrid(5, 5);
+    c.positions[7].y() = bad;
+    const std::vector<std::function<void()>> algorithms = {
+        [&] { KnnIndex index(c.positions); }, [&] { computeNeighbourhoods(c.positions); },
+        [&] { computeOrientedNormals(c); },   [&] { computeFans(c); },
+        [&] { smoothPointCloud(c); },         [&] { reducePointCloud(c); },
+        [&] { refinePointCloud(c); },
+    };
+    for (std::size_t a = 0; a < algorithms.size(); ++a) {
+      SCOPED_TRACE("algorithm " + std::to_string(a));
+      try {
+        algorithms[a]();
+        ADD_FAILURE() << "a non-finite coordinate was accepted";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find('7'), std::string::npos) << e.what();
+      }
+    }
   }
 }
 
