@@ -157,7 +157,21 @@ struct GoodInputs {
   fs::path cloud = dir / "good.ply";      // an 8 x 8 grid, ascii PLY
   fs::path edit = dir / "edit.json";      // the identity transform
   fs::path hierarchy = dir / "good.pfh";  // of `cloud`, by pointfan reduce --hierarchy
+  fs::path mesh = dir / "mesh.ply";       // the grid triangulated: a reference for evaluate
   GoodInputs() {
+    {
+      std::ofstream f(mesh);
+      f << "ply\nformat ascii 1.0\nelement vertex 64\nproperty float x\nproperty float y\n"
+           "property float z\nelement face 98\nproperty list uchar int vertex_indices\n"
+           "end_header\n";
+      for (int i = 0; i < 64; ++i) f << i % 8 << ' ' << i / 8 << " 0\n";
+      for (int y = 0; y < 7; ++y)
+        for (int x = 0; x < 7; ++x) {
+          const int a = 8 * y + x;
+          f << "3 " << a << ' ' << a + 1 << ' ' << a + 9 << "\n3 " << a << ' ' << a + 9 << ' '
+            << a + 8 << "\n";
+        }
+    }
     {
       std::ofstream f(cloud);
       f << "ply\nformat ascii 1.0\nelement vertex 64\nproperty float x\nproperty float y\n"
@@ -234,7 +248,7 @@ std::vector<Command> commands() {
        }},
       {"evaluate", Kind::Cloud,
        [](auto& in, auto& out, auto& good) {
-         return Args{"evaluate",  "--reference", good.cloud.string(),    "--candidate",
+         return Args{"evaluate",  "--reference", good.mesh.string(),     "--candidate",
                      "bad=" + in, "--out",       (out / "eval").string()};
        }},
       {"edit", Kind::Cloud,
