@@ -1,0 +1,21 @@
+# Registration benchmark: our merge of the ten bunny scans against PCL's and Open3D's
+# point-to-plane ICP on the same pairs, Open3D's multiway registration and CloudCompare's ICP,
+# all in one run (bench/registration/README in the program's --help).
+if(TARGET pf::registration)
+  find_package(PCL 1.13 QUIET COMPONENTS common kdtree search registration)
+  find_package(Open3D QUIET)
+  if(PCL_FOUND AND Open3D_FOUND)
+    add_library(pf_bench_registration_pcl STATIC pcl_peer.cpp)
+    target_include_directories(pf_bench_registration_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_compile_definitions(pf_bench_registration_pcl PRIVATE ${PCL_DEFINITIONS})
+    target_link_libraries(pf_bench_registration_pcl PUBLIC Eigen3::Eigen PRIVATE ${PCL_LIBRARIES})
+    add_library(pf_bench_registration_open3d STATIC open3d_peer.cpp)
+    target_link_libraries(pf_bench_registration_open3d PUBLIC Eigen3::Eigen PRIVATE Open3D::Open3D)
+    add_executable(registration_bench registration_bench.cpp)
+    target_link_libraries(registration_bench PRIVATE pf::registration pf_bench_registration_pcl
+                          pf_bench_registration_open3d nlohmann_json::nlohmann_json pointfan_warnings)
+    target_compile_definitions(registration_bench PRIVATE PF_SHARED_DATA_DIR="${PF_SHARED_DATA_DIR}")
+  else()
+    message(STATUS "bench/registration: PCL or Open3D not found, registration_bench not built")
+  endif()
+endif()

@@ -1,0 +1,250 @@
+// Registration benchmark (one run, same data, same pairs): merging the ten Stanford bunny
+// scans (362,272 points) from poses perturbed by 5-10 degrees and 5-10 mm.
+//   - ours: registerAllViews (pairwise point-to-plane ICP + pose graph), then mergeScans
+//     (overlap smoothing and reduction), timed per step;
+//   - pairwise ICP on the pairs our graph kept: ours vs PCL's IterativeClosestPointWithNormals
+//     vs Open3D's point-to-plane RegistrationICP, with the same coarse-to-fine distances;
+//   - Open3D's multiway registration (pairwise ICP + PoseGraph + GlobalOptimization);
+//   - CloudCompare's ICP (command line) on the first pair.
+// Errors are against bun.conf, relative to scan 0. Prints one JSON object on stdout.
+// Usage: registration_bench [DATA_DIR] [--no-cloudcompare]
+
+#include "bench/registration/peers.h"
+#include "registration/conf.h"
+#include "registration/icp.h"
+#include "registration/merge.h"
+#include "registration/pose_graph.h"
+#include "registration/range_scan.h"
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+#include <regex>
+
+#include <unistd.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace pf;
+constexpr double kDeg = M_PI / 180.0;
+
+double seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Errors {
+  double rotationDeg = 0;
+  double translationMm = 0;
+};
+
+Errors relError(const Eigen::Matrix4d& truth, const Eigen::Matrix4d& found) {
+  const Eigen::Matrix4d d = truth.inverse() * found;
+  return {registration::rotationAngle(d) / kDeg, registration::translationLength(d) * 1e3};
+}
+
+Errors worstPoseError(const std::vector<Eigen::Matrix4d>& truth, const std::vector<Eigen::Matrix4d>& found) {
+  Errors worst;
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    const Errors e = relError(truth[0].inverse() * truth[i], found[0].inverse() * found[i]);
+    worst.rotationDeg = std::max(worst.rotationDeg, e.rotationDeg);
+    worst.translationMm = std::max(worst.translationMm, e.translationMm);
+  }
+  return worst;
+}
+
+nlohmann::json toJson(const Errors& e) {
+  return {{"worst_rotation_deg", e.rotationDeg}, {"worst_translation_mm", e.translationMm}};
+}
+
+void writeXyzNormals(const fs::path& p, const bench::PeerCloud& c, const Eigen::Matrix4d& t) {
+  std::ofstream out(p);
+  out.precision(9);
+  for (std::size_t i = 0; i < c.positions.size(); ++i) {
+    const Eigen::Vector3d q = t.topLeftCorner<3, 3>() * c.positions[i] + t.topRightCorner<3, 1>();
+    out << q.x() << ' ' << q.y() << ' ' << q.z() << '\n';
+  }
+}
+
+// The 4x4 matrix CloudCompare logs after -ICP (it prints the final transformation).
+bool parseCloudCompareMatrix(const std::string& log, Eigen::Matrix4d& m) {
+  const std::regex number(R"([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)");
+  const auto at = log.rfind("Final transformation");
+  const std::string tail = at == std::string::npos ? log : log.substr(at);
+  std::vector<double> v;
+  for (auto it = std::sregex_iterator(tail.begin(), tail.end(), number); it != std::sregex_iterator(); ++it)
+    v.push_back(std::stod(it->str()));
+  if (v.size() < 16) return false;
+  for (int k = 0; k < 16; ++k) m(k / 4, k % 4) = v[std::size_t(k)];
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fs::path data = fs::path(PF_SHARED_DATA_DIR) / "stanford-bunny/data";
+  bool cloudCompare = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--no-cloudcompare") cloudCompare = false;
+    else if (a == "--help") {
+      std::cout << "registration_bench [DATA_DIR] [--no-cloudcompare]\n";
+      return 0;
+    } else data = a;
+  }
+  const auto scans = registration::loadConfScans(data / "bun.conf");
+  std::vector<pointcloud::PointCloud> clouds;
+  std::vector<Eigen::Matrix4d> truth, start;
+  std::size_t points = 0;
+  // The perturbation of tests/registration/pose_graph_test.cpp (same seed, same draws).
+  std::mt19937_64 rng(2026);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), mag(5.0, 10.0);
+  auto unit = [&] {
+    Eigen::Vector3d v;
+    do v = Eigen::Vector3d(u(rng), u(rng), u(rng));
+    while (v.norm() < 0.1 || v.norm() > 1.0);
+    return v.normalized();
+  };
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    clouds.push_back(scans[i].cloud);
+    points += scans[i].cloud.size();
+    truth.push_back(scans[i].pose);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : scans[i].cloud.positions) c += p;
+    c = scans[i].pose.topLeftCorner<3, 3>() * (c / double(scans[i].cloud.size())) +
+        scans[i].pose.topRightCorner<3, 1>();
+    Eigen::Matrix4d perturb = Eigen::Matrix4d::Identity();
+    if (i > 0) {
+      const Eigen::Matrix3d r = Eigen::AngleAxisd(mag(rng) * kDeg, unit()).toRotationMatrix();
+      perturb.topLeftCorner<3, 3>() = r;
+      perturb.topRightCorner<3, 1>() = c - r * c + unit() * mag(rng) * 1e-3;
+    }
+    start.push_back(perturb * scans[i].pose);
+  }
+  nlohmann::json report;
+  report["scans"] = scans.size();
+  report["points"] = points;
+  report["start"] = toJson(worstPoseError(truth, start));
+
+  // Ours: registration, then the merge.
+  auto t0 = std::chrono::steady_clock::now();
+  const registration::MultiviewResult ours = registration::registerAllViews(clouds, start);
+  const double oursRegistration = seconds(t0);
+  std::vector<registration::RangeScan> placed = scans;
+  for (std::size_t i = 0; i < placed.size(); ++i) placed[i].pose = ours.poses[i];
+  t0 = std::chrono::steady_clock::now();
+  const registration::MergeResult merged = registration::mergeScans(placed);
+  const double oursMerge = seconds(t0);
+  report["ours"] = toJson(worstPoseError(truth, ours.poses));
+  report["ours"]["converged"] = ours.converged;
+  report["ours"]["pairs_tried"] = ours.pairsTried;
+  report["ours"]["edges"] = ours.edges.size();
+  report["ours"]["seconds"] = {{"registration", oursRegistration},
+                               {"merge_total", oursMerge},
+                               {"merge_overlap", merged.secondsMerge},
+                               {"overlap_smoothing", merged.secondsSmoothing},
+                               {"overlap_reduction", merged.secondsReduction},
+                               {"total", oursRegistration + oursMerge}};
+  report["ours"]["points_out"] = merged.pointsOut;
+  report["ours"]["overlap_points"] = merged.overlapPoints;
+
+  // Pairwise ICP on the pairs our graph kept, from the perturbed relative poses.
+  std::vector<bench::PeerCloud> peers;
+  for (const auto& c : clouds) {
+    bench::PeerCloud p;
+    p.positions = c.positions;
+    for (const auto& n : c.normals) p.normals.push_back(n.cast<double>());
+    peers.push_back(std::move(p));
+  }
+  std::vector<std::pair<int, int>> pairs;
+  for (const auto& e : ours.edges) pairs.emplace_back(int(e.source), int(e.target));
+  std::vector<double> spacing;
+  for (const auto& c : clouds) spacing.push_back(registration::IcpTarget(c).spacing());
+  const registration::IcpOptions icpOptions;
+  struct Method {
+    std::string name;
+    double seconds = 0;
+    Errors worst;
+  };
+  std::vector<Method> methods = {{"ours"}, {"pcl"}, {"open3d"}};
+  for (const auto& [s, t] : pairs) {
+    const Eigen::Matrix4d init = start[t].inverse() * start[s];
+    const Eigen::Matrix4d rel = truth[t].inverse() * truth[s];
+    bench::Schedule schedule;
+    schedule.iterations = icpOptions.maxIterations;
+    for (int k = 0; k < icpOptions.stages; ++k)
+      schedule.distances.push_back(spacing[t] * icpOptions.initialDistance *
+                                   std::pow(icpOptions.finalDistance / icpOptions.initialDistance,
+                                            double(k) / (icpOptions.stages - 1)));
+    for (auto& m : methods) {
+      t0 = std::chrono::steady_clock::now();
+      Eigen::Matrix4d found;
+      if (m.name == "ours") found = registration::registerIcp(clouds[s], clouds[t], init).transform;
+      if (m.name == "pcl") found = bench::pclPointToPlane(peers[s], peers[t], init, schedule);
+      if (m.name == "open3d") found = bench::open3dPointToPlane(peers[s], peers[t], init, schedule);
+      m.seconds += seconds(t0);
+      const Errors e = relError(rel, found);
+      m.worst.rotationDeg = std::max(m.worst.rotationDeg, e.rotationDeg);
+      m.worst.translationMm = std::max(m.worst.translationMm, e.translationMm);
+    }
+  }
+  for (const auto& m : methods) {
+    report["pairwise"][m.name] = toJson(m.worst);
+    report["pairwise"][m.name]["seconds"] = m.seconds;
+  }
+  report["pairwise"]["pairs"] = pairs.size();
+
+  // Open3D multiway on the same pairs and schedule (the mean target spacing).
+  {
+    double mean = 0;
+    for (double s : spacing) mean += s / double(spacing.size());
+    bench::Schedule schedule;
+    schedule.iterations = icpOptions.maxIterations;
+    for (int k = 0; k < icpOptions.stages; ++k)
+      schedule.distances.push_back(mean * icpOptions.initialDistance *
+                                   std::pow(icpOptions.finalDistance / icpOptions.initialDistance,
+                                            double(k) / (icpOptions.stages - 1)));
+    t0 = std::chrono::steady_clock::now();
+    const auto poses = bench::open3dMultiway(peers, start, pairs, schedule, icpOptions.finalDistance * mean);
+    const double s = seconds(t0);
+    report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
+    report["open3d_multiway"]["seconds"] = s;
+  }
+
+  // CloudCompare's ICP on the first pair, as a separate process (reading and writing included).
+  if (cloudCompare && !pairs.empty()) {
+    const auto [s, t] = pairs.front();
+    const fs::path dir = fs::temp_directory_path() / ("pf_reg_bench_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    writeXyzNormals(dir / "source.xyz", peers[s], start[t].inverse() * start[s]);
+    writeXyzNormals(dir / "target.xyz", peers[t], Eigen::Matrix4d::Identity());
+    const std::string command = "cd " + dir.string() +
+                                " && QT_QPA_PLATFORM=offscreen CloudCompare -SILENT -AUTO_SAVE OFF "
+                                "-O source.xyz -O target.xyz -ICP -MIN_ERROR_DIFF 1e-8 -ITER 100 "
+                                "> cc.log 2>&1";
+    t0 = std::chrono::steady_clock::now();
+    const int rc = std::system(command.c_str());
+    const double sec = seconds(t0);
+    std::ifstream log(dir / "cc.log");
+    const std::string text((std::istreambuf_iterator<char>(log)), {});
+    Eigen::Matrix4d m;
+    report["cloudcompare"]["seconds"] = sec;
+    report["cloudcompare"]["exit_code"] = rc;
+    if (rc == 0 && parseCloudCompareMatrix(text, m)) {
+      const Errors e = relError(truth[t].inverse() * truth[s], m * (start[t].inverse() * start[s]));
+      report["cloudcompare"]["pair"] = {s, t};
+      report["cloudcompare"]["rotation_deg"] = e.rotationDeg;
+      report["cloudcompare"]["translation_mm"] = e.translationMm;
+    }
+    fs::remove_all(dir);
+  }
+  std::cout << report.dump(2) << "\n";
+  return 0;
+}

@@ -1,0 +1,257 @@
+// registration/merge.h: overlap detection (against brute force), thinning, the single-scan
+// equivalent, merging synthetic scans, and the ten bunny scans against the zipper mesh.
+
+#include "registration/merge.h"
+
+#include "pointcloud/io.h"
+#include "pointcloud/knn.h"
+#include "registration/conf.h"
+#include "tests/support/test_data.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+namespace pf::registration {
+namespace {
+
+using pointcloud::PointCloud;
+
+// A jittered grid patch in z = 0: [x0, x0 + w] x [0, h] with spacing s (fixed seed).
+PointCloud patch(double x0, double w, double h, double s, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.2 * s, 0.2 * s);
+  PointCloud c;
+  for (double x = x0; x <= x0 + w + 1e-12; x += s)
+    for (double y = 0; y <= h + 1e-12; y += s) c.positions.emplace_back(x + jitter(rng), y + jitter(rng), 0.0);
+  c.normals.assign(c.size(), Eigen::Vector3f::UnitZ());
+  return c;
+}
+
+PointCloud withIds(const std::vector<PointCloud>& parts) {
+  PointCloud c;
+  for (std::size_t s = 0; s < parts.size(); ++s) {
+    c.positions.insert(c.positions.end(), parts[s].positions.begin(), parts[s].positions.end());
+    c.scanIds.insert(c.scanIds.end(), parts[s].size(), std::uint32_t(s));
+  }
+  return c;
+}
+
+// Median nearest-neighbour distance of the points with `which[i]` among all points.
+double medianNn(const PointCloud& c, const std::vector<bool>& which) {
+  const pointcloud::KnnIndex index(c.positions);
+  std::vector<double> d;
+  std::vector<pointcloud::Neighbour> nn;
+  pointcloud::KnnScratch scratch;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (!which[i]) continue;
+    index.nearestOfPoint(std::uint32_t(i), 1, nn, scratch);
+    d.push_back(std::sqrt(nn[0].squaredDistance));
+  }
+  std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+TEST(OverlapMask, MatchesBruteForce) {
+  const PointCloud c = withIds({patch(0, 1, 1, 0.05, 1), patch(0.6, 1, 1, 0.05, 2), patch(0.3, 0.2, 1, 0.03, 3)});
+  const double radius = 0.04;
+  const auto mask = overlapMask(c, radius);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    bool expected = false;
+    for (std::size_t j = 0; j < c.size() && !expected; ++j)
+      expected = c.scanIds[j] != c.scanIds[i] && (c.positions[j] - c.positions[i]).norm() <= radius;
+    EXPECT_EQ(mask[i], expected) << i;
+  }
+  EXPECT_EQ(overlapMask(c, radius, 1), overlapMask(c, radius, 2));
+}
+
+TEST(OverlapMask, DegenerateInputs) {
+  EXPECT_TRUE(overlapMask(PointCloud{}, 1.0).empty());
+  PointCloud noIds = patch(0, 1, 1, 0.1, 1);
+  const auto m = overlapMask(noIds, 1.0);
+  EXPECT_EQ(std::count(m.begin(), m.end(), true), 0);
+  // Duplicates from two scans overlap; duplicates within one scan do not.
+  PointCloud dup;
+  dup.positions = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(5, 0, 0),
+                   Eigen::Vector3d(5, 0, 0)};
+  dup.scanIds = {0, 1, 0, 0};
+  EXPECT_EQ(overlapMask(dup, 0.1), (std::vector<bool>{true, true, false, false}));
+}
+
+TEST(ThinPoints, KeptCandidatesAreSpreadAndCoverTheRest) {
+  PointCloud c = patch(0, 1, 1, 0.02, 9);
+  std::vector<bool> candidates(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) candidates[i] = c.positions[i].x() < 0.5;
+  const double r = 0.05;
+  const auto keep = thinPoints(c.positions, candidates, r);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (!candidates[i]) {
+      EXPECT_TRUE(keep[i]);
+      continue;
+    }
+    bool near = false;
+    for (std::size_t j = 0; j < c.size(); ++j) {
+      if (j == i || !candidates[j] || !keep[j]) continue;
+      const double d = (c.positions[i] - c.positions[j]).norm();
+      if (keep[i]) EXPECT_GE(d, r) << i << " " << j;  // kept candidates are r apart
+      near = near || d < r;
+    }
+    if (!keep[i]) EXPECT_TRUE(near) << i;  // every dropped one has a kept one within r
+  }
+}
+
+TEST(SingleScanEquivalent, TwoInterleavedScansCountHalf) {
+  // Scan 1 is scan 0 shifted by half a spacing diagonally: twice the density everywhere, so the
+  // overlap would hold half its points as one scan.
+  PointCloud a = test::planeGrid(30, 30, 0.1), b = a;
+  for (auto& p : b.positions) p += Eigen::Vector3d(0.05, 0.05, 0);
+  const PointCloud c = withIds({a, b});
+  const std::vector<bool> all(c.size(), true);
+  const double eq = singleScanEquivalent(c, all, 0.25);
+  // The border points see fewer of the other scan; a 10 % band covers them.
+  EXPECT_NEAR(eq / double(c.size()), 0.5, 0.05);
+}
+
+std::vector<RangeScan> twoPatches() {
+  RangeScan a, b;
+  a.cloud = patch(0, 1, 1, 0.02, 4);
+  b.cloud = patch(0.5, 1, 1, 0.02, 5);
+  // Scan 1 is stored in its own frame, shifted by 2 in x; its pose brings it back.
+  for (auto& p : b.cloud.positions) p.x() += 2.0;
+  b.pose.topRightCorner<3, 1>() = Eigen::Vector3d(-2.0, 0, 0);
+  a.file = "a.ply";
+  b.file = "b.ply";
+  return {a, b};
+}
+
+TEST(Merge, PlainConcatenationWithoutSmoothingOrReduction) {
+  const auto scans = twoPatches();
+  MergeOptions o;
+  o.smoothOverlap = false;
+  o.reduceOverlap = false;
+  const MergeResult r = mergeScans(scans, o);
+  ASSERT_EQ(r.pointsIn, scans[0].cloud.size() + scans[1].cloud.size());
+  EXPECT_EQ(r.pointsOut, r.pointsIn);
+  ASSERT_TRUE(r.cloud.hasScanIds());
+  ASSERT_EQ(r.cloud.scanners.size(), 2u);
+  EXPECT_LT((r.cloud.scanners[1] - Eigen::Vector3d(-2, 0, 0)).norm(), 1e-12);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    const std::size_t s = r.cloud.scanIds[i];
+    const std::size_t k = s == 0 ? i : i - scans[0].cloud.size();
+    const Eigen::Vector3d expected = scans[s].cloud.positions[k] + scans[s].pose.topRightCorner<3, 1>();
+    EXPECT_LT((r.cloud.positions[i] - expected).norm(), 1e-12);
+  }
+  // The strip x in [0.5, 1] overlaps (plus a border of the overlap distance).
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    const double x = r.cloud.positions[i].x();
+    if (x > 0.55 && x < 0.95) EXPECT_TRUE(r.overlap[i]) << x;
+    if (x < 0.45 || x > 1.05) EXPECT_FALSE(r.overlap[i]) << x;
+  }
+  EXPECT_EQ(std::size_t(std::count(r.overlap.begin(), r.overlap.end(), true)), r.overlapPoints);
+}
+
+TEST(Merge, ReductionBringsTheOverlapToTheSingleScanSpacing) {
+  for (OverlapReduction reduction : {OverlapReduction::Thinning, OverlapReduction::Information}) {
+    MergeOptions o;
+    o.reduction = reduction;
+    const MergeResult r = mergeScans(twoPatches(), o);
+    EXPECT_LT(r.pointsOut, r.pointsIn);
+    std::vector<bool> single(r.overlap.size());
+    for (std::size_t i = 0; i < single.size(); ++i) single[i] = !r.overlap[i];
+    const double ratio = medianNn(r.cloud, r.overlap) / medianNn(r.cloud, single);
+    constexpr double kMaxDensityRatio = 1.5;  // the acceptance bound
+    EXPECT_LT(ratio, kMaxDensityRatio) << int(reduction);
+    EXPECT_GT(ratio, 1.0 / kMaxDensityRatio) << int(reduction);
+    // A plane stays a plane: the overlap smoothing moves nothing off z = 0.
+    for (const auto& p : r.cloud.positions) EXPECT_NEAR(p.z(), 0.0, 1e-9);
+  }
+}
+
+TEST(Merge, BadInput) {
+  EXPECT_THROW(mergeScans({}), InputError);
+  auto scans = twoPatches();
+  scans[1].cloud = PointCloud{};
+  EXPECT_THROW(mergeScans(scans), InputError);
+}
+
+TEST(Merge, OneScanIsItsOwnMerge) {
+  const auto scans = twoPatches();
+  const MergeResult r = mergeScans({scans[0]});
+  EXPECT_EQ(r.pointsOut, scans[0].cloud.size());
+  EXPECT_EQ(r.overlapPoints, 0u);
+  EXPECT_EQ(r.cloud.positions, scans[0].cloud.positions);
+}
+
+// Distance from p to triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
+double pointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                     const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return (p - a).norm();
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return (p - b).norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + ab * (d1 / (d1 - d3)))).norm();
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return (p - c).norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + ac * (d2 / (d2 - d6)))).norm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (p - (b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))))).norm();
+  const double denom = 1.0 / (va + vb + vc);
+  return (p - (a + ab * (vb * denom) + ac * (vc * denom))).norm();
+}
+
+// Mean distance of points to a mesh: the 8 triangles with the nearest centroids are tested.
+double meanDistanceToMesh(const std::vector<Eigen::Vector3d>& pts, const pointcloud::TriangleMesh& m) {
+  std::vector<Eigen::Vector3d> centroids;
+  for (const auto& f : m.faces)
+    centroids.push_back((m.vertices.positions[f[0]] + m.vertices.positions[f[1]] +
+                         m.vertices.positions[f[2]]) / 3.0);
+  const pointcloud::KnnIndex index(centroids);
+  double sum = 0.0;
+  for (const auto& p : pts) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& nb : index.nearest(p, 8)) {
+      const auto& f = m.faces[nb.index];
+      best = std::min(best, pointTriangle(p, m.vertices.positions[f[0]], m.vertices.positions[f[1]],
+                                          m.vertices.positions[f[2]]));
+    }
+    sum += best;
+  }
+  return sum / double(pts.size());
+}
+
+// The acceptance case on real data: the ten bunny scans at their bun.conf poses. After the
+// merge the overlap has the density of the single-scan regions (within 1.5x), and the merged
+// points lie no farther from the zipper mesh than the plain concatenation's.
+TEST(Merge, TenBunnyScans) {
+  PF_REQUIRE_DATA(conf, test::sharedData("stanford-bunny/data/bun.conf"));
+  PF_REQUIRE_DATA(zipper, test::sharedData("stanford-bunny/reconstruction/bun_zipper.ply"));
+  const auto scans = loadConfScans(conf);
+  MergeOptions plain;
+  plain.smoothOverlap = false;
+  plain.reduceOverlap = false;
+  const MergeResult concatenated = mergeScans(scans, plain);
+  const MergeResult merged = mergeScans(scans);
+  EXPECT_EQ(merged.pointsIn, 362272u);
+  EXPECT_GT(merged.overlapPoints, merged.pointsIn / 4);  // ten views of one object overlap a lot
+  EXPECT_LT(merged.pointsOut, merged.pointsIn);
+  std::vector<bool> single(merged.overlap.size());
+  for (std::size_t i = 0; i < single.size(); ++i) single[i] = !merged.overlap[i];
+  const double ratio = medianNn(merged.cloud, merged.overlap) / medianNn(merged.cloud, single);
+  constexpr double kMaxDensityRatio = 1.5;
+  EXPECT_LT(ratio, kMaxDensityRatio);
+  EXPECT_GT(ratio, 1.0 / kMaxDensityRatio);
+  const auto mesh = pointcloud::readMesh(zipper);
+  const double before = meanDistanceToMesh(concatenated.cloud.positions, mesh);
+  const double after = meanDistanceToMesh(merged.cloud.positions, mesh);
+  EXPECT_LE(after, before);
+}
+
+}  // namespace
+}  // namespace pf::registration
