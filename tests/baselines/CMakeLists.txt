@@ -1,0 +1,2 @@
+# tests/baselines/X_test.cpp tests baselines/X.h.
+pf_add_test(baselines_reconstruction_test SOURCES reconstruction_test.cpp LIBS pf::baselines TBB::tbb)
