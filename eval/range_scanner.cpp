@@ -5,6 +5,8 @@
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/io.h"
 
+#include <Eigen/LU>
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>

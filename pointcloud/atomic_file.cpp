@@ -27,6 +27,11 @@ AtomicFile::AtomicFile(const fs::path& destination) : destination_(destination) 
   if (destination.filename().empty()) throw InputError(name + ": not a file name");
   std::error_code ec;
   if (fs::is_directory(destination, ec)) throw InputError(name + ": is a directory");
+  // The rename at the end would replace whatever the name holds: a device (/dev/null), a FIFO
+  // or a socket must never be swapped for a regular file.
+  if (fs::exists(fs::symlink_status(destination, ec)) && !fs::is_regular_file(destination, ec))
+    throw InputError(name + ": exists and is not a regular file (a device, FIFO or socket); "
+                            "choose a file name");
   fs::path dir = destination.parent_path();
   if (dir.empty()) dir = ".";
   if (!fs::is_directory(dir, ec)) throw InputError(name + ": folder " + dir.string() + " does not exist");

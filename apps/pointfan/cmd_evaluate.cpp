@@ -28,7 +28,7 @@ struct EvaluateArgs {
 };
 
 std::string viewSuffix(std::size_t i) {
-  char text[16];
+  char text[32];
   std::snprintf(text, sizeof text, "-v%02zu", i);
   return text;
 }

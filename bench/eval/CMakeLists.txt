@@ -1,4 +1,7 @@
 # Rendering throughput: fans of 10^6 points against plain Embree primary rays, same run.
+if(NOT TARGET pf::eval)
+  return()
+endif()
 add_executable(bench_eval_render render_bench.cpp)
 target_link_libraries(bench_eval_render PRIVATE pf::eval pf::pointcloud benchmark::benchmark
                                                 pointfan_warnings)

@@ -4,7 +4,8 @@
 // (CGAL AABB tree, point-to-triangle) before and after smoothing.
 //
 //   smoothing_bench [--sizes 170000,1000000] [--iterations 10] [--cgal-iterations 3]
-//                   [--threads 2] [--mesh PATH] [--noise 0.0025]
+//                   [--threads 2] [--k 8] [--mesh PATH] [--noise 0.0025]
+// (--cgal-iterations 0 leaves the CGAL peers out.)
 //
 // JSON on stdout, a table on stderr.
 
@@ -37,6 +38,7 @@ struct Args {
   int cgalIterations = 3;
   int threads = 2;
   int cgalK = 16;
+  int k = 8;  // our neighbourhood size
   double noise = 0.0025;  // Gaussian sigma per axis, fraction of the bbox diagonal
   std::string mesh = std::string(PF_DEFAULT_DATA_DIR) + "/meshes/bunny00.off";
 };
@@ -58,6 +60,8 @@ Args parseArgs(int argc, char** argv) {
       a.cgalIterations = std::stoi(value);
     } else if (key == "--threads") {
       a.threads = std::stoi(value);
+    } else if (key == "--k") {
+      a.k = std::stoi(value);
     } else if (key == "--mesh") {
       a.mesh = value;
     } else if (key == "--noise") {
@@ -109,6 +113,7 @@ int main(int argc, char** argv) {
   out["mesh"] = args.mesh;
   out["threads"] = args.threads;
   out["iterations"] = args.iterations;
+  out["k"] = args.k;
   out["cgal_iterations"] = args.cgalIterations;
   out["noise_sigma"] = args.noise * diagonal;
   out["runs"] = nlohmann::json::array();
@@ -140,6 +145,7 @@ int main(int argc, char** argv) {
       o.op = op;
       o.iterations = args.iterations;
       o.threads = args.threads;
+      o.neighbourhood.k = args.k;
       const auto r = pf::pointcloud::smoothPointCloud(noisy, o);
       const Distance after = summarise(distance.distances(r.cloud.positions));
       const double total = r.secondsNeighbourhoods + r.secondsSmoothing;
@@ -149,10 +155,10 @@ int main(int argc, char** argv) {
                    {"seconds_per_iteration_smoothing_only", r.secondsSmoothing / args.iterations},
                    {"fallbacks", r.fallbacks},
                    {"distance_after", toJson(after)}};
-      row(std::string("pointfan ") + name + " k=8", n, total / args.iterations, total, after);
+      row(std::string("pointfan ") + name + " k=" + std::to_string(args.k), n, total / args.iterations, total, after);
     }
 
-    {
+    if (args.cgalIterations > 0) {
       std::vector<Eigen::Vector3d> pts = noisy.positions;
       double total = 0;
       nlohmann::json passes = nlohmann::json::array();
@@ -166,7 +172,7 @@ int main(int argc, char** argv) {
                          {"seconds_total", total},
                          {"distance_after_pass", passes}};
     }
-    {
+    if (args.cgalIterations > 0) {
       std::vector<Eigen::Vector3d> pts = noisy.positions, normals;
       const double normalSeconds =
           pf::bench::cgalJetNormals(pts, clean.normals, args.cgalK, normals);

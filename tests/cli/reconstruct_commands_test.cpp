@@ -57,7 +57,7 @@ TEST(ReconstructCommand, EveryMethodGivesAMeshNearTheSphere) {
     EXPECT_TRUE(j["seconds"].contains("total"));
     if (method == "cgal-delaunay") EXPECT_TRUE(j["seconds"].contains("delaunay"));
     EXPECT_TRUE(j.contains("parameters"));
-    const auto mesh = pointcloud::readMesh(out).mesh;
+    const auto mesh = pointcloud::readMesh(out);
     EXPECT_EQ(mesh.vertices.size(), j["vertices"].get<std::size_t>());
     EXPECT_EQ(mesh.faces.size(), j["faces"].get<std::size_t>());
     EXPECT_GT(mesh.faces.size(), 1000u);

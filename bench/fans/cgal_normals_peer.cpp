@@ -1,0 +1,91 @@
+// CGAL peer of `pointfan fans` / `pointfan normals`: jet_estimate_normals + mst_orient_normals
+// (k neighbours, CGAL::Parallel_if_available_tag), reading and writing PLY itself.
+//
+//   cgal_normals_peer IN.ply OUT.ply [K]
+//
+// Writes the points in their input order with the oriented normals (CGAL's orientation
+// reorders them; the order is restored so that outputs can be compared point by point), and
+// prints one JSON line with the step times (seconds) to stdout.
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/IO/read_ply_points.h>
+#include <CGAL/IO/write_ply_points.h>
+#include <CGAL/jet_estimate_normals.h>
+#include <CGAL/mst_orient_normals.h>
+#include <CGAL/property_map.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_3;
+using Vector = Kernel::Vector_3;
+using Item = std::tuple<Point, Vector, std::size_t>;
+using PointMap = CGAL::Nth_of_tuple_property_map<0, Item>;
+using NormalMap = CGAL::Nth_of_tuple_property_map<1, Item>;
+
+double since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::cerr << "usage: cgal_normals_peer IN.ply OUT.ply [K]\n";
+    return 2;
+  }
+  const unsigned k = argc > 3 ? unsigned(std::atoi(argv[3])) : 8u;
+  auto t = std::chrono::steady_clock::now();
+  std::vector<Item> points;
+  {
+    std::ifstream in(argv[1], std::ios::binary);
+    if (!in ||
+        !CGAL::IO::read_PLY(in, std::back_inserter(points),
+                            CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()))) {
+      std::cerr << "cgal_normals_peer: error: " << argv[1] << ": cannot read PLY\n";
+      return 2;
+    }
+  }
+  for (std::size_t i = 0; i < points.size(); ++i) std::get<2>(points[i]) = i;
+  const double read = since(t);
+
+  t = std::chrono::steady_clock::now();
+  CGAL::jet_estimate_normals<CGAL::Parallel_if_available_tag>(
+      points, k, CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()));
+  const double normals = since(t);
+
+  t = std::chrono::steady_clock::now();
+  const auto unoriented = CGAL::mst_orient_normals(
+      points, k, CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()));
+  const std::size_t notOriented = std::size_t(std::distance(unoriented, points.end()));
+  const double orientation = since(t);
+
+  t = std::chrono::steady_clock::now();
+  std::sort(points.begin(), points.end(),
+            [](const Item& a, const Item& b) { return std::get<2>(a) < std::get<2>(b); });
+  {
+    std::ofstream out(argv[2], std::ios::binary);
+    CGAL::IO::set_binary_mode(out);
+    if (!out || !CGAL::IO::write_PLY(
+                    out, points, CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()))) {
+      std::cerr << "cgal_normals_peer: error: " << argv[2] << ": cannot write PLY\n";
+      return 1;
+    }
+  }
+  const double write = since(t);
+  std::printf(
+      "{\"points\": %zu, \"unoriented\": %zu, \"seconds\": {\"read\": %.4f, \"normals\": %.4f, "
+      "\"orientation\": %.4f, \"write\": %.4f}}\n",
+      points.size(), notOriented, read, normals, orientation, write);
+  return 0;
+}
