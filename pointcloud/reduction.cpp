@@ -24,13 +24,12 @@ namespace pf::pointcloud {
 namespace {
 
 // The kd-tree sees the points through a list of ids (the points present when it was built).
+// The tree reads a contiguous copy of the present points in Morton order (`points`, aligned with
+// `ids`), so that a query touches few cache lines: the input's own order may be random.
 struct TreeAdaptor {
-  const std::vector<Eigen::Vector3d>* positions = nullptr;
-  const std::vector<std::uint32_t>* ids = nullptr;
-  std::size_t kdtree_get_point_count() const { return ids->size(); }
-  double kdtree_get_pt(std::uint32_t slot, std::size_t dim) const {
-    return (*positions)[(*ids)[slot]][dim];
-  }
+  const std::vector<Eigen::Vector3d>* points = nullptr;
+  std::size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(std::uint32_t slot, std::size_t dim) const { return (*points)[slot][dim]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const {
     return false;
@@ -56,9 +55,12 @@ inline double squaredDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b
 // index here: the result does not depend on the tree's layout.
 class FilteredKnn {
  public:
+  // `rank` (may be null: the index itself) orders points of equal distance.
   FilteredKnn(std::size_t capacity, const char* present, const std::uint32_t* slots,
-              std::uint32_t exclude, std::vector<std::pair<double, std::uint32_t>>& items)
-      : capacity_(capacity), present_(present), slots_(slots), exclude_(exclude), items_(items) {
+              const std::uint32_t* rank, std::uint32_t exclude,
+              std::vector<std::pair<double, std::uint64_t>>& items)
+      : capacity_(capacity), present_(present), slots_(slots), rank_(rank), exclude_(exclude),
+        items_(items) {
     items_.clear();
   }
   bool addPoint(double dist, std::uint32_t slot) {
@@ -67,7 +69,8 @@ class FilteredKnn {
   }
   void offer(double dist, std::uint32_t id) {
     if (!present_[id] || id == exclude_) return;
-    const std::pair<double, std::uint32_t> item{dist, id};
+    const std::uint64_t key = (std::uint64_t(rank_ ? rank_[id] : id) << 32) | id;
+    const std::pair<double, std::uint64_t> item{dist, key};
     if (items_.size() == capacity_) {
       if (!(item < items_.back())) return;
       items_.pop_back();
@@ -86,9 +89,41 @@ class FilteredKnn {
   std::size_t capacity_;
   const char* present_;
   const std::uint32_t* slots_;
+  const std::uint32_t* rank_;
   std::uint32_t exclude_;
-  std::vector<std::pair<double, std::uint32_t>>& items_;
+  std::vector<std::pair<double, std::uint64_t>>& items_;
 };
+
+// Orders `ids` along a Morton (Z-order) curve of 21 bits per axis over their bounding box
+// (ties by id), so that points near in space are near in memory.
+void mortonSort(const std::vector<Eigen::Vector3d>& positions, std::vector<std::uint32_t>& ids) {
+  if (ids.size() < 2) return;
+  Eigen::Vector3d lo = positions[ids[0]], hi = lo;
+  for (std::uint32_t id : ids) {
+    lo = lo.cwiseMin(positions[id]);
+    hi = hi.cwiseMax(positions[id]);
+  }
+  const Eigen::Vector3d extent = (hi - lo).cwiseMax(Eigen::Vector3d::Constant(1e-300));
+  auto spread = [](std::uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffull;
+    v = (v | v << 16) & 0x1f0000ff0000ffull;
+    v = (v | v << 8) & 0x100f00f00f00f00full;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+    v = (v | v << 2) & 0x1249249249249249ull;
+    return v;
+  };
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(ids.size());
+  for (std::size_t s = 0; s < ids.size(); ++s) {
+    const Eigen::Vector3d u = (positions[ids[s]] - lo).cwiseQuotient(extent);
+    std::uint64_t code = 0;
+    for (int a = 0; a < 3; ++a)
+      code |= spread(std::uint64_t(std::clamp(u[a], 0.0, 1.0) * 2097151.0)) << a;
+    keyed[s] = {code, ids[s]};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  for (std::size_t s = 0; s < keyed.size(); ++s) ids[s] = keyed[s].second;
+}
 
 template <typename F>
 void parallelFor(std::size_t n, int threads, F&& body) {
@@ -145,8 +180,12 @@ struct MutableKnn::Impl {
   std::size_t absentInTree = 0;
   std::size_t count = 0;
   std::size_t builds = 0;
+  std::vector<Eigen::Vector3d> treePoints;  // positions of treeIds, contiguous
+  const std::vector<std::uint32_t>* rank = nullptr;  // tie order, null = index
   TreeAdaptor adaptor;
   std::unique_ptr<Tree> tree;
+
+  void sortMorton() { mortonSort(*positions, treeIds); }
 
   void rebuild() {
     treeIds.clear();
@@ -158,8 +197,10 @@ struct MutableKnn::Impl {
         inTree[i] = 1;
       }
     absentInTree = 0;
-    adaptor.positions = positions;
-    adaptor.ids = &treeIds;
+    sortMorton();
+    treePoints.resize(treeIds.size());
+    for (std::size_t s = 0; s < treeIds.size(); ++s) treePoints[s] = (*positions)[treeIds[s]];
+    adaptor.points = &treePoints;
     tree.reset();
     if (!treeIds.empty()) {
       tree = std::make_unique<Tree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
@@ -170,9 +211,10 @@ struct MutableKnn::Impl {
 };
 
 MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
-                       const std::vector<bool>* present)
+                       const std::vector<bool>* present, const std::vector<std::uint32_t>* tieRank)
     : impl_(std::make_unique<Impl>()) {
   impl_->positions = &positions;
+  impl_->rank = tieRank;
   impl_->present.assign(positions.size(), 1);
   if (present)
     for (std::size_t i = 0; i < positions.size(); ++i) impl_->present[i] = (*present)[i] ? 1 : 0;
@@ -230,11 +272,12 @@ void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint3
   const Impl& m = *impl_;
   out.clear();
   if (k == 0) return;
-  thread_local std::vector<std::pair<double, std::uint32_t>> items;
-  FilteredKnn result(k, m.present.data(), m.treeIds.data(), exclude, items);
+  thread_local std::vector<std::pair<double, std::uint64_t>> items;
+  FilteredKnn result(k, m.present.data(), m.treeIds.data(), m.rank ? m.rank->data() : nullptr,
+                     exclude, items);
   if (m.tree) m.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
   for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
-  for (const auto& it : items) out.push_back(it.second);
+  for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -301,24 +344,37 @@ namespace {
 
 struct QueueEntry {
   double m;
-  std::uint32_t id;
+  std::uint32_t id;       // internal (Morton-ordered) index
   std::uint32_t version;
+  std::uint32_t rank;     // input index: breaks ties
 };
-// std::priority_queue keeps the largest on top: "larger" = higher M, then higher index.
+// std::priority_queue keeps the largest on top: "larger" = higher M, then higher input index.
 struct LaterFirst {
   bool operator()(const QueueEntry& a, const QueueEntry& b) const {
-    return a.m > b.m || (a.m == b.m && a.id > b.id);
+    return a.m > b.m || (a.m == b.m && a.rank > b.rank);
   }
 };
 
 class Reducer {
  public:
+  // The work runs on the points in Morton order (index i here is input point perm_[i]): the
+  // input may come in random order, and the rings, normals and tree are then cache-friendly.
+  // Ties are still broken by input index, so the result is that of the input order.
   Reducer(const PointCloud& cloud, const ReductionOptions& options)
       : cloud_(cloud),
         opt_(options),
-        pos_(cloud.positions),
         n_(cloud.size()),
-        useColour_(cloud.hasColors() && options.weights.colour > 0) {}
+        useColour_(cloud.hasColors() && options.weights.colour > 0) {
+    perm_.resize(n_);
+    std::iota(perm_.begin(), perm_.end(), 0u);
+    mortonSort(cloud.positions, perm_);
+    pos_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) pos_[i] = cloud.positions[perm_[i]];
+    if (useColour_) {
+      colors_.resize(n_);
+      for (std::size_t i = 0; i < n_; ++i) colors_[i] = cloud.colors[perm_[i]];
+    }
+  }
 
   ReductionResult run();
 
@@ -340,10 +396,10 @@ class Reducer {
     for (std::uint32_t q : rings_[i]) {
       qs.push_back(pos_[q]);
       ns.push_back(normals_[q]);
-      if (useColour_) cs.push_back(cloud_.colors[q]);
+      if (useColour_) cs.push_back(colors_[q]);
     }
     const InformationTerms t =
-        informationTerms(pos_[i], normals_[i], qs, ns, useColour_ ? &cloud_.colors[i] : nullptr,
+        informationTerms(pos_[i], normals_[i], qs, ns, useColour_ ? &colors_[i] : nullptr,
                          useColour_ ? &cs : nullptr);
     return t.total(opt_.weights);
   }
@@ -351,9 +407,11 @@ class Reducer {
 
   const PointCloud& cloud_;
   const ReductionOptions& opt_;
-  const std::vector<Eigen::Vector3d>& pos_;
   const std::size_t n_;
   const bool useColour_;
+  std::vector<std::uint32_t> perm_;  // internal index -> input index
+  std::vector<Eigen::Vector3d> pos_;  // positions in internal order
+  std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
   std::vector<std::vector<std::uint32_t>> rings_;
   std::vector<std::vector<std::uint32_t>> reverse_;  // reverse_[q]: points whose ring holds q
@@ -386,17 +444,18 @@ void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
   const DetailFrame frame = detailFrame(ring);
   const Eigen::Vector3d base =
       ring.empty() ? frame.origin : detailBasePoint(frame, ring, gamma.data());
-  h.recordIds.push_back(id);
+  const std::uint32_t input = perm_[id];
+  h.recordIds.push_back(input);
   h.recordClosed.push_back(closed_[id] ? 1 : 0);
-  h.ringIds.insert(h.ringIds.end(), rings_[id].begin(), rings_[id].end());
+  for (std::uint32_t q : rings_[id]) h.ringIds.push_back(perm_[q]);
   h.ringOffsets.push_back(h.ringIds.size());
   h.gammas.insert(h.gammas.end(), gamma.begin(), gamma.end());
   h.details.push_back(frame.axes.transpose() * (pos_[id] - base));
-  if (cloud_.hasNormals()) h.recordNormals.push_back(cloud_.normals[id]);
-  if (cloud_.hasColors()) h.recordColors.push_back(cloud_.colors[id]);
-  if (cloud_.hasScanIds()) h.recordScanIds.push_back(cloud_.scanIds[id]);
+  if (cloud_.hasNormals()) h.recordNormals.push_back(cloud_.normals[input]);
+  if (cloud_.hasColors()) h.recordColors.push_back(cloud_.colors[input]);
+  if (cloud_.hasScanIds()) h.recordScanIds.push_back(cloud_.scanIds[input]);
   for (std::size_t f = 0; f < cloud_.scalars.size(); ++f)
-    h.recordScalars[f].push_back(cloud_.scalars[f].values[id]);
+    h.recordScalars[f].push_back(cloud_.scalars[f].values[input]);
 }
 
 ReductionResult Reducer::run() {
@@ -405,7 +464,8 @@ ReductionResult Reducer::run() {
   h.totalPoints = n_;
   h.recordScalars.assign(cloud_.scalars.size(), {});
   std::vector<bool> deletable(n_, true);
-  if (!opt_.mask.empty()) deletable = opt_.mask;
+  if (!opt_.mask.empty())
+    for (std::size_t i = 0; i < n_; ++i) deletable[i] = opt_.mask[perm_[i]];
   const std::size_t deletableCount =
       std::size_t(std::count(deletable.begin(), deletable.end(), true));
   std::size_t target = opt_.targetPoints;
@@ -418,7 +478,7 @@ ReductionResult Reducer::run() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   auto t0 = watch();
-  knn_ = std::make_unique<MutableKnn>(pos_);
+  knn_ = std::make_unique<MutableKnn>(pos_, nullptr, &perm_);
   rings_.assign(n_, {});
   reverse_.assign(n_, {});
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
@@ -446,7 +506,7 @@ ReductionResult Reducer::run() {
   std::vector<QueueEntry> entries;
   entries.reserve(deletableCount);
   for (std::size_t i = 0; i < n_; ++i)
-    if (deletable[i]) entries.push_back({info[i], std::uint32_t(i), 0});
+    if (deletable[i]) entries.push_back({info[i], std::uint32_t(i), 0, perm_[i]});
   std::priority_queue<QueueEntry, std::vector<QueueEntry>, LaterFirst> queue(LaterFirst{},
                                                                              std::move(entries));
   std::vector<char> deleted(n_, 0);
@@ -465,7 +525,7 @@ ReductionResult Reducer::run() {
     const std::uint32_t del = top.id;
     if (opt_.recordDetails) recordDetail(del, h);
     deleted[del] = 1;
-    result.deletionOrder.push_back(del);
+    result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
     for (std::uint32_t q : rings_[del]) eraseValue(reverse_[q], del);
     affected.swap(reverse_[del]);
@@ -493,7 +553,7 @@ ReductionResult Reducer::run() {
     }
     for (std::uint32_t b : update) {
       if (!deletable[b]) continue;
-      queue.push({information(b), b, ++version[b]});
+      queue.push({information(b), b, ++version[b], perm_[b]});
       ++result.informationUpdates;
     }
     affected.clear();
@@ -506,10 +566,9 @@ ReductionResult Reducer::run() {
   result.treeRebuilds = knn_->rebuilds();
 
   std::vector<bool> keep(n_);
-  for (std::size_t i = 0; i < n_; ++i) {
-    keep[i] = !deleted[i];
+  for (std::size_t i = 0; i < n_; ++i) keep[perm_[i]] = !deleted[i];
+  for (std::size_t i = 0; i < n_; ++i)
     if (keep[i]) result.keptIds.push_back(std::uint32_t(i));
-  }
   result.cloud = selectPoints(cloud_, keep);
   if (opt_.recordDetails) {
     h.coarse = result.cloud;

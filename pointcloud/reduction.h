@@ -27,8 +27,11 @@ namespace pf::pointcloud {
 class MutableKnn {
  public:
   /// Every index of `positions` is present at the start unless `present` (same size) says no.
+  /// With `tieRank` (one distinct value per index, outliving this), points of equal distance
+  /// are ordered by tieRank[i] instead of i.
   explicit MutableKnn(const std::vector<Eigen::Vector3d>& positions,
-                      const std::vector<bool>* present = nullptr);
+                      const std::vector<bool>* present = nullptr,
+                      const std::vector<std::uint32_t>* tieRank = nullptr);
   ~MutableKnn();
   MutableKnn(const MutableKnn&) = delete;
   MutableKnn& operator=(const MutableKnn&) = delete;

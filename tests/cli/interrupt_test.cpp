@@ -26,8 +26,10 @@ using Clock = std::chrono::steady_clock;
 constexpr std::size_t kPoints = 4'000'000;
 // The program must stop within this long after SIGINT (CLI.md: "within a second").
 constexpr double kMaxStopSeconds = 1.0;
-// Time given to the program to start and get into the work before the signal.
-constexpr auto kDelayBeforeSignal = std::chrono::milliseconds(700);
+// Time the program is given to start writing its output (loaded machine, large libraries).
+constexpr auto kMaxWaitForWriting = std::chrono::seconds(60);
+// Time given to the program, once writing, to get well into the work before the signal.
+constexpr auto kDelayBeforeSignal = std::chrono::milliseconds(200);
 
 pid_t start(const std::vector<std::string>& args) {
   std::vector<std::string> all{PF_POINTFAN, "--quiet"};
@@ -62,8 +64,20 @@ TEST(Interrupt, SigintDuringConvertExits130QuicklyAndLeavesNothing) {
   TempDir out;
   const pid_t pid = start({"convert", (in / "big.ply").string(), (out / "big.ply").string(), "--ascii"});
   ASSERT_GT(pid, 0);
-  std::this_thread::sleep_for(kDelayBeforeSignal);
+  // The signal goes once the program is writing (its temporary output exists): the start-up of
+  // a program linking PCL, VTK and Open3D can take longer than any fixed delay on a loaded machine.
   int status = 0;
+  const auto started = Clock::now();
+  auto writing = [&] {
+    for (const auto& e : fs::directory_iterator(out.path()))
+      if (e.path().extension() == ".pftmp") return true;
+    return false;
+  };
+  while (!writing() && Clock::now() - started < kMaxWaitForWriting) {
+    ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << "finished before the signal: use more points";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(kDelayBeforeSignal);
   ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << "finished before the signal: use more points";
   const auto sent = Clock::now();
   ASSERT_EQ(kill(pid, SIGINT), 0);
