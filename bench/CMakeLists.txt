@@ -1,6 +1,8 @@
 # Benchmarks: Google Benchmark targets and peer programs, one folder per area, each measured
 # against the peer library in the same run.
 find_package(benchmark REQUIRED)
+# Peer programs include their own headers from the repository root, as everything else does.
+include_directories(${PROJECT_SOURCE_DIR})
 # CGAL's support modules (CGAL_TBB_support, CGAL_Eigen3_support) sit beside its config; a second
 # find_package(CGAL) in a subfolder does not put them on the module path again.
 find_package(CGAL QUIET)

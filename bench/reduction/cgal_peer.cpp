@@ -61,7 +61,7 @@ PeerResult cgalGridSimplify(const std::vector<Eigen::Vector3d>& points, double c
 }
 
 PeerResult cgalWlop(const std::vector<Eigen::Vector3d>& points, double percentage) {
-  const std::vector<Point> pts = toCgal(points);
+  std::vector<Point> pts = toCgal(points);  // CGAL 5.5 wants a mutable range here
   std::vector<Point> out;
   const auto start = std::chrono::steady_clock::now();
   CGAL::wlop_simplify_and_regularize_point_set<CGAL::Parallel_if_available_tag>(
