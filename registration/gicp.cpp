@@ -24,16 +24,17 @@ class CountingGicp : public Gicp {
   int iterationLimit() const { return max_iterations_; }
 };
 
+// The points moved by `transform`, then centred on `origin` and divided by `unit`.
 pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const std::vector<Eigen::Vector3d>& pts,
                                           const std::vector<std::uint32_t>& indices,
                                           const Eigen::Matrix4d& transform,
-                                          const Eigen::Vector3d& origin) {
+                                          const Eigen::Vector3d& origin, double unit) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   cloud->reserve(indices.size());
   const Eigen::Matrix3d r = transform.topLeftCorner<3, 3>();
   const Eigen::Vector3d t = transform.topRightCorner<3, 1>() - origin;
   for (std::uint32_t i : indices) {
-    const Eigen::Vector3d p = r * pts[i] + t;
+    const Eigen::Vector3d p = (r * pts[i] + t) / unit;
     cloud->push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
   }
   return cloud;
@@ -45,14 +46,20 @@ RegistrationResult registerGeneralizedIcp(const pointcloud::PointCloud& source,
                                           const IcpTarget& target, const Eigen::Matrix4d& initial,
                                           const IcpOptions& options, double spacing) {
   const auto& tp = target.cloud().positions;
-  // Centre on the target so that single precision keeps the geometry.
+  // Centre on the target so that single precision keeps the geometry, and measure in target
+  // spacings: PCL's GICP is not scale-free. Its covariances are rebuilt with unit tangent
+  // variance and gicp_epsilon (0.001) across, and its BFGS stops at absolute gradient
+  // tolerances (1e-2); in metres a bunny's millimetre residuals make gradients far below
+  // those tolerances long before the optimum (the inner solve stops early, the outer loop
+  // creeps and does not converge). In spacings the tangent variance is one spacing squared
+  // and the tolerances sit far below the residuals, as in Segal et al.'s setting.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (const auto& p : tp) origin += p;
   origin /= double(tp.size());
   const auto all = strideSample(tp.size(), 0);
-  auto targetCloud = toPcl(tp, all, Eigen::Matrix4d::Identity(), origin);
+  auto targetCloud = toPcl(tp, all, Eigen::Matrix4d::Identity(), origin, spacing);
   auto sourceCloud = toPcl(source.positions, strideSample(source.size(), options.fineSamples),
-                           initial, origin);
+                           initial, origin, spacing);
 
   CountingGicp gicp;
   gicp.setInputSource(sourceCloud);
@@ -63,9 +70,10 @@ RegistrationResult registerGeneralizedIcp(const pointcloud::PointCloud& source,
   constexpr double kFloorTranslation = 1e-3;  // spacings
   constexpr double kFloorRotation = 1e-4;     // radians
   gicp.setRotationEpsilon(std::max(options.rotationEpsilon, kFloorRotation));
-  gicp.setTransformationEpsilon(std::max(options.translationEpsilon, kFloorTranslation) * spacing);
-  const double finalDistance = options.finalDistance * spacing;
-  const double initialDistance = std::max(options.initialDistance, options.finalDistance) * spacing;
+  gicp.setTransformationEpsilon(std::max(options.translationEpsilon, kFloorTranslation));
+  // Correspondence distances in spacings (the unit of the PCL clouds).
+  const double finalDistance = options.finalDistance;
+  const double initialDistance = std::max(options.initialDistance, options.finalDistance);
   Eigen::Matrix4f g = Eigen::Matrix4f::Identity();
   pcl::PointCloud<pcl::PointXYZ> aligned;
   int iterations = 0;
@@ -84,11 +92,16 @@ RegistrationResult registerGeneralizedIcp(const pointcloud::PointCloud& source,
   }
   reportProgress(options.progress, "icp", 1.0);
 
-  Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
-  shift.topRightCorner<3, 1>() = -origin;
-  const Eigen::Matrix4d transform = shift.inverse() * g.cast<double>() * shift * initial;
+  // Back to model units: x_model = spacing * x_pcl + origin.
+  Eigen::Matrix4d toModel = Eigen::Matrix4d::Identity();
+  toModel.topLeftCorner<3, 3>() *= spacing;
+  toModel.topRightCorner<3, 1>() = origin;
+  Eigen::Matrix4d toPclFrame = Eigen::Matrix4d::Identity();
+  toPclFrame.topLeftCorner<3, 3>() /= spacing;
+  toPclFrame.topRightCorner<3, 1>() = -origin / spacing;
+  const Eigen::Matrix4d transform = toModel * g.cast<double>() * toPclFrame * initial;
   RegistrationResult result =
-      evaluateRegistration(source, target, transform, finalDistance, options.threads);
+      evaluateRegistration(source, target, transform, finalDistance * spacing, options.threads);
   result.iterations = iterations;
   std::ostringstream why;
   if (!transform.allFinite()) {

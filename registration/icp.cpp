@@ -4,10 +4,10 @@
 #include "registration/nearest.h"
 #include "registration/range_scan.h"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -40,9 +40,8 @@ template <typename F>
 void forBlocks(tbb::task_arena& arena, std::size_t n, F&& f) {
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   arena.execute([&] {
-    tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
-      f(b, b * kBlock, std::min(n, (b + 1) * kBlock));
-    });
+    tbb::parallel_for(std::size_t(0), blocks,
+                      [&](std::size_t b) { f(b, b * kBlock, std::min(n, (b + 1) * kBlock)); });
   });
 }
 
@@ -67,11 +66,14 @@ double rotationAngle(const Eigen::Matrix4d& t) {
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 
-double translationLength(const Eigen::Matrix4d& t) { return t.topRightCorner<3, 1>().norm(); }
+double translationLength(const Eigen::Matrix4d& t) {
+  return t.topRightCorner<3, 1>().norm();
+}
 
 struct IcpTarget::Impl {
   PointCloud cloud;
   double spacing = 0.0;
+  std::vector<std::uint8_t> boundary;
   NearestNeighbours tree{std::vector<Eigen::Vector3d>{}};
 };
 
@@ -81,14 +83,22 @@ IcpTarget::IcpTarget(const PointCloud& cloud, double spacing) : impl_(std::make_
   impl_->cloud.positions = cloud.positions;
   impl_->cloud.normals = cloud.hasNormals() ? cloud.normals : scanNormals(cloud);
   impl_->spacing = spacing > 0 ? spacing : medianSpacing(cloud.positions);
+  impl_->boundary = scanBoundary(cloud);
   impl_->tree = NearestNeighbours(cloud.positions);
 }
 
 IcpTarget::~IcpTarget() = default;
 IcpTarget::IcpTarget(IcpTarget&&) noexcept = default;
 IcpTarget& IcpTarget::operator=(IcpTarget&&) noexcept = default;
-const PointCloud& IcpTarget::cloud() const { return impl_->cloud; }
-double IcpTarget::spacing() const { return impl_->spacing; }
+const PointCloud& IcpTarget::cloud() const {
+  return impl_->cloud;
+}
+double IcpTarget::spacing() const {
+  return impl_->spacing;
+}
+const std::vector<std::uint8_t>& IcpTarget::boundary() const {
+  return impl_->boundary;
+}
 bool IcpTarget::nearest(const Eigen::Vector3d& q, double maxDistance, std::uint32_t& index,
                         double& squaredDistance) const {
   return impl_->tree.nearest(q, maxDistance, index, squaredDistance);
@@ -155,6 +165,8 @@ RegistrationResult registerIcp(const PointCloud& source, const IcpTarget& target
   const double cosMaxAngle = std::cos(options.maxNormalAngle);
   const auto& tp = target.cloud().positions;
   const auto& tn = target.cloud().normals;
+  const auto& border = target.boundary();
+  const bool rejectBorder = options.rejectBoundary && !border.empty();
   tbb::task_arena arena(arenaThreads(options.threads));
 
   Eigen::Matrix4d transform = initial;
@@ -186,9 +198,10 @@ RegistrationResult registerIcp(const PointCloud& source, const IcpTarget& target
           std::uint32_t j;
           double d2;
           if (!target.nearest(p, maxDistance, j, d2)) continue;
+          if (rejectBorder && border[j]) continue;
           if (sourceNormals) {
             const double c = (r * source.normals[i].cast<double>()).dot(tn[j].cast<double>());
-            if (std::abs(c) < cosMaxAngle) continue;
+            if ((options.orientedNormals ? c : std::abs(c)) < cosMaxAngle) continue;
           }
           pairs[k] = Pair{j, std::sqrt(d2)};
         }
@@ -197,8 +210,8 @@ RegistrationResult registerIcp(const PointCloud& source, const IcpTarget& target
       for (const Pair& pr : pairs)
         if (pr.distance >= 0) distances.push_back(pr.distance);
       if (distances.size() < 6) {
-        RegistrationResult failed = evaluateRegistration(source, target, transform, finalDistance,
-                                                         options.threads);
+        RegistrationResult failed =
+            evaluateRegistration(source, target, transform, finalDistance, options.threads);
         failed.iterations = iterations;
         std::ostringstream why;
         why << "only " << distances.size() << " of " << m << " sampled source points have a target"
@@ -209,7 +222,8 @@ RegistrationResult registerIcp(const PointCloud& source, const IcpTarget& target
       }
       auto mid = distances.begin() + std::ptrdiff_t(distances.size() / 2);
       std::nth_element(distances.begin(), mid, distances.end());
-      const double cut = std::min(maxDistance, std::max(options.medianFactor * *mid, finalDistance));
+      const double cut =
+          std::min(maxDistance, std::max(options.medianFactor * *mid, finalDistance));
 
       std::vector<Matrix6d> as(blocks, Matrix6d::Zero());
       std::vector<Vector6d> bs(blocks, Vector6d::Zero());

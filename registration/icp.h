@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace pf::registration {
 
@@ -23,13 +24,13 @@ enum class IcpMethod {
 /// options fit a bunny in metres and a building in millimetres.
 struct IcpOptions {
   IcpMethod method = IcpMethod::PointToPlane;
-  double spacing = 0.0;            ///< target point spacing, model units; 0 = measured (median NN distance)
-  double initialDistance = 40.0;   ///< max correspondence distance of the first stage, spacings
-  double finalDistance = 3.0;      ///< max correspondence distance of the last stage, spacings;
-                                   ///< RMSE, fitness and information are measured at it
-  int stages = 4;                  ///< distances shrink geometrically from initial to final
-  int maxIterations = 30;          ///< per stage
-  double rotationEpsilon = 1e-5;   ///< convergence: rotation change of one iteration, radians
+  double spacing = 0.0;  ///< target point spacing, model units; 0 = measured (median NN distance)
+  double initialDistance = 40.0;     ///< max correspondence distance of the first stage, spacings
+  double finalDistance = 3.0;        ///< max correspondence distance of the last stage, spacings;
+                                     ///< RMSE, fitness and information are measured at it
+  int stages = 4;                    ///< distances shrink geometrically from initial to final
+  int maxIterations = 30;            ///< per stage
+  double rotationEpsilon = 1e-5;     ///< convergence: rotation change of one iteration, radians
   double translationEpsilon = 1e-3;  ///< convergence: translation change of one iteration, spacings
   /// The stages before the last only have to bring the scans within reach of the next one:
   /// they stop at these looser thresholds (radians, spacings).
@@ -37,11 +38,20 @@ struct IcpOptions {
   double stageTranslationEpsilon = 0.02;
   std::size_t coarseSamples = 3000;  ///< source points used in all stages but the last (0 = all)
   std::size_t fineSamples = 12000;   ///< source points used in the last stage (0 = all)
-  double maxNormalAngle = 1.05;    ///< reject pairs whose (unsigned) normals differ more, radians
-  double medianFactor = 3.0;       ///< reject pairs farther than this × the median pair distance
-                                   ///< (never below finalDistance)
-  double minFitness = 0.05;        ///< a smaller fitness means the scans do not overlap: not converged
-  int threads = 0;                 ///< 0 = all cores
+  double maxNormalAngle = 1.05;      ///< reject pairs whose normals differ more, radians
+  /// The normals of both scans face their own scanners (as scanNormals orients them), so a
+  /// surface seen by both has the same normal in both and pairs whose normals point apart
+  /// (front against back of a thin part, e.g. an ear seen from opposite sides) are wrong.
+  /// false compares unsigned normals (for clouds whose normals are not so oriented).
+  bool orientedNormals = true;
+  /// Reject pairs whose target point lies on the border of the target's range grid
+  /// (scanBoundary): a source point beyond the overlap finds its nearest target point there
+  /// and would pull the scans apart (Turk & Levoy 1994). No effect on targets without a grid.
+  bool rejectBoundary = true;
+  double medianFactor = 3.0;  ///< reject pairs farther than this × the median pair distance
+                              ///< (never below finalDistance)
+  double minFitness = 0.05;   ///< a smaller fitness means the scans do not overlap: not converged
+  int threads = 0;            ///< 0 = all cores
   ProgressCallback progress;
 };
 
@@ -69,7 +79,7 @@ struct RegistrationResult {
   std::size_t inliers = 0;
   int iterations = 0;  ///< over all stages
   bool converged = false;
-  std::string reason;  ///< empty when converged
+  std::string reason;                      ///< empty when converged
   double maxCorrespondenceDistance = 0.0;  ///< model units
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
 };
@@ -86,6 +96,8 @@ class IcpTarget {
 
   const pointcloud::PointCloud& cloud() const;
   double spacing() const;  ///< model units (0 when the cloud has fewer than two distinct points)
+  /// Per point, 1 on the border of the range grid (scanBoundary); empty without a grid.
+  const std::vector<std::uint8_t>& boundary() const;
   /// The nearest target point to `query` within `maxDistance`: false when there is none.
   bool nearest(const Eigen::Vector3d& query, double maxDistance, std::uint32_t& index,
                double& squaredDistance) const;
@@ -103,8 +115,9 @@ RegistrationResult evaluateRegistration(const pointcloud::PointCloud& source,
 
 /// Registers `source` onto `target` starting from `initial` (source frame → target frame).
 /// Point-to-plane: each iteration pairs the (subsampled) source points with their nearest
-/// target points within the stage's distance, rejects pairs whose normals disagree or whose
-/// distance exceeds medianFactor × the median, and solves the linearised point-to-plane
+/// target points within the stage's distance, rejects pairs whose normals disagree, whose
+/// target point is on the target's grid border, or whose distance exceeds medianFactor × the
+/// median, and solves the linearised point-to-plane
 /// least squares (Low 2004) for a small motion. Deterministic whatever the thread count.
 /// Throws InputError for an empty source or a target with no spacing; failing to register
 /// is not an exception (converged = false, reason).
@@ -113,8 +126,8 @@ RegistrationResult registerIcp(const pointcloud::PointCloud& source, const IcpTa
 
 /// registerIcp with a target prepared for this call only.
 RegistrationResult registerIcp(const pointcloud::PointCloud& source,
-                               const pointcloud::PointCloud& target,
-                               const Eigen::Matrix4d& initial, const IcpOptions& options = {});
+                               const pointcloud::PointCloud& target, const Eigen::Matrix4d& initial,
+                               const IcpOptions& options = {});
 
 /// Rotation angle (radians) and translation length (model units) of a rigid transform.
 double rotationAngle(const Eigen::Matrix4d& transform);

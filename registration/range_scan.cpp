@@ -4,10 +4,10 @@
 #include "registration/conf.h"
 #include "registration/nearest.h"
 
-#include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -51,7 +51,72 @@ bool pcaNormal(const std::vector<Eigen::Vector3d>& pts, const NearestNeighbours&
   return true;
 }
 
+const pointcloud::RangeGrid* validGrid(const PointCloud& cloud) {
+  return cloud.rangeGrid && cloud.rangeGrid->rows > 0 && cloud.rangeGrid->cols > 0 &&
+                 std::size_t(cloud.rangeGrid->rows * cloud.rangeGrid->cols) ==
+                     cloud.rangeGrid->pixelToPoint.size()
+             ? &*cloud.rangeGrid
+             : nullptr;
+}
+
+// The point at a pixel, -1 for an empty pixel or one off the image.
+struct GridAccess {
+  const pointcloud::RangeGrid* grid;
+  std::size_t points;
+  std::int64_t operator()(std::int64_t r, std::int64_t c) const {
+    if (r < 0 || c < 0 || r >= grid->rows || c >= grid->cols) return -1;
+    const std::int64_t v = grid->pixelToPoint[std::size_t(r * grid->cols + c)];
+    return v >= 0 && std::size_t(v) < points ? v : -1;
+  }
+};
+
+// The median of the right and up grid edges (every other row) times `factor`: longer edges
+// are depth jumps. 0 when the grid has no edge.
+double maxGridEdge(const PointCloud& cloud, const pointcloud::RangeGrid& grid, double factor) {
+  const GridAccess at{&grid, cloud.size()};
+  const auto& pts = cloud.positions;
+  std::vector<double> edges;
+  for (std::int64_t r = 0; r < grid.rows; r += 2)
+    for (std::int64_t c = 0; c < grid.cols; ++c) {
+      const std::int64_t a = at(r, c);
+      if (a < 0) continue;
+      if (const std::int64_t b = at(r, c + 1); b >= 0)
+        edges.push_back((pts[std::size_t(a)] - pts[std::size_t(b)]).norm());
+      if (const std::int64_t b = at(r + 1, c); b >= 0)
+        edges.push_back((pts[std::size_t(a)] - pts[std::size_t(b)]).norm());
+    }
+  if (edges.empty()) return 0.0;
+  auto mid = edges.begin() + std::ptrdiff_t(edges.size() / 2);
+  std::nth_element(edges.begin(), mid, edges.end());
+  return factor * *mid;
+}
+
 }  // namespace
+
+std::vector<std::uint8_t> scanBoundary(const PointCloud& cloud, const ScanNormalOptions& options) {
+  const pointcloud::RangeGrid* grid = validGrid(cloud);
+  if (!grid || cloud.empty()) return {};
+  const std::size_t n = cloud.size();
+  const GridAccess at{grid, n};
+  const double maxEdge = maxGridEdge(cloud, *grid, options.maxEdgeFactor);
+  const auto& pts = cloud.positions;
+  // Points the grid does not reach are not known to be inside: they count as border.
+  std::vector<std::uint8_t> border(n, 1);
+  static const int kDr[4] = {0, 1, 0, -1};
+  static const int kDc[4] = {1, 0, -1, 0};
+  for (std::int64_t r = 0; r < grid->rows; ++r)
+    for (std::int64_t c = 0; c < grid->cols; ++c) {
+      const std::int64_t i = at(r, c);
+      if (i < 0) continue;
+      bool inside = true;
+      for (int k = 0; k < 4 && inside; ++k) {
+        const std::int64_t j = at(r + kDr[k], c + kDc[k]);
+        inside = j >= 0 && (pts[std::size_t(j)] - pts[std::size_t(i)]).norm() <= maxEdge;
+      }
+      border[std::size_t(i)] = inside ? 0 : 1;
+    }
+  return border;
+}
 
 Eigen::Vector3d scannerPosition(const RangeScan& scan) {
   return scan.pose.topRightCorner<3, 1>();
@@ -74,37 +139,11 @@ std::vector<Eigen::Vector3f> scanNormals(const PointCloud& cloud, const Eigen::V
   std::vector<std::uint8_t> done(n, 0);
   tbb::task_arena arena(arenaThreads(options.threads));
 
-  const pointcloud::RangeGrid* grid =
-      cloud.rangeGrid && cloud.rangeGrid->rows > 0 && cloud.rangeGrid->cols > 0 &&
-              std::size_t(cloud.rangeGrid->rows * cloud.rangeGrid->cols) ==
-                  cloud.rangeGrid->pixelToPoint.size()
-          ? &*cloud.rangeGrid
-          : nullptr;
+  const pointcloud::RangeGrid* grid = validGrid(cloud);
   if (grid) {
     const std::int64_t rows = grid->rows, cols = grid->cols;
-    const auto& pix = grid->pixelToPoint;
-    auto at = [&](std::int64_t r, std::int64_t c) -> std::int64_t {
-      if (r < 0 || c < 0 || r >= rows || c >= cols) return -1;
-      const std::int64_t v = pix[std::size_t(r * cols + c)];
-      return v >= 0 && std::size_t(v) < n ? v : -1;
-    };
-    // The median of the right and up grid edges sets what counts as a depth jump.
-    std::vector<double> edges;
-    for (std::int64_t r = 0; r < rows; r += 2)
-      for (std::int64_t c = 0; c < cols; ++c) {
-        const std::int64_t a = at(r, c);
-        if (a < 0) continue;
-        if (const std::int64_t b = at(r, c + 1); b >= 0)
-          edges.push_back((pts[std::size_t(a)] - pts[std::size_t(b)]).norm());
-        if (const std::int64_t b = at(r + 1, c); b >= 0)
-          edges.push_back((pts[std::size_t(a)] - pts[std::size_t(b)]).norm());
-      }
-    double maxEdge = 0.0;
-    if (!edges.empty()) {
-      auto mid = edges.begin() + std::ptrdiff_t(edges.size() / 2);
-      std::nth_element(edges.begin(), mid, edges.end());
-      maxEdge = options.maxEdgeFactor * *mid;
-    }
+    const GridAccess at{grid, n};
+    const double maxEdge = maxGridEdge(cloud, *grid, options.maxEdgeFactor);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, rows), [&](const auto& range) {
         static const int kDr[4] = {0, 1, 0, -1};

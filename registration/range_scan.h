@@ -43,6 +43,14 @@ std::vector<Eigen::Vector3f> scanNormals(const pointcloud::PointCloud& cloud,
                                          const Eigen::Vector3d& viewpoint = Eigen::Vector3d::Zero(),
                                          const ScanNormalOptions& options = {});
 
+/// Per point, 1 when it lies on the border of its range grid: a 4-neighbour pixel is empty,
+/// off the image, or across a depth jump (a grid edge longer than maxEdgeFactor × the median
+/// grid edge, as scanNormals). Points where the scan stops are where a partial overlap
+/// ends, so ICP rejects pairs that end on them (Turk & Levoy 1994, "Zippered polygon meshes",
+/// Section 3.2). Empty when the cloud has no valid range grid.
+std::vector<std::uint8_t> scanBoundary(const pointcloud::PointCloud& cloud,
+                                       const ScanNormalOptions& options = {});
+
 /// Reads a scan file (any format readPointCloud takes), keeps its range grid, sets `pose`,
 /// and computes scanNormals towards the scan-frame origin unless the file has normals.
 /// Throws InputError as readPointCloud does, and for a file with no points.
