@@ -2,10 +2,10 @@
 
 #include "registration/nearest.h"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -188,24 +188,31 @@ PoseGraphResult optimizePoseGraph(const std::vector<Eigen::Matrix4d>& poses,
     info[k] = edges[k].information + 1e-6 * scale * Matrix6d::Identity();
   }
   result.initialCost = totalCost(poses, edges, info, result.edgeUsed);
+  // One wrong edge bends its neighbours too: their residuals may also pass the thresholds
+  // at the first solution. Dropping all of them at once can cut a correct scan loose, so only
+  // the worst edge (largest residual relative to its threshold) goes per re-solve.
   SolveOutcome outcome;
-  for (int round = 0; round < 4; ++round) {
+  const int maxPrunes = std::max<int>(1, int(edges.size()));
+  for (int round = 0; round <= maxPrunes; ++round) {
     outcome = solve(result.poses, edges, info, result.edgeUsed, options);
     result.iterations += outcome.iterations;
-    bool pruned = false;
-    if (round < 3) {
-      for (std::size_t k = 0; k < edges.size(); ++k) {
-        if (!result.edgeUsed[k]) continue;
-        const Vector6d e = edgeError(result.poses, edges[k]);
-        if (e.head<3>().norm() > options.pruneRotation ||
-            (options.pruneTranslation > 0 && e.tail<3>().norm() > options.pruneTranslation)) {
-          result.edgeUsed[k] = false;
-          pruned = true;
-        }
+    if (round == maxPrunes) break;
+    double worst = 1.0;
+    std::size_t worstEdge = edges.size();
+    for (std::size_t k = 0; k < edges.size(); ++k) {
+      if (!result.edgeUsed[k]) continue;
+      const Vector6d e = edgeError(result.poses, edges[k]);
+      double excess = e.head<3>().norm() / options.pruneRotation;
+      if (options.pruneTranslation > 0)
+        excess = std::max(excess, e.tail<3>().norm() / options.pruneTranslation);
+      if (excess > worst) {
+        worst = excess;
+        worstEdge = k;
       }
     }
-    if (!pruned) break;
-    result.poses = poses;  // re-solve from the start without the inconsistent edges
+    if (worstEdge == edges.size()) break;
+    result.edgeUsed[worstEdge] = false;
+    result.poses = poses;  // re-solve from the start without the inconsistent edge
   }
   result.finalCost = totalCost(result.poses, edges, info, result.edgeUsed);
   const std::vector<bool> reach = connected(poses.size(), edges, result.edgeUsed);
@@ -225,9 +232,8 @@ PoseGraphResult optimizePoseGraph(const std::vector<Eigen::Matrix4d>& poses,
 namespace {
 
 void figuresWith(const std::vector<PointCloud>& scans, const std::vector<IcpTarget*>& targets,
-                 const std::vector<Eigen::Matrix4d>& poses, double maxDistance,
-                 std::size_t samples, tbb::task_arena& arena, std::vector<double>& rmse,
-                 std::vector<double>& fitness) {
+                 const std::vector<Eigen::Matrix4d>& poses, double maxDistance, std::size_t samples,
+                 tbb::task_arena& arena, std::vector<double>& rmse, std::vector<double>& fitness) {
   const std::size_t n = scans.size();
   rmse.assign(n, 0.0);
   fitness.assign(n, 0.0);
@@ -244,8 +250,8 @@ void figuresWith(const std::vector<PointCloud>& scans, const std::vector<IcpTarg
         double best = -1.0;
         for (std::size_t j = 0; j < n; ++j) {
           if (j == i) continue;
-          const Eigen::Vector3d p = toJ[j].topLeftCorner<3, 3>() * scans[i].positions[k] +
-                                    toJ[j].topRightCorner<3, 1>();
+          const Eigen::Vector3d p =
+              toJ[j].topLeftCorner<3, 3>() * scans[i].positions[k] + toJ[j].topRightCorner<3, 1>();
           std::uint32_t q;
           double d2;
           if (targets[j]->nearest(p, maxDistance * targets[j]->spacing(), q, d2) &&

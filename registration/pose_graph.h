@@ -29,10 +29,10 @@ struct PoseGraphEdge {
 
 /// Options of optimizePoseGraph.
 struct PoseGraphOptions {
-  int maxIterations = 100;     ///< Levenberg-Marquardt iterations per solve
-  double epsilon = 1e-10;      ///< converged when the largest update is below (radians / model units)
-  double pruneRotation = 0.05; ///< after a solve, edges whose residual rotation exceeds this
-                               ///< (radians, about 3°) are dropped and the graph solved again
+  int maxIterations = 100;  ///< Levenberg-Marquardt iterations per solve
+  double epsilon = 1e-10;   ///< converged when the largest update is below (radians / model units)
+  double pruneRotation = 0.05;    ///< after a solve, edges whose residual rotation exceeds this
+                                  ///< (radians, about 3°) are dropped and the graph solved again
   double pruneTranslation = 0.0;  ///< likewise for the residual translation, model units; 0 = off
 };
 
@@ -41,7 +41,8 @@ struct PoseGraphResult {
   std::vector<Eigen::Matrix4d> poses;  ///< scan → common frame; poses[0] is the input's, unchanged
   std::vector<bool> edgeUsed;          ///< false for pruned edges
   int iterations = 0;
-  bool converged = false;  ///< the last solve met epsilon and every scan is still connected to scan 0
+  bool converged =
+      false;  ///< the last solve met epsilon and every scan is still connected to scan 0
   std::string reason;
   double initialCost = 0.0;  ///< sum over used edges of e^T Omega e at the input poses
   double finalCost = 0.0;
@@ -52,23 +53,24 @@ struct PoseGraphResult {
 /// Levenberg-Marquardt on SE(3) with left perturbations and Eigen's dense Cholesky (a graph of
 /// tens of scans is a few hundred unknowns; no PCL LUM, whose SLAM-style interface wants
 /// correspondences per edge and gives no convergence figure). Edges inconsistent with the
-/// solution (pruneRotation / pruneTranslation) are dropped and the graph re-solved, up to
-/// three times. Throws InputError when an edge names a missing scan or poses is empty.
+/// solution (pruneRotation / pruneTranslation) are dropped one at a time, the worst first, and
+/// the graph re-solved after each. Throws InputError when an edge names a missing scan or poses is
+/// empty.
 PoseGraphResult optimizePoseGraph(const std::vector<Eigen::Matrix4d>& poses,
                                   const std::vector<PoseGraphEdge>& edges,
                                   const PoseGraphOptions& options = {});
 
 /// Options of registerAllViews.
 struct MultiviewOptions {
-  IcpOptions icp;              ///< pairwise registration (its threads and progress are replaced)
+  IcpOptions icp;  ///< pairwise registration (its threads and progress are replaced)
   double candidateOverlap = 0.05;  ///< a pair is tried when this share of the source's sampled
                                    ///< points lies within icp.initialDistance of the target
-  double minFitness = 0.15;    ///< a pair whose ICP fitness is lower is no edge
-  int rounds = 2;              ///< graph solves; later rounds redo the pairs from the solution
+  double minFitness = 0.15;        ///< a pair whose ICP fitness is lower is no edge
+  int rounds = 2;                  ///< graph solves; later rounds redo the pairs from the solution
   double refineInitialDistance = 8.0;  ///< first-stage distance of later rounds, spacings
   PoseGraphOptions graph;
   std::size_t figureSamples = 20000;  ///< points per scan for its rmse / fitness (0 = all)
-  int threads = 0;             ///< 0 = all cores; results do not depend on it
+  int threads = 0;                    ///< 0 = all cores; results do not depend on it
   ProgressCallback progress;
 };
 
@@ -98,8 +100,7 @@ MultiviewResult registerAllViews(const std::vector<pointcloud::PointCloud>& scan
 /// Per-scan rmse and fitness of `scans` at `poses` (as MultiviewResult defines them), against
 /// the other scans within `maxDistance` spacings of each target scan.
 void scanFigures(const std::vector<pointcloud::PointCloud>& scans,
-                 const std::vector<Eigen::Matrix4d>& poses, double maxDistance,
-                 std::size_t samples, int threads, std::vector<double>& rmse,
-                 std::vector<double>& fitness);
+                 const std::vector<Eigen::Matrix4d>& poses, double maxDistance, std::size_t samples,
+                 int threads, std::vector<double>& rmse, std::vector<double>& fitness);
 
 }  // namespace pf::registration

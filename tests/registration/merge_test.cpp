@@ -24,7 +24,8 @@ PointCloud patch(double x0, double w, double h, double s, std::uint64_t seed) {
   std::uniform_real_distribution<double> jitter(-0.2 * s, 0.2 * s);
   PointCloud c;
   for (double x = x0; x <= x0 + w + 1e-12; x += s)
-    for (double y = 0; y <= h + 1e-12; y += s) c.positions.emplace_back(x + jitter(rng), y + jitter(rng), 0.0);
+    for (double y = 0; y <= h + 1e-12; y += s)
+      c.positions.emplace_back(x + jitter(rng), y + jitter(rng), 0.0);
   c.normals.assign(c.size(), Eigen::Vector3f::UnitZ());
   return c;
 }
@@ -54,7 +55,8 @@ double medianNn(const PointCloud& c, const std::vector<bool>& which) {
 }
 
 TEST(OverlapMask, MatchesBruteForce) {
-  const PointCloud c = withIds({patch(0, 1, 1, 0.05, 1), patch(0.6, 1, 1, 0.05, 2), patch(0.3, 0.2, 1, 0.03, 3)});
+  const PointCloud c =
+      withIds({patch(0, 1, 1, 0.05, 1), patch(0.6, 1, 1, 0.05, 2), patch(0.3, 0.2, 1, 0.03, 3)});
   const double radius = 0.04;
   const auto mask = overlapMask(c, radius);
   for (std::size_t i = 0; i < c.size(); ++i) {
@@ -101,16 +103,46 @@ TEST(ThinPoints, KeptCandidatesAreSpreadAndCoverTheRest) {
   }
 }
 
-TEST(SingleScanEquivalent, TwoInterleavedScansCountHalf) {
-  // Scan 1 is scan 0 shifted by half a spacing diagonally: twice the density everywhere, so the
-  // overlap would hold half its points as one scan.
+TEST(SingleScanEquivalent, TwoInterleavedScansCountByTheirLatticeShares) {
+  // Scan 1 is scan 0 shifted by half a spacing diagonally: twice the density everywhere. The
+  // estimate counts points within the radius, so on a lattice it is the ratio of lattice
+  // counts, not 1/2: with spacing 0.1 and radius 0.25, an interior point has 21 points of its
+  // own lattice within reach (0, 4 at 0.1, 4 at 0.141, 4 at 0.2, 8 at 0.224) and 16 of the
+  // other (4 at 0.071, 8 at 0.158, 4 at 0.212), a share of 21/37.
   PointCloud a = test::planeGrid(30, 30, 0.1), b = a;
   for (auto& p : b.positions) p += Eigen::Vector3d(0.05, 0.05, 0);
   const PointCloud c = withIds({a, b});
+  const double radius = 0.25;
+  Eigen::Vector3d lo = c.positions[0], hi = c.positions[0];
+  for (const auto& p : c.positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  std::vector<bool> interior(c.size());
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const Eigen::Vector3d& p = c.positions[i];
+    interior[i] = p.x() - lo.x() > radius + 0.06 && hi.x() - p.x() > radius + 0.06 &&
+                  p.y() - lo.y() > radius + 0.06 && hi.y() - p.y() > radius + 0.06;
+    count += interior[i];
+  }
+  ASSERT_GT(count, 1000u);
+  constexpr double kRounding = 1e-9;
+  EXPECT_NEAR(singleScanEquivalent(c, interior, radius), double(count) * 21.0 / 37.0, kRounding);
+
+  // Every point, border included, against a brute-force count (oracle).
   const std::vector<bool> all(c.size(), true);
-  const double eq = singleScanEquivalent(c, all, 0.25);
-  // The border points see fewer of the other scan; a 10 % band covers them.
-  EXPECT_NEAR(eq / double(c.size()), 0.5, 0.05);
+  double expected = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    std::size_t near = 0, own = 0;
+    for (std::size_t j = 0; j < c.size(); ++j)
+      if ((c.positions[j] - c.positions[i]).norm() <= radius) {
+        ++near;
+        own += c.scanIds[j] == c.scanIds[i];
+      }
+    expected += double(own) / double(near);
+  }
+  EXPECT_NEAR(singleScanEquivalent(c, all, radius), expected, kRounding);
 }
 
 std::vector<RangeScan> twoPatches() {
@@ -139,7 +171,8 @@ TEST(Merge, PlainConcatenationWithoutSmoothingOrReduction) {
   for (std::size_t i = 0; i < r.cloud.size(); ++i) {
     const std::size_t s = r.cloud.scanIds[i];
     const std::size_t k = s == 0 ? i : i - scans[0].cloud.size();
-    const Eigen::Vector3d expected = scans[s].cloud.positions[k] + scans[s].pose.topRightCorner<3, 1>();
+    const Eigen::Vector3d expected =
+        scans[s].cloud.positions[k] + scans[s].pose.topRightCorner<3, 1>();
     EXPECT_LT((r.cloud.positions[i] - expected).norm(), 1e-12);
   }
   // The strip x in [0.5, 1] overlaps (plus a border of the overlap distance).
@@ -207,11 +240,13 @@ double pointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const E
 }
 
 // Mean distance of points to a mesh: the 8 triangles with the nearest centroids are tested.
-double meanDistanceToMesh(const std::vector<Eigen::Vector3d>& pts, const pointcloud::TriangleMesh& m) {
+double meanDistanceToMesh(const std::vector<Eigen::Vector3d>& pts,
+                          const pointcloud::TriangleMesh& m) {
   std::vector<Eigen::Vector3d> centroids;
   for (const auto& f : m.faces)
-    centroids.push_back((m.vertices.positions[f[0]] + m.vertices.positions[f[1]] +
-                         m.vertices.positions[f[2]]) / 3.0);
+    centroids.push_back(
+        (m.vertices.positions[f[0]] + m.vertices.positions[f[1]] + m.vertices.positions[f[2]]) /
+        3.0);
   const pointcloud::KnnIndex index(centroids);
   double sum = 0.0;
   for (const auto& p : pts) {
