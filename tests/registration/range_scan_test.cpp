@@ -5,8 +5,8 @@
 #include "pointcloud/range_image.h"
 #include "tests/support/test_data.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <cmath>
 #include <limits>
@@ -47,7 +47,8 @@ TEST(ScanNormals, GridSphereNormalsAreRadial) {
   const Eigen::Vector3d centre(0, 0, -3);
   for (int v = 0; v < 48; ++v)
     for (int u = 0; u < 64; ++u) {
-      const Eigen::Vector3d dir = pointcloud::pixelToScanner(image.intrinsics, u, v, 1.0).normalized();
+      const Eigen::Vector3d dir =
+          pointcloud::pixelToScanner(image.intrinsics, u, v, 1.0).normalized();
       const double b = dir.dot(centre), disc = b * b - (centre.squaredNorm() - 1.0);
       float depth = 0.f;
       if (disc > 0) depth = float((b - std::sqrt(disc)) * -dir.z());
@@ -111,7 +112,8 @@ TEST(ScanNormals, DegenerateInputs) {
 TEST(RangeScan, ScannerPositionIsThePoseOfTheOrigin) {
   RangeScan s;
   s.pose.topRightCorner<3, 1>() = Eigen::Vector3d(1, -2, 3);
-  s.pose.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  s.pose.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix();
   EXPECT_EQ(scannerPosition(s), Eigen::Vector3d(1, -2, 3));
 }
 
@@ -120,7 +122,8 @@ TEST(RangeScan, TransformCloudMovesPointsAndRotatesNormals) {
   c.positions = {Eigen::Vector3d(1, 0, 0)};
   c.normals = {Eigen::Vector3f(1, 0, 0)};
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
-  t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   t.topRightCorner<3, 1>() = Eigen::Vector3d(0, 0, 5);
   transformCloud(c, t);
   EXPECT_LT((c.positions[0] - Eigen::Vector3d(0, 1, 5)).norm(), 1e-12);
@@ -133,6 +136,31 @@ TEST(RangeScan, LoadsABunnyScanWithGridNormals) {
   ASSERT_TRUE(s.cloud.rangeGrid.has_value());
   ASSERT_TRUE(s.cloud.hasNormals());
   for (const auto& n : s.cloud.normals) EXPECT_NEAR(n.norm(), 1.0, kFloatNormal);
+}
+
+TEST(ScanBoundary, ImageBorderHolesAndDepthJumps) {
+  PointCloud c = gridPlane(20, 15, 0.01);
+  // An empty pixel at (row 7, col 9), and a depth jump: column 15 onwards lifted by 1.
+  c.rangeGrid->pixelToPoint[7 * 20 + 9] = -1;
+  for (int r = 0; r < 15; ++r)
+    for (int col = 15; col < 20; ++col) c.positions[std::size_t(r * 20 + col)].z() += 1.0;
+  const auto border = scanBoundary(c);
+  ASSERT_EQ(border.size(), c.size());
+  for (int r = 0; r < 15; ++r)
+    for (int col = 0; col < 20; ++col) {
+      const std::size_t i = std::size_t(r * 20 + col);
+      const bool imageEdge = r == 0 || r == 14 || col == 0 || col == 19;
+      const bool nextToHole =
+          (r == 7 && (col == 8 || col == 10)) || (col == 9 && (r == 6 || r == 8));
+      const bool atJump = col == 14 || col == 15;
+      const bool hole = r == 7 && col == 9;  // not reached by the grid: border
+      EXPECT_EQ(border[i] != 0, imageEdge || nextToHole || atJump || hole) << r << " " << col;
+    }
+  // No grid, no border information.
+  PointCloud plain = c;
+  plain.rangeGrid.reset();
+  EXPECT_TRUE(scanBoundary(plain).empty());
+  EXPECT_TRUE(scanBoundary(PointCloud{}).empty());
 }
 
 }  // namespace
