@@ -1,8 +1,14 @@
 #include "pointcloud/fans.h"
 
+#include "pointcloud/morton.h"
+
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
+
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -67,6 +73,61 @@ std::size_t visitKeptTriangles(const Neighbourhoods& nb, const std::vector<Eigen
 FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>* x,
                             int threads);
 
+// v[s] = v_old[order[s]] (forward) or v[order[s]] = v_old[s] (backward), in place by following
+// the cycles of the permutation: no second copy of the array.
+template <typename T>
+void permuteInPlace(std::vector<T>& v, const std::vector<std::uint32_t>& order, bool forward) {
+  if (v.size() != order.size()) return;
+  std::vector<bool> done(order.size(), false);
+  for (std::size_t start = 0; start < order.size(); ++start) {
+    if (done[start]) continue;
+    if (forward) {
+      T first = std::move(v[start]);
+      std::size_t j = start;
+      for (;;) {
+        done[j] = true;
+        const std::size_t k = order[j];
+        if (k == start) {
+          v[j] = std::move(first);
+          break;
+        }
+        v[j] = std::move(v[k]);
+        j = k;
+      }
+    } else {
+      T carried = std::move(v[start]);
+      std::size_t j = order[start];
+      done[start] = true;
+      while (!done[j]) {
+        done[j] = true;
+        std::swap(carried, v[j]);
+        j = order[j];
+      }
+      v[j] = std::move(carried);
+    }
+  }
+}
+
+// Every per-point attribute of `cloud` permuted as permuteInPlace says; the range grid's pixels
+// are relabelled to follow their points.
+void permuteCloud(PointCloud& cloud, const std::vector<std::uint32_t>& order, bool forward) {
+  permuteInPlace(cloud.positions, order, forward);
+  permuteInPlace(cloud.normals, order, forward);
+  permuteInPlace(cloud.colors, order, forward);
+  permuteInPlace(cloud.scanIds, order, forward);
+  for (auto& field : cloud.scalars) permuteInPlace(field.values, order, forward);
+  if (cloud.rangeGrid) {
+    // Pixel -> point: forward, point order[s] becomes s; backward, s becomes order[s].
+    std::vector<std::uint32_t> slotOf;
+    if (forward) {
+      slotOf.resize(order.size());
+      for (std::size_t s = 0; s < order.size(); ++s) slotOf[order[s]] = std::uint32_t(s);
+    }
+    for (auto& p : cloud.rangeGrid->pixelToPoint)
+      if (p >= 0) p = forward ? std::int64_t(slotOf[std::size_t(p)]) : std::int64_t(order[std::size_t(p)]);
+  }
+}
+
 double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -128,7 +189,14 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
 
 FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanResult result;
-  NormalResult normals = computeOrientedNormals(cloud, options.normals);
+  // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The
+  // cloud is ours: its attributes are permuted in place and back again at the end, so that no
+  // second copy of the positions is held (peak memory per point).
+  const std::vector<std::uint32_t> order =
+      mortonOrder(cloud.positions, options.normals.neighbourhood.threads);
+  const std::size_t n = cloud.size();
+  permuteCloud(cloud, order, /*forward=*/true);
+  NormalResult normals = computeOrientedNormalsInGivenOrder(cloud, options.normals);
   result.secondsNeighbourhoods = normals.secondsNeighbourhoods;
   result.secondsNormals = normals.secondsNormals;
   result.secondsOrientation = normals.secondsOrientation;
@@ -138,14 +206,26 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
 
   const auto start = std::chrono::steady_clock::now();
   reportProgress(options.normals.neighbourhood.progress, "fans", 0.0);
+  std::vector<Eigen::Vector3f>().swap(normals.neighbourhoods.planeNormals);
+#ifdef __GLIBC__
+  // The neighbourhood step's per-thread blocks were freed into glibc's per-thread arenas, which
+  // keep them resident; handing them back before the triangles are allocated took the peak of
+  // 10^6 points from ~240 to ~190 bytes per point.
+  malloc_trim(0);
+#endif
   FanTriangles fans =
       fanTriangles(normals.neighbourhoods, cloud.positions, options.normals.neighbourhood.threads);
+  normals.neighbourhoods = Neighbourhoods();
+  for (Triangle& t : fans.triangles)
+    for (auto& corner : t) corner = order[corner];
+  cloud.normals = std::move(normals.normals);
+  permuteCloud(cloud, order, /*forward=*/false);
   result.trianglesBeforeDedup = fans.beforeDedup;
   result.mesh.faces = std::move(fans.triangles);
   result.mesh.vertices = std::move(cloud);
-  result.mesh.vertices.normals = std::move(normals.normals);
   reportProgress(options.normals.neighbourhood.progress, "fans", 1.0);
   result.secondsFans = secondsSince(start);
+  (void)n;
   return result;
 }
 

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace pf::pointcloud {
@@ -39,7 +40,25 @@ struct NormalResult {
 /// Computes neighbourhoods (computeNeighbourhoods), the plane normals and their orientation.
 /// With MinimalSpanningTree each connected component is seeded at its point of largest z with
 /// the normal pointing +z (outward on closed surfaces), so normals of closed objects point out.
-/// Throws InputError for TowardsScanner when the cloud has no scanner positions.
+/// The work runs on the points in Morton order (computeOrientedNormalsInMortonOrder); the
+/// result refers to the caller's order. Throws InputError for TowardsScanner when the cloud has
+/// no scanner positions.
 NormalResult computeOrientedNormals(const PointCloud& cloud, const NormalOptions& options = {});
+
+/// computeOrientedNormals on the points taken in Morton order (pointcloud/morton.h): entry s of
+/// the result (its neighbourhoods, with ring members as slots, and its normals) belongs to
+/// point `order[s]` of `cloud`. The spanning tree and the fans walk the rings of neighbours,
+/// which in the caller's order may lie anywhere in memory (a sampled or merged cloud comes in
+/// random order): at 10^6 points that made orientation and fans 5-10x slower. Where distances or
+/// weights tie exactly, choices follow the slots, not the caller's indices.
+/// computeOrientedNormals with the points in the cloud's own order (callers that ordered the
+/// cloud themselves, e.g. computeFans, which sorts its own copy in place).
+NormalResult computeOrientedNormalsInGivenOrder(const PointCloud& cloud,
+                                                const NormalOptions& options = {});
+
+/// With `sortedPositions`, the positions in that order are handed back (no second copy).
+NormalResult computeOrientedNormalsInMortonOrder(
+    const PointCloud& cloud, const NormalOptions& options, std::vector<std::uint32_t>& order,
+    std::vector<Eigen::Vector3d>* sortedPositions = nullptr);
 
 }  // namespace pf::pointcloud

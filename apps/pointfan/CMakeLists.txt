@@ -1,15 +1,28 @@
 # The `pointfan` command-line program: one file per command (cmd_NAME.cpp), on top of every module.
+#
+# Two executables share the commands' code:
+#   pointfan          the core commands (pf::pointcloud only): starts in ~20 ms with ~5 MB;
+#   pointfan-modules  every command, linking registration (PCL, OpenCV), baselines (CGAL, PCL,
+#                     Open3D) and eval (Embree, OpenCV).
+# `pointfan` runs a module command (merge, reconstruct, scan, ...) and --help by exec'ing
+# pointfan-modules beside it with the same arguments (same process, same exit code): loading
+# PCL, VTK and Open3D costs ~0.7 s and ~115 MB at every start, which would otherwise be paid by
+# `pointfan fans` on a 37,706-point cloud that takes 0.1 s (bench/fans/run.py).
 set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
                 reconstruct render evaluate table1 demo)
-set(PF_COMMAND_SOURCES)
-set(PF_COMMANDS_INC "")
-# Commands that need a module beyond the core are left out of builds without it (asan preset).
+# Commands that need a module beyond the core; left out of builds without it (asan preset).
 set(PF_NEEDS_merge registration)
 set(PF_NEEDS_reconstruct baselines)
 set(PF_NEEDS_scan eval)
 set(PF_NEEDS_render eval)
 set(PF_NEEDS_evaluate eval)
 set(PF_NEEDS_demo registration eval)
+# table1 needs no module itself (it runs the methods as child processes), but it is a job for
+# the full program: it lists the baselines it times.
+set(PF_NEEDS_table1 baselines)
+
+set(PF_CORE_COMMANDS)
+set(PF_MODULE_COMMANDS)
 foreach(cmd ${PF_COMMANDS})
   set(available TRUE)
   foreach(module ${PF_NEEDS_${cmd}})
@@ -17,28 +30,78 @@ foreach(cmd ${PF_COMMANDS})
       set(available FALSE)
     endif()
   endforeach()
-  # Commands being written in parallel are added as soon as their source exists.
-  if(available AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_${cmd}.cpp)
-    list(APPEND PF_COMMAND_SOURCES cmd_${cmd}.cpp)
-    string(APPEND PF_COMMANDS_INC "PF_COMMAND(${cmd})\n")
+  if(NOT available)
+    continue()
+  endif()
+  if(PF_NEEDS_${cmd})
+    list(APPEND PF_MODULE_COMMANDS ${cmd})
+  else()
+    list(APPEND PF_CORE_COMMANDS ${cmd})
   endif()
 endforeach()
-file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/apps/pointfan/commands.inc
-     CONTENT "${PF_COMMANDS_INC}")
 
-add_executable(pointfan main.cpp cli.cpp subprocess.cpp report.cpp ${PF_COMMAND_SOURCES})
-target_include_directories(pointfan PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# commands.inc (PF_COMMAND(name) per command of that executable) and forwarded.inc
+# (PF_FORWARDED("name") per command the lean program hands to pointfan-modules).
+function(pf_write_command_lists dir commands forwarded)
+  set(text "")
+  foreach(cmd ${commands})
+    string(APPEND text "PF_COMMAND(${cmd})\n")
+  endforeach()
+  file(CONFIGURE OUTPUT ${dir}/apps/pointfan/commands.inc CONTENT "${text}")
+  set(text "")
+  foreach(cmd ${forwarded})
+    string(APPEND text "PF_FORWARDED(\"${cmd}\")\n")
+  endforeach()
+  file(CONFIGURE OUTPUT ${dir}/apps/pointfan/forwarded.inc CONTENT "${text}")
+endfunction()
+set(PF_GENERATED_ALL ${CMAKE_CURRENT_BINARY_DIR}/generated-all)
+set(PF_GENERATED_CORE ${CMAKE_CURRENT_BINARY_DIR}/generated-core)
+pf_write_command_lists(${PF_GENERATED_ALL} "${PF_CORE_COMMANDS};${PF_MODULE_COMMANDS}" "")
+pf_write_command_lists(${PF_GENERATED_CORE} "${PF_CORE_COMMANDS}" "${PF_MODULE_COMMANDS}")
+
+set(PF_CORE_COMMAND_SOURCES)
+foreach(cmd ${PF_CORE_COMMANDS})
+  list(APPEND PF_CORE_COMMAND_SOURCES cmd_${cmd}.cpp)
+endforeach()
+set(PF_MODULE_COMMAND_SOURCES)
+foreach(cmd ${PF_MODULE_COMMANDS})
+  list(APPEND PF_MODULE_COMMAND_SOURCES cmd_${cmd}.cpp)
+endforeach()
+
+# What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
+# compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
+add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp ${PF_CORE_COMMAND_SOURCES})
+set_target_properties(pointfan_cli PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+target_include_directories(pointfan_cli PRIVATE ${PF_GENERATED_ALL})
+target_compile_definitions(pointfan_cli PRIVATE PF_VERSION="${PROJECT_VERSION}"
+                                                PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
+target_link_libraries(pointfan_cli PRIVATE pf::pointcloud CLI11::CLI11 nlohmann_json::nlohmann_json
+                                           TBB::tbb Threads::Threads pointfan_warnings)
 # Every command includes CLI11 and nlohmann-json, both header-only and slow to parse (~40 s a
 # file on this machine): parsed once, as a precompiled header.
-target_precompile_headers(pointfan PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
+target_precompile_headers(pointfan_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
                           <Eigen/Geometry> <filesystem> <string> <vector>)
-target_compile_definitions(pointfan PRIVATE PF_VERSION="${PROJECT_VERSION}"
-                                            PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
-target_link_libraries(pointfan PRIVATE pf::pointcloud CLI11::CLI11 nlohmann_json::nlohmann_json
-                                       TBB::tbb Threads::Threads pointfan_warnings)
-foreach(module registration baselines eval)
-  if(TARGET pf::${module})
-    target_link_libraries(pointfan PRIVATE pf::${module})
-  endif()
-endforeach()
-install(TARGETS pointfan RUNTIME DESTINATION bin)
+
+function(pf_add_program name generated)
+  add_executable(${name} main.cpp ${ARGN} $<TARGET_OBJECTS:pointfan_cli>)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+  target_precompile_headers(${name} REUSE_FROM pointfan_cli)
+  target_include_directories(${name} PRIVATE ${generated})
+  target_compile_definitions(${name} PRIVATE PF_VERSION="${PROJECT_VERSION}"
+                                             PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
+  target_link_libraries(${name} PRIVATE pf::pointcloud CLI11::CLI11 nlohmann_json::nlohmann_json
+                                        TBB::tbb Threads::Threads pointfan_warnings)
+  install(TARGETS ${name} RUNTIME DESTINATION bin)
+endfunction()
+
+pf_add_program(pointfan ${PF_GENERATED_CORE})
+if(PF_MODULE_COMMANDS)
+  pf_add_program(pointfan-modules ${PF_GENERATED_ALL} ${PF_MODULE_COMMAND_SOURCES})
+  foreach(module registration baselines eval)
+    if(TARGET pf::${module})
+      target_link_libraries(pointfan-modules PRIVATE pf::${module})
+    endif()
+  endforeach()
+  # Whoever builds `pointfan` gets the program it hands module commands to.
+  add_dependencies(pointfan pointfan-modules)
+endif()

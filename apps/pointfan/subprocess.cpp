@@ -48,12 +48,22 @@ std::string lastLines(const std::string& text, int lines) {
   return text.substr(pos == 0 ? 0 : pos + 1);
 }
 
+// The program children run: `pointfan` beside the running one (it starts fast and hands
+// module commands to pointfan-modules itself), else the running program.
+std::string childProgram() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  const fs::path lean = self.parent_path() / "pointfan";
+  if (!ec && fs::is_regular_file(lean, ec)) return lean.string();
+  return "/proc/self/exe";
+}
+
 }  // namespace
 
 ChildResult runChild(const std::vector<std::string>& args, const ChildLimits& limits,
                      const fs::path& jsonPath) {
   ChildResult result;
-  std::vector<std::string> all{"/proc/self/exe"};
+  std::vector<std::string> all{childProgram()};
   all.insert(all.end(), args.begin(), args.end());
   all.insert(all.end(), {"--quiet", "--json", jsonPath.string()});
   result.args.assign(args.begin(), args.end());

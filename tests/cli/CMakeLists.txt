@@ -18,6 +18,6 @@ foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands redu
     pf_add_test(cli_${t}_test SOURCES ${t}_test.cpp run_pointfan.cpp
                 LIBS pf::pointcloud nlohmann_json::nlohmann_json)
     target_compile_definitions(cli_${t}_test PRIVATE PF_POINTFAN="$<TARGET_FILE:pointfan>")
-    add_dependencies(cli_${t}_test pointfan)
+    add_dependencies(cli_${t}_test pointfan)  # which brings pointfan-modules
   endif()
 endforeach()
