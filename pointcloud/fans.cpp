@@ -1,5 +1,6 @@
 #include "pointcloud/fans.h"
 
+#include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
 
 #include <tbb/parallel_for.h>
@@ -192,6 +193,8 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The
   // cloud is ours: its attributes are permuted in place and back again at the end, so that no
   // second copy of the positions is held (peak memory per point).
+  // Named by the caller's index, before the points are reordered.
+  requireFinitePositions(cloud.positions);
   const std::vector<std::uint32_t> order =
       mortonOrder(cloud.positions, options.normals.neighbourhood.threads);
   const std::size_t n = cloud.size();

@@ -12,6 +12,16 @@
 
 namespace pf::pointcloud {
 
+void requireFinitePositions(const std::vector<Eigen::Vector3d>& positions) {
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    const Eigen::Vector3d& p = positions[i];
+    if (!p.allFinite())
+      throw InputError("point " + std::to_string(i) + ": coordinate not finite (" +
+                       std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
+                       std::to_string(p.z()) + ")");
+  }
+}
+
 namespace {
 
 // The tree's view of the points: Morton-ordered, centred, single precision. float halves the
@@ -80,10 +90,7 @@ KnnIndex::KnnIndex(const std::vector<Eigen::Vector3d>& positions, int threads)
   Eigen::Vector3d hi = -lo;
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d& p = positions[i];
-    if (!p.allFinite())
-      throw InputError("point " + std::to_string(i) + ": coordinate not finite (" +
-                       std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
-                       std::to_string(p.z()) + ")");
+    if (!p.allFinite()) requireFinitePositions(positions);
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }

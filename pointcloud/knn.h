@@ -12,6 +12,10 @@
 
 namespace pf::pointcloud {
 
+/// Throws InputError "point I: coordinate not finite (x, y, z)" for the first point with a
+/// coordinate that is NaN or infinite.
+void requireFinitePositions(const std::vector<Eigen::Vector3d>& positions);
+
 /// One neighbour of a query: its index in the caller's point order and its squared distance
 /// (model units squared, computed in double from the original coordinates).
 struct Neighbour {

@@ -1,5 +1,6 @@
 #include "pointcloud/normals.h"
 
+#include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
 #include "pointcloud/orientation.h"
 
@@ -62,6 +63,8 @@ NormalResult computeOrientedNormalsInMortonOrder(const PointCloud& cloud,
                                                  const NormalOptions& options,
                                                  std::vector<std::uint32_t>& order,
                                                  std::vector<Eigen::Vector3d>* sortedPositions) {
+  // Named by the caller's index, before the points are reordered.
+  requireFinitePositions(cloud.positions);
   requireScanners(cloud, options);
   const auto start = std::chrono::steady_clock::now();
   order = mortonOrder(cloud.positions, options.neighbourhood.threads);

@@ -38,7 +38,11 @@ double parseNumber(const fs::path& path, int line, const std::string& field,
 }  // namespace
 
 Eigen::Matrix4d poseFromConf(const Eigen::Vector3d& t, const Eigen::Vector4d& qxyzw) {
-  Eigen::Quaterniond q(qxyzw[3], qxyzw[0], qxyzw[1], qxyzw[2]);
+  // Scaled by its largest component first: the norm of a quaternion written with huge
+  // components (1e200) overflows, and normalising by infinity would give the zero rotation.
+  const double scale = qxyzw.cwiseAbs().maxCoeff();
+  const Eigen::Vector4d u = scale > 0 ? Eigen::Vector4d(qxyzw / scale) : qxyzw;
+  Eigen::Quaterniond q(u[3], u[0], u[1], u[2]);
   q.normalize();
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
   pose.topLeftCorner<3, 3>() = q.toRotationMatrix().transpose();
@@ -83,7 +87,7 @@ Conf readConf(const fs::path& path) {
     std::string extra;
     if (tokens >> extra) lineError(path, line, "unexpected '" + extra + "' after qw");
     const Eigen::Vector4d q(values[3], values[4], values[5], values[6]);
-    if (!(q.norm() > 1e-12)) lineError(path, line, "bmesh " + file + ": zero quaternion");
+    if (!(q.cwiseAbs().maxCoeff() > 0)) lineError(path, line, "bmesh " + file + ": zero quaternion");
     ConfScan scan;
     scan.file = fs::path(file).is_absolute() ? fs::path(file) : folder / file;
     scan.pose = poseFromConf(Eigen::Vector3d(values[0], values[1], values[2]), q);

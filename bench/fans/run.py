@@ -64,9 +64,7 @@ def mesh_area(pf, mesh):
 def correct_share(pf, result, truth):
     import numpy as np
     n_true = np.asarray(truth.normals, dtype=np.float64)
-    got = pf.read_file(result)
-    cloud = got.vertices if hasattr(got, "vertices") else got
-    n = np.asarray(cloud.normals, dtype=np.float64)
+    n = np.asarray(pf.read(result).normals, dtype=np.float64)
     if n.shape != n_true.shape:
         return None
     return float(np.mean(np.einsum("ij,ij->i", n, n_true) > 0))
@@ -124,12 +122,16 @@ def main():
                 row = {"method": name, "points": n, "seconds": statistics.median(walls),
                        "seconds_all": walls, "peak_rss_bytes": rss,
                        "bytes_per_point": rss / n, "correctly_oriented": correct_share(pf, output, truth)}
+                # An MST orientation is right up to one global sign when its seed was not
+                # oriented outward (CloudCompare's): consistency is the larger of the two shares.
+                share = row["correctly_oriented"]
+                row["consistently_oriented"] = None if share is None else max(share, 1 - share)
                 if name.startswith("CloudCompare"):
                     row["radius"] = radius
                 rows.append(row)
                 print(f"{name:28s} {n:>9d} points  {row['seconds']:8.3f} s  "
                       f"{rss / 2**20:8.1f} MiB ({row['bytes_per_point']:.0f} B/pt)  "
-                      f"oriented right: {row['correctly_oriented']}", flush=True)
+                      f"outward: {row['correctly_oriented']}  consistent: {row['consistently_oriented']}", flush=True)
     summary = {}
     for name in dict.fromkeys(r["method"] for r in rows):
         mine = [r for r in rows if r["method"] == name]

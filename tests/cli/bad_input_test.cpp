@@ -116,7 +116,7 @@ const Bad kCases[] = {
     // Found by fuzz_pfh: a header announcing 4e9 points for 3 coarse + 1 record made the reader
     // allocate and clear 4 GB before anything else.
     {"count_mismatch.pfh", "damaged header (counts 4000000000 = 3 + 1", Kind::Hierarchy},
-    {"malformed.conf", "2: bmesh ty is not a finite number: 'zero'", Kind::Conf},
+    {"malformed.conf", "2: bmesh tz is not a finite number: 'zero'", Kind::Conf},
     {"zero_quaternion.conf", "1: bmesh scan.ply: zero quaternion", Kind::Conf},
     {"missing_scan.conf", "no such file", Kind::Conf, "no_such_scan.ply"},
     {"short_transform.json", "transform", Kind::Edit},

@@ -45,9 +45,10 @@ TEST(Table1Command, WritesTheTableThePlotAndTheMachine) {
 TEST(Table1Command, AMethodThatRunsOutIsMarkedAndTheTableCompletes) {
   PF_REQUIRE_DATA(mesh, defaultData("meshes/bunny00.off"));
   TempDir dir;
-  // 64 MiB of address space is too little for the program to start its thread pool.
+  // 64 MiB of address space is too little for pointfan-modules (PCL, VTK, Open3D, CGAL) to
+  // start; the lean program running fans would fit.
   const auto r = runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "400",
-                              "--methods", "fans", "--source", mesh.string(), "--memory-limit-gb",
+                              "--methods", "cgal-poisson", "--source", mesh.string(), "--memory-limit-gb",
                               "0.0625", "--json", (dir / "t.json").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = readJson(dir / "t.json");
