@@ -10,11 +10,13 @@
 #include "apps/pointfan/subprocess.h"
 
 #include "pointcloud/atomic_file.h"
+#include "pointcloud/io.h"
 #include "registration/conf.h"
 
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <iomanip>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -68,6 +70,41 @@ std::string commandLine(const std::vector<std::string>& args) {
   std::string s = "pointfan";
   for (const auto& a : args) s += " " + a;
   return s;
+}
+
+
+// Moves merged.ply and registered.conf in `dir` from the first scan's frame to the frame of
+// `truth` (the scanner's true poses): p -> T0 p with T0 the first scan's true pose.
+void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
+  if (truth.scans.empty()) return;
+  const Eigen::Matrix4d t0 = truth.scans[0].pose;
+  const Eigen::Matrix3d r0 = t0.topLeftCorner<3, 3>();
+  const Eigen::Vector3d o0 = t0.topRightCorner<3, 1>();
+  pointcloud::ReadResult merged = pointcloud::readFile(dir / "merged.ply");
+  auto& cloud = merged.mesh.vertices;
+  for (auto& p : cloud.positions) p = r0 * p + o0;
+  for (auto& n : cloud.normals) n = (r0.cast<float>() * n).normalized();
+  for (auto& s : cloud.scanners) s = r0 * s + o0;
+  pointcloud::WriteOptions w;
+  for (const std::string& c : merged.comments) {
+    std::istringstream in(c);
+    std::string key;
+    std::size_t index = 0;
+    Eigen::Vector3d x;
+    if (in >> key >> index >> x.x() >> x.y() >> x.z() && key == "pointfan_scanner") {
+      x = r0 * x + o0;
+      std::ostringstream line;
+      line << std::setprecision(17) << "pointfan_scanner " << index << ' ' << x.x() << ' '
+           << x.y() << ' ' << x.z();
+      w.comments.push_back(line.str());
+    } else {
+      w.comments.push_back(c);
+    }
+  }
+  pointcloud::writePly(dir / "merged.ply", merged.mesh, w);
+  registration::Conf registered = registration::readConf(dir / "registered.conf");
+  for (auto& s : registered.scans) s.pose = t0 * s.pose;
+  registration::writeConf(dir / "registered.conf", registered);
 }
 
 }  // namespace
@@ -158,6 +195,11 @@ void add_demo_command(CLI::App& app, Cli& cli) {
           {"merge", "--conf", conf.string(), "--out", file("merged.ply"), "--poses", "refine",
            "--out-conf", file("registered.conf")},
           true);
+      // The merge is in the first scan's frame; the reference mesh is in the world frame of the
+      // virtual scans. The first scan's true pose takes the merged cloud (and the registered
+      // poses) there, so that every candidate is rendered and measured where the reference is;
+      // registration errors are relative to the first scan and do not change.
+      if (virtualScans) toWorldFrame(dir, registration::readConf(dir / "scans" / "truth.conf"));
       // 3-5. Smoothing, reduction, fans and splats.
       run("smooth",
           {"smooth", file("merged.ply"), "--out", file("smoothed.ply"), "--iterations", "5"}, true);
