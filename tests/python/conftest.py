@@ -56,7 +56,9 @@ def package_folder():
 @pytest.fixture(scope="session")
 def pointfan_binary():
     """The built `pointfan` program, or None."""
-    for path in [os.path.join(ROOT, "build", "py", "apps", "pointfan", "pointfan")] + sorted(
+    # The program of the same build as the module first: results are compared exactly.
+    same_build = os.path.join(os.path.dirname(_FOLDER), "apps", "pointfan", "pointfan")
+    for path in [same_build, os.path.join(ROOT, "build", "py", "apps", "pointfan", "pointfan")] + sorted(
             glob.glob(os.path.join(ROOT, "build", "*", "apps", "pointfan", "pointfan"))):
         if os.access(path, os.X_OK):
             return path
