@@ -32,16 +32,24 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 
 
 def run(command, env=None):
-    """Runs a command; returns (wall seconds, peak RSS bytes); raises on failure."""
+    """Runs a command; returns (wall seconds, peak RSS bytes); raises on failure.
+
+    The peak memory comes from GNU time (`/usr/bin/time -f %M`): a child forked from this
+    Python process inherits its high-water mark (~50 MB with NumPy loaded) across exec, so
+    wait4's ru_maxrss would floor every figure there. time itself adds ~2 MB.
+    """
     start = time.perf_counter()
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.Popen(["/usr/bin/time", "-f", "PFRSS %M"] + command,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    out, err = proc.communicate()
     wall = time.perf_counter() - start
-    out, err = proc.stdout.read(), proc.stderr.read()
-    proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed ({proc.returncode}): {err.decode()[-500:]}")
-    return wall, usage.ru_maxrss * 1024, out.decode()
+    rss = 0
+    for line in err.decode().splitlines():
+        if line.startswith("PFRSS "):
+            rss = int(line.split()[1]) * 1024
+    return wall, rss, out.decode()
 
 
 def fitted_exponent(sizes, seconds):
