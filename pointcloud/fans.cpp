@@ -125,7 +125,8 @@ void permuteCloud(PointCloud& cloud, const std::vector<std::uint32_t>& order, bo
       for (std::size_t s = 0; s < order.size(); ++s) slotOf[order[s]] = std::uint32_t(s);
     }
     for (auto& p : cloud.rangeGrid->pixelToPoint)
-      if (p >= 0) p = forward ? std::int64_t(slotOf[std::size_t(p)]) : std::int64_t(order[std::size_t(p)]);
+      if (p >= 0)
+        p = forward ? std::int64_t(slotOf[std::size_t(p)]) : std::int64_t(order[std::size_t(p)]);
   }
 }
 

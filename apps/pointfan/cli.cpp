@@ -22,7 +22,9 @@ std::atomic<bool> gInterrupted{false};
 std::mutex gOutputsMutex;
 std::vector<fs::path>* gOutputs = nullptr;  // the running Cli's outputs, for the watchdog
 
-void onSigint(int) { gInterrupted.store(true); }
+void onSigint(int) {
+  gInterrupted.store(true);
+}
 
 void removeTemporaries(const std::vector<fs::path>& outputs) {
   for (const auto& out : outputs) {
@@ -37,7 +39,8 @@ void removeTemporaries(const std::vector<fs::path>& outputs) {
     if (fs::is_directory(out, ec)) {
       for (fs::recursive_directory_iterator it(out, ec), end; !ec && it != end; it.increment(ec)) {
         const std::string name = it->path().filename().string();
-        if (name.size() > 6 && name.compare(name.size() - 6, 6, ".pftmp") == 0) fs::remove(it->path(), ec);
+        if (name.size() > 6 && name.compare(name.size() - 6, 6, ".pftmp") == 0)
+          fs::remove(it->path(), ec);
       }
     }
   }
@@ -45,9 +48,13 @@ void removeTemporaries(const std::vector<fs::path>& outputs) {
 
 }  // namespace
 
-bool Cli::interrupted() { return gInterrupted.load(); }
+bool Cli::interrupted() {
+  return gInterrupted.load();
+}
 
-std::ostream& Cli::out() const { return jsonPath == "-" ? std::cerr : std::cout; }
+std::ostream& Cli::out() const {
+  return jsonPath == "-" ? std::cerr : std::cout;
+}
 
 ProgressCallback Cli::progress() const {
   const bool draw = !quiet && ::isatty(STDERR_FILENO);
@@ -134,7 +141,8 @@ int Cli::run() {
 }
 
 void addGlobalOptions(CLI::App& app, Cli& cli) {
-  app.add_option("--json", cli.jsonPath, "Write the command's figures as one JSON object to PATH (- = stdout)")
+  app.add_option("--json", cli.jsonPath,
+                 "Write the command's figures as one JSON object to PATH (- = stdout)")
       ->type_name("PATH");
   app.add_option("--threads", cli.threads, "Worker threads (default: all cores)")
       ->check(CLI::NonNegativeNumber);
@@ -170,6 +178,20 @@ void requireInputFile(const fs::path& path) {
   if (!fs::exists(path, ec)) throw InputError(path.string() + ": no such file");
   if (fs::is_directory(path, ec)) throw InputError(path.string() + ": is a directory, not a file");
   if (::access(path.c_str(), R_OK) != 0) throw InputError(path.string() + ": cannot be read");
+}
+
+void checkOutputPath(const fs::path& input, const fs::path& out) {
+  std::error_code ec;
+  const fs::path dir = out.parent_path().empty() ? "." : out.parent_path();
+  if (!fs::is_directory(dir, ec))
+    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
+  if (fs::equivalent(input, out, ec))
+    throw InputError(out.string() + ": is the input file; choose another output");
+}
+
+void requireInputAndOutput(const fs::path& input, const fs::path& out) {
+  requireInputFile(input);
+  checkOutputPath(input, out);
 }
 
 }  // namespace pf::cli

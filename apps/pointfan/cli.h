@@ -45,11 +45,11 @@ class Stopwatch {
 class Cli {
  public:
   // Global options (set by the parser).
-  std::string jsonPath;     ///< --json PATH ("-" = stdout)
-  int threads = 0;          ///< --threads N, 0 = all cores
-  std::uint64_t seed = 1;   ///< --seed N
-  bool quiet = false;       ///< --quiet
-  bool dropInvalid = false; ///< --drop-invalid
+  std::string jsonPath;      ///< --json PATH ("-" = stdout)
+  int threads = 0;           ///< --threads N, 0 = all cores
+  std::uint64_t seed = 1;    ///< --seed N
+  bool quiet = false;        ///< --quiet
+  bool dropInvalid = false;  ///< --drop-invalid
 
   /// The command's figures, written by finish() to --json.
   nlohmann::json json = nlohmann::json::object();
@@ -115,6 +115,13 @@ void installInterruptHandling(Cli& cli);
 
 /// Throws InputError "PATH: no such file" unless `path` is an existing regular file.
 void requireInputFile(const std::filesystem::path& path);
+
+/// Fails before a long computation rather than after it: throws InputError unless the folder
+/// of `out` exists and `out` is not `input` (inputs are never touched).
+void checkOutputPath(const std::filesystem::path& input, const std::filesystem::path& out);
+
+/// requireInputFile(input), then checkOutputPath(input, out).
+void requireInputAndOutput(const std::filesystem::path& input, const std::filesystem::path& out);
 
 /// Converts an Eigen vector to a JSON array.
 template <typename V>

@@ -16,9 +16,9 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
-#include <iomanip>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 
 namespace pf::cli {
@@ -72,7 +72,6 @@ std::string commandLine(const std::vector<std::string>& args) {
   return s;
 }
 
-
 // Moves merged.ply and registered.conf in `dir` from the first scan's frame to the frame of
 // `truth` (the scanner's true poses): p -> T0 p with T0 the first scan's true pose.
 void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
@@ -94,8 +93,8 @@ void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
     if (in >> key >> index >> x.x() >> x.y() >> x.z() && key == "pointfan_scanner") {
       x = r0 * x + o0;
       std::ostringstream line;
-      line << std::setprecision(17) << "pointfan_scanner " << index << ' ' << x.x() << ' '
-           << x.y() << ' ' << x.z();
+      line << std::setprecision(17) << "pointfan_scanner " << index << ' ' << x.x() << ' ' << x.y()
+           << ' ' << x.z();
       w.comments.push_back(line.str());
     } else {
       w.comments.push_back(c);

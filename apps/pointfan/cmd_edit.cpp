@@ -25,18 +25,9 @@ struct EditArgs {
   bool ascii = false;
 };
 
-void checkOutputFolder(const std::filesystem::path& input, const std::filesystem::path& out) {
-  std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
-}
-
 int runEdit(const EditArgs& a, Cli& cli) {
   requireInputFile(a.input);
-  checkOutputFolder(a.input, a.out);
+  checkOutputPath(a.input, a.out);
   const bool hierarchy = std::filesystem::path(a.input).extension() == ".pfh";
   if (!hierarchy && a.level < 0)
     throw InputError("edit: give --level FRACTION, the fraction of the points to edit at");

@@ -48,18 +48,6 @@ pointcloud::NeighbourhoodOptions neighbourhoodOptions(const NeighbourhoodArgs& a
   return o;
 }
 
-// Fails before the long computation rather than after it: the input must exist, the output's
-// folder must exist, and the output must not be the input (inputs are never touched).
-void checkInputAndOutput(const std::filesystem::path& input, const std::filesystem::path& out) {
-  requireInputFile(input);
-  std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
-}
-
 // Peak resident memory of this process so far, bytes (Linux reports kilobytes).
 std::size_t peakRssBytes() {
   struct rusage usage {};
@@ -75,7 +63,7 @@ struct FansArgs {
 };
 
 int runFans(const FansArgs& a, Cli& cli) {
-  checkInputAndOutput(a.input, a.out);
+  requireInputAndOutput(a.input, a.out);
   pointcloud::FanOptions options;
   options.normals.neighbourhood = neighbourhoodOptions(a.nb, cli);
   cli.declareOutput(a.out);

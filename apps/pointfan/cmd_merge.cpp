@@ -167,8 +167,9 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       registration::MergeOptions merge;
       merge.smoothOverlap = !args->noSmoothing;
       merge.reduceOverlap = !args->noReduction;
-      merge.reduction = args->reduction == "information" ? registration::OverlapReduction::Information
-                                                         : registration::OverlapReduction::Thinning;
+      merge.reduction = args->reduction == "information"
+                            ? registration::OverlapReduction::Information
+                            : registration::OverlapReduction::Thinning;
       merge.smoothingIterations = args->smoothingIterations;
       merge.threads = cli.threads;
       merge.progress = cli.progress();
@@ -218,9 +219,9 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       cli.json["points_out"] = merged.pointsOut;
       cli.json["overlap_points"] = merged.overlapPoints;
       cli.json["spacing"] = merged.spacing;
-      cli.out() << "merged " << scans.size() << " scans (" << mode << " poses): "
-                << merged.pointsIn << " points in, " << merged.overlapPoints << " in the overlap, "
-                << merged.pointsOut << " out -> " << args->out << "\n";
+      cli.out() << "merged " << scans.size() << " scans (" << mode << " poses): " << merged.pointsIn
+                << " points in, " << merged.overlapPoints << " in the overlap, " << merged.pointsOut
+                << " out -> " << args->out << "\n";
       return kOk;
     });
   });

@@ -35,12 +35,8 @@ struct ReconstructArgs {
 };
 
 void checkOutput(const std::filesystem::path& input, const std::filesystem::path& out) {
+  checkOutputPath(input, out);
   std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
   if (std::filesystem::is_directory(out, ec))
     throw InputError(out.string() + ": is a folder; give a file name ending in .ply");
 }
@@ -55,8 +51,10 @@ int runReconstruct(const ReconstructArgs& a, Cli& cli) {
   const baselines::Method method = baselines::parseMethod(a.method);
   requireInputFile(a.input);
   checkOutput(a.input, a.out);
-  for (auto [v, name] : {std::pair{a.spacing, "--spacing"}, {a.alphaRadius, "--alpha-radius"},
-                         {a.gp3Radius, "--gp3-radius"}, {a.hoppeVoxel, "--hoppe-voxel"},
+  for (auto [v, name] : {std::pair{a.spacing, "--spacing"},
+                         {a.alphaRadius, "--alpha-radius"},
+                         {a.gp3Radius, "--gp3-radius"},
+                         {a.hoppeVoxel, "--hoppe-voxel"},
                          {a.tsdfVoxel, "--tsdf-voxel"}})
     requirePositive(v, name);
   for (double r : a.bpaRadii)
@@ -137,14 +135,16 @@ int runReconstruct(const ReconstructArgs& a, Cli& cli) {
 void add_reconstruct_command(CLI::App& app, Cli& cli) {
   auto a = std::make_shared<ReconstructArgs>();
   std::ostringstream names;
-  for (auto m : baselines::allMethods()) names << (names.tellp() > 0 ? " | " : "") << baselines::methodName(m);
+  for (auto m : baselines::allMethods())
+    names << (names.tellp() > 0 ? " | " : "") << baselines::methodName(m);
   CLI::App* cmd = app.add_subcommand(
       "reconstruct",
       "Reconstruct a mesh with a baseline method: cgal-delaunay (3D Delaunay + advancing front), "
       "cgal-alpha (alpha shapes), cgal-poisson, pcl-gp3 (greedy projection), pcl-hoppe (Hoppe "
       "et al. 1992), open3d-bpa (ball pivoting), open3d-tsdf (volumetric, from a .conf of range "
       "images)");
-  cmd->add_option("input", a->input, "Point cloud (.ply, .off, .xyz, .pcd), or .conf for open3d-tsdf")
+  cmd->add_option("input", a->input,
+                  "Point cloud (.ply, .off, .xyz, .pcd), or .conf for open3d-tsdf")
       ->required();
   cmd->add_option("--method", a->method, names.str())->required();
   cmd->add_option("--out", a->out, "Output mesh (.ply, .off)")->required();

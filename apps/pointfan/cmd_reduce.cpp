@@ -27,15 +27,6 @@ struct ReduceArgs {
   bool ascii = false;
 };
 
-void checkOutputFolder(const std::filesystem::path& input, const std::filesystem::path& out) {
-  std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
-}
-
 int runReduce(const ReduceArgs& a, Cli& cli) {
   if ((a.keep > 0) == (a.points > 0))
     throw InputError("reduce: give exactly one of --keep FRACTION and --points N");
@@ -51,8 +42,8 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   o.threads = cli.threads;
   o.progress = cli.progress();
   requireInputFile(a.input);
-  checkOutputFolder(a.input, a.out);
-  if (!a.hierarchy.empty()) checkOutputFolder(a.input, a.hierarchy);
+  checkOutputPath(a.input, a.out);
+  if (!a.hierarchy.empty()) checkOutputPath(a.input, a.hierarchy);
   cli.declareOutput(a.out);
   if (!a.hierarchy.empty()) cli.declareOutput(a.hierarchy);
   const pointcloud::PointCloud cloud =

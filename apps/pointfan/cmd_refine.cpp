@@ -26,15 +26,6 @@ struct RefineArgs {
   bool ascii = false;
 };
 
-void checkOutputFolder(const std::filesystem::path& input, const std::filesystem::path& out) {
-  std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
-}
-
 pointcloud::WriteOptions writeOptions(const RefineArgs& a, const Cli& cli, std::string comment) {
   pointcloud::WriteOptions w;
   w.ascii = a.ascii;
@@ -110,7 +101,7 @@ int refineByFactor(const RefineArgs& a, Cli& cli) {
 
 int runRefine(const RefineArgs& a, Cli& cli) {
   requireInputFile(a.input);
-  checkOutputFolder(a.input, a.out);
+  checkOutputPath(a.input, a.out);
   cli.declareOutput(a.out);
   const bool hierarchy = std::filesystem::path(a.input).extension() == ".pfh";
   return hierarchy ? reinsertLevel(a, cli) : refineByFactor(a, cli);

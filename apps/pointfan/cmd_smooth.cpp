@@ -31,18 +31,6 @@ struct SmoothArgs {
   bool ascii = false;
 };
 
-// Fails before the long computation rather than after it: the input must exist, the output's
-// folder must exist, and the output must not be the input (inputs are never touched).
-void checkInputAndOutput(const std::filesystem::path& input, const std::filesystem::path& out) {
-  requireInputFile(input);
-  std::error_code ec;
-  const std::filesystem::path dir = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(out.string() + ": folder " + dir.string() + " does not exist");
-  if (std::filesystem::equivalent(input, out, ec))
-    throw InputError(out.string() + ": is the input file; choose another output");
-}
-
 pointcloud::SmoothingOptions smoothingOptions(const SmoothArgs& a, const Cli& cli) {
   if (a.k < 3 || a.k > 255) throw InputError("--k " + std::to_string(a.k) + ": must be 3 to 255");
   if (a.candidates != 0 && (a.candidates <= a.k || a.candidates > 1024))
@@ -80,7 +68,7 @@ pointcloud::SmoothingOptions smoothingOptions(const SmoothArgs& a, const Cli& cl
 
 int runSmooth(const SmoothArgs& a, Cli& cli) {
   const pointcloud::SmoothingOptions options = smoothingOptions(a, cli);
-  checkInputAndOutput(a.input, a.out);
+  requireInputAndOutput(a.input, a.out);
   cli.declareOutput(a.out);
   pointcloud::TriangleMesh mesh = cli.timed("read", [&] { return cli.read(a.input); }).mesh;
   if (mesh.vertices.empty()) throw InputError(a.input + ": holds no points");

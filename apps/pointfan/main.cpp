@@ -45,8 +45,8 @@ int runModulesProgram(char** argv) {
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
   const std::filesystem::path modules = self.parent_path() / "pointfan-modules";
   execv(modules.c_str(), argv);
-  std::cerr << "pointfan: error: " << modules.string() << ": cannot run ("
-            << std::strerror(errno) << "); it is built with pointfan\n";
+  std::cerr << "pointfan: error: " << modules.string() << ": cannot run (" << std::strerror(errno)
+            << "); it is built with pointfan\n";
   return pf::cli::kBadInput;
 }
 
@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
   }
   Cli cli;
   CLI::App app{
-      "pointfan: scanned objects as point clouds, after L. Linsen, Point Cloud Representation (2001)",
+      "pointfan: scanned objects as point clouds, after L. Linsen, Point Cloud Representation "
+      "(2001)",
       "pointfan"};
   app.set_version_flag("--version", "pointfan " PF_VERSION);
   app.require_subcommand(1);

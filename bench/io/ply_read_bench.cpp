@@ -58,8 +58,8 @@ const Files& files() {
 void setCounters(benchmark::State& state, const fs::path& file) {
   const double mb = static_cast<double>(fs::file_size(file)) / 1e6;
   state.counters["MB/s"] = benchmark::Counter(mb, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["points/s"] =
-      benchmark::Counter(static_cast<double>(kPoints), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["points/s"] = benchmark::Counter(static_cast<double>(kPoints),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void ours(benchmark::State& state, bool ascii) {
@@ -84,10 +84,18 @@ void pcl(benchmark::State& state, bool ascii) {
   setCounters(state, file);
 }
 
-void BM_PointfanReadPlyBinary(benchmark::State& s) { ours(s, false); }
-void BM_PclReadPlyBinary(benchmark::State& s) { pcl(s, false); }
-void BM_PointfanReadPlyAscii(benchmark::State& s) { ours(s, true); }
-void BM_PclReadPlyAscii(benchmark::State& s) { pcl(s, true); }
+void BM_PointfanReadPlyBinary(benchmark::State& s) {
+  ours(s, false);
+}
+void BM_PclReadPlyBinary(benchmark::State& s) {
+  pcl(s, false);
+}
+void BM_PointfanReadPlyAscii(benchmark::State& s) {
+  ours(s, true);
+}
+void BM_PclReadPlyAscii(benchmark::State& s) {
+  pcl(s, true);
+}
 
 BENCHMARK(BM_PointfanReadPlyBinary)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_PclReadPlyBinary)->Unit(benchmark::kMillisecond)->MinTime(1.0);

@@ -24,8 +24,9 @@ Eigen::Matrix4d icp(const open3d::geometry::PointCloud& source,
                     const Schedule& schedule) {
   Eigen::Matrix4d t = initial;
   for (double d : schedule.distances) {
-    const auto r = reg::RegistrationICP(source, target, d, t, reg::TransformationEstimationPointToPlane(),
-                                        reg::ICPConvergenceCriteria(1e-6, 1e-6, schedule.iterations));
+    const auto r =
+        reg::RegistrationICP(source, target, d, t, reg::TransformationEstimationPointToPlane(),
+                             reg::ICPConvergenceCriteria(1e-6, 1e-6, schedule.iterations));
     t = r.transformation_;
   }
   return t;
@@ -49,7 +50,8 @@ std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
   for (const auto& [s, t] : pairs) {
     const Eigen::Matrix4d init = initial[t].inverse() * initial[s];
     const Eigen::Matrix4d rel = icp(clouds[s], clouds[t], init, schedule);
-    const Eigen::Matrix6d info = reg::GetInformationMatrixFromPointClouds(clouds[s], clouds[t], finalDistance, rel);
+    const Eigen::Matrix6d info =
+        reg::GetInformationMatrixFromPointClouds(clouds[s], clouds[t], finalDistance, rel);
     // Open3D's recipe: neighbours in sequence are odometry edges, the rest loop closures.
     graph.edges_.emplace_back(s, t, rel, info, /*uncertain=*/t != s + 1 && s != t + 1);
   }

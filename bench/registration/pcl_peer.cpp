@@ -32,7 +32,8 @@ Eigen::Matrix4d pclPointToPlane(const PeerCloud& source, const PeerCloud& target
   const Eigen::Vector3d origin = target.positions.front();
   PeerCloud moved = source;
   for (std::size_t i = 0; i < moved.positions.size(); ++i) {
-    moved.positions[i] = initial.topLeftCorner<3, 3>() * source.positions[i] + initial.topRightCorner<3, 1>();
+    moved.positions[i] =
+        initial.topLeftCorner<3, 3>() * source.positions[i] + initial.topRightCorner<3, 1>();
     moved.normals[i] = initial.topLeftCorner<3, 3>() * source.normals[i];
   }
   pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;

@@ -50,7 +50,8 @@ Errors relError(const Eigen::Matrix4d& truth, const Eigen::Matrix4d& found) {
   return {registration::rotationAngle(d) / kDeg, registration::translationLength(d) * 1e3};
 }
 
-Errors worstPoseError(const std::vector<Eigen::Matrix4d>& truth, const std::vector<Eigen::Matrix4d>& found) {
+Errors worstPoseError(const std::vector<Eigen::Matrix4d>& truth,
+                      const std::vector<Eigen::Matrix4d>& found) {
   Errors worst;
   for (std::size_t i = 1; i < truth.size(); ++i) {
     const Errors e = relError(truth[0].inverse() * truth[i], found[0].inverse() * found[i]);
@@ -79,7 +80,8 @@ bool parseCloudCompareMatrix(const std::string& log, Eigen::Matrix4d& m) {
   const auto at = log.rfind("Final transformation");
   const std::string tail = at == std::string::npos ? log : log.substr(at);
   std::vector<double> v;
-  for (auto it = std::sregex_iterator(tail.begin(), tail.end(), number); it != std::sregex_iterator(); ++it)
+  for (auto it = std::sregex_iterator(tail.begin(), tail.end(), number);
+       it != std::sregex_iterator(); ++it)
     v.push_back(std::stod(it->str()));
   if (v.size() < 16) return false;
   for (int k = 0; k < 16; ++k) m(k / 4, k % 4) = v[std::size_t(k)];
@@ -93,11 +95,13 @@ int main(int argc, char** argv) {
   bool cloudCompare = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--no-cloudcompare") cloudCompare = false;
+    if (a == "--no-cloudcompare")
+      cloudCompare = false;
     else if (a == "--help") {
       std::cout << "registration_bench [DATA_DIR] [--no-cloudcompare]\n";
       return 0;
-    } else data = a;
+    } else
+      data = a;
   }
   const auto scans = registration::loadConfScans(data / "bun.conf");
   std::vector<pointcloud::PointCloud> clouds;
@@ -212,7 +216,8 @@ int main(int argc, char** argv) {
                                    std::pow(icpOptions.finalDistance / icpOptions.initialDistance,
                                             double(k) / (icpOptions.stages - 1)));
     t0 = std::chrono::steady_clock::now();
-    const auto poses = bench::open3dMultiway(peers, start, pairs, schedule, icpOptions.finalDistance * mean);
+    const auto poses =
+        bench::open3dMultiway(peers, start, pairs, schedule, icpOptions.finalDistance * mean);
     const double s = seconds(t0);
     report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
     report["open3d_multiway"]["seconds"] = s;

@@ -21,7 +21,7 @@ What ``pointfan fans``, ``smooth`` and ``reduce`` do, in ten lines::
     pointfan.write("reduced.ply", reduced.cloud)
     print(pointfan.distance_to_fans(cloud, reduced.cloud).mean, np.asarray(mesh.faces).shape)
 
-Large clouds are processed in tiles on a Dask cluster by ``python3 -m pointfan.distributed``
+Large clouds are processed in tiles on a Dask cluster by ``/usr/bin/python3 -m pointfan.distributed``
 (see :mod:`pointfan.distributed`).
 """
 

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python3 -m pointfan.distributed OP IN --out OUT [--scheduler ADDRESS] [--tile-points N]
+    /usr/bin/python3 -m pointfan.distributed OP IN --out OUT [--scheduler ADDRESS] [--tile-points N]
         [--workers N] [--work-dir DIR] [--k 8] ...
 
 OP is ``normals``, ``fans``, ``smooth`` or ``reduce``. Without ``--scheduler`` a LocalCluster
