@@ -14,6 +14,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <unordered_set>
 
 namespace pf::pointcloud {
 
@@ -29,6 +30,62 @@ constexpr std::uint32_t kFlagScanIds = 1u << 2;
 constexpr std::uint32_t kMaxFields = 4096;
 constexpr std::uint32_t kMaxNameLength = 4096;
 constexpr std::uint32_t kMaxScanners = 1u << 20;
+
+// Per-point state indexed by a point's original id. A hierarchy read from a truncated file
+// still announces every original point (up to 2^32) while holding a few: indexing by id would
+// make memory follow the announced count. Dense (index = id) when the ids present fill a good
+// part of 0..total-1, as in every complete or mildly truncated file; otherwise the ids present,
+// sorted, and a binary search, so memory follows the points present.
+class IdSlots {
+public:
+  IdSlots(std::size_t total, std::vector<std::uint32_t> ids) {
+    if (total <= 8 * ids.size() + (std::size_t(1) << 16)) {
+      slots_ = total;
+      return;
+    }
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    sparse_ = std::move(ids);
+    slots_ = sparse_.size();
+  }
+  std::size_t size() const { return slots_; }
+  /// The slot of `id`, or size() when `id` is not one of the ids given.
+  std::size_t slot(std::uint32_t id) const {
+    if (sparse_.empty()) return id < slots_ ? id : slots_;
+    const auto it = std::lower_bound(sparse_.begin(), sparse_.end(), id);
+    return it != sparse_.end() && *it == id ? std::size_t(it - sparse_.begin()) : slots_;
+  }
+  /// The id in `slot` (slots run in increasing id order).
+  std::uint32_t id(std::size_t slot) const {
+    return sparse_.empty() ? std::uint32_t(slot) : sparse_[slot];
+  }
+
+private:
+  std::size_t slots_ = 0;
+  std::vector<std::uint32_t> sparse_;
+};
+
+// The ids seen so far while reading, for the same reason: a byte per announced point when the
+// file can hold a good part of them, a hash set of the ids read otherwise.
+class SeenIds {
+public:
+  SeenIds(std::size_t total, std::size_t canHold) {
+    if (total <= 8 * canHold + (std::size_t(1) << 16)) dense_.assign(total, 0);
+    else sparse_ = true;
+  }
+  bool contains(std::uint32_t id) const {
+    return sparse_ ? set_.count(id) != 0 : dense_[id] != 0;
+  }
+  void insert(std::uint32_t id) {
+    if (sparse_) set_.insert(id);
+    else dense_[id] = 1;
+  }
+
+private:
+  bool sparse_ = false;
+  std::vector<char> dense_;
+  std::unordered_set<std::uint32_t> set_;
+};
 
 std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0) {
   static const auto table = [] {
@@ -192,34 +249,42 @@ LevelCloud reinsert(const MultiresolutionHierarchy& h, std::size_t targetPoints,
                      " coarse positions given for a coarse level of " +
                      std::to_string(coarseCount) + " points");
   targetPoints = std::clamp(targetPoints, coarseCount, coarseCount + h.records());
-  std::vector<Eigen::Vector3d> pos(n, Eigen::Vector3d::Zero());
-  std::vector<char> present(n, 0);
-  // Which coarse point / record holds each original index, for the attributes.
-  std::vector<std::int64_t> source(n, -1);
-  for (std::size_t i = 0; i < coarseCount; ++i) {
-    const std::uint32_t id = h.coarseIds[i];
-    pos[id] = coarsePositions ? (*coarsePositions)[i] : h.coarse.positions[i];
-    present[id] = 1;
-    source[id] = std::int64_t(i);
-  }
-  std::vector<Eigen::Vector3d> ring;
   const std::size_t toInsert = targetPoints - coarseCount;
+  std::vector<std::uint32_t> ids(h.coarseIds.begin(), h.coarseIds.end());
+  for (std::size_t step = 0; step < toInsert; ++step)
+    ids.push_back(h.recordIds[h.records() - 1 - step]);
+  const IdSlots slots(n, std::move(ids));
+  std::vector<Eigen::Vector3d> pos(slots.size(), Eigen::Vector3d::Zero());
+  std::vector<char> present(slots.size(), 0);
+  // Which coarse point / record holds each point, for the attributes.
+  std::vector<std::int64_t> source(slots.size(), -1);
+  auto place = [&](std::uint32_t id, const Eigen::Vector3d& p, std::int64_t from) {
+    const std::size_t s = slots.slot(id);
+    if (s == slots.size())
+      throw InputError("reinsert: point " + std::to_string(id) + " is beyond the " +
+                       std::to_string(n) + " points of the hierarchy");
+    pos[s] = p;
+    present[s] = 1;
+    source[s] = from;
+  };
+  for (std::size_t i = 0; i < coarseCount; ++i)
+    place(h.coarseIds[i], coarsePositions ? (*coarsePositions)[i] : h.coarse.positions[i],
+          std::int64_t(i));
+  std::vector<Eigen::Vector3d> ring;
   for (std::size_t step = 0; step < toInsert; ++step) {
     const std::size_t r = h.records() - 1 - step;
     ring.clear();
     for (std::uint64_t j = h.ringOffsets[r]; j < h.ringOffsets[r + 1]; ++j) {
       const std::uint32_t q = h.ringIds[j];
-      if (q >= n || !present[q])
+      const std::size_t s = slots.slot(q);
+      if (s == slots.size() || !present[s])
         throw InputError("reinsert: record of point " + std::to_string(h.recordIds[r]) +
                          " refers to point " + std::to_string(q) + ", which is not present");
-      ring.push_back(pos[q]);
+      ring.push_back(pos[s]);
     }
     const DetailFrame frame = detailFrame(ring);
     const Eigen::Vector3d base = detailBasePoint(frame, ring, h.gammas.data() + h.ringOffsets[r]);
-    const std::uint32_t id = h.recordIds[r];
-    pos[id] = base + frame.axes * h.details[r];
-    present[id] = 1;
-    source[id] = std::int64_t(coarseCount + r);
+    place(h.recordIds[r], base + frame.axes * h.details[r], std::int64_t(coarseCount + r));
   }
 
   LevelCloud out;
@@ -229,11 +294,11 @@ LevelCloud reinsert(const MultiresolutionHierarchy& h, std::size_t targetPoints,
   for (const auto& field : c.scalars) out.cloud.scalars.push_back({field.name, field.plyType, {}});
   out.ids.reserve(targetPoints);
   out.cloud.positions.reserve(targetPoints);
-  for (std::size_t id = 0; id < n; ++id) {
-    if (!present[id]) continue;
-    out.ids.push_back(std::uint32_t(id));
-    out.cloud.positions.push_back(pos[id]);
-    const std::int64_t s = source[id];
+  for (std::size_t slot = 0; slot < slots.size(); ++slot) {
+    if (!present[slot]) continue;
+    out.ids.push_back(slots.id(slot));
+    out.cloud.positions.push_back(pos[slot]);
+    const std::int64_t s = source[slot];
     const bool fromCoarse = std::size_t(s) < coarseCount;
     const std::size_t r = fromCoarse ? 0 : std::size_t(s) - coarseCount;
     if (normals) out.cloud.normals.push_back(fromCoarse ? c.normals[s] : h.recordNormals[r]);
@@ -363,7 +428,12 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
   if ((data.size() - rd.position()) / pointBytes < coarseCount)
     throw InputError(name + ": truncated in the coarse level (" + std::to_string(coarseCount) +
                      " points announced)");
-  std::vector<char> present(total, 0);
+  // Each record takes at least 34 bytes (id, flags, ring size, detail, attributes, checksum).
+  const std::size_t recordBytesAtLeast = 34 + layout.attributeBytes();
+  const std::size_t canHold =
+      coarseCount + std::min<std::size_t>({records, maxRecords,
+                                           (data.size() - rd.position()) / recordBytesAtLeast});
+  SeenIds present(total, canHold);
   c.positions.resize(coarseCount);
   h.coarseIds.resize(coarseCount);
   if (layout.normals) c.normals.resize(coarseCount);
@@ -387,10 +457,10 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
     throw InputError(name + ": coarse level checksum mismatch (damaged or truncated)");
   for (std::size_t i = 0; i < coarseCount; ++i) {
     const std::uint32_t id = h.coarseIds[i];
-    if (id >= total || present[id] || !c.positions[i].allFinite())
+    if (id >= total || present.contains(id) || !c.positions[i].allFinite())
       throw InputError(name + ": coarse point " + std::to_string(i) + " has a bad index " +
                        std::to_string(id) + " or a non-finite position");
-    present[id] = 1;
+    present.insert(id);
   }
 
   // Records, coarse first; gathered in file order and reversed into deletion order at the end.
@@ -433,13 +503,13 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
     }
     // A record with a good checksum that does not fit the points present was not written by
     // this format: refuse rather than build a wrong cloud.
-    bool fits = id < total && !present[id] && detail.allFinite();
-    for (std::uint32_t q : ring) fits = fits && q < total && present[q];
+    bool fits = id < total && !present.contains(id) && detail.allFinite();
+    for (std::uint32_t q : ring) fits = fits && q < total && present.contains(q);
     for (float g : gamma) fits = fits && std::isfinite(g);
     if (!fits)
       throw InputError(name + ": record " + std::to_string(read) + " (point " + std::to_string(id) +
                        ") refers to points that are not present");
-    present[id] = 1;
+    present.insert(id);
     fileOrder.recordIds.push_back(id);
     fileOrder.recordClosed.push_back(recordFlags & 1);
     fileOrder.ringOffsets.push_back(fileOrder.ringOffsets.back() + m);

@@ -128,7 +128,9 @@ struct HierarchyReadResult {
 /// Reads a .pfh file; `maxRecords` stops after that many records (progressive loading).
 /// Throws InputError naming the file and what is wrong when it is missing, not a .pfh file, of an
 /// unknown version, or its header or coarse block is truncated or damaged; a truncated or
-/// damaged record ends the reading there (HierarchyReadResult::recordsMissing).
+/// damaged record ends the reading there (HierarchyReadResult::recordsMissing). Memory follows
+/// the points the file holds, not the count its header announces (a file cut short may announce
+/// up to 2^32 - 1 points); reinsert() likewise.
 HierarchyReadResult readHierarchy(const std::filesystem::path& path,
                                   std::size_t maxRecords = SIZE_MAX);
 

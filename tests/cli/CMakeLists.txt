@@ -5,6 +5,7 @@ set(PF_TEST_NEEDS_reconstruct_commands baselines)
 set(PF_TEST_NEEDS_eval_commands eval)
 set(PF_TEST_NEEDS_merge_commands registration)
 set(PF_TEST_NEEDS_demo_commands registration eval baselines)
+set(PF_TEST_NEEDS_table1_commands baselines)
 foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
           reconstruct_commands eval_commands merge_commands table1_commands demo_commands
           modelling_commands)

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -56,8 +57,12 @@ void expectMatchesOriginal(const LevelCloud& level, const PointCloud& original) 
     const std::uint32_t id = level.ids[i];
     ASSERT_LT(id, original.size());
     EXPECT_LT((level.cloud.positions[i] - original.positions[id]).norm(), kRestoreTolerance);
-    if (original.hasNormals()) EXPECT_EQ(level.cloud.normals[i], original.normals[id]);
-    if (original.hasColors()) EXPECT_EQ(level.cloud.colors[i], original.colors[id]);
+    if (original.hasNormals()) {
+      EXPECT_EQ(level.cloud.normals[i], original.normals[id]);
+    }
+    if (original.hasColors()) {
+      EXPECT_EQ(level.cloud.colors[i], original.colors[id]);
+    }
   }
 }
 
@@ -169,6 +174,54 @@ TEST(Pfh, EveryTruncationGivesAValidCoarserCloudOrAnInputError) {
   }
   EXPECT_GT(valid, 0u);
   EXPECT_GT(errors, 0u);
+}
+
+// CRC-32 (IEEE, as in zlib and the .pfh format), to forge a header that passes its checksum.
+std::uint32_t crc32(const std::string& bytes) {
+  std::uint32_t crc = ~0u;
+  for (unsigned char b : bytes) {
+    crc ^= b;
+    for (int k = 0; k < 8; ++k) crc = (crc & 1) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return ~crc;
+}
+
+std::size_t peakRssBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoul(line.substr(6)) * 1024;
+  return 0;
+}
+
+TEST(Pfh, MemoryFollowsThePointsPresentNotTheAnnouncedCount) {
+  // A file cut short may legally announce up to 2^32 - 1 points; reading it and rebuilding its
+  // finest level must not allocate per announced point.
+  const PointCloud c = test::sphere(300, 1.0, Eigen::Vector3d::Zero(), 3, true);
+  const auto r = reduced(c, 0.5);
+  test::TempDir dir;
+  const auto path = dir / "h.pfh";
+  writeHierarchy(path, r.hierarchy);
+  std::string bytes = slurp(path);
+  // Header without scalar fields or scanners: 44 bytes, then its CRC.
+  const std::uint64_t total = 4'000'000'000ull, coarse = r.cloud.size(), records = total - coarse;
+  std::memcpy(&bytes[8], &total, 8);
+  std::memcpy(&bytes[24], &records, 8);
+  const std::uint32_t crc = crc32(bytes.substr(0, 44));
+  std::memcpy(&bytes[44], &crc, 4);
+  spit(path, bytes);
+
+  const std::size_t before = peakRssBytes();
+  const auto read = readHierarchy(path);
+  EXPECT_EQ(read.recordsInHeader, records);
+  EXPECT_EQ(read.hierarchy.records(), r.hierarchy.records());
+  EXPECT_EQ(read.recordsMissing, records - r.hierarchy.records());
+  EXPECT_NE(read.warning.find("file ends"), std::string::npos) << read.warning;
+  const LevelCloud level = reinsert(read.hierarchy, SIZE_MAX);
+  EXPECT_EQ(level.cloud.size(), c.size());
+  expectMatchesOriginal(level, c);
+  // 4e9 announced points at one byte each would be 4 GB.
+  EXPECT_LT(peakRssBytes(), before + (std::size_t(256) << 20));
 }
 
 TEST(Pfh, DamagedRecordEndsTheReadingThere) {
