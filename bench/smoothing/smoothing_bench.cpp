@@ -5,6 +5,8 @@
 //
 //   smoothing_bench [--sizes 170000,1000000] [--iterations 10] [--cgal-iterations 3]
 //                   [--threads 2] [--k 8] [--mesh PATH] [--noise 0.0025]
+//                   [--lambda 0.6307] [--mu -0.6732] [--normalise 1] [--update-weights 0]
+//                   [--rebuild-every 0]
 // (--cgal-iterations 0 leaves the CGAL peers out.)
 //
 // JSON on stdout, a table on stderr.
@@ -40,6 +42,7 @@ struct Args {
   int cgalK = 16;
   int k = 8;  // our neighbourhood size
   double noise = 0.0025;  // Gaussian sigma per axis, fraction of the bbox diagonal
+  pf::pointcloud::SmoothingOptions ours;  // lambda, mu and the switches of our operators
   std::string mesh = std::string(PF_DEFAULT_DATA_DIR) + "/meshes/bunny00.off";
 };
 
@@ -66,6 +69,16 @@ Args parseArgs(int argc, char** argv) {
       a.mesh = value;
     } else if (key == "--noise") {
       a.noise = std::stod(value);
+    } else if (key == "--lambda") {
+      a.ours.lambda = std::stod(value);
+    } else if (key == "--mu") {
+      a.ours.mu = std::stod(value);
+    } else if (key == "--normalise") {
+      a.ours.normaliseSteps = std::stoi(value) != 0;
+    } else if (key == "--update-weights") {
+      a.ours.updateWeights = std::stoi(value) != 0;
+    } else if (key == "--rebuild-every") {
+      a.ours.rebuildEvery = std::stoi(value);
     } else {
       throw std::invalid_argument(key + ": unknown option");
     }
@@ -116,6 +129,11 @@ int main(int argc, char** argv) {
   out["k"] = args.k;
   out["cgal_iterations"] = args.cgalIterations;
   out["noise_sigma"] = args.noise * diagonal;
+  out["lambda"] = args.ours.lambda;
+  out["mu"] = args.ours.mu;
+  out["normalise_steps"] = args.ours.normaliseSteps;
+  out["update_weights"] = args.ours.updateWeights;
+  out["rebuild_every"] = args.ours.rebuildEvery;
   out["runs"] = nlohmann::json::array();
   std::fprintf(stderr, "%-22s %9s %12s %12s %14s %14s\n", "method", "points", "s/iteration",
                "s total", "mean dist", "rms dist");
@@ -141,7 +159,7 @@ int main(int argc, char** argv) {
 
     for (auto [name, op] : {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
                             std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
-      pf::pointcloud::SmoothingOptions o;
+      pf::pointcloud::SmoothingOptions o = args.ours;
       o.op = op;
       o.iterations = args.iterations;
       o.threads = args.threads;
