@@ -68,6 +68,9 @@ SAMPLE_FLOOR = 20000
 #: Times a tile whose verification failed is run again, each with twice the halo.
 MAX_RETRIES = 3
 
+#: Bytes of the output's vertex array a write task maps at a time (bounds its resident memory).
+WRITE_WINDOW_BYTES = 64 << 20
+
 _FACE_DTYPE = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
 
 
@@ -324,6 +327,17 @@ def _compare_tile(t, folder):
     return info
 
 
+def _write_rows(path, header_len, dtype, first, rows):
+    """rows as vertices first .. first + len(rows) - 1 of the file, through one mapping."""
+    if len(rows) == 0:
+        return
+    view = np.memmap(path, dtype=dtype, mode="r+", offset=header_len + first * dtype.itemsize,
+                     shape=(len(rows),))
+    view[:] = rows
+    view.flush()
+    del view
+
+
 def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, header_len,
                 vertex_dtype, vertex_count):
     start_time = time.perf_counter()
@@ -346,14 +360,27 @@ def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, head
         colors = np.clip(np.rint(arrays["colors"] * 255.0), 0, 255).astype(np.uint8)
         for a, name in enumerate(("red", "green", "blue")):
             rows[name] = colors[:, a]
-    vertices = np.memmap(tmp_path, dtype=vertex_dtype, mode="r+", offset=header_len,
-                         shape=(vertex_count,))
     if op == "reduce":
-        vertices[vertex_offset:vertex_offset + len(ids)] = rows
+        _write_rows(tmp_path, header_len, vertex_dtype, vertex_offset, rows)
     else:
-        vertices[ids] = rows
-    vertices.flush()
-    del vertices
+        # A tile's points are scattered over the whole vertex array (they keep the input's
+        # order). Mapping all of it would make the worker's resident memory grow with the
+        # cloud (3.7 GiB per worker at 10^8 points, which made Dask pause the workers): the
+        # rows go in through windows of WRITE_WINDOW_BYTES, each unmapped before the next.
+        order = np.argsort(ids, kind="stable")
+        ids, rows = ids[order], rows[order]
+        window = max(1, WRITE_WINDOW_BYTES // vertex_dtype.itemsize)
+        for lo in range(int(ids[0]) // window * window if len(ids) else 0,
+                        int(ids[-1]) + 1 if len(ids) else 0, window):
+            a, b = np.searchsorted(ids, [lo, lo + window])
+            if a == b:
+                continue
+            view = np.memmap(tmp_path, dtype=vertex_dtype, mode="r+",
+                             offset=header_len + lo * vertex_dtype.itemsize,
+                             shape=(min(window, vertex_count - lo),))
+            view[ids[a:b] - lo] = rows[a:b]
+            view.flush()
+            del view
     if op == "fans" and len(arrays["triangles"]):
         tri = arrays["triangles"]
         flipped = np.isin(arrays["triangle_labels"], list(flips)) if flips else np.zeros(

@@ -37,6 +37,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <unordered_map>
 
 namespace pf::python {
 
@@ -109,30 +110,91 @@ double distanceToOwnBox(const Eigen::Vector3d& p, const Tile& t) {
   return std::sqrt(s);
 }
 
-/// Per point, the distance to its `k`-th nearest other tile point (infinite when the tile has
-/// fewer than k others: then the tile cannot tell whether points outside belong).
-std::vector<double> kthDistances(const std::vector<Eigen::Vector3d>& positions, int k,
-                                 int threads) {
-  std::vector<double> r(positions.size(), std::numeric_limits<double>::infinity());
-  if (positions.size() < 2 || k < 1) return r;
-  KnnIndex index(positions, threads);
-  KnnOptions options;
-  options.threads = threads;
-  const KnnGraph g = index.allNearest(k, options);
-  if (g.k < k) return r;
-  for (std::size_t i = 0; i < positions.size(); ++i)
-    r[i] = std::sqrt(g.squaredDistances[i * std::size_t(g.k) + std::size_t(g.k - 1)]);
-  return r;
-}
+/// Which tile points are exact (the ball through the k-th nearest other tile point lies strictly
+/// inside the extended box), and per point a radius: the k-th distance itself for the points
+/// that are not exact (infinite when the tile has fewer than k others), an upper bound on it for
+/// the exact ones.
+struct Verification {
+  std::vector<std::uint8_t> exact;
+  std::vector<double> radius;
+};
 
-/// 1 where the ball of radius r[i] around point i lies strictly inside the extended box.
-std::vector<std::uint8_t> exactFlags(const Tile& t, const std::vector<double>& r) {
-  std::vector<std::uint8_t> exact(t.cloud.size());
-  for (std::size_t i = 0; i < exact.size(); ++i) {
-    const double d = distanceToOutside(t.cloud.positions[i], t);
-    exact[i] = (std::isinf(d) || r[i] < d) ? 1 : 0;
+/// Most points of a tile lie deep inside it, where exactness needs no search: on a grid of cell
+/// h, the 27 cells around a point's cell lie within 2 sqrt(3) h of it, so when they hold k + 1
+/// points (itself and k others) its k-th distance is at most that, and it is exact when that is
+/// less than its distance to the outside. Only the points this leaves undecided (near the
+/// outside, or in sparse parts) are queried in a kd-tree. On a 10^6-point terrain tile that is
+/// a few per cent of the points, and the verification fell from 3.3 s (a kNN query for every
+/// point, bench/python/bench_distributed.py) to a fraction of that.
+Verification verifyTile(const Tile& t, int k, int threads) {
+  const auto& positions = t.cloud.positions;
+  const std::size_t n = positions.size();
+  Verification v;
+  v.exact.assign(n, 0);
+  v.radius.assign(n, std::numeric_limits<double>::infinity());
+  std::vector<double> outside(n);
+  for (std::size_t i = 0; i < n; ++i) outside[i] = distanceToOutside(positions[i], t);
+  std::vector<std::uint8_t> decided(n, 0);
+  if (k >= 1 && n > std::size_t(k)) {
+    // Cell size: twice the mean spacing of a surface through the tile's box (its two largest
+    // extents), so that a block of 3 x 3 cells across the surface holds about 36 points.
+    Eigen::Vector3d lo = positions[0], hi = positions[0];
+    for (const auto& p : positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    Eigen::Vector3d extent = hi - lo;
+    std::sort(extent.data(), extent.data() + 3);
+    double h = 2.0 * std::sqrt(extent[2] * extent[1] / double(n));
+    // Cell coordinates must fit 21 bits each.
+    h = std::max(h, extent[2] / double((1 << 21) - 2));
+    if (std::isfinite(h) && h > 0) {
+      auto cell = [&](const Eigen::Vector3d& p) {
+        std::uint64_t key = 0;
+        for (int a = 0; a < 3; ++a)
+          key = (key << 21) | std::uint64_t(std::floor((p[a] - lo[a]) / h) + 1);
+        return key;
+      };
+      std::unordered_map<std::uint64_t, std::uint32_t> count, block;
+      count.reserve(n / 4 + 1);
+      std::vector<std::uint64_t> keys(n);
+      for (std::size_t i = 0; i < n; ++i) ++count[keys[i] = cell(positions[i])];
+      block.reserve(count.size());
+      const std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+      for (const auto& [key, c] : count) {
+        std::uint32_t sum = 0;
+        const std::int64_t x = std::int64_t(key >> 42), y = std::int64_t((key >> 21) & mask),
+                           z = std::int64_t(key & mask);
+        for (std::int64_t dx = -1; dx <= 1; ++dx)
+          for (std::int64_t dy = -1; dy <= 1; ++dy)
+            for (std::int64_t dz = -1; dz <= 1; ++dz) {
+              const auto it = count.find((std::uint64_t(x + dx) << 42) |
+                                         (std::uint64_t(y + dy) << 21) | std::uint64_t(z + dz));
+              if (it != count.end()) sum += it->second;
+            }
+        block.emplace(key, sum);
+      }
+      const double bound = 2.0 * std::sqrt(3.0) * h;
+      for (std::size_t i = 0; i < n; ++i)
+        if (block[keys[i]] >= std::uint32_t(k) + 1 && bound < outside[i]) {
+          v.exact[i] = decided[i] = 1;
+          v.radius[i] = bound;
+        }
+    }
+    if (std::count(decided.begin(), decided.end(), 0) > 0) {
+      const KnnIndex index(positions, threads);
+      KnnScratch scratch;
+      std::vector<Neighbour> found;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (decided[i]) continue;
+        index.nearestOfPoint(std::uint32_t(i), k, found, scratch);
+        if (found.size() == std::size_t(k)) v.radius[i] = std::sqrt(found.back().squaredDistance);
+      }
+    }
   }
-  return exact;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!decided[i]) v.exact[i] = (std::isinf(outside[i]) || v.radius[i] < outside[i]) ? 1 : 0;
+  return v;
 }
 
 std::size_t ownNotExact(const Tile& t, const std::vector<std::uint8_t>& exact) {
@@ -194,8 +256,9 @@ struct TileNormals {
 TileNormals tileNormalsImpl(const Tile& t, const NeighbourhoodOptions& nopts) {
   TileNormals out;
   auto start = std::chrono::steady_clock::now();
-  out.radius = kthDistances(t.cloud.positions, candidateCount(nopts), nopts.threads);
-  out.exact = exactFlags(t, out.radius);
+  Verification verification = verifyTile(t, candidateCount(nopts), nopts.threads);
+  out.radius = std::move(verification.radius);
+  out.exact = std::move(verification.exact);
   out.secondsKnn = secondsSince(start);
   NormalOptions options;
   options.neighbourhood = nopts;
@@ -338,9 +401,8 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
-          const auto radius =
-              kthDistances(t.cloud.positions, candidateCount(options.neighbourhood), threads);
-          const auto exact = exactFlags(t, radius);
+          const auto exact =
+              verifyTile(t, candidateCount(options.neighbourhood), threads).exact;
           secondsVerification = secondsSince(start);
           start = std::chrono::steady_clock::now();
           const Neighbourhoods nbh =
@@ -414,8 +476,7 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
-          const auto radius = kthDistances(t.cloud.positions, k, threads);
-          failures = ownNotExact(t, exactFlags(t, radius));
+          failures = ownNotExact(t, verifyTile(t, k, threads).exact);
           secondsVerification = secondsSince(start);
           if (!t.cloud.empty()) r = reducePointCloud(t.cloud, options);
         }

@@ -118,7 +118,9 @@ TEST_P(SphereTest, SurfaceLiesOnTheSphereCoversItAndFacesOutward) {
   EXPECT_LE(e.centroid, kCentroidSpacings * s);
   EXPECT_GE(coverage(result.mesh, kRadius, kCoverageSpacings * s), kCoverageShare);
   EXPECT_GE(e.outward, kOutwardShare) << methodName(method);
-  if (method == Method::CgalDelaunay) EXPECT_GT(result.seconds.count("delaunay"), 0u);
+  if (method == Method::CgalDelaunay) {
+    EXPECT_GT(result.seconds.count("delaunay"), 0u);
+  }
 }
 
 TEST_P(SphereTest, ComputesNormalsWhenTheInputHasNone) {
