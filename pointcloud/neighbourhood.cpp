@@ -34,8 +34,16 @@ const Eigen::Vector3d kFallbackNormal(0.0, 0.0, 1.0);
 struct Candidate {
   std::uint32_t index;
   double distance;  // from p, model units
+  double x, y;      // its offset from p projected into the plane (u, w axes)
   double angle;     // in the plane, (-pi, pi], counter-clockwise about the plane normal
 };
+
+// The angle is taken only for the candidates the selection looks at: the k nearest, and the
+// further ones only while a gap stays open. Most interior rings close with the k nearest, so
+// this skips about two thirds of the atan2 calls (10 % of a one-thread fan pipeline in perf).
+void takeAngle(Candidate& c) {
+  c.angle = std::atan2(c.y, c.x);
+}
 
 // Working memory of one thread.
 struct Scratch {
@@ -115,10 +123,13 @@ void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out
   auto& ring = s.ring;
   ring.clear();
   std::size_t j = 0;
-  for (; j < cands.size() && ring.size() < std::size_t(k); ++j)
+  for (; j < cands.size() && ring.size() < std::size_t(k); ++j) {
+    takeAngle(cands[j]);
     if (!sharesDirection(ring, cands[j])) insertSorted(ring, cands[j]);
+  }
   double gap = largestGap(ring).first;
   for (; j < cands.size() && gap > limit + kAngleSlack; ++j) {
+    takeAngle(cands[j]);
     if (!fillsWideGap(ring, cands[j], limit)) continue;
     insertSorted(ring, cands[j]);
     gap = largestGap(ring).first;
@@ -189,7 +200,7 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
     for (auto it = s.candidates.rbegin(); it != s.candidates.rend() && it->distance == dist; ++it)
       copy = copy || positions[it->index] == positions[nb.index];
     if (copy) continue;
-    s.candidates.push_back({nb.index, dist, std::atan2(y, x)});
+    s.candidates.push_back({nb.index, dist, x, y, 0.0});
   }
   return normal;
 }

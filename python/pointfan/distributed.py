@@ -379,7 +379,8 @@ def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, head
                              offset=header_len + lo * vertex_dtype.itemsize,
                              shape=(min(window, vertex_count - lo),))
             view[ids[a:b] - lo] = rows[a:b]
-            view.flush()
+            # No flush per window (an msync each, which made the write stage three times
+            # slower): unmapping leaves the dirty pages to the kernel's writeback.
             del view
     if op == "fans" and len(arrays["triangles"]):
         tri = arrays["triangles"]
