@@ -8,8 +8,8 @@ scheduler overhead per task (wall time x workers - task time, per task) from the
 index. Ends with a table of the expected time for 10^9 points on 8, 32 and 128 workers from the
 largest run's per-point tile cost and per-task overhead (assumptions printed with it).
 
-    PYTHONPATH=build/py/python /usr/bin/python3 bench/python/bench_distributed.py \
-        --sizes 10000000,30000000 --data-dir /tmp/pf-bench
+    PYTHONPATH=build/release/python /usr/bin/python3 bench/python/bench_distributed.py \
+        --sizes 10000000,100000000 --data-dir /tmp/pf-bench --json out/bench/distributed.json
 """
 
 import argparse
