@@ -28,8 +28,10 @@ a shared file system on a cluster, and only small summaries through the schedule
    over the graph of (tile, connected component) pieces weighted by |agreements -
    disagreements|, whose root is the piece holding the highest point (seeded +z, as on one
    machine), and flips whole pieces. No spanning tree over all points is built.
-6. *write*: the workers write their rows into one binary PLY file (vertices at their global
-   index; faces at offsets from the tile counts), written under a temporary name and renamed.
+6. *write*: the workers write one binary PLY file, under a temporary name then renamed:
+   vertices at their global index, one task per range of the input's chunks gathering every
+   tile's slice of that range (so each writes one contiguous block); faces (and reduced
+   points) one task per tile at offsets from the tile counts.
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
@@ -68,8 +70,12 @@ SAMPLE_FLOOR = 20000
 #: Times a tile whose verification failed is run again, each with twice the halo.
 MAX_RETRIES = 3
 
-#: Bytes of the output's vertex array a write task maps at a time (bounds its resident memory).
-WRITE_WINDOW_BYTES = 64 << 20
+#: A tile's vertex columns saved as .npy files beside its .npz (ids first).
+_VERTEX_COLUMNS = ("ids", "positions", "normals", "labels", "colors")
+
+
+def _column_path(folder, t, name):
+    return os.path.join(folder, f"tile-{t:06d}-{name}.npy")
 
 _FACE_DTYPE = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
 
@@ -297,6 +303,15 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
         if "color" in data.dtype.names:
             arrays["colors"] = data["color"][kept]
     _atomic_save(os.path.join(folder, f"tile-{t:06d}.npz"), **arrays)
+    if op != "reduce":
+        # The vertex columns also as plain .npy files, memory-mapped by the write tasks, each
+        # of which takes the slice of every tile that falls in its range of the output.
+        for name in _VERTEX_COLUMNS:
+            if name in arrays:
+                path = _column_path(folder, t, name)
+                tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
+                np.save(tmp, arrays[name])
+                os.replace(tmp, path)
     summary.update(_task_info(start_time))
     return summary
 
@@ -338,21 +353,17 @@ def _write_rows(path, header_len, dtype, first, rows):
     del view
 
 
-def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, header_len,
-                vertex_dtype, vertex_count):
-    start_time = time.perf_counter()
-    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
-        arrays = {name: f[name] for name in f.files}
-    ids = arrays["ids"]
-    rows = np.empty(len(ids), dtype=vertex_dtype)
+def _vertex_rows(arrays, flips, op, vertex_dtype):
+    """The output rows of one tile's vertex columns (a dict of arrays), normals flipped for the
+    pieces in `flips`."""
+    n = len(arrays["ids"])
+    rows = np.empty(n, dtype=vertex_dtype)
     for a, name in enumerate("xyz"):
         rows[name] = arrays["positions"][:, a]
     normals = arrays.get("normals")
     if normals is not None and "nx" in vertex_dtype.names:
-        if op in ("normals", "fans"):
-            sign = np.ones(len(ids), dtype=np.float32)
-            for label in flips:
-                sign[arrays["labels"] == label] = -1.0
+        if op in ("normals", "fans") and flips:
+            sign = np.where(np.isin(arrays["labels"], list(flips)), -1.0, 1.0).astype(np.float32)
             normals = normals * sign[:, None]
         for a, name in enumerate(("nx", "ny", "nz")):
             rows[name] = normals[:, a]
@@ -360,28 +371,53 @@ def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, head
         colors = np.clip(np.rint(arrays["colors"] * 255.0), 0, 255).astype(np.uint8)
         for a, name in enumerate(("red", "green", "blue")):
             rows[name] = colors[:, a]
+    return rows
+
+
+def _write_vertex_range(chunk, tiles, flips, op, folder, tmp_path, header_len, vertex_dtype):
+    """Vertices first .. first + count - 1 of the output (which keeps the input's order),
+    gathered from every tile's slice of that range and written as one contiguous block.
+
+    Written per range of the output, not per tile: a tile's points are scattered over the whole
+    vertex array, so writes per tile touch every page of it once per tile, and at 10^8 points
+    (3.6 GB of vertices, more than the kernel lets stay dirty) the pages were written back and
+    dirtied again tile after tile: the write stage took 344 s against 9 s at 10^7."""
+    start_time = time.perf_counter()
+    first, count = chunk
+    rows = np.empty(count, dtype=vertex_dtype)
+    filled = 0
+    for t in range(tiles):
+        ids_path = _column_path(folder, t, "ids")
+        if not os.path.exists(ids_path):
+            continue
+        ids = np.load(ids_path, mmap_mode="r")
+        a, b = (int(x) for x in np.searchsorted(ids, [first, first + count]))
+        if a == b:
+            continue
+        arrays = {"ids": np.array(ids[a:b])}
+        for name in _VERTEX_COLUMNS[1:]:
+            path = _column_path(folder, t, name)
+            if os.path.exists(path):
+                arrays[name] = np.array(np.load(path, mmap_mode="r")[a:b])
+        rows[arrays["ids"] - first] = _vertex_rows(arrays, flips.get(t, ()), op, vertex_dtype)
+        filled += b - a
+    if filled != count:
+        raise TilingError(f"vertices {first}..{first + count - 1}: {filled} of {count} found in "
+                          "the tiles (a tile's results are missing)")
+    _write_rows(tmp_path, header_len, vertex_dtype, first, rows)
+    return _task_info(start_time)
+
+
+def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, header_len,
+                vertex_dtype, vertex_count):
+    """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
+    (fans); the vertices of the other operators go through _write_vertex_range."""
+    start_time = time.perf_counter()
+    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
+        arrays = {name: f[name] for name in f.files}
     if op == "reduce":
-        _write_rows(tmp_path, header_len, vertex_dtype, vertex_offset, rows)
-    else:
-        # A tile's points are scattered over the whole vertex array (they keep the input's
-        # order). Mapping all of it would make the worker's resident memory grow with the
-        # cloud (3.7 GiB per worker at 10^8 points, which made Dask pause the workers): the
-        # rows go in through windows of WRITE_WINDOW_BYTES, each unmapped before the next.
-        order = np.argsort(ids, kind="stable")
-        ids, rows = ids[order], rows[order]
-        window = max(1, WRITE_WINDOW_BYTES // vertex_dtype.itemsize)
-        for lo in range(int(ids[0]) // window * window if len(ids) else 0,
-                        int(ids[-1]) + 1 if len(ids) else 0, window):
-            a, b = np.searchsorted(ids, [lo, lo + window])
-            if a == b:
-                continue
-            view = np.memmap(tmp_path, dtype=vertex_dtype, mode="r+",
-                             offset=header_len + lo * vertex_dtype.itemsize,
-                             shape=(min(window, vertex_count - lo),))
-            view[ids[a:b] - lo] = rows[a:b]
-            # No flush per window (an msync each, which made the write stage three times
-            # slower): unmapping leaves the dirty pages to the kernel's writeback.
-            del view
+        _write_rows(tmp_path, header_len, vertex_dtype, vertex_offset,
+                    _vertex_rows(arrays, (), op, vertex_dtype))
     if op == "fans" and len(arrays["triangles"]):
         tri = arrays["triangles"]
         flipped = np.isin(arrays["triangle_labels"], list(flips)) if flips else np.zeros(
@@ -670,12 +706,22 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             with open(tmp_output, "wb") as f:
                 f.write(header)
                 f.truncate(size)
-            futures = client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
-                                 [int(face_offsets[t]) for t in order],
-                                 [sorted(flips.get(t, ())) for t in order], op=op,
-                                 folder=folder, tmp_path=tmp_output, header_len=len(header),
-                                 vertex_dtype=vertex_dtype, vertex_count=vertex_count,
-                                 key=[f"write-{run_key}-{t}" for t in order])
+            futures = []
+            if op != "reduce":
+                flip_lists = {t: sorted(v) for t, v in flips.items() if v}
+                futures += client.map(_write_vertex_range, chunk_list, tiles=len(tiles),
+                                      flips=flip_lists, op=op, folder=folder,
+                                      tmp_path=tmp_output, header_len=len(header),
+                                      vertex_dtype=vertex_dtype,
+                                      key=[f"write-vertices-{run_key}-{i}"
+                                           for i in range(len(chunk_list))])
+            if op in ("reduce", "fans"):
+                futures += client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
+                                      [int(face_offsets[t]) for t in order],
+                                      [sorted(flips.get(t, ())) for t in order], op=op,
+                                      folder=folder, tmp_path=tmp_output, header_len=len(header),
+                                      vertex_dtype=vertex_dtype, vertex_count=vertex_count,
+                                      key=[f"write-{run_key}-{t}" for t in order])
             writes = _wait(client, futures, show_progress)
             os.replace(tmp_output, output_path)
         stages.record("write", writes, n_workers)
