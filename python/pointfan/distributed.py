@@ -379,9 +379,9 @@ def _write_vertex_range(chunk, tiles, flips, op, folder, tmp_path, header_len, v
     gathered from every tile's slice of that range and written as one contiguous block.
 
     Written per range of the output, not per tile: a tile's points are scattered over the whole
-    vertex array, so writes per tile touch every page of it once per tile, and at 10^8 points
-    (3.6 GB of vertices, more than the kernel lets stay dirty) the pages were written back and
-    dirtied again tile after tile: the write stage took 344 s against 9 s at 10^7."""
+    vertex array, so writes per tile touch every page of it once per tile (at 10^8 points the
+    write stage took 344 s that way, 300 s per range; bench/python/bench_distributed.py). What
+    remains at that size is reading the tiles' files back once they outgrow the page cache."""
     start_time = time.perf_counter()
     first, count = chunk
     rows = np.empty(count, dtype=vertex_dtype)
