@@ -36,13 +36,16 @@ constexpr std::uint32_t kMaxScanners = 1u << 20;
 // make memory follow the announced count. Dense (index = id) when the ids present fill a good
 // part of 0..total-1, as in every complete or mildly truncated file; otherwise the ids present,
 // sorted, and a binary search, so memory follows the points present.
+bool denseIds(std::size_t total, std::size_t present) {
+  return total <= 8 * present + (std::size_t(1) << 16);
+}
+
 class IdSlots {
-public:
-  IdSlots(std::size_t total, std::vector<std::uint32_t> ids) {
-    if (total <= 8 * ids.size() + (std::size_t(1) << 16)) {
-      slots_ = total;
-      return;
-    }
+ public:
+  /// Dense: a slot per id 0 .. total - 1.
+  explicit IdSlots(std::size_t total) : slots_(total) {}
+  /// Sparse: a slot per distinct id of `ids`.
+  explicit IdSlots(std::vector<std::uint32_t> ids) {
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
     sparse_ = std::move(ids);
@@ -60,7 +63,7 @@ public:
     return sparse_.empty() ? std::uint32_t(slot) : sparse_[slot];
   }
 
-private:
+ private:
   std::size_t slots_ = 0;
   std::vector<std::uint32_t> sparse_;
 };
@@ -68,20 +71,22 @@ private:
 // The ids seen so far while reading, for the same reason: a byte per announced point when the
 // file can hold a good part of them, a hash set of the ids read otherwise.
 class SeenIds {
-public:
+ public:
   SeenIds(std::size_t total, std::size_t canHold) {
-    if (total <= 8 * canHold + (std::size_t(1) << 16)) dense_.assign(total, 0);
-    else sparse_ = true;
+    if (denseIds(total, canHold))
+      dense_.assign(total, 0);
+    else
+      sparse_ = true;
   }
-  bool contains(std::uint32_t id) const {
-    return sparse_ ? set_.count(id) != 0 : dense_[id] != 0;
-  }
+  bool contains(std::uint32_t id) const { return sparse_ ? set_.count(id) != 0 : dense_[id] != 0; }
   void insert(std::uint32_t id) {
-    if (sparse_) set_.insert(id);
-    else dense_[id] = 1;
+    if (sparse_)
+      set_.insert(id);
+    else
+      dense_[id] = 1;
   }
 
-private:
+ private:
   bool sparse_ = false;
   std::vector<char> dense_;
   std::unordered_set<std::uint32_t> set_;
@@ -250,10 +255,13 @@ LevelCloud reinsert(const MultiresolutionHierarchy& h, std::size_t targetPoints,
                      std::to_string(coarseCount) + " points");
   targetPoints = std::clamp(targetPoints, coarseCount, coarseCount + h.records());
   const std::size_t toInsert = targetPoints - coarseCount;
-  std::vector<std::uint32_t> ids(h.coarseIds.begin(), h.coarseIds.end());
-  for (std::size_t step = 0; step < toInsert; ++step)
-    ids.push_back(h.recordIds[h.records() - 1 - step]);
-  const IdSlots slots(n, std::move(ids));
+  const IdSlots slots = [&] {
+    if (denseIds(n, coarseCount + toInsert)) return IdSlots(n);
+    std::vector<std::uint32_t> ids(h.coarseIds.begin(), h.coarseIds.end());
+    for (std::size_t step = 0; step < toInsert; ++step)
+      ids.push_back(h.recordIds[h.records() - 1 - step]);
+    return IdSlots(std::move(ids));
+  }();
   std::vector<Eigen::Vector3d> pos(slots.size(), Eigen::Vector3d::Zero());
   std::vector<char> present(slots.size(), 0);
   // Which coarse point / record holds each point, for the attributes.
@@ -396,8 +404,7 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
   // Every point is either coarse or deleted with a record (a truncated file still announces
   // them all); written without the sum, which a damaged count could make wrap around.
   if (fields > kMaxFields || scanners > kMaxScanners || coarseCount > total ||
-      records != total - coarseCount ||
-      total > std::numeric_limits<std::uint32_t>::max() ||
+      records != total - coarseCount || total > std::numeric_limits<std::uint32_t>::max() ||
       (flags & ~(kFlagNormals | kFlagColors | kFlagScanIds)) != 0)
     throw InputError(name + ": damaged header (counts " + std::to_string(total) + " = " +
                      std::to_string(coarseCount) + " + " + std::to_string(records) + ", flags " +
@@ -431,8 +438,8 @@ HierarchyReadResult readHierarchy(const std::filesystem::path& path, std::size_t
   // Each record takes at least 34 bytes (id, flags, ring size, detail, attributes, checksum).
   const std::size_t recordBytesAtLeast = 34 + layout.attributeBytes();
   const std::size_t canHold =
-      coarseCount + std::min<std::size_t>({records, maxRecords,
-                                           (data.size() - rd.position()) / recordBytesAtLeast});
+      coarseCount + std::min<std::size_t>(
+                        {records, maxRecords, (data.size() - rd.position()) / recordBytesAtLeast});
   SeenIds present(total, canHold);
   c.positions.resize(coarseCount);
   h.coarseIds.resize(coarseCount);

@@ -87,7 +87,8 @@ Conf readConf(const fs::path& path) {
     std::string extra;
     if (tokens >> extra) lineError(path, line, "unexpected '" + extra + "' after qw");
     const Eigen::Vector4d q(values[3], values[4], values[5], values[6]);
-    if (!(q.cwiseAbs().maxCoeff() > 0)) lineError(path, line, "bmesh " + file + ": zero quaternion");
+    if (!(q.cwiseAbs().maxCoeff() > 0))
+      lineError(path, line, "bmesh " + file + ": zero quaternion");
     ConfScan scan;
     scan.file = fs::path(file).is_absolute() ? fs::path(file) : folder / file;
     scan.pose = poseFromConf(Eigen::Vector3d(values[0], values[1], values[2]), q);
@@ -109,8 +110,8 @@ void writeConf(const fs::path& path, const Conf& conf) {
     const fs::path absolute = fs::absolute(file).lexically_normal();
     const fs::path relative = absolute.lexically_relative(folder);
     if (!relative.empty() && *relative.begin() != "..") file = relative;
-    text << "bmesh " << file.string() << ' ' << t[0] << ' ' << t[1] << ' ' << t[2] << ' '
-         << q[0] << ' ' << q[1] << ' ' << q[2] << ' ' << q[3] << '\n';
+    text << "bmesh " << file.string() << ' ' << t[0] << ' ' << t[1] << ' ' << t[2] << ' ' << q[0]
+         << ' ' << q[1] << ' ' << q[2] << ' ' << q[3] << '\n';
   }
   pointcloud::writeTextFileAtomically(path, text.str());
 }

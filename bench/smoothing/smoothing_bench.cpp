@@ -40,8 +40,8 @@ struct Args {
   int cgalIterations = 3;
   int threads = 2;
   int cgalK = 16;
-  int k = 8;  // our neighbourhood size
-  double noise = 0.0025;  // Gaussian sigma per axis, fraction of the bbox diagonal
+  int k = 8;                              // our neighbourhood size
+  double noise = 0.0025;                  // Gaussian sigma per axis, fraction of the bbox diagonal
   pf::pointcloud::SmoothingOptions ours;  // lambda, mu and the switches of our operators
   std::string mesh = std::string(PF_DEFAULT_DATA_DIR) + "/meshes/bunny00.off";
 };
@@ -173,7 +173,8 @@ int main(int argc, char** argv) {
                    {"seconds_per_iteration_smoothing_only", r.secondsSmoothing / args.iterations},
                    {"fallbacks", r.fallbacks},
                    {"distance_after", toJson(after)}};
-      row(std::string("pointfan ") + name + " k=" + std::to_string(args.k), n, total / args.iterations, total, after);
+      row(std::string("pointfan ") + name + " k=" + std::to_string(args.k), n,
+          total / args.iterations, total, after);
     }
 
     if (args.cgalIterations > 0) {

@@ -302,16 +302,17 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
             arrays["normals"] = data["normal"][kept]
         if "color" in data.dtype.names:
             arrays["colors"] = data["color"][kept]
-    _atomic_save(os.path.join(folder, f"tile-{t:06d}.npz"), **arrays)
     if op != "reduce":
-        # The vertex columns also as plain .npy files, memory-mapped by the write tasks, each
-        # of which takes the slice of every tile that falls in its range of the output.
+        # The vertex columns as plain .npy files (not in the .npz), memory-mapped by the write
+        # tasks, each of which takes the slice of every tile that falls in its range of the
+        # output, and by the neighbouring tiles' orientation comparisons.
         for name in _VERTEX_COLUMNS:
             if name in arrays:
                 path = _column_path(folder, t, name)
                 tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
-                np.save(tmp, arrays[name])
+                np.save(tmp, arrays.pop(name))
                 os.replace(tmp, path)
+    _atomic_save(os.path.join(folder, f"tile-{t:06d}.npz"), **arrays)
     summary.update(_task_info(start_time))
     return summary
 
@@ -326,8 +327,8 @@ def _compare_tile(t, folder):
     edges = []
     for u in np.unique(owners):
         sel = owners == u
-        with np.load(os.path.join(folder, f"tile-{int(u):06d}.npz")) as g:
-            uids, unormals, ulabels = g["ids"], g["normals"], g["labels"]
+        uids, unormals, ulabels = (np.load(_column_path(folder, int(u), name), mmap_mode="r")
+                                   for name in ("ids", "normals", "labels"))
         pos = np.searchsorted(uids, ids[sel])
         pos = np.minimum(pos, len(uids) - 1)
         found = uids[pos] == ids[sel]
@@ -413,8 +414,9 @@ def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, head
     """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
     (fans); the vertices of the other operators go through _write_vertex_range."""
     start_time = time.perf_counter()
+    wanted = _VERTEX_COLUMNS if op == "reduce" else ("triangles", "triangle_labels")
     with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
-        arrays = {name: f[name] for name in f.files}
+        arrays = {name: f[name] for name in wanted if name in f.files}
     if op == "reduce":
         _write_rows(tmp_path, header_len, vertex_dtype, vertex_offset,
                     _vertex_rows(arrays, (), op, vertex_dtype))
@@ -788,7 +790,7 @@ def _have_bokeh():
 
 def main(argv=None):
     parser = argparse.ArgumentParser(
-        prog="python3 -m pointfan.distributed",
+        prog="/usr/bin/python3 -m pointfan.distributed",
         description="Tiled normals, fans, smoothing or reduction of a large point cloud on Dask.")
     parser.add_argument("op", choices=["normals", "fans", "smooth", "reduce"])
     parser.add_argument("input", metavar="IN")

@@ -401,8 +401,7 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
-          const auto exact =
-              verifyTile(t, candidateCount(options.neighbourhood), threads).exact;
+          const auto exact = verifyTile(t, candidateCount(options.neighbourhood), threads).exact;
           secondsVerification = secondsSince(start);
           start = std::chrono::steady_clock::now();
           const Neighbourhoods nbh =

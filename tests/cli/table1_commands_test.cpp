@@ -48,8 +48,8 @@ TEST(Table1Command, AMethodThatRunsOutIsMarkedAndTheTableCompletes) {
   // 64 MiB of address space is too little for pointfan-modules (PCL, VTK, Open3D, CGAL) to
   // start; the lean program running fans would fit.
   const auto r = runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "400",
-                              "--methods", "cgal-poisson", "--source", mesh.string(), "--memory-limit-gb",
-                              "0.0625", "--json", (dir / "t.json").string()});
+                              "--methods", "cgal-poisson", "--source", mesh.string(),
+                              "--memory-limit-gb", "0.0625", "--json", (dir / "t.json").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = readJson(dir / "t.json");
   ASSERT_EQ(j["rows"].size(), 1u);
