@@ -3,7 +3,8 @@
 The package is looked up in $PF_PYTHON_PATH (a folder holding pointfan/), else in the build
 folders of this checkout (build/py/python, build/*/python, build-*/python). The folder is put
 on sys.path and on PYTHONPATH, so that Dask worker processes started by the tests import the
-same build.
+same build. Run the suite with Debian's interpreter, which sees Debian's numpy and Dask:
+``PF_PYTHON_PATH=build/release/python /usr/bin/python3 -m pytest -q tests/python``.
 """
 
 import glob
