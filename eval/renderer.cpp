@@ -9,8 +9,10 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -23,7 +25,13 @@ constexpr int kTile = 16;  // 256 rays per stream: coherent enough for Embree's 
 constexpr float kAlbedo = 0.85f;
 constexpr float kAmbient = 0.08f;
 constexpr float kSpecular = 0.2f;
-constexpr float kShininess = 32.0f;
+// Phong exponent 32, taken as five squarings instead of std::pow per light and pixel.
+constexpr int kShininessSquarings = 5;
+
+float phongPower(float x) {
+  for (int i = 0; i < kShininessSquarings; ++i) x *= x;
+  return x;
+}
 
 void checkFinite(const pointcloud::PointCloud& cloud, const char* what) {
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -34,11 +42,45 @@ void checkFinite(const pointcloud::PointCloud& cloud, const char* what) {
   }
 }
 
+// A unit vector in 4 bytes: octahedral mapping, two snorm16 coordinates (Cigolle et al. 2014,
+// "A survey of efficient representations for independent unit vectors"); the decoded
+// direction is within about 1e-4 rad of the original.
+struct OctNormal {
+  std::int16_t u = 0, v = 0;
+};
+
+OctNormal encodeOct(Eigen::Vector3f n) {
+  const float l1 = std::abs(n.x()) + std::abs(n.y()) + std::abs(n.z());
+  if (!(l1 > 0.0f) || !std::isfinite(l1)) return {};  // decodes to +z
+  n /= l1;
+  float u = n.x(), v = n.y();
+  if (n.z() < 0.0f) {
+    u = (1.0f - std::abs(n.y())) * (n.x() >= 0.0f ? 1.0f : -1.0f);
+    v = (1.0f - std::abs(n.x())) * (n.y() >= 0.0f ? 1.0f : -1.0f);
+  }
+  auto snorm = [](float x) {
+    return std::int16_t(std::lround(std::clamp(x, -1.0f, 1.0f) * 32767.0f));
+  };
+  return {snorm(u), snorm(v)};
+}
+
+Eigen::Vector3f decodeOct(OctNormal e) {
+  const float u = e.u * (1.0f / 32767.0f), v = e.v * (1.0f / 32767.0f);
+  Eigen::Vector3f n(u, v, 1.0f - std::abs(u) - std::abs(v));
+  const float t = std::max(-n.z(), 0.0f);
+  n.x() += n.x() >= 0.0f ? -t : t;
+  n.y() += n.y() >= 0.0f ? -t : t;
+  return n.normalized();
+}
+
 // What shading needs to know about each Embree geometry, by geomID.
 struct GeometryData {
   bool splats = false;
-  std::vector<pointcloud::Triangle> faces;
-  std::vector<Eigen::Vector3f> normals;  // per vertex; empty = use Embree's geometric normal
+  // The vertex normals of each face's three corners, stored with the face (empty = use
+  // Embree's geometric normal): one 12-byte read per hit, prefetched for the whole tile,
+  // instead of the face's indices and then three scattered vertex normals. The cache misses
+  // of that read were most of the shading cost (perf, bench_eval_render on 10^6-point fans).
+  std::vector<std::array<OctNormal, 3>> cornerNormals;
 };
 
 }  // namespace
@@ -75,9 +117,17 @@ struct Renderer::Impl {
     arena->execute([&] { rtcCommitScene(scene); });
   }
 
-  // Traces one tile; `shade` decides whether the buffers are filled or hits only counted.
+  // The light rig turned into the world frame of one camera.
+  struct WorldLight {
+    Eigen::Vector3f direction;
+    float intensity;
+  };
+
+  // Traces one tile; `kShade` decides whether the buffers are filled (every pixel of the tile,
+  // misses with zeros, so the buffers need no clearing beforehand) or hits only counted.
   template <bool kShade>
-  std::size_t traceTile(const Camera& camera, int x0, int y0, RenderedView* out) const {
+  std::size_t traceTile(const Camera& camera, const std::vector<WorldLight>& lights, int x0, int y0,
+                        RenderedView* out) const {
     const int w = camera.intrinsics.width;
     const int h = camera.intrinsics.height;
     const int x1 = std::min(x0 + kTile, w);
@@ -115,14 +165,31 @@ struct Renderer::Impl {
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     rtcIntersect1M(scene, &context, rays, unsigned(n), sizeof(RTCRayHit));
 
+    if constexpr (kShade) {
+      // Every hit's shading data requested before any is used: the misses of a tile overlap
+      // instead of stalling the shading loop one after another.
+      for (int i = 0; i < n; ++i) {
+        const RTCHit& hit = rays[i].hit;
+        if (hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+        const GeometryData& g = geometries[hit.geomID];
+        if (!g.cornerNormals.empty()) __builtin_prefetch(&g.cornerNormals[hit.primID]);
+      }
+    }
     std::size_t hits = 0;
     n = 0;
-    std::vector<Light> lights;
-    if constexpr (kShade) lights = defaultLightRig();
     for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x, ++n) {
         const RTCRayHit& r = rays[n];
-        if (r.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+        if (r.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+          if constexpr (kShade) {
+            out->shaded.at<std::uint8_t>(y, x) = 0;
+            out->depth.at<float>(y, x) = 0.0f;
+            out->normals.at<cv::Vec3f>(y, x) = cv::Vec3f(0.0f, 0.0f, 0.0f);
+            out->mask.at<std::uint8_t>(y, x) = 0;
+            out->incidence.at<float>(y, x) = 0.0f;
+          }
+          continue;
+        }
         ++hits;
         if constexpr (kShade) {
           const Eigen::Vector3f dir(r.ray.dir_x, r.ray.dir_y, r.ray.dir_z);
@@ -132,21 +199,21 @@ struct Renderer::Impl {
           ng = ngNorm > 0.0f ? Eigen::Vector3f(ng / ngNorm) : view;
           Eigen::Vector3f n = ng;
           const GeometryData& g = geometries[r.hit.geomID];
-          if (!g.splats && !g.normals.empty()) {
-            const auto& f = g.faces[r.hit.primID];
-            const Eigen::Vector3f s = (1.0f - r.hit.u - r.hit.v) * g.normals[f[0]] +
-                                      r.hit.u * g.normals[f[1]] + r.hit.v * g.normals[f[2]];
+          if (!g.splats && !g.cornerNormals.empty()) {
+            const auto& c = g.cornerNormals[r.hit.primID];
+            const Eigen::Vector3f s = (1.0f - r.hit.u - r.hit.v) * decodeOct(c[0]) +
+                                      r.hit.u * decodeOct(c[1]) + r.hit.v * decodeOct(c[2]);
             if (s.norm() > 1e-12f) n = s.normalized();
           }
           // Two-sided: whichever way a fan or splat is oriented, it faces the camera.
           if (n.dot(view) < 0.0f) n = -n;
           float intensity = kAmbient;
-          for (const Light& light : lights) {
-            const Eigen::Vector3f l = (R.cast<float>() * light.direction).normalized();
+          for (const WorldLight& light : lights) {
+            const Eigen::Vector3f& l = light.direction;
             const float diffuse = std::max(0.0f, n.dot(l));
             const Eigen::Vector3f reflected = 2.0f * n.dot(l) * n - l;
             const float specular =
-                diffuse > 0.0f ? std::pow(std::max(0.0f, reflected.dot(view)), kShininess) : 0.0f;
+                diffuse > 0.0f ? phongPower(std::max(0.0f, reflected.dot(view))) : 0.0f;
             intensity += light.intensity * (kAlbedo * diffuse + kSpecular * specular);
           }
           out->shaded.at<std::uint8_t>(y, x) =
@@ -166,6 +233,13 @@ struct Renderer::Impl {
     const int w = camera.intrinsics.width;
     const int h = camera.intrinsics.height;
     std::atomic<std::size_t> hits{0};
+    std::vector<WorldLight> lights;
+    if constexpr (kShade) {
+      for (const Light& light : defaultLightRig()) {
+        lights.push_back(
+            {(camera.rotation.cast<float>() * light.direction).normalized(), light.intensity});
+      }
+    }
     arena->execute([&] {
       tbb::parallel_for(
           tbb::blocked_range2d<int>(0, (h + kTile - 1) / kTile, 0, (w + kTile - 1) / kTile),
@@ -173,7 +247,7 @@ struct Renderer::Impl {
             std::size_t local = 0;
             for (int ty = range.rows().begin(); ty < range.rows().end(); ++ty) {
               for (int tx = range.cols().begin(); tx < range.cols().end(); ++tx) {
-                local += traceTile<kShade>(camera, tx * kTile, ty * kTile, out);
+                local += traceTile<kShade>(camera, lights, tx * kTile, ty * kTile, out);
               }
             }
             hits += local;
@@ -229,8 +303,12 @@ void Renderer::addMesh(const pointcloud::TriangleMesh& mesh) {
   }
   GeometryData data;
   if (mesh.vertices.hasNormals()) {
-    data.faces = mesh.faces;
-    data.normals = mesh.vertices.normals;
+    std::vector<OctNormal> encoded(nv);
+    for (std::size_t i = 0; i < nv; ++i) encoded[i] = encodeOct(mesh.vertices.normals[i]);
+    data.cornerNormals.resize(mesh.faces.size());
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+      for (int c = 0; c < 3; ++c) data.cornerNormals[f][c] = encoded[mesh.faces[f][c]];
+    }
   }
   impl_->attach(geometry, std::move(data));
 }
@@ -283,17 +361,32 @@ pointcloud::BoundingBox Renderer::bounds() const {
 }
 
 RenderedView Renderer::render(const Camera& camera) const {
+  RenderedView view;
+  render(camera, view);
+  return view;
+}
+
+void Renderer::render(const Camera& camera, RenderedView& view) const {
   const int w = camera.intrinsics.width;
   const int h = camera.intrinsics.height;
   if (w <= 0 || h <= 0) throw InputError("renderer: image size is not positive");
-  RenderedView view;
-  view.shaded = cv::Mat::zeros(h, w, CV_8UC1);
-  view.depth = cv::Mat::zeros(h, w, CV_32FC1);
-  view.normals = cv::Mat::zeros(h, w, CV_32FC3);
-  view.mask = cv::Mat::zeros(h, w, CV_8UC1);
-  view.incidence = cv::Mat::zeros(h, w, CV_32FC1);
-  if (!impl_->geometries.empty()) impl_->trace<true>(camera, &view);
-  return view;
+  // create() keeps buffers of the right size and type: a caller rendering many views into one
+  // RenderedView saves the allocation and the page faults of 22 bytes per pixel.
+  view.shaded.create(h, w, CV_8UC1);
+  view.depth.create(h, w, CV_32FC1);
+  view.normals.create(h, w, CV_32FC3);
+  view.mask.create(h, w, CV_8UC1);
+  view.incidence.create(h, w, CV_32FC1);
+  if (impl_->geometries.empty()) {
+    view.shaded.setTo(0);
+    view.depth.setTo(0);
+    view.normals.setTo(cv::Scalar::all(0));
+    view.mask.setTo(0);
+    view.incidence.setTo(0);
+    return;
+  }
+  // Not cleared beforehand: the tiles write every pixel, hit or not, in parallel.
+  impl_->trace<true>(camera, &view);
 }
 
 std::size_t Renderer::castPrimaryRays(const Camera& camera) const {

@@ -69,6 +69,10 @@ class Renderer {
   /// Renders the scene from `camera`.
   RenderedView render(const Camera& camera) const;
 
+  /// Renders the scene from `camera` into `view`, reusing its buffers where they already have
+  /// the camera's size (every pixel is written); for loops over many views.
+  void render(const Camera& camera, RenderedView& view) const;
+
   /// Casts the same primary rays as render() with the same tiling and threads, but keeps
   /// nothing but the number of hits: the plain ray throughput to compare render() against.
   std::size_t castPrimaryRays(const Camera& camera) const;

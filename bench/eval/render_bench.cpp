@@ -76,7 +76,22 @@ void BM_PrimaryRays(benchmark::State& state) {
   state.counters["triangles"] = double(s.triangles);
 }
 
+// Shaded, depth, normal, mask and incidence images, rendered into one reused RenderedView, as
+// a loop over views does.
 void BM_Render(benchmark::State& state) {
+  Scene& s = scene();
+  std::size_t view = 0;
+  pf::eval::RenderedView image;
+  for (auto _ : state) {
+    s.renderer->render(s.cameras[view++ % s.cameras.size()], image);
+    benchmark::DoNotOptimize(image.shaded.data);
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(gSize) * gSize);
+  state.counters["triangles"] = double(s.triangles);
+}
+
+// The same with fresh buffers for every view (allocation and first-touch page faults included).
+void BM_RenderFreshBuffers(benchmark::State& state) {
   Scene& s = scene();
   std::size_t view = 0;
   for (auto _ : state) {
@@ -89,6 +104,7 @@ void BM_Render(benchmark::State& state) {
 
 BENCHMARK(BM_PrimaryRays)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_Render)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_RenderFreshBuffers)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 }  // namespace
 

@@ -171,6 +171,48 @@ TEST(Renderer, SameImagesOnOneThreadAndOnAll) {
   EXPECT_EQ(cv::countNonZero(a.depth != b.depth), 0);
 }
 
+TEST(Renderer, RenderingIntoAReusedViewEqualsAFreshOne) {
+  // The buffers of a view of another size, then of another camera, are overwritten entirely:
+  // misses included.
+  Renderer renderer;
+  renderer.addMesh(test::uvSphere(1.0, 16, 32));
+  const Camera near = headOn(2.5, 96, 40.0), far = headOn(6.0, 96, 40.0);
+  RenderedView reused;
+  renderer.render(headOn(3.0, 40, 40.0), reused);
+  renderer.render(near, reused);
+  renderer.render(far, reused);
+  const RenderedView fresh = renderer.render(far);
+  EXPECT_EQ(cv::countNonZero(reused.shaded != fresh.shaded), 0);
+  EXPECT_EQ(cv::countNonZero(reused.depth != fresh.depth), 0);
+  EXPECT_EQ(cv::countNonZero(reused.mask != fresh.mask), 0);
+  EXPECT_EQ(cv::countNonZero(reused.incidence != fresh.incidence), 0);
+  EXPECT_EQ(cv::norm(reused.normals, fresh.normals, cv::NORM_INF), 0.0);
+}
+
+TEST(Renderer, ShadingNormalsKeepTheVertexNormalsToAFewTenThousandthsOfARadian) {
+  // Vertex normals are stored compressed (octahedral, 2 x 16 bits): every hit of a square whose
+  // vertices all carry one oblique normal shows that normal (turned towards the camera).
+  const Eigen::Vector3f oblique = Eigen::Vector3f(0.31f, -0.52f, 0.79f).normalized();
+  for (const float sign : {1.0f, -1.0f}) {
+    pointcloud::TriangleMesh mesh = test::square(1.0);
+    mesh.vertices.normals.assign(mesh.vertices.size(), sign * oblique);
+    Renderer renderer;
+    renderer.addMesh(mesh);
+    const RenderedView view = renderer.render(headOn(2.0, 64, 40.0));
+    ASSERT_GT(hits(view), 0u);
+    for (int y = 0; y < 64; ++y) {
+      for (int x = 0; x < 64; ++x) {
+        if (!view.mask.at<std::uint8_t>(y, x)) continue;
+        const cv::Vec3f c = view.normals.at<cv::Vec3f>(y, x);
+        const Eigen::Vector3f n(c[0], c[1], c[2]);
+        EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
+        // The camera looks down -z, so the normal turned towards it has z > 0.
+        EXPECT_LT(std::acos(std::min(1.0f, n.dot(oblique))), 3e-4f) << x << "," << y;
+      }
+    }
+  }
+}
+
 TEST(Renderer, FarFromTheOriginKeepsDepthPrecision) {
   // Survey coordinates: 10^6 units from the origin; geometry is stored relative to its centre.
   const Eigen::Vector3d offset(1e6, -2e6, 5e5);
