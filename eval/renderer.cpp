@@ -304,10 +304,25 @@ void Renderer::addMesh(const pointcloud::TriangleMesh& mesh) {
   GeometryData data;
   if (mesh.vertices.hasNormals()) {
     std::vector<OctNormal> encoded(nv);
-    for (std::size_t i = 0; i < nv; ++i) encoded[i] = encodeOct(mesh.vertices.normals[i]);
+    std::vector<bool> usable(nv);
+    for (std::size_t i = 0; i < nv; ++i) {
+      const Eigen::Vector3f& n = mesh.vertices.normals[i];
+      usable[i] = n.allFinite() && n.squaredNorm() > 0.0f;
+      encoded[i] = encodeOct(n);
+    }
     data.cornerNormals.resize(mesh.faces.size());
     for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-      for (int c = 0; c < 3; ++c) data.cornerNormals[f][c] = encoded[mesh.faces[f][c]];
+      const auto& face = mesh.faces[f];
+      for (int c = 0; c < 3; ++c) {
+        if (usable[face[c]]) {
+          data.cornerNormals[f][c] = encoded[face[c]];
+          continue;
+        }
+        // A corner without a usable normal takes the face's own.
+        const auto& p = mesh.vertices.positions;
+        data.cornerNormals[f][c] = encodeOct(
+            (p[face[1]] - p[face[0]]).cross(p[face[2]] - p[face[0]]).normalized().cast<float>());
+      }
     }
   }
   impl_->attach(geometry, std::move(data));
@@ -392,6 +407,45 @@ void Renderer::render(const Camera& camera, RenderedView& view) const {
 std::size_t Renderer::castPrimaryRays(const Camera& camera) const {
   if (impl_->geometries.empty()) return 0;
   return impl_->trace<false>(camera, nullptr);
+}
+
+std::vector<Eigen::Vector3f> vertexNormalsFromFaces(const pointcloud::TriangleMesh& mesh) {
+  const auto& p = mesh.vertices.positions;
+  std::vector<Eigen::Vector3d> sum(p.size(), Eigen::Vector3d::Zero());
+  for (const auto& f : mesh.faces) {
+    if (f[0] >= p.size() || f[1] >= p.size() || f[2] >= p.size()) continue;
+    // The unnormalised cross product: twice the area times the unit normal.
+    const Eigen::Vector3d n = (p[f[1]] - p[f[0]]).cross(p[f[2]] - p[f[0]]);
+    for (std::uint32_t v : f) sum[v] += n;
+  }
+  std::vector<Eigen::Vector3f> normals(p.size(), Eigen::Vector3f::Zero());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double length = sum[i].norm();
+    if (length > 0.0 && std::isfinite(length)) normals[i] = (sum[i] / length).cast<float>();
+  }
+  return normals;
+}
+
+std::string addForEvaluation(Renderer& renderer, const pointcloud::TriangleMesh& mesh,
+                             bool flatShading) {
+  if (mesh.faces.empty()) {
+    renderer.addSplats(mesh.vertices);
+    return "splats";
+  }
+  if (mesh.vertices.hasNormals()) {
+    renderer.addMesh(mesh);
+    return "vertex normals";
+  }
+  if (flatShading) {
+    renderer.addMesh(mesh);
+    return "face normals";
+  }
+  pointcloud::TriangleMesh shaded;
+  shaded.vertices.positions = mesh.vertices.positions;
+  shaded.vertices.normals = vertexNormalsFromFaces(mesh);
+  shaded.faces = mesh.faces;
+  renderer.addMesh(shaded);
+  return "vertex normals from faces";
 }
 
 double estimateSpacing(const pointcloud::PointCloud& cloud, std::size_t sampleCount) {

@@ -10,6 +10,8 @@
 
 #include <cstddef>
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace pf::eval {
 
@@ -53,9 +55,10 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   /// Adds the faces of `mesh`. With vertex normals (hasNormals) they are interpolated for
-  /// shading (Phong), otherwise the face normal is used; lighting is two-sided, so either
-  /// orientation shades alike. Throws InputError when the mesh has no faces, an index is out
-  /// of range or a coordinate is not finite.
+  /// shading (Phong; a zero or non-finite vertex normal counts as its face's normal there),
+  /// otherwise the face normal is used (vertexNormalsFromFaces gives Phong shading instead);
+  /// lighting is two-sided, so either orientation shades alike. Throws InputError when the mesh has
+  /// no faces, an index is out of range or a coordinate is not finite.
   void addMesh(const pointcloud::TriangleMesh& mesh);
 
   /// Adds the points of `cloud` as discs (oriented by the normals where the cloud has them
@@ -81,6 +84,18 @@ class Renderer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Area-weighted vertex normals of `mesh` (the sum of the unnormalised normals of the faces
+/// around each vertex, normalised), for Phong shading of meshes that carry none; zero for a
+/// vertex in no face or whose faces cancel. Faces with an index out of range are skipped.
+std::vector<Eigen::Vector3f> vertexNormalsFromFaces(const pointcloud::TriangleMesh& mesh);
+
+/// Adds `mesh` as the evaluation shows it: without faces as splats; with faces shaded by its
+/// own vertex normals, else by vertexNormalsFromFaces (Phong, like a mesh that has them), or by
+/// its face normals when `flatShading`. Returns how: "splats", "vertex normals",
+/// "vertex normals from faces" or "face normals".
+std::string addForEvaluation(Renderer& renderer, const pointcloud::TriangleMesh& mesh,
+                             bool flatShading = false);
 
 /// The median nearest-neighbour distance of up to `sampleCount` points of `cloud` (every
 /// point when it has fewer; chosen with a fixed stride), model units; 0 for fewer than two

@@ -106,6 +106,50 @@ void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
   registration::writeConf(dir / "registered.conf", registered);
 }
 
+// The modelling examples of Section 6 for any object, placed by its shape: `pullEdit` pulls
+// the part around the point farthest from the centroid outward by 6 % of the bounding-box
+// diagonal with a smooth falloff (an edit file for `pointfan edit`); `biteSphere` is a
+// near-uniform sphere of points with outward normals, radius 12 % of the diagonal, centred at
+// the point farthest from that one, for `pointfan csg --op difference`.
+struct ModellingPlan {
+  nlohmann::json pullEdit;
+  pointcloud::PointCloud biteSphere;
+};
+
+ModellingPlan modellingPlan(const pointcloud::PointCloud& cloud) {
+  ModellingPlan plan;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : cloud.positions) centroid += p;
+  centroid /= double(std::max<std::size_t>(1, cloud.size()));
+  auto farthestFrom = [&](const Eigen::Vector3d& from) {
+    Eigen::Vector3d best = from;
+    double bestDistance = -1.0;
+    for (const auto& p : cloud.positions) {
+      const double d = (p - from).squaredNorm();
+      if (d > bestDistance) bestDistance = d, best = p;
+    }
+    return best;
+  };
+  const double diagonal = pointcloud::boundingBox(cloud.positions).diagonal().norm();
+  const Eigen::Vector3d tip = farthestFrom(centroid);
+  const Eigen::Vector3d pull = 0.06 * diagonal * (tip - centroid).normalized();
+  plan.pullEdit = {
+      {"transform", {1, 0, 0, pull.x(), 0, 1, 0, pull.y(), 0, 0, 1, pull.z(), 0, 0, 0, 1}},
+      {"region", {{"center", {tip.x(), tip.y(), tip.z()}}, {"radius", 0.12 * diagonal}}},
+      {"falloff", 0.12 * diagonal}};
+  const Eigen::Vector3d centre = farthestFrom(tip);
+  const double radius = 0.12 * diagonal;
+  const int n = 6000;  // Fibonacci spiral: near-uniform spacing, so the fans close
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - z * z);
+    const double phi = 2.399963229728653 * i;
+    const Eigen::Vector3d u(r * std::cos(phi), r * std::sin(phi), z);
+    plan.biteSphere.positions.push_back(centre + radius * u);
+    plan.biteSphere.normals.push_back(u.cast<float>());
+  }
+  return plan;
+}
+
 }  // namespace
 
 void add_demo_command(CLI::App& app, Cli& cli) {
@@ -165,7 +209,7 @@ void add_demo_command(CLI::App& app, Cli& cli) {
 
       std::vector<Step> steps;
       int stepNo = 0;
-      const int totalSteps = 9 + int(a.methods.size());
+      const int totalSteps = 14 + int(a.methods.size());
       auto run = [&](const std::string& name, std::vector<std::string> command,
                      bool required) -> const ChildResult& {
         reportProgress(cli.progress(), "demo: " + name, double(stepNo++) / totalSteps);
@@ -218,7 +262,46 @@ void add_demo_command(CLI::App& app, Cli& cli) {
             method, {"reconstruct", in, "--method", method, "--out", file(method + ".ply")}, false);
         if (r.ok()) candidates.emplace_back(method, file(method + ".ply"));
       }
-      // 7. Evaluation.
+      // 7. Modelling (Section 6): a multiresolution edit and a CSG difference of the reduced
+      // cloud, shown as fans from the same cameras as the unedited fans.
+      bool modelled = false;
+      {
+        fs::create_directories(dir / "modelling", ec);
+        const ModellingPlan plan = modellingPlan(pointcloud::readPointCloud(dir / "reduced.ply"));
+        pointcloud::writeTextFileAtomically(dir / "modelling" / "pull.json",
+                                            plan.pullEdit.dump(2) + "\n");
+        pointcloud::writePly(dir / "modelling" / "sphere.ply", plan.biteSphere);
+        const bool edited =
+            run("edit",
+                {"edit", file("reduced.ply"), "--level", "0.1", "--edit",
+                 file("modelling/pull.json"), "--out", file("modelling/edited.ply")},
+                false)
+                .ok() &&
+            run("edit-fans",
+                {"fans", file("modelling/edited.ply"), "--out", file("modelling/edited-fans.ply")},
+                false)
+                .ok();
+        // The merged scans are open where no scanner looked (under the object): --allow-open
+        // lets CSG go on, with its warning in the step's JSON.
+        const bool cut =
+            run("csg",
+                {"csg", file("reduced.ply"), file("modelling/sphere.ply"), "--op", "difference",
+                 "--out", file("modelling/csg.ply"), "--allow-open"},
+                false)
+                .ok() &&
+            run("csg-fans",
+                {"fans", file("modelling/csg.ply"), "--out", file("modelling/csg-fans.ply")}, false)
+                .ok();
+        if (edited && cut) {
+          modelled = run("render-modelling",
+                         {"render", file("fans.ply"), file("modelling/edited-fans.ply"),
+                          file("modelling/csg-fans.ply"), "--out", file("modelling/images"),
+                          "--views", "4", "--size", a.quick ? "160" : "320"},
+                         false)
+                         .ok();
+        }
+      }
+      // 8. Evaluation.
       const ChildResult* evaluation = nullptr;
       if (!reference.empty()) {
         std::vector<std::string> command = {"evaluate",
@@ -234,7 +317,7 @@ void add_demo_command(CLI::App& app, Cli& cli) {
           command.insert(command.end(), {"--candidate", name + "=" + path});
         evaluation = &run("evaluate", command, true);
       }
-      // 8. The timing table.
+      // 9. The timing table.
       const ChildResult* table = nullptr;
       if (!a.noTable) {
         std::string methods = "fans";
@@ -418,6 +501,35 @@ void add_demo_command(CLI::App& app, Cli& cli) {
       } else {
         html << "<h2>Metrics</h2><p>No reference mesh was given (<code>--reference</code>), so no "
                 "metrics.</p>\n";
+      }
+
+      // Modelling pictures.
+      if (modelled) {
+        html
+            << "<h2>Modelling (Section 6)</h2>\n<p>Multiresolution editing: <code>pointfan edit "
+               "reduced.ply --level 0.1 --edit modelling/pull.json</code> reduces the cloud to 10 "
+               "%, moves that level (the part around the point farthest from the centre, pulled "
+               "out by 6 % of the diagonal with a smooth falloff) and reinserts the deleted points "
+               "with their detail vectors in local frames. Point-cloud CSG: <code>pointfan csg "
+               "reduced.ply modelling/sphere.ply --op difference</code> removes a sphere of "
+               "points from the other end. Both results are shown as fans, from the same "
+               "cameras as the unedited fans.</p>\n<table class=\"grid\"><tr><th>view</th>"
+               "<th>fans</th><th>edited</th><th>CSG difference</th></tr>\n";
+        auto cell = [&](const std::string& rel) {
+          if (!fs::exists(dir / rel)) return std::string("<td>-</td>");
+          return "<td><img src=\"" + htmlEscape(rel) + "\" width=\"240\" alt=\"" + htmlEscape(rel) +
+                 "\"></td>";
+        };
+        for (int v = 0; v < 4; ++v) {
+          char suffix[16];
+          std::snprintf(suffix, sizeof suffix, "-v%02d-", v);
+          html << "<tr><td>" << v << "</td>"
+               << cell("modelling/images/0-fans" + std::string(suffix) + "shaded.png")
+               << cell("modelling/images/1-edited-fans" + std::string(suffix) + "shaded.png")
+               << cell("modelling/images/2-csg-fans" + std::string(suffix) + "shaded.png")
+               << "</tr>\n";
+        }
+        html << "</table>\n";
       }
 
       // Timing table.

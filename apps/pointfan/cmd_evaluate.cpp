@@ -25,6 +25,7 @@ struct EvaluateArgs {
   int size = 512;
   std::size_t samples = 200000;
   double fscoreFraction = 0.005;
+  bool flatShading = false;
 };
 
 std::string viewSuffix(std::size_t i) {
@@ -49,14 +50,6 @@ std::pair<std::string, std::string> splitCandidate(const std::string& text) {
     }
   }
   return {name, text.substr(eq + 1)};
-}
-
-void addGeometry(eval::Renderer& renderer, const pointcloud::TriangleMesh& mesh) {
-  if (mesh.faces.empty()) {
-    renderer.addSplats(mesh.vertices);
-  } else {
-    renderer.addMesh(mesh);
-  }
 }
 
 }  // namespace
@@ -84,6 +77,9 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
                   "F-score threshold as a fraction of the reference's bounding-box diagonal")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--flat-shading", args->flatShading,
+                "Shade meshes without vertex normals by their face normals (default: Phong with "
+                "area-weighted vertex normals from the faces, as for meshes that carry normals)");
   cmd->callback([args, &cli] {
     cli.setAction([args, &cli] {
       namespace fs = std::filesystem;
@@ -120,7 +116,8 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
       std::vector<eval::RenderedView> referenceViews;
       {
         eval::Renderer renderer(eval::RendererOptions{cli.threads});
-        renderer.addMesh(reference);
+        cli.json["reference_shading"] =
+            eval::addForEvaluation(renderer, reference, args->flatShading);
         for (std::size_t v = 0; v < cameras.size(); ++v) {
           referenceViews.push_back(renderer.render(cameras[v]));
           const std::string base = (dir / ("reference" + viewSuffix(v))).string();
@@ -143,7 +140,7 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
 
         watch.restart();
         eval::Renderer renderer(eval::RendererOptions{cli.threads});
-        addGeometry(renderer, mesh);
+        j["shading"] = eval::addForEvaluation(renderer, mesh, args->flatShading);
         eval::ImageMetricsAccumulator accumulator;
         nlohmann::json perView = nlohmann::json::array();
         for (std::size_t v = 0; v < cameras.size(); ++v) {

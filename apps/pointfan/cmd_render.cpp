@@ -20,6 +20,7 @@ struct RenderArgs {
   int size = 512;
   bool splats = false;
   double splatRadius = 0.0;
+  bool flatShading = false;
 };
 
 std::string viewSuffix(std::size_t i) {
@@ -46,6 +47,9 @@ void add_render_command(CLI::App& app, Cli& cli) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--splats", args->splats, "Render every input's points as splats, even a mesh's");
+  cmd->add_flag("--flat-shading", args->flatShading,
+                "Shade meshes without vertex normals by their face normals (default: Phong with "
+                "area-weighted vertex normals from the faces)");
   cmd->add_option("--splat-radius", args->splatRadius,
                   "Splat radius, model units (default: 1.5 x the median point spacing)");
   cmd->callback([args, &cli] {
@@ -82,7 +86,7 @@ void add_render_command(CLI::App& app, Cli& cli) {
           splat.radius = args->splatRadius;
           info["splat_radius"] = renderer.addSplats(meshes[m].vertices, splat);
         } else {
-          renderer.addMesh(meshes[m]);
+          info["shading"] = eval::addForEvaluation(renderer, meshes[m], args->flatShading);
         }
         info["as"] = asSplats ? "splats" : "triangles";
         inputs.push_back(info);

@@ -10,6 +10,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -100,6 +101,56 @@ TEST_F(DemoCommand, EveryImageLoadsInABrowser) {
             0);
   ASSERT_TRUE(fs::exists(shot));
   EXPECT_GT(fs::file_size(shot), 20000u) << "the screenshot should show the page";
+}
+
+// The targets of the evaluation issue on real data: the fans of the Stanford bunny's reference
+// vertices (bun_zipper, 35,947 points) against the reference mesh itself: SSIM >= 0.9,
+// coverage >= 0.98, F-score >= 0.95, and image metrics within the spread of the baselines'
+// (no worse than the worst of them) on the same points and cameras. Every mesh is Phong-shaded
+// (area-weighted vertex normals where the file has none), the fans by their own normals.
+TEST(FansOfTheBunnyReferenceVertices, MeetTheTargetsAndLieWithinTheBaselinesSpread) {
+  PF_REQUIRE_DATA(zipper, sharedData("stanford-bunny/reconstruction/bun_zipper.ply"));
+  TempDir dir;
+  auto run = [](const std::vector<std::string>& args) {
+    const RunResult r = runPointfan(args);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return r.exitCode == 0;
+  };
+  ASSERT_TRUE(run({"fans", zipper.string(), "--out", (dir / "fans.ply").string()}));
+  std::vector<std::string> evaluate = {"evaluate",
+                                       "--reference",
+                                       zipper.string(),
+                                       "--candidate",
+                                       "fans=" + (dir / "fans.ply").string(),
+                                       "--out",
+                                       (dir / "eval").string(),
+                                       "--views",
+                                       "8",
+                                       "--size",
+                                       "256",
+                                       "--json",
+                                       (dir / "eval.json").string()};
+  // The baselines that take a second or two here (Poisson and Hoppe take a minute each).
+  const std::vector<std::string> baselines = {"cgal-delaunay", "cgal-alpha", "pcl-gp3",
+                                              "open3d-bpa"};
+  for (const auto& m : baselines) {
+    ASSERT_TRUE(run(
+        {"reconstruct", zipper.string(), "--method", m, "--out", (dir / (m + ".ply")).string()}));
+    evaluate.insert(evaluate.end(), {"--candidate", m + "=" + (dir / (m + ".ply")).string()});
+  }
+  ASSERT_TRUE(run(evaluate));
+  std::ifstream in(dir / "eval.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& fans = j.at("candidates").at("fans");
+  EXPECT_GE(fans.at("ssim").get<double>(), 0.9);
+  EXPECT_GE(fans.at("coverage").get<double>(), 0.98);
+  EXPECT_GE(fans.at("fscore").get<double>(), 0.95);
+  for (const char* key : {"psnr", "ssim", "coverage", "silhouette_iou"}) {
+    double worst = std::numeric_limits<double>::infinity();
+    for (const auto& m : baselines)
+      worst = std::min(worst, j.at("candidates").at(m).at(key).get<double>());
+    EXPECT_GE(fans.at(key).get<double>(), worst) << key;
+  }
 }
 
 }  // namespace

@@ -213,6 +213,57 @@ TEST(Renderer, ShadingNormalsKeepTheVertexNormalsToAFewTenThousandthsOfARadian) 
   }
 }
 
+TEST(Renderer, VertexNormalsFromFacesFollowTheSurfaceAndSkipLooseVertices) {
+  auto mesh = test::uvSphere(1.0, 16, 32);
+  mesh.vertices.positions.push_back({5, 5, 5});  // in no face
+  const auto normals = vertexNormalsFromFaces(mesh);
+  ASSERT_EQ(normals.size(), mesh.vertices.size());
+  for (std::size_t i = 0; i + 1 < normals.size(); ++i) {
+    const Eigen::Vector3f radial = mesh.vertices.positions[i].normalized().cast<float>();
+    EXPECT_NEAR(normals[i].norm(), 1.0f, 1e-5f);
+    // Area weighting of a UV sphere's unequal faces: within a quarter of a band (pi / 16).
+    EXPECT_GT(normals[i].dot(radial), std::cos(0.25f * float(kPi) / 16.0f)) << i;
+  }
+  EXPECT_EQ(normals.back(), Eigen::Vector3f::Zero());
+}
+
+TEST(Renderer, ACornerWithoutANormalShadesByItsFace) {
+  pointcloud::TriangleMesh mesh = test::square(1.0);
+  mesh.vertices.normals.assign(mesh.vertices.size(), Eigen::Vector3f::Zero());
+  Renderer renderer;
+  renderer.addMesh(mesh);
+  const RenderedView view = renderer.render(headOn(2.0, 32, 40.0));
+  ASSERT_GT(hits(view), 0u);
+  for (int y = 0; y < 32; ++y) {
+    for (int x = 0; x < 32; ++x) {
+      if (!view.mask.at<std::uint8_t>(y, x)) continue;
+      EXPECT_NEAR(view.normals.at<cv::Vec3f>(y, x)[2], 1.0f, 1e-6f);
+    }
+  }
+}
+
+TEST(Renderer, EvaluationShadesMeshesWithoutNormalsByTheirFacesVertexNormals) {
+  const auto faceted = [] {
+    auto m = test::uvSphere(1.0, 12, 24);
+    m.vertices.normals.clear();
+    return m;
+  }();
+  auto withNormals = faceted;
+  withNormals.vertices.normals = vertexNormalsFromFaces(faceted);
+  const Camera camera = headOn(4.0, 64, 40.0);
+  Renderer a, b, c;
+  EXPECT_EQ(addForEvaluation(a, faceted), "vertex normals from faces");
+  EXPECT_EQ(addForEvaluation(b, withNormals), "vertex normals");
+  EXPECT_EQ(addForEvaluation(c, faceted, true), "face normals");
+  const RenderedView va = a.render(camera), vb = b.render(camera), vc = c.render(camera);
+  EXPECT_EQ(cv::countNonZero(va.shaded != vb.shaded), 0);
+  EXPECT_GT(cv::countNonZero(va.shaded != vc.shaded), 0);
+  Renderer d;
+  pointcloud::TriangleMesh points;
+  points.vertices = faceted.vertices;
+  EXPECT_EQ(addForEvaluation(d, points), "splats");
+}
+
 TEST(Renderer, FarFromTheOriginKeepsDepthPrecision) {
   // Survey coordinates: 10^6 units from the origin; geometry is stored relative to its centre.
   const Eigen::Vector3d offset(1e6, -2e6, 5e5);
