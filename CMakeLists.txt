@@ -33,6 +33,12 @@ set(PF_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Stanford
 # Core dependencies. Eigen first, in CONFIG mode: Open3D's config needs the Eigen3::Eigen target.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
+# Under thread sanitizer TBB must be instrumented too, or its scheduler's synchronisation is
+# invisible and every parallel loop reports races: scripts/tsan builds one into build/deps.
+if(CMAKE_CXX_FLAGS MATCHES "sanitize=thread" AND NOT EXISTS "${TBB_DIR}/TBBConfig.cmake")
+  message(FATAL_ERROR "thread sanitizer: TBB_DIR=${TBB_DIR} holds no instrumented oneTBB; "
+                      "run scripts/tsan, which builds it")
+endif()
 find_package(TBB REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)

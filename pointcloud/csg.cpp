@@ -8,6 +8,7 @@
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_invoke.h>
 #include <oneapi/tbb/parallel_sort.h>
 #include <oneapi/tbb/task_arena.h>
 #include <Eigen/Geometry>
@@ -16,6 +17,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <random>
@@ -58,50 +60,12 @@ class TriangleBvh {
         boxHi[t] = boxHi[t].cwiseMax(v);
       }
     }
-    nodes_.reserve(n > 0 ? 2 * (n / kLeafSize + 1) : 0);
+    // Built top-down in parallel (the halves of a node are independent): each subtree's nodes
+    // occupy a fixed range of indices that depends on its triangle count only, so the tree is
+    // the same whatever the scheduling.
     if (n > 0) {
-      struct Task {
-        std::uint32_t node, first, count;
-      };
-      std::vector<Task> stack;
-      nodes_.push_back({});
-      stack.push_back({0, 0, std::uint32_t(n)});
-      while (!stack.empty()) {
-        const Task task = stack.back();
-        stack.pop_back();
-        Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY);
-        Eigen::Vector3d hi = Eigen::Vector3d::Constant(-INFINITY);
-        Eigen::Vector3d clo = lo, chi = hi;
-        for (std::uint32_t i = task.first; i < task.first + task.count; ++i) {
-          lo = lo.cwiseMin(boxLo[order[i]]);
-          hi = hi.cwiseMax(boxHi[order[i]]);
-          clo = clo.cwiseMin(centroid[order[i]]);
-          chi = chi.cwiseMax(centroid[order[i]]);
-        }
-        Node& node = nodes_[task.node];
-        node.lo = lo;
-        node.hi = hi;
-        int axis = 0;
-        (chi - clo).maxCoeff(&axis);
-        if (task.count <= kLeafSize || !(chi[axis] > clo[axis])) {
-          node.first = task.first;
-          node.count = task.count;
-          continue;
-        }
-        const std::uint32_t half = task.count / 2;
-        auto begin = order.begin() + task.first;
-        std::nth_element(begin, begin + half, begin + task.count,
-                         [&](std::uint32_t x, std::uint32_t y) {
-                           return centroid[x][axis] < centroid[y][axis];
-                         });
-        const std::uint32_t left = std::uint32_t(nodes_.size());
-        nodes_[task.node].first = left;  // children at left, left + 1
-        nodes_[task.node].count = 0;
-        nodes_.push_back({});
-        nodes_.push_back({});
-        stack.push_back({left, task.first, half});
-        stack.push_back({left + 1, task.first + half, task.count - half});
-      }
+      nodes_.resize(subtreeNodes(std::uint32_t(n)));
+      build(0, 0, std::uint32_t(n), order, centroid, boxLo, boxHi);
     }
     tris_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -131,7 +95,7 @@ class TriangleBvh {
         }
       } else if (top + 2 <= 128) {
         stack[top++] = node.first;
-        stack[top++] = node.first + 1;
+        stack[top++] = node.right;
       }
     }
   }
@@ -141,7 +105,8 @@ class TriangleBvh {
   static constexpr double kGrow = 0.2;
   struct Node {
     Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
-    std::uint32_t first = 0, count = 0;  // count 0: children at first, first + 1
+    std::uint32_t first = 0, count = 0;  // count 0: children at first and right
+    std::uint32_t right = 0;
   };
   struct Tri {
     Eigen::Vector3d a, e1, e2;
@@ -192,6 +157,68 @@ class TriangleBvh {
     return t >= 0 && t <= tmax;
   }
 
+  // Nodes of the subtree over `count` triangles (a node splits at count / 2 while it holds
+  // more than kLeafSize); memoised, since a level has at most two distinct counts.
+  std::uint32_t subtreeNodes(std::uint32_t count) {
+    if (count <= kLeafSize) return 1;
+    const auto known = subtreeSizes_.find(count);
+    if (known != subtreeSizes_.end()) return known->second;
+    const std::uint32_t size = 1 + subtreeNodes(count / 2) + subtreeNodes(count - count / 2);
+    subtreeSizes_.emplace(count, size);
+    return size;
+  }
+
+  // Node `index` over order[first, first + count): its box, then a median split along the
+  // longest axis of the centroids' box (left child at index + 1, right child after the left
+  // subtree), or a leaf. Subtrees above kParallelCount are built concurrently.
+  void build(std::uint32_t index, std::uint32_t first, std::uint32_t count,
+             std::vector<std::uint32_t>& order, const std::vector<Eigen::Vector3d>& centroid,
+             const std::vector<Eigen::Vector3d>& boxLo, const std::vector<Eigen::Vector3d>& boxHi) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY);
+    Eigen::Vector3d hi = Eigen::Vector3d::Constant(-INFINITY);
+    Eigen::Vector3d clo = lo, chi = hi;
+    for (std::uint32_t i = first; i < first + count; ++i) {
+      lo = lo.cwiseMin(boxLo[order[i]]);
+      hi = hi.cwiseMax(boxHi[order[i]]);
+      clo = clo.cwiseMin(centroid[order[i]]);
+      chi = chi.cwiseMax(centroid[order[i]]);
+    }
+    Node& node = nodes_[index];
+    node.lo = lo;
+    node.hi = hi;
+    int axis = 0;
+    (chi - clo).maxCoeff(&axis);
+    if (count <= kLeafSize || !(chi[axis] > clo[axis])) {  // a leaf (its subtree's other
+      node.first = first;                                  // slots stay unused)
+      node.count = count;
+      return;
+    }
+    const std::uint32_t half = count / 2;
+    auto begin = order.begin() + first;
+    std::nth_element(begin, begin + half, begin + count, [&](std::uint32_t x, std::uint32_t y) {
+      return centroid[x][axis] < centroid[y][axis];
+    });
+    const std::uint32_t left = index + 1, right = left + subtreeSizes(half);
+    node.first = left;
+    node.right = right;
+    node.count = 0;
+    auto buildLeft = [&] { build(left, first, half, order, centroid, boxLo, boxHi); };
+    auto buildRight = [&] { build(right, first + half, count - half, order, centroid, boxLo, boxHi); };
+    if (count > kParallelCount) {
+      tbb::parallel_invoke(buildLeft, buildRight);
+    } else {
+      buildLeft();
+      buildRight();
+    }
+  }
+
+  // subtreeNodes for a count already seen by the constructor (read-only, so threads may share).
+  std::uint32_t subtreeSizes(std::uint32_t count) const {
+    return count <= kLeafSize ? 1 : subtreeSizes_.at(count);
+  }
+
+  static constexpr std::uint32_t kParallelCount = 1u << 15;
+  std::map<std::uint32_t, std::uint32_t> subtreeSizes_;
   std::vector<Node> nodes_;
   std::vector<Tri> tris_;
 };
@@ -303,7 +330,6 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
 
   // Every tree edge tested against the surface, in parallel.
   std::vector<std::uint8_t> flips(tree.size(), 0);
-  reportProgress(options.progress, "classification", 0.0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tree.size(), 4096),
                     [&](const tbb::blocked_range<std::size_t>& range) {
                       std::vector<double> scratch;
@@ -454,7 +480,6 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
   }
   for (std::uint32_t a : anchors) stats.components += a != UINT32_MAX ? 1 : 0;
   stats.splitVotes = splitVotes.load();
-  reportProgress(options.progress, "classification", 1.0);
   return inside;
 }
 
@@ -586,7 +611,10 @@ std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& poi
     const Neighbourhoods nbSurface = neighbourhoodsOf(surface, options);
     const Surface s = buildSurface(surface, nbSurface, options.threads);
     ClassifyStats stats;
-    return classify(points, nbPoints, s, options, stats);
+    reportProgress(options.progress, "classification", 0.0);
+    auto inside = classify(points, nbPoints, s, options, stats);
+    reportProgress(options.progress, "classification", 1.0);
+    return inside;
   });
 }
 
@@ -615,8 +643,12 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
 
     start = std::chrono::steady_clock::now();
     reportProgress(options.progress, "fans", 0.0);
-    const Surface surfaceA = buildSurface(a.positions, nbA, options.threads);
-    const Surface surfaceB = buildSurface(b.positions, nbB, options.threads);
+    // The two surfaces (and below the two classifications) are independent: run side by side,
+    // their serial parts (the BVH's top levels, Kruskal's union-find, the breadth-first
+    // walks) overlap.
+    Surface surfaceA, surfaceB;
+    tbb::parallel_invoke([&] { surfaceA = buildSurface(a.positions, nbA, options.threads); },
+                         [&] { surfaceB = buildSurface(b.positions, nbB, options.threads); });
     result.trianglesA = surfaceA.triangles;
     result.trianglesB = surfaceB.triangles;
     reportProgress(options.progress, "fans", 1.0);
@@ -624,8 +656,11 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
 
     start = std::chrono::steady_clock::now();
     ClassifyStats statsA, statsB;
-    result.aInsideB = classify(a.positions, nbA, surfaceB, options, statsA);
-    result.bInsideA = classify(b.positions, nbB, surfaceA, options, statsB);
+    reportProgress(options.progress, "classification", 0.0);
+    tbb::parallel_invoke(
+        [&] { result.aInsideB = classify(a.positions, nbA, surfaceB, options, statsA); },
+        [&] { result.bInsideA = classify(b.positions, nbB, surfaceA, options, statsB); });
+    reportProgress(options.progress, "classification", 1.0);
     result.componentsA = statsA.components;
     result.componentsB = statsB.components;
     result.crossingsA = statsA.crossingEdges;

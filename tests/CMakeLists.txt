@@ -19,7 +19,8 @@ function(pf_add_test name)
   # precompiled header of pf_test_support is valid here.
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
   target_precompile_headers(${name} REUSE_FROM pf_test_support)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  # Labelled by program, so that a run can pick programs (scripts/tsan: ctest -L).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS ${name})
 endfunction()
 
 add_library(pf_test_support STATIC support/test_data.cpp)

@@ -133,6 +133,24 @@ int main(int argc, char** argv) {
                 {"seconds_classification", u.secondsClassification},
                 {"voted_pieces", u.componentsA + u.componentsB},
                 {"crossing_edges", u.crossingsA + u.crossingsB}};
+  // Against the analytic spheres: points farther than two spacings from the other sphere must
+  // be classified exactly; nearer ones may follow the fans' chords instead of the sphere.
+  const Eigen::Vector3d cb(1.0, 0.3, -0.2);
+  const double width = 2.0 * std::sqrt(4 * M_PI / double(m));
+  std::size_t wrongOutsideBand = 0, wrongInBand = 0;
+  auto check = [&](const pointcloud::PointCloud& c, const std::vector<std::uint8_t>& inside,
+                   const Eigen::Vector3d& other) {
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const double r = (c.positions[i] - other).norm();
+      const bool wrong = (inside[i] != 0) != (r < 1.0);
+      (std::abs(r - 1.0) > width ? wrongOutsideBand : wrongInBand) += wrong ? 1 : 0;
+    }
+  };
+  check(a, u.aInsideB, cb);
+  check(b, u.bInsideA, Eigen::Vector3d::Zero());
+  out["csg"]["misclassified_outside_band"] = wrongOutsideBand;
+  out["csg"]["misclassified_in_band"] = wrongInBand;
+  out["csg"]["band_width"] = width;
   out["target_seconds"] = 5.0;
   const std::string text = out.dump(2);
   if (jsonPath.empty() || jsonPath == "-") {

@@ -118,6 +118,20 @@ TEST_F(TwoSpheres, UnionIntersectionDifferenceKeepTheRightParts) {
   ASSERT_TRUE(u.cloud.hasNormals());
 }
 
+TEST(Csg, SameResultOnOneThreadAndOnAll) {
+  // Large enough that the fans' hierarchies are built in parallel (over 2^15 triangles each).
+  const PointCloud a = test::sphere(20000, 1.0, Eigen::Vector3d::Zero(), 3, true);
+  const PointCloud b = test::sphere(15000, 0.8, Eigen::Vector3d(0.9, 0.3, -0.2), 4, true);
+  CsgOptions one;
+  one.threads = 1;
+  const CsgResult r1 = csg(a, b, CsgOperation::Union, one);
+  const CsgResult rAll = csg(a, b, CsgOperation::Union, CsgOptions{});
+  EXPECT_GT(r1.trianglesA, std::size_t(1) << 15);
+  EXPECT_EQ(r1.aInsideB, rAll.aInsideB);
+  EXPECT_EQ(r1.bInsideA, rAll.bInsideA);
+  EXPECT_EQ(r1.cloud.positions, rAll.cloud.positions);
+}
+
 TEST(Csg, CloudsApartAndNested) {
   const PointCloud a = test::fibonacciSphere(3000);
   const PointCloud far = test::fibonacciSphere(2000, 1.0, Eigen::Vector3d(3, 0.5, 0));
