@@ -9,6 +9,7 @@
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_invoke.h>
+#include <oneapi/tbb/parallel_reduce.h>
 #include <oneapi/tbb/parallel_sort.h>
 #include <oneapi/tbb/task_arena.h>
 #include <Eigen/Geometry>
@@ -46,33 +47,30 @@ class TriangleBvh {
     const std::size_t n = tris.size();
     std::vector<std::uint32_t> order(n);
     std::iota(order.begin(), order.end(), 0u);
-    std::vector<Eigen::Vector3d> centroid(n), boxLo(n), boxHi(n);
-    for (std::size_t t = 0; t < n; ++t) {
-      const Eigen::Vector3d m =
-          (positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0;
-      centroid[t] = m;
-      boxLo[t] = Eigen::Vector3d::Constant(INFINITY);
-      boxHi[t] = Eigen::Vector3d::Constant(-INFINITY);
-      for (int c = 0; c < 3; ++c) {
-        // The grown triangle's corner, a little further out for rounding.
-        const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[tris[t][c]] - m);
-        boxLo[t] = boxLo[t].cwiseMin(v);
-        boxHi[t] = boxHi[t].cwiseMax(v);
-      }
-    }
+    // Centroids in single precision: they only order the triangles for the splits; the boxes
+    // are taken in double from the triangles themselves at the leaves.
+    std::vector<Eigen::Vector3f> centroid(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
+      for (std::size_t t = range.begin(); t != range.end(); ++t)
+        centroid[t] =
+            ((positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0)
+                .cast<float>();
+    });
     // Built top-down in parallel (the halves of a node are independent): each subtree's nodes
     // occupy a fixed range of indices that depends on its triangle count only, so the tree is
     // the same whatever the scheduling.
     if (n > 0) {
       nodes_.resize(subtreeNodes(std::uint32_t(n)));
-      build(0, 0, std::uint32_t(n), order, centroid, boxLo, boxHi);
+      build(0, 0, std::uint32_t(n), order, centroid, positions, tris);
     }
     tris_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Triangle& tri = tris[order[i]];
-      tris_[i] = {positions[tri[0]], positions[tri[1]] - positions[tri[0]],
-                  positions[tri[2]] - positions[tri[0]]};
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
+      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        const Triangle& tri = tris[order[i]];
+        tris_[i] = {positions[tri[0]], positions[tri[1]] - positions[tri[0]],
+                    positions[tri[2]] - positions[tri[0]]};
+      }
+    });
   }
 
   bool empty() const { return tris_.empty(); }
@@ -172,44 +170,57 @@ class TriangleBvh {
   // longest axis of the centroids' box (left child at index + 1, right child after the left
   // subtree), or a leaf. Subtrees above kParallelCount are built concurrently.
   void build(std::uint32_t index, std::uint32_t first, std::uint32_t count,
-             std::vector<std::uint32_t>& order, const std::vector<Eigen::Vector3d>& centroid,
-             const std::vector<Eigen::Vector3d>& boxLo, const std::vector<Eigen::Vector3d>& boxHi) {
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY);
-    Eigen::Vector3d hi = Eigen::Vector3d::Constant(-INFINITY);
-    Eigen::Vector3d clo = lo, chi = hi;
+             std::vector<std::uint32_t>& order, const std::vector<Eigen::Vector3f>& centroid,
+             const std::vector<Eigen::Vector3d>& positions, const std::vector<Triangle>& tris) {
+    Node& node = nodes_[index];
+    auto makeLeaf = [&] {  // its subtree's other slots stay unused
+      node.lo = Eigen::Vector3d::Constant(INFINITY);
+      node.hi = Eigen::Vector3d::Constant(-INFINITY);
+      for (std::uint32_t i = first; i < first + count; ++i) {
+        const Triangle& t = tris[order[i]];
+        const Eigen::Vector3d m = (positions[t[0]] + positions[t[1]] + positions[t[2]]) / 3.0;
+        for (int c = 0; c < 3; ++c) {
+          // The grown triangle's corner, a little further out for rounding.
+          const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[t[c]] - m);
+          node.lo = node.lo.cwiseMin(v);
+          node.hi = node.hi.cwiseMax(v);
+        }
+      }
+      node.first = first;
+      node.count = count;
+    };
+    if (count <= kLeafSize) return makeLeaf();
+    // The split axis from the centroids' box; the node's own box is its children's union, so
+    // only the leaves look at triangle boxes.
+    Eigen::Vector3f clo = Eigen::Vector3f::Constant(INFINITY), chi = -clo;
     for (std::uint32_t i = first; i < first + count; ++i) {
-      lo = lo.cwiseMin(boxLo[order[i]]);
-      hi = hi.cwiseMax(boxHi[order[i]]);
       clo = clo.cwiseMin(centroid[order[i]]);
       chi = chi.cwiseMax(centroid[order[i]]);
     }
-    Node& node = nodes_[index];
-    node.lo = lo;
-    node.hi = hi;
     int axis = 0;
     (chi - clo).maxCoeff(&axis);
-    if (count <= kLeafSize || !(chi[axis] > clo[axis])) {  // a leaf (its subtree's other
-      node.first = first;                                  // slots stay unused)
-      node.count = count;
-      return;
-    }
+    if (!(chi[axis] > clo[axis])) return makeLeaf();
     const std::uint32_t half = count / 2;
     auto begin = order.begin() + first;
     std::nth_element(begin, begin + half, begin + count, [&](std::uint32_t x, std::uint32_t y) {
       return centroid[x][axis] < centroid[y][axis];
     });
     const std::uint32_t left = index + 1, right = left + subtreeSizes(half);
-    node.first = left;
-    node.right = right;
-    node.count = 0;
-    auto buildLeft = [&] { build(left, first, half, order, centroid, boxLo, boxHi); };
-    auto buildRight = [&] { build(right, first + half, count - half, order, centroid, boxLo, boxHi); };
+    auto buildLeft = [&] { build(left, first, half, order, centroid, positions, tris); };
+    auto buildRight = [&] {
+      build(right, first + half, count - half, order, centroid, positions, tris);
+    };
     if (count > kParallelCount) {
       tbb::parallel_invoke(buildLeft, buildRight);
     } else {
       buildLeft();
       buildRight();
     }
+    node.lo = nodes_[left].lo.cwiseMin(nodes_[right].lo);
+    node.hi = nodes_[left].hi.cwiseMax(nodes_[right].hi);
+    node.first = left;
+    node.right = right;
+    node.count = 0;
   }
 
   // subtreeNodes for a count already seen by the constructor (read-only, so threads may share).
@@ -241,14 +252,26 @@ Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const Neighb
   Surface s;
   const FanTriangles fans = fanTriangles(nb, positions, threads);
   s.triangles = fans.triangles.size();
-  double sum = 0;
-  for (const Triangle& t : fans.triangles) {
-    const double e0 = (positions[t[1]] - positions[t[0]]).norm();
-    const double e1 = (positions[t[2]] - positions[t[0]]).norm();
-    const double e2 = (positions[t[2]] - positions[t[1]]).norm();
-    sum += e0 + e1;
-    s.longestEdge = std::max({s.longestEdge, e0, e1, e2});
-  }
+  // Sum of the spokes and the longest edge; a deterministic reduction, so that the merge
+  // distance (and with it the classification) does not depend on the thread count.
+  const auto [sum, longest] = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<std::size_t>(0, fans.triangles.size(), 1 << 14),
+      std::pair<double, double>(0.0, 0.0),
+      [&](const tbb::blocked_range<std::size_t>& range, std::pair<double, double> acc) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const Triangle& t = fans.triangles[i];
+          const double e0 = (positions[t[1]] - positions[t[0]]).norm();
+          const double e1 = (positions[t[2]] - positions[t[0]]).norm();
+          const double e2 = (positions[t[2]] - positions[t[1]]).norm();
+          acc.first += e0 + e1;
+          acc.second = std::max({acc.second, e0, e1, e2});
+        }
+        return acc;
+      },
+      [](std::pair<double, double> a, std::pair<double, double> b) {
+        return std::pair<double, double>(a.first + b.first, std::max(a.second, b.second));
+      });
+  s.longestEdge = longest;
   s.vertices = positions;
   s.mergeDistance = fans.triangles.empty() ? 0 : sum / double(2 * fans.triangles.size());
   s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles);
