@@ -21,6 +21,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <random>
 #include <string>
 
 namespace {
@@ -29,6 +30,20 @@ using namespace pf;
 
 double seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// n points uniformly at random on the sphere (fixed seed): irregular fans, the harder case.
+pointcloud::PointCloud randomSphere(std::size_t n, double radius, const Eigen::Vector3d& center,
+                                    std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss;
+  pointcloud::PointCloud c;
+  c.positions.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+    c.positions.push_back(center + radius * d.normalized());
+  }
+  return c;
 }
 
 // n points on a Fibonacci spiral of the sphere (near-uniform), radially bumped by `bump`.
@@ -54,6 +69,7 @@ int main(int argc, char** argv) {
   std::size_t n = 1000000, m = 500000;
   int threads = 0;
   std::string hierarchyPath, jsonPath;
+  bool randomCsg = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--points" && i + 1 < argc)
@@ -66,9 +82,11 @@ int main(int argc, char** argv) {
       threads = std::stoi(argv[++i]);
     else if (a == "--json" && i + 1 < argc)
       jsonPath = argv[++i];
+    else if (a == "--random-csg")
+      randomCsg = true;
     else {
       std::cerr << "usage: modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh] "
-                   "[--threads T] [--json PATH]\n";
+                   "[--threads T] [--json PATH] [--random-csg]\n";
       return 2;
     }
   }
@@ -120,8 +138,13 @@ int main(int argc, char** argv) {
   out["filter"] = {{"seconds", seconds(start)}, {"points_out", filtered.cloud.size()}};
 
   // CSG: union of two overlapping unit spheres.
-  const pointcloud::PointCloud a = sphere(m, 1.0, Eigen::Vector3d::Zero(), 0.0);
-  const pointcloud::PointCloud b = sphere(m, 1.0, Eigen::Vector3d(1.0, 0.3, -0.2), 0.0);
+  // Near-uniform (Fibonacci) samples, or with --random-csg uniformly random ones.
+  const pointcloud::PointCloud a = randomCsg ? randomSphere(m, 1.0, Eigen::Vector3d::Zero(), 1)
+                                             : sphere(m, 1.0, Eigen::Vector3d::Zero(), 0.0);
+  const pointcloud::PointCloud b = randomCsg
+                                       ? randomSphere(m, 1.0, Eigen::Vector3d(1.0, 0.3, -0.2), 2)
+                                       : sphere(m, 1.0, Eigen::Vector3d(1.0, 0.3, -0.2), 0.0);
+  out["csg_sampling"] = randomCsg ? "uniformly random" : "Fibonacci (near-uniform)";
   pointcloud::CsgOptions co;
   co.threads = threads;
   start = std::chrono::steady_clock::now();
@@ -138,12 +161,14 @@ int main(int argc, char** argv) {
   const Eigen::Vector3d cb(1.0, 0.3, -0.2);
   const double width = 2.0 * std::sqrt(4 * M_PI / double(m));
   std::size_t wrongOutsideBand = 0, wrongInBand = 0;
+  double wrongFarthest = 0;  // distance of the farthest misclassified point to the other sphere
   auto check = [&](const pointcloud::PointCloud& c, const std::vector<std::uint8_t>& inside,
                    const Eigen::Vector3d& other) {
     for (std::size_t i = 0; i < c.size(); ++i) {
       const double r = (c.positions[i] - other).norm();
       const bool wrong = (inside[i] != 0) != (r < 1.0);
       (std::abs(r - 1.0) > width ? wrongOutsideBand : wrongInBand) += wrong ? 1 : 0;
+      if (wrong) wrongFarthest = std::max(wrongFarthest, std::abs(r - 1.0));
     }
   };
   check(a, u.aInsideB, cb);
@@ -151,6 +176,7 @@ int main(int argc, char** argv) {
   out["csg"]["misclassified_outside_band"] = wrongOutsideBand;
   out["csg"]["misclassified_in_band"] = wrongInBand;
   out["csg"]["band_width"] = width;
+  out["csg"]["misclassified_farthest"] = wrongFarthest;
   out["target_seconds"] = 5.0;
   const std::string text = out.dump(2);
   if (jsonPath.empty() || jsonPath == "-") {
