@@ -4,6 +4,7 @@
 #include "pointcloud/csg.h"
 
 #include "pointcloud/fans.h"
+#include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood.h"
 
 #include <oneapi/tbb/blocked_range.h>
@@ -296,7 +297,12 @@ struct ClassifyStats {
   std::size_t components = 0;     // pieces classified by a ray vote
   std::size_t crossingEdges = 0;  // tree edges that cross the surface
   std::size_t splitVotes = 0;     // votes whose rays disagreed
+  std::size_t bandVotes = 0;      // groups of band points clear of the surface, one vote each
 };
+
+// Band points farther than this many mean fan spokes (about sample spacings) from the other
+// surface's nearest point are labelled from votes of their own (see classify).
+constexpr double kVoteSpacings = 2.0;
 
 struct Edge {
   double length2;
@@ -456,12 +462,17 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
     directions.push_back(d.normalized());
   }
   std::atomic<std::size_t> splitVotes{0};
+  // Rays are cast until the majority is decided (4 of 7 agreeing), which gives the majority of
+  // all of them at about 4/7 of the cost where they agree.
   auto vote = [&](std::uint32_t point, std::vector<double>& scratch) {
-    int odd = 0;
-    for (const auto& d : directions)
-      odd += crossings(surface, points[point], d, INFINITY, scratch) & 1;
-    if (odd != 0 && odd != options.rays) splitVotes.fetch_add(1, std::memory_order_relaxed);
-    return std::uint8_t(2 * odd > options.rays);
+    const int needed = options.rays / 2 + 1;
+    int odd = 0, even = 0;
+    for (const auto& d : directions) {
+      (crossings(surface, points[point], d, INFINITY, scratch) & 1 ? odd : even) += 1;
+      if (odd >= needed || even >= needed) break;
+    }
+    if (odd != 0 && even != 0) splitVotes.fetch_add(1, std::memory_order_relaxed);
+    return std::uint8_t(odd >= needed);
   };
   std::vector<std::uint8_t> pieceInside(anchors.size(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, anchors.size(), 64),
@@ -470,14 +481,62 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
                       for (std::size_t c = range.begin(); c != range.end(); ++c)
                         if (anchors[c] != UINT32_MAX) pieceInside[c] = vote(anchors[c], scratch);
                     });
-  // Labels: the voted pieces, then breadth-first along the tree through the band, flipping at
-  // every edge that crosses the surface. A tree component entirely in the band is seeded by a
-  // vote at its first point.
+  // Band points still well clear of the surface (farther than kVoteSpacings mean spokes from
+  // its nearest point) are labelled apart from the rest of the band. Without this one failed
+  // edge test near the surface flipped every band point behind it, up to the band's outer
+  // edge, which the longest fan edge sets: on uniformly random spheres 193 of 10^6 points came
+  // out wrong as far as 16 spacings from the other surface. The clear points form groups
+  // joined by tree edges between clear points (edges that stay away from the surface, so
+  // their tests are clean); each group is seeded by one ray vote and labelled along its own
+  // edges. Only the thin shell around the surface then depends on edge tests near it.
+  std::vector<std::uint8_t> clearLabelled(n, 0);
+  std::vector<std::uint32_t> clearQueue;
+  std::size_t clearGroups = 0;
+  {
+    const double clearance = kVoteSpacings * surface.mergeDistance;
+    std::vector<std::uint32_t> band;
+    for (std::uint32_t i = 0; i < n; ++i)
+      if (anchors[piece[i]] == UINT32_MAX) band.push_back(i);
+    std::vector<std::uint8_t> clear(n, 0);
+    if (!band.empty() && clearance > 0) {
+      const KnnIndex index(surface.vertices, options.threads);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, band.size(), 1024),
+                        [&](const tbb::blocked_range<std::size_t>& range) {
+                          for (std::size_t b = range.begin(); b != range.end(); ++b) {
+                            const auto nearest = index.nearest(points[band[b]], 1);
+                            clear[band[b]] = !nearest.empty() &&
+                                             nearest[0].squaredDistance > clearance * clearance;
+                          }
+                        });
+    }
+    std::vector<double> scratch;
+    for (const std::uint32_t start : band) {
+      if (!clear[start] || clearLabelled[start]) continue;
+      ++clearGroups;
+      inside[start] = vote(start, scratch);
+      clearLabelled[start] = 1;
+      const std::size_t head0 = clearQueue.size();
+      clearQueue.push_back(start);
+      for (std::size_t h = head0; h < clearQueue.size(); ++h) {
+        const std::uint32_t p = clearQueue[h];
+        for (std::uint32_t x = offsets[p]; x < offsets[p + 1]; ++x) {
+          const std::uint32_t q = adjacent[x];
+          if (!clear[q] || clearLabelled[q] || anchors[piece[q]] != UINT32_MAX) continue;
+          clearLabelled[q] = 1;
+          inside[q] = inside[p] ^ flips[adjacentEdge[x]];
+          clearQueue.push_back(q);
+        }
+      }
+    }
+  }
+  // Labels: the voted pieces and band points, then breadth-first along the tree through the
+  // rest of the band, flipping at every edge that crosses the surface. A tree component
+  // entirely in the band is seeded by a vote at its first point.
   std::vector<std::uint8_t> labelled(n, 0);
   queue.clear();
   for (std::uint32_t i = 0; i < n; ++i)
-    if (anchors[piece[i]] != UINT32_MAX) {
-      inside[i] = pieceInside[piece[i]];
+    if (anchors[piece[i]] != UINT32_MAX || clearLabelled[i]) {
+      if (!clearLabelled[i]) inside[i] = pieceInside[piece[i]];
       labelled[i] = 1;
       queue.push_back(i);
     }
@@ -502,6 +561,7 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
     ++stats.components;  // counted below with the voted pieces
   }
   for (std::uint32_t a : anchors) stats.components += a != UINT32_MAX ? 1 : 0;
+  stats.bandVotes = clearGroups;
   stats.splitVotes = splitVotes.load();
   return inside;
 }
@@ -689,6 +749,7 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     result.crossingsA = statsA.crossingEdges;
     result.crossingsB = statsB.crossingEdges;
     result.splitVotes = statsA.splitVotes + statsB.splitVotes;
+    result.bandVotes = statsA.bandVotes + statsB.bandVotes;
     result.secondsClassification = secondsSince(start);
   });
 

@@ -64,8 +64,12 @@ struct CsgResult {
   std::size_t trianglesA = 0, trianglesB = 0;      ///< fan triangles of each cloud
   std::size_t componentsA = 0, componentsB = 0;    ///< spanning-tree components (roots voted)
   std::size_t crossingsA = 0, crossingsB = 0;      ///< tree edges that cross the other surface
-  /// Roots whose rays disagreed (not unanimous): a sign of an open or self-overlapping surface.
+  /// Votes (of roots and band points) whose rays disagreed: a few where rays graze the other
+  /// surface; many are a sign of an open or self-overlapping surface.
   std::size_t splitVotes = 0;
+  /// Groups of points near the other surface (in the band where inside/outside is propagated
+  /// along the tree) but clear of it by two sample spacings, each seeded by a ray vote.
+  std::size_t bandVotes = 0;
   std::string warning;  ///< non-empty when an input was taken although it is not closed
   double secondsNeighbourhoods = 0;  ///< rings of both clouds
   double secondsFans = 0;            ///< fans and their bounding-volume hierarchies

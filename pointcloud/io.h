@@ -100,4 +100,9 @@ inline std::uint64_t saturatingMultiply(std::uint64_t a, std::uint64_t b) {
   return a * b;
 }
 
+/// `a + b`, or UINT64_MAX when that overflows (sums of saturated products stay saturated).
+inline std::uint64_t saturatingAdd(std::uint64_t a, std::uint64_t b) {
+  return b > UINT64_MAX - a ? UINT64_MAX : a + b;
+}
+
 }  // namespace pf::pointcloud

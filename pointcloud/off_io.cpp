@@ -104,9 +104,10 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
     throw InputError(file + ": header declares " + std::to_string(nv) +
                      " vertices but the file holds at most " +
                      std::to_string(room / (2 * perVertex)));
-  if (saturatingMultiply(static_cast<std::uint64_t>(nv), 2 * perVertex) +
-          saturatingMultiply(static_cast<std::uint64_t>(nf), 8) >
-      room)
+  // Saturating: a face count near 2^64 once wrapped the sum round to a small number, passed
+  // this check and made reserve() throw (found by fuzz_off).
+  if (saturatingAdd(saturatingMultiply(static_cast<std::uint64_t>(nv), 2 * perVertex),
+                    saturatingMultiply(static_cast<std::uint64_t>(nf), 8)) > room)
     throw InputError(file + ": header declares " + std::to_string(nf) +
                      " faces but the file holds at most " +
                      std::to_string((room - static_cast<std::uint64_t>(nv) * 2 * perVertex) / 8));

@@ -324,7 +324,7 @@ ReadResult readPcd(const fs::path& path, const ReadOptions& options) {
                        std::to_string(unpacked) + " bytes");
     // LZF expands at most about 100 times, bounding what a small file may ask us to allocate.
     constexpr std::uint64_t kMaxLzfRatio = 104;
-    if (unpacked > saturatingMultiply(packed, kMaxLzfRatio) + 64)
+    if (unpacked > saturatingAdd(saturatingMultiply(packed, kMaxLzfRatio), 64))
       throw InputError(file + ": compressed block of " + std::to_string(packed) +
                        " bytes cannot hold the " + std::to_string(unpacked) + " declared bytes");
     decompressed.resize(unpacked);

@@ -155,6 +155,8 @@ int main(int argc, char** argv) {
                 {"seconds_fans", u.secondsFans},
                 {"seconds_classification", u.secondsClassification},
                 {"voted_pieces", u.componentsA + u.componentsB},
+                {"band_votes", u.bandVotes},
+                {"split_votes", u.splitVotes},
                 {"crossing_edges", u.crossingsA + u.crossingsB}};
   // Against the analytic spheres: points farther than two spacings from the other sphere must
   // be classified exactly; nearer ones may follow the fans' chords instead of the sphere.

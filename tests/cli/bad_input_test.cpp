@@ -98,6 +98,8 @@ const Bad kCases[] = {
     {"float_list_count.ply", "is not an integer type"},
     {"unknown_format.abc", "unknown format '.abc' (supported: .ply .off .xyz .pcd)"},
     {"count_too_large.off", "header declares 1000 vertices but the file holds at most"},
+    {"face_count_wraps.off",
+     "header declares 3883139815726120959 faces but the file holds at most"},
     {"negative_count.off", "line 2: expected the counts"},
     {"negative_face_count.off", "line 2: expected the counts"},
     {"face_index.off", "face 0: vertex index 5 out of range (3 vertices)"},

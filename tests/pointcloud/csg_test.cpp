@@ -66,7 +66,7 @@ TEST_F(TwoSpheres, ClassificationMatchesTheAnalyticSpheres) {
   EXPECT_GT(r.crossingsB, 0u);
   // A ray that grazes the other sphere meets it twice closer than the merge distance and counts
   // one crossing, so a few votes are not unanimous; the majority decides.
-  EXPECT_LT(10 * r.splitVotes, r.componentsA + r.componentsB);
+  EXPECT_LT(10 * r.splitVotes, r.componentsA + r.componentsB + r.bandVotes);
   const std::size_t missA =
       expectAnalytic(a_.positions, r.aInsideB, sb_, band(b_.size(), sb_.radius), "A in B");
   const std::size_t missB =
@@ -116,6 +116,23 @@ TEST_F(TwoSpheres, UnionIntersectionDifferenceKeepTheRightParts) {
       EXPECT_GT(d.cloud.normals[k].cast<double>().dot(p - sa_.center), 0.0);
   }
   ASSERT_TRUE(u.cloud.hasNormals());
+}
+
+TEST(Csg, RandomlySampledSpheresMatchTheAnalyticAnswerOutsideTheBand) {
+  // Uniformly random samples give irregular fans with gaps and long edges, where an edge test
+  // can fail near the surface; points clear of it must still all come out right.
+  const Sphere sa{Eigen::Vector3d(0, 0, 0), 1.0}, sb{Eigen::Vector3d(0.9, 0.3, -0.2), 0.8};
+  for (const std::uint64_t seed : {11u, 12u, 13u}) {
+    const PointCloud a = test::sphere(30000, sa.radius, sa.center, seed, true);
+    const PointCloud b = test::sphere(20000, sb.radius, sb.center, seed + 100, true);
+    const CsgResult r = csg(a, b, CsgOperation::Union);
+    const std::size_t missA =
+        expectAnalytic(a.positions, r.aInsideB, sb, band(b.size(), sb.radius), "A in B");
+    const std::size_t missB =
+        expectAnalytic(b.positions, r.bInsideA, sa, band(a.size(), sa.radius), "B in A");
+    EXPECT_LT(missA, a.size() / 100) << seed;
+    EXPECT_LT(missB, b.size() / 100) << seed;
+  }
 }
 
 TEST(Csg, SameResultOnOneThreadAndOnAll) {
