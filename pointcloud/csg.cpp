@@ -242,14 +242,15 @@ class TriangleBvh {
 // closer together than the surface's sample spacing cannot be told apart from such copies.
 struct Surface {
   std::unique_ptr<TriangleBvh> bvh;
-  double mergeDistance = 0;               // model units
-  double longestEdge = 0;                 // longest fan-triangle edge, model units
-  std::vector<Eigen::Vector3d> vertices;  // the surface's points, for distances to it
+  double mergeDistance = 0;                                // model units
+  double longestEdge = 0;                                  // longest fan-triangle edge, model units
+  const std::vector<Eigen::Vector3d>* vertices = nullptr;  // the surface's points
+  const KnnIndex* index = nullptr;  // over *vertices (the one its neighbourhoods used)
   std::size_t triangles = 0;
 };
 
-Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const Neighbourhoods& nb,
-                     int threads) {
+Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const KnnIndex& index,
+                     const Neighbourhoods& nb, int threads) {
   Surface s;
   const FanTriangles fans = fanTriangles(nb, positions, threads);
   s.triangles = fans.triangles.size();
@@ -273,7 +274,8 @@ Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const Neighb
         return std::pair<double, double>(a.first + b.first, std::max(a.second, b.second));
       });
   s.longestEdge = longest;
-  s.vertices = positions;
+  s.vertices = &positions;
+  s.index = &index;
   s.mergeDistance = fans.triangles.empty() ? 0 : sum / double(2 * fans.triangles.size());
   s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles);
   return s;
@@ -410,8 +412,8 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
     };
     // Cell keys hashed (collisions only make more points "near", never fewer).
     std::vector<std::uint64_t> occupied;
-    occupied.reserve(surface.vertices.size());
-    for (const auto& v : surface.vertices) occupied.push_back(key(v, 0, 0, 0));
+    occupied.reserve(surface.vertices->size());
+    for (const auto& v : *surface.vertices) occupied.push_back(key(v, 0, 0, 0));
     tbb::parallel_sort(occupied.begin(), occupied.end());
     occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
@@ -499,11 +501,10 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
       if (anchors[piece[i]] == UINT32_MAX) band.push_back(i);
     std::vector<std::uint8_t> clear(n, 0);
     if (!band.empty() && clearance > 0) {
-      const KnnIndex index(surface.vertices, options.threads);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, band.size(), 1024),
                         [&](const tbb::blocked_range<std::size_t>& range) {
                           for (std::size_t b = range.begin(); b != range.end(); ++b) {
-                            const auto nearest = index.nearest(points[band[b]], 1);
+                            const auto nearest = surface.index->nearest(points[band[b]], 1);
                             clear[band[b]] = !nearest.empty() &&
                                              nearest[0].squaredDistance > clearance * clearance;
                           }
@@ -574,7 +575,10 @@ void checkOptions(const CsgOptions& o) {
     throw InputError("csg: maxBoundaryFraction must be in [0, 1]");
 }
 
-Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, const CsgOptions& o) {
+// The rings of `points` over `index`, the kNN index built on them once: CSG also asks it for
+// the distances to the surface's nearest point.
+Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, const KnnIndex& index,
+                                const CsgOptions& o) {
   if (points.size() < 3) {  // no fan: every point alone
     Neighbourhoods nb;
     nb.offsets.assign(points.size() + 1, 0);
@@ -586,7 +590,7 @@ Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, cons
   no.k = o.k;
   no.maxAngle = o.maxAngle;
   no.threads = o.threads;
-  return computeNeighbourhoods(points, no);
+  return computeNeighbourhoods(index, points, no);
 }
 
 std::size_t boundaryCount(const Neighbourhoods& nb) {
@@ -690,9 +694,10 @@ std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& poi
   checkFinite(points, options.nameA);
   checkFinite(surface, options.nameB);
   return inArena(options.threads, [&] {
-    const Neighbourhoods nbPoints = neighbourhoodsOf(points, options);
-    const Neighbourhoods nbSurface = neighbourhoodsOf(surface, options);
-    const Surface s = buildSurface(surface, nbSurface, options.threads);
+    const KnnIndex indexPoints(points, options.threads), indexSurface(surface, options.threads);
+    const Neighbourhoods nbPoints = neighbourhoodsOf(points, indexPoints, options);
+    const Neighbourhoods nbSurface = neighbourhoodsOf(surface, indexSurface, options);
+    const Surface s = buildSurface(surface, indexSurface, nbSurface, options.threads);
     ClassifyStats stats;
     reportProgress(options.progress, "classification", 0.0);
     auto inside = classify(points, nbPoints, s, options, stats);
@@ -710,8 +715,9 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
   inArena(options.threads, [&] {
     auto start = std::chrono::steady_clock::now();
     reportProgress(options.progress, "neighbourhoods", 0.0);
-    const Neighbourhoods nbA = neighbourhoodsOf(a.positions, options);
-    const Neighbourhoods nbB = neighbourhoodsOf(b.positions, options);
+    const KnnIndex indexA(a.positions, options.threads), indexB(b.positions, options.threads);
+    const Neighbourhoods nbA = neighbourhoodsOf(a.positions, indexA, options);
+    const Neighbourhoods nbB = neighbourhoodsOf(b.positions, indexB, options);
     reportProgress(options.progress, "neighbourhoods", 1.0);
     result.boundaryA = boundaryCount(nbA);
     result.boundaryB = boundaryCount(nbB);
@@ -730,8 +736,9 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     // their serial parts (the BVH's top levels, Kruskal's union-find, the breadth-first
     // walks) overlap.
     Surface surfaceA, surfaceB;
-    tbb::parallel_invoke([&] { surfaceA = buildSurface(a.positions, nbA, options.threads); },
-                         [&] { surfaceB = buildSurface(b.positions, nbB, options.threads); });
+    tbb::parallel_invoke(
+        [&] { surfaceA = buildSurface(a.positions, indexA, nbA, options.threads); },
+        [&] { surfaceB = buildSurface(b.positions, indexB, nbB, options.threads); });
     result.trianglesA = surfaceA.triangles;
     result.trianglesB = surfaceB.triangles;
     reportProgress(options.progress, "fans", 1.0);

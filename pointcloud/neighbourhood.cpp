@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 #include <string>
 
 namespace pf::pointcloud {
@@ -205,10 +206,7 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
   return normal;
 }
 
-}  // namespace
-
-Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
-                                     const NeighbourhoodOptions& options) {
+void checkNeighbourhoodOptions(const NeighbourhoodOptions& options) {
   if (options.k < 3)
     throw InputError("neighbourhoods: k = " + std::to_string(options.k) + ", must be at least 3");
   if (options.candidates != 0 && options.candidates <= options.k)
@@ -217,7 +215,24 @@ Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positio
   if (!(options.maxAngle > 0 && options.maxAngle < M_PI))
     throw InputError("neighbourhoods: max angle = " + std::to_string(options.maxAngle) +
                      " rad, must lie in (0, pi)");
+}
+
+}  // namespace
+
+Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options) {
+  checkNeighbourhoodOptions(options);  // before the index, whose build checks the points
+  return computeNeighbourhoods(KnnIndex(positions, options.threads), positions, options);
+}
+
+Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
+                                     const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options) {
+  checkNeighbourhoodOptions(options);
   const std::size_t n = positions.size();
+  if (index.size() != n)
+    throw std::invalid_argument("computeNeighbourhoods: the index holds " +
+                                std::to_string(index.size()) + " points, not " + std::to_string(n));
   Neighbourhoods result;
   result.offsets.assign(n + 1, 0);
   result.boundary.assign(n, 0);
@@ -226,7 +241,6 @@ Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positio
   const int kPrime = options.candidates != 0 ? options.candidates : 3 * options.k;
 
   reportProgress(options.progress, "neighbourhoods", 0.0);
-  const KnnIndex index(positions, options.threads);
   const auto& order = index.order();
 
   // Rings are gathered per block of Morton-ordered points (so the work stays cache friendly),

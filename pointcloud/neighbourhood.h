@@ -73,4 +73,12 @@ struct Neighbourhoods {
 Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
                                      const NeighbourhoodOptions& options = {});
 
+class KnnIndex;
+
+/// computeNeighbourhoods over a kNN index the caller built on `positions` (and keeps for other
+/// queries, e.g. CSG's distances to a surface's points), instead of one built and dropped here.
+Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
+                                     const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options = {});
+
 }  // namespace pf::pointcloud
