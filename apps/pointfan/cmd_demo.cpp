@@ -434,6 +434,13 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                << jsonNumber((*merge)["seconds"], "overlap_reduction", "%.2f") << ".</p>\n";
       }
 
+      // A picture-grid cell: the image at `rel` (relative to the report), or "-" when missing.
+      auto image = [&](const std::string& rel, int width) {
+        if (!fs::exists(dir / rel)) return std::string("<td>-</td>");
+        return "<td><img src=\"" + htmlEscape(rel) + "\" width=\"" + std::to_string(width) +
+               "\" alt=\"" + htmlEscape(rel) + "\"></td>";
+      };
+
       // Metrics and pictures.
       if (evaluation && evaluation->ok()) {
         const auto& ev = evaluation->json;
@@ -461,11 +468,6 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                << jsonNumber(c, "fscore", "%.4f") << "</td></tr>\n";
         }
         html << "</table>\n";
-        auto image = [&](const std::string& rel, int width) {
-          if (!fs::exists(dir / rel)) return std::string("<td>-</td>");
-          return "<td><img src=\"" + htmlEscape(rel) + "\" width=\"" + std::to_string(width) +
-                 "\" alt=\"" + htmlEscape(rel) + "\"></td>";
-        };
         for (const char* kind : {"shaded", "shaded-diff"}) {
           html << "<h3>"
                << (std::string(kind) == "shaded" ? "Pictures from the same cameras"
@@ -515,18 +517,13 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                "points from the other end. Both results are shown as fans, from the same "
                "cameras as the unedited fans.</p>\n<table class=\"grid\"><tr><th>view</th>"
                "<th>fans</th><th>edited</th><th>CSG difference</th></tr>\n";
-        auto cell = [&](const std::string& rel) {
-          if (!fs::exists(dir / rel)) return std::string("<td>-</td>");
-          return "<td><img src=\"" + htmlEscape(rel) + "\" width=\"240\" alt=\"" + htmlEscape(rel) +
-                 "\"></td>";
-        };
         for (int v = 0; v < 4; ++v) {
           char suffix[16];
           std::snprintf(suffix, sizeof suffix, "-v%02d-", v);
           html << "<tr><td>" << v << "</td>"
-               << cell("modelling/images/0-fans" + std::string(suffix) + "shaded.png")
-               << cell("modelling/images/1-edited-fans" + std::string(suffix) + "shaded.png")
-               << cell("modelling/images/2-csg-fans" + std::string(suffix) + "shaded.png")
+               << image("modelling/images/0-fans" + std::string(suffix) + "shaded.png", 240)
+               << image("modelling/images/1-edited-fans" + std::string(suffix) + "shaded.png", 240)
+               << image("modelling/images/2-csg-fans" + std::string(suffix) + "shaded.png", 240)
                << "</tr>\n";
         }
         html << "</table>\n";

@@ -27,6 +27,19 @@ std::size_t hits(const RenderedView& v) {
   return std::size_t(cv::countNonZero(v.mask));
 }
 
+// The shading normals of the pixels that hit something, row by row.
+std::vector<Eigen::Vector3f> hitNormals(const RenderedView& v) {
+  std::vector<Eigen::Vector3f> normals;
+  for (int y = 0; y < v.mask.rows; ++y) {
+    for (int x = 0; x < v.mask.cols; ++x) {
+      if (!v.mask.at<std::uint8_t>(y, x)) continue;
+      const cv::Vec3f c = v.normals.at<cv::Vec3f>(y, x);
+      normals.emplace_back(c[0], c[1], c[2]);
+    }
+  }
+  return normals;
+}
+
 TEST(Renderer, UnitSquareHeadOnCoversItsProjectedArea) {
   Renderer renderer;
   renderer.addMesh(test::square(1.0));
@@ -198,17 +211,12 @@ TEST(Renderer, ShadingNormalsKeepTheVertexNormalsToAFewTenThousandthsOfARadian) 
     mesh.vertices.normals.assign(mesh.vertices.size(), sign * oblique);
     Renderer renderer;
     renderer.addMesh(mesh);
-    const RenderedView view = renderer.render(headOn(2.0, 64, 40.0));
-    ASSERT_GT(hits(view), 0u);
-    for (int y = 0; y < 64; ++y) {
-      for (int x = 0; x < 64; ++x) {
-        if (!view.mask.at<std::uint8_t>(y, x)) continue;
-        const cv::Vec3f c = view.normals.at<cv::Vec3f>(y, x);
-        const Eigen::Vector3f n(c[0], c[1], c[2]);
-        EXPECT_NEAR(n.norm(), 1.0f, 1e-6f);
-        // The camera looks down -z, so the normal turned towards it has z > 0.
-        EXPECT_LT(std::acos(std::min(1.0f, n.dot(oblique))), 3e-4f) << x << "," << y;
-      }
+    const auto normals = hitNormals(renderer.render(headOn(2.0, 64, 40.0)));
+    ASSERT_FALSE(normals.empty());
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      EXPECT_NEAR(normals[i].norm(), 1.0f, 1e-6f);
+      // The camera looks down -z, so the normal turned towards it has z > 0.
+      EXPECT_LT(std::acos(std::min(1.0f, normals[i].dot(oblique))), 3e-4f) << "hit " << i;
     }
   }
 }
@@ -232,14 +240,9 @@ TEST(Renderer, ACornerWithoutANormalShadesByItsFace) {
   mesh.vertices.normals.assign(mesh.vertices.size(), Eigen::Vector3f::Zero());
   Renderer renderer;
   renderer.addMesh(mesh);
-  const RenderedView view = renderer.render(headOn(2.0, 32, 40.0));
-  ASSERT_GT(hits(view), 0u);
-  for (int y = 0; y < 32; ++y) {
-    for (int x = 0; x < 32; ++x) {
-      if (!view.mask.at<std::uint8_t>(y, x)) continue;
-      EXPECT_NEAR(view.normals.at<cv::Vec3f>(y, x)[2], 1.0f, 1e-6f);
-    }
-  }
+  const auto normals = hitNormals(renderer.render(headOn(2.0, 32, 40.0)));
+  ASSERT_FALSE(normals.empty());
+  for (const Eigen::Vector3f& n : normals) EXPECT_NEAR(n.z(), 1.0f, 1e-6f);
 }
 
 TEST(Renderer, EvaluationShadesMeshesWithoutNormalsByTheirFacesVertexNormals) {

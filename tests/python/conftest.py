@@ -13,6 +13,18 @@ import sys
 
 import pytest
 
+# An interpreter other than Debian's (e.g. a pyenv python3 first on PATH) lacks Debian's numpy
+# and Dask: say so once instead of failing every test module on its imports.
+try:
+    import dask.distributed  # noqa: F401
+    import numpy  # noqa: F401
+except ImportError as error:
+    pytest.exit(
+        f"{sys.executable} cannot import {error.name}: run the suite with Debian's interpreter, "
+        "PF_PYTHON_PATH=build/release/python /usr/bin/python3 -m pytest -q tests/python",
+        returncode=2,
+    )
+
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 
 
