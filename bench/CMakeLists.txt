@@ -9,7 +9,7 @@ find_package(CGAL QUIET)
 if(CGAL_DIR)
   list(APPEND CMAKE_MODULE_PATH "${CGAL_DIR}")
 endif()
-foreach(area io fans smoothing reduction baselines registration eval modelling large)
+foreach(area io knn fans smoothing reduction baselines registration eval modelling large)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
@@ -17,7 +17,7 @@ endforeach()
 
 # `cmake --build --preset release --target benchmarks` builds every benchmark program present.
 add_custom_target(benchmarks)
-foreach(t ply_read_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
+foreach(t ply_read_bench knn_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
           bench_eval_render modelling_bench large_bench)
   if(TARGET ${t})
     add_dependencies(benchmarks ${t})

@@ -74,49 +74,39 @@ std::size_t visitKeptTriangles(const Neighbourhoods& nb, const std::vector<Eigen
 FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::Vector3d>* x,
                             int threads);
 
-// v[s] = v_old[order[s]] (forward) or v[order[s]] = v_old[s] (backward), in place by following
-// the cycles of the permutation: no second copy of the array.
+// v[s] = v_old[order[s]] (forward) or v[order[s]] = v_old[s] (backward), gathered into a new
+// array in parallel. (Following the permutation's cycles in place saves that array, but is
+// serial and jumps through memory: 0.4 s of the 10^6-point pipeline; the copy is made where
+// it does not raise the peak, at the start and after the neighbourhoods are freed.)
 template <typename T>
-void permuteInPlace(std::vector<T>& v, const std::vector<std::uint32_t>& order, bool forward) {
+void permuteArray(std::vector<T>& v, const std::vector<std::uint32_t>& order, bool forward,
+                  tbb::task_arena& arena) {
   if (v.size() != order.size()) return;
-  std::vector<bool> done(order.size(), false);
-  for (std::size_t start = 0; start < order.size(); ++start) {
-    if (done[start]) continue;
-    if (forward) {
-      T first = std::move(v[start]);
-      std::size_t j = start;
-      for (;;) {
-        done[j] = true;
-        const std::size_t k = order[j];
-        if (k == start) {
-          v[j] = std::move(first);
-          break;
-        }
-        v[j] = std::move(v[k]);
-        j = k;
-      }
-    } else {
-      T carried = std::move(v[start]);
-      std::size_t j = order[start];
-      done[start] = true;
-      while (!done[j]) {
-        done[j] = true;
-        std::swap(carried, v[j]);
-        j = order[j];
-      }
-      v[j] = std::move(carried);
-    }
-  }
+  std::vector<T> out(v.size());
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 1 << 14),
+                      [&](const auto& range) {
+                        for (std::size_t s = range.begin(); s != range.end(); ++s) {
+                          if (forward)
+                            out[s] = std::move(v[order[s]]);
+                          else
+                            out[order[s]] = std::move(v[s]);
+                        }
+                      });
+  });
+  v = std::move(out);
 }
 
-// Every per-point attribute of `cloud` permuted as permuteInPlace says; the range grid's pixels
+// Every per-point attribute of `cloud` permuted as permuteArray says; the range grid's pixels
 // are relabelled to follow their points.
-void permuteCloud(PointCloud& cloud, const std::vector<std::uint32_t>& order, bool forward) {
-  permuteInPlace(cloud.positions, order, forward);
-  permuteInPlace(cloud.normals, order, forward);
-  permuteInPlace(cloud.colors, order, forward);
-  permuteInPlace(cloud.scanIds, order, forward);
-  for (auto& field : cloud.scalars) permuteInPlace(field.values, order, forward);
+void permuteCloud(PointCloud& cloud, const std::vector<std::uint32_t>& order, bool forward,
+                  int threads) {
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  permuteArray(cloud.positions, order, forward, arena);
+  permuteArray(cloud.normals, order, forward, arena);
+  permuteArray(cloud.colors, order, forward, arena);
+  permuteArray(cloud.scanIds, order, forward, arena);
+  for (auto& field : cloud.scalars) permuteArray(field.values, order, forward, arena);
   if (cloud.rangeGrid) {
     // Pixel -> point: forward, point order[s] becomes s; backward, s becomes order[s].
     std::vector<std::uint32_t> slotOf;
@@ -156,16 +146,30 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
   constexpr std::size_t kBlock = 4096;
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   // Two passes (count, then write at known offsets) so that the triangles are stored once and
-  // in point order whatever the thread count; the check is cheap next to the memory it saves.
+  // in point order whatever the thread count. The first pass also notes, per point, which of
+  // its ring's triangles it keeps (a bit per ring position, for rings of up to 15 triangles:
+  // with k = 8 nearly all), so that the second pass only writes them out instead of testing
+  // again (it was half of the step).
+  constexpr std::uint16_t kTestAgain = 0x8000;
+  constexpr std::size_t kMaskedTriangles = 15;
+  std::vector<std::uint16_t> keptMask(n, kTestAgain);
   std::vector<std::uint64_t> kept(blocks + 1, 0), all(blocks, 0);
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         std::uint64_t keptHere = 0, allHere = 0;
-        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
-          allHere +=
-              visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle&) { ++keptHere; });
+        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p) {
+          const IndexRange ring = nb.ring(p);
+          const bool masked = ring.size() <= kMaskedTriangles;
+          std::uint16_t mask = 0;
+          allHere += visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle& t) {
+            ++keptHere;
+            // t = (p, ring[j], ring[j + 1]): a ring holds each point once, so t[1] names j.
+            if (masked) mask |= std::uint16_t(1u << (std::find(ring.begin(), ring.end(), t[1]) - ring.begin()));
+          });
+          if (masked) keptMask[p] = mask;
+        }
         kept[b + 1] = keptHere;
         all[b] = allHere;
       }
@@ -179,8 +183,17 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         Triangle* out = result.triangles.data() + kept[b];
-        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p)
-          visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle& t) { *out++ = t; });
+        for (std::size_t p = b * kBlock; p < std::min(n, (b + 1) * kBlock); ++p) {
+          const std::uint16_t mask = keptMask[p];
+          if (mask == kTestAgain) {
+            visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle& t) { *out++ = t; });
+            continue;
+          }
+          const IndexRange ring = nb.ring(p);
+          for (std::size_t j = 0; j < ring.size(); ++j)
+            if (mask & (1u << j))
+              *out++ = Triangle{std::uint32_t(p), ring[j], ring[(j + 1) % ring.size()]};
+        }
       }
     });
   });
@@ -192,14 +205,14 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
 FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanResult result;
   // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The
-  // cloud is ours: its attributes are permuted in place and back again at the end, so that no
-  // second copy of the positions is held (peak memory per point).
+  // cloud is ours: its attributes are permuted and back again at the end, so that no second
+  // copy of the positions is held through the computation (peak memory per point).
   // Named by the caller's index, before the points are reordered.
   requireFinitePositions(cloud.positions);
   const std::vector<std::uint32_t> order =
       mortonOrder(cloud.positions, options.normals.neighbourhood.threads);
   const std::size_t n = cloud.size();
-  permuteCloud(cloud, order, /*forward=*/true);
+  permuteCloud(cloud, order, /*forward=*/true, options.normals.neighbourhood.threads);
   NormalResult normals = computeOrientedNormalsInGivenOrder(cloud, options.normals);
   result.secondsNeighbourhoods = normals.secondsNeighbourhoods;
   result.secondsNormals = normals.secondsNormals;
@@ -223,7 +236,7 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   for (Triangle& t : fans.triangles)
     for (auto& corner : t) corner = order[corner];
   cloud.normals = std::move(normals.normals);
-  permuteCloud(cloud, order, /*forward=*/false);
+  permuteCloud(cloud, order, /*forward=*/false, options.normals.neighbourhood.threads);
   result.trianglesBeforeDedup = fans.beforeDedup;
   result.mesh.faces = std::move(fans.triangles);
   result.mesh.vertices = std::move(cloud);

@@ -28,6 +28,14 @@ struct Neighbour {
 struct KnnScratch {
   std::vector<std::uint32_t> treeIndices;
   std::vector<float> treeDistances;
+  // KnnSweep: the candidates of one cell block (centred float coordinates, tree slots), the
+  // keys of one query's nearer candidates, one row, and the last k-th distance seen.
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> slots;
+  std::vector<float> distances;
+  std::vector<std::uint64_t> keys;
+  std::vector<Neighbour> row, treeRow;
+  float lastKth = -1;
 };
 
 /// Options of KnnIndex::allNearest.
@@ -53,6 +61,8 @@ struct KnnGraph {
 /// results are nearest first with ties broken by the smaller index. Every index in a result
 /// refers to the caller's order. The index keeps a pointer to `positions`: they must outlive
 /// it unchanged. At most 2^32 - 1 points.
+class KnnSweep;
+
 class KnnIndex {
  public:
   /// Builds the tree. Throws InputError naming the point when a coordinate is not finite, or
@@ -84,8 +94,54 @@ class KnnIndex {
   KnnGraph allNearest(int k, const KnnOptions& options = {}) const;
 
  private:
+  friend class KnnSweep;
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+/// The k nearest of every indexed point, answered a run of Morton-ordered points at a time,
+/// with the same results as KnnIndex::nearestOfPoint for each of them (nearest first, ties by
+/// index), about 3x faster (bench/knn: knn_bench, against the tree in the same run).
+///
+/// Why by hand: a kd-tree answers each query from the root. Here the points are binned in the
+/// cubic cells of one Morton depth (a cell's points are contiguous in the tree's order), chosen
+/// so that a cell holds about k points; the 27 cells around a cell are gathered once for all
+/// its points, and each query ranks just those. The answer is exact when its k-th distance is
+/// below the distance from the query to the edge of the 27-cell block (the cloud holds no point
+/// outside the block that is nearer); a query that fails this (sparse regions, boundaries of
+/// density), or whose block is too crowded (many points in one place), asks the tree instead.
+/// Built once per k and shared by threads; it keeps a pointer to the index.
+class KnnSweep {
+ public:
+  KnnSweep(const KnnIndex& index, int k, int threads = 0);
+  ~KnnSweep();
+  KnnSweep(const KnnSweep&) = delete;
+  KnnSweep& operator=(const KnnSweep&) = delete;
+
+  /// Neighbours per row: min(k, n - 1).
+  int k() const { return want_; }
+
+  /// Rows for the points in tree slots [begin, end) of index.order(): row s - begin, at
+  /// rows[(s - begin) * k() ..], holds the neighbours of point index.order()[s]. Thread safe;
+  /// `scratch` must be owned by the calling thread. Returns how many of the queries fell back
+  /// to the tree (for tests and benchmarks).
+  std::size_t nearestOfSlots(std::size_t begin, std::size_t end, std::vector<Neighbour>& rows,
+                             KnnScratch& scratch) const;
+
+  /// The Morton depth of the cells (0 = one cell holds everything).
+  int depth() const { return depth_; }
+
+ private:
+  const KnnIndex::Impl* index_;
+  int want_ = 0;   // neighbours per row
+  int ask_ = 0;    // ranked by float distance before the exact re-ranking
+  int depth_ = 0;
+  int radius_ = 1;  // cells from the centre cell to the block's edge
+  double cellSize_ = 0;  // model units; infinite for a one-point box
+  double margin_ = 0;    // model units kept off the block's edge for float rounding
+  std::size_t maxCandidates_ = 0;
+  std::vector<std::uint64_t> cellKeys_;    // Morton code at depth_ of each non-empty cell
+  std::vector<std::uint32_t> cellStarts_;  // first slot of each cell, then n
 };
 
 }  // namespace pf::pointcloud

@@ -26,8 +26,7 @@ std::uint64_t spreadBits(std::uint64_t x) {
 
 }  // namespace
 
-std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions, int threads) {
-  const std::size_t n = positions.size();
+MortonFrame MortonFrame::of(const std::vector<Eigen::Vector3d>& positions) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   for (const auto& p : positions) {
@@ -35,24 +34,35 @@ std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& posit
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  const double extent = (n == 0 || !(hi.array() >= lo.array()).all()) ? 0.0 : (hi - lo).maxCoeff();
+  MortonFrame frame;
+  if (!(hi.array() >= lo.array()).all()) return frame;  // no finite point
+  frame.lo = lo;
+  const double extent = (hi - lo).maxCoeff();
   // One scale for all axes keeps the cells cubic; subtracting the box corner in double before
   // scaling is what keeps survey coordinates resolvable.
-  const double scale = extent > 0 ? double((1u << 21) - 1) / extent : 0.0;
+  frame.scale = extent > 0 ? double((1u << kBits) - 1) / extent : 0.0;
+  return frame;
+}
 
+Eigen::Matrix<std::uint32_t, 3, 1> MortonFrame::cell(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d q = ((p - lo) * scale).cwiseMax(0.0).cwiseMin(double((1u << kBits) - 1));
+  return {std::uint32_t(q.x()), std::uint32_t(q.y()), std::uint32_t(q.z())};
+}
+
+std::uint64_t MortonFrame::code(const Eigen::Matrix<std::uint32_t, 3, 1>& c) {
+  return spreadBits(c.x()) | spreadBits(c.y()) << 1 | spreadBits(c.z()) << 2;
+}
+
+std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions, int threads) {
+  const std::size_t n = positions.size();
+  const MortonFrame frame = MortonFrame::of(positions);
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
         const Eigen::Vector3d& p = positions[i];
-        std::uint64_t code = 0;
-        if (p.allFinite()) {
-          const Eigen::Vector3d q =
-              ((p - lo) * scale).cwiseMax(0.0).cwiseMin(double((1u << 21) - 1));
-          code = spreadBits(std::uint64_t(q.x())) | spreadBits(std::uint64_t(q.y())) << 1 |
-                 spreadBits(std::uint64_t(q.z())) << 2;
-        }
+        const std::uint64_t code = p.allFinite() ? MortonFrame::code(frame.cell(p)) : 0;
         keyed[i] = {code, static_cast<std::uint32_t>(i)};
       }
     });

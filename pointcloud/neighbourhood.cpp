@@ -250,19 +250,24 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
   std::vector<std::vector<std::uint32_t>> blockRings(blocks);
   ProgressCounter counter(options.progress, "neighbourhoods", n);
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  const KnnSweep sweep(index, kPrime, options.threads);
+  const std::size_t rowLength = std::size_t(sweep.k());
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
       Scratch s;
       std::vector<std::uint32_t> ring;
+      std::vector<Neighbour> rows;
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         auto& data = blockRings[b];
         // Rings hold k members, a few more where gap fillers were needed: k + 2 per point
         // avoids the doubling of a vector that overflows (which made this 64 MB at 10^6 points).
         data.reserve(kBlock * std::size_t(options.k + 2));
         const std::size_t end = std::min(n, (b + 1) * kBlock);
+        sweep.nearestOfSlots(b * kBlock, end, rows, s.knn);
         for (std::size_t slot = b * kBlock; slot < end; ++slot) {
           const std::uint32_t i = order[slot];
-          index.nearestOfPoint(i, kPrime, s.found, s.knn);
+          const auto row = rows.begin() + std::ptrdiff_t((slot - b * kBlock) * rowLength);
+          s.found.assign(row, row + std::ptrdiff_t(rowLength));
           const Eigen::Vector3d normal = fitAndProject(positions, i, s);
           bool boundary = true;
           selectRing(s, options.k, options.maxAngle, ring, boundary);

@@ -31,7 +31,8 @@ NormalResult computeInGivenOrder(const PointCloud& cloud, const NormalOptions& o
   switch (options.orientation) {
     case Orientation::MinimalSpanningTree:
       result.components =
-          orientByMinimalSpanningTree(cloud.positions, result.neighbourhoods, result.normals);
+          orientByMinimalSpanningTree(cloud.positions, result.neighbourhoods, result.normals,
+                                      options.neighbourhood.threads);
       break;
     case Orientation::TowardsScanner:
       orientTowardsScanners(cloud, result.normals);

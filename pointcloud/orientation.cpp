@@ -28,20 +28,30 @@ struct ReverseEdges {
   std::vector<std::uint32_t> targets;
 };
 
-ReverseEdges reverseEdges(const Neighbourhoods& nb) {
+ReverseEdges reverseEdges(const Neighbourhoods& nb, int threads) {
   const std::size_t n = nb.size();
+  // Which ring entries i -> j lack their reverse: the ring scans in parallel (they were 0.24 s
+  // of the 10^6-point pipeline on one thread), then a cheap serial count and fill.
+  std::vector<std::uint8_t> oneWay(nb.indices.size(), 0);
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 12), [&](const auto& range) {
+      for (std::size_t i = range.begin(); i != range.end(); ++i)
+        for (std::uint64_t e = nb.offsets[i]; e < nb.offsets[i + 1]; ++e)
+          oneWay[e] = ringHolds(nb, nb.indices[e], std::uint32_t(i)) ? 0 : 1;
+    });
+  });
   ReverseEdges rev;
   rev.offsets.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t j : nb.ring(i))
-      if (!ringHolds(nb, j, std::uint32_t(i))) ++rev.offsets[j + 1];
+  for (std::size_t e = 0; e < oneWay.size(); ++e)
+    if (oneWay[e]) ++rev.offsets[nb.indices[e] + 1];
   std::partial_sum(rev.offsets.begin(), rev.offsets.end(), rev.offsets.begin());
   rev.targets.resize(rev.offsets[n]);
   std::vector<std::uint64_t> cursor(rev.offsets.begin(), rev.offsets.end() - 1);
   // Filled in index order, so each list is sorted and the tree does not depend on scheduling.
   for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t j : nb.ring(i))
-      if (!ringHolds(nb, j, std::uint32_t(i))) rev.targets[cursor[j]++] = std::uint32_t(i);
+    for (std::uint64_t e = nb.offsets[i]; e < nb.offsets[i + 1]; ++e)
+      if (oneWay[e]) rev.targets[cursor[nb.indices[e]]++] = std::uint32_t(i);
   return rev;
 }
 
@@ -120,10 +130,10 @@ class IndexedHeap {
 
 std::size_t orientByMinimalSpanningTree(const std::vector<Eigen::Vector3d>& positions,
                                         const Neighbourhoods& nb,
-                                        std::vector<Eigen::Vector3f>& normals) {
+                                        std::vector<Eigen::Vector3f>& normals, int threads) {
   const std::size_t n = nb.size();
   if (n == 0) return 0;
-  const ReverseEdges rev = reverseEdges(nb);
+  const ReverseEdges rev = reverseEdges(nb, threads);
 
   // Components (union-find over the ring edges) and each one's seed: largest z, then smallest
   // index.

@@ -18,10 +18,12 @@ namespace pf::pointcloud {
 /// 1 - |n_i . n_j|. Each connected component is seeded at its point of largest z (ties: the
 /// smaller index) with the normal made to point +z, then Prim's algorithm grows the tree and
 /// flips each new point's normal where n_child . n_parent < 0. Returns the number of connected
-/// components. `neighbourhoods.size()` must equal the number of points.
+/// components. `neighbourhoods.size()` must equal the number of points. `threads` (0 = all
+/// cores) serve the making of the graph; the tree itself grows on one thread, and the result
+/// does not depend on the thread count.
 std::size_t orientByMinimalSpanningTree(const std::vector<Eigen::Vector3d>& positions,
                                         const Neighbourhoods& neighbourhoods,
-                                        std::vector<Eigen::Vector3f>& normals);
+                                        std::vector<Eigen::Vector3f>& normals, int threads = 0);
 
 /// Flips each normal to face the scanner that saw its point: `cloud.scanners[cloud.scanIds[i]]`,
 /// or `cloud.scanners[0]` when the cloud has no scan ids. Throws InputError when the cloud has no

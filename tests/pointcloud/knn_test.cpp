@@ -157,6 +157,99 @@ TEST(Knn, ResultDoesNotDependOnThreads) {
   EXPECT_EQ(index.allNearest(8, one).indices, index.allNearest(8, two).indices);
 }
 
+// The sweep's rows for every point, and how many queries it answered through the tree.
+std::pair<std::vector<std::vector<Neighbour>>, std::size_t> sweepAll(const KnnIndex& index,
+                                                                     int k) {
+  const KnnSweep sweep(index, k);
+  std::vector<std::vector<Neighbour>> rows(index.size());
+  std::size_t viaTree = 0;
+  KnnScratch scratch;
+  std::vector<Neighbour> block;
+  // Uneven runs, so that runs start and end inside cells.
+  for (std::size_t begin = 0, step = 1; begin < index.size(); begin += step, step = step * 3 % 97 + 1) {
+    const std::size_t end = std::min(index.size(), begin + step);
+    viaTree += sweep.nearestOfSlots(begin, end, block, scratch);
+    for (std::size_t s = begin; s < end; ++s) {
+      const auto row = block.begin() + std::ptrdiff_t((s - begin) * std::size_t(sweep.k()));
+      rows[index.order()[s]].assign(row, row + sweep.k());
+    }
+  }
+  return {rows, viaTree};
+}
+
+void expectSweepIsBruteForce(const std::vector<Eigen::Vector3d>& p, int k, const char* what) {
+  const KnnIndex index(p);
+  const auto [rows, viaTree] = sweepAll(index, k);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto expected = bruteForce(p, i, k);
+    ASSERT_EQ(rows[i].size(), expected.size()) << what << ": point " << i;
+    for (std::size_t j = 0; j < expected.size(); ++j) {
+      EXPECT_EQ(rows[i][j].index, expected[j].index) << what << ": point " << i << " rank " << j;
+      EXPECT_EQ(rows[i][j].squaredDistance, expected[j].squaredDistance) << what << ": " << i;
+    }
+  }
+}
+
+// A surface of very uneven density: a sphere sampled densely on one cap and sparsely elsewhere,
+// with a few far outliers, so that some queries' k-th neighbours lie beyond their cell block.
+std::vector<Eigen::Vector3d> unevenSphere(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector3d> p;
+  while (p.size() < n) {
+    Eigen::Vector3d x(g(rng), g(rng), g(rng));
+    x.normalize();
+    if (x.z() < 0.8 && u(rng) < 0.9) continue;  // ten times denser above z = 0.8
+    p.push_back(x);
+  }
+  for (int i = 0; i < 5; ++i) p.push_back(Eigen::Vector3d(3 + i, -4, 2 * i));
+  return p;
+}
+
+TEST(KnnSweep, MatchesBruteForce) {
+  expectSweepIsBruteForce(randomCube(3000, 21), 10, "random cube, k = 10");
+  expectSweepIsBruteForce(randomCube(3000, 22), 27, "random cube, k = 27");
+  expectSweepIsBruteForce(unevenSphere(4000, 23), 1, "uneven sphere, k = 1");
+  expectSweepIsBruteForce(unevenSphere(4000, 24), 11, "uneven sphere, k = 11");
+  expectSweepIsBruteForce(unevenSphere(4000, 25), 27, "uneven sphere, k = 27");
+}
+
+TEST(KnnSweep, TiesDuplicatesAndTinyClouds) {
+  // A grid with every point twice: equal distances everywhere, ties broken by index.
+  auto grid = test::planeGrid(12, 12).positions;
+  std::vector<Eigen::Vector3d> twice;
+  for (const auto& x : grid) twice.push_back(x), twice.push_back(x);
+  expectSweepIsBruteForce(twice, 7, "doubled grid");
+  // 500 copies of one point beside a small grid: a crowded block the sweep hands to the tree.
+  std::vector<Eigen::Vector3d> crowded(500, Eigen::Vector3d(0.5, 0.5, 0));
+  for (const auto& x : grid) crowded.push_back(x);
+  expectSweepIsBruteForce(crowded, 8, "crowded");
+  expectSweepIsBruteForce(std::vector<Eigen::Vector3d>(7, Eigen::Vector3d(1, 2, 3)), 9, "equal");
+  expectSweepIsBruteForce(randomCube(2, 26), 5, "two points");
+  expectSweepIsBruteForce(randomCube(5, 27), 3, "five points");
+  auto far = randomCube(1000, 28, 0.1);
+  for (auto& x : far) x += Eigen::Vector3d(1e6, -2e6, 1e6);
+  expectSweepIsBruteForce(far, 8, "survey coordinates");
+  const KnnIndex one(std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero()});
+  EXPECT_EQ(KnnSweep(one, 4).k(), 0);
+}
+
+TEST(KnnSweep, AnswersMostQueriesItselfAndHandsTheRestToTheTree) {
+  // Near-uniform surface data: the cells answer (nearly) everything; the outliers and the
+  // sparse part of an uneven cloud need the tree. Both paths give the brute-force rows above.
+  std::vector<Eigen::Vector3d> sphere;
+  std::mt19937_64 rng(29);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 20000; ++i) sphere.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+  EXPECT_LT(sweepAll(KnnIndex(sphere), 27).second, sphere.size() / 100);
+  const auto uneven = unevenSphere(20000, 30);
+  const std::size_t viaTree = sweepAll(KnnIndex(uneven), 27).second;
+  EXPECT_GE(viaTree, 5u);  // at least the outliers
+  EXPECT_LT(viaTree, uneven.size() / 2);
+  EXPECT_THROW(KnnSweep(KnnIndex(sphere), 0), InputError);
+}
+
 TEST(Morton, IsAPermutationAndSpatiallyCoherent) {
   const auto p = randomCube(4096, 9);
   const auto order = mortonOrder(p);
