@@ -209,6 +209,7 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   // copy of the positions is held through the computation (peak memory per point).
   // Named by the caller's index, before the points are reordered.
   requireFinitePositions(cloud.positions);
+  std::vector<Eigen::Vector3f>().swap(cloud.normals);  // replaced by the computed ones
   const std::vector<std::uint32_t> order =
       mortonOrder(cloud.positions, options.normals.neighbourhood.threads);
   const std::size_t n = cloud.size();

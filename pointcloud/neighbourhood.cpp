@@ -1,5 +1,6 @@
 #include "pointcloud/neighbourhood.h"
 
+#include "pointcloud/angle.h"
 #include "pointcloud/knn.h"
 
 #include <tbb/parallel_for.h>
@@ -43,7 +44,7 @@ struct Candidate {
 // further ones only while a gap stays open. Most interior rings close with the k nearest, so
 // this skips about two thirds of the atan2 calls (10 % of a one-thread fan pipeline in perf).
 void takeAngle(Candidate& c) {
-  c.angle = std::atan2(c.y, c.x);
+  c.angle = polarAngle(c.y, c.x);
 }
 
 // Working memory of one thread.
@@ -171,11 +172,18 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
   for (const Neighbour& nb : s.found) mean += positions[nb.index] - p;
   const double count = double(s.found.size() + 1);
   mean /= count;
-  Eigen::Matrix3d cov = mean * mean.transpose();  // p's own term: (0 - mean)(0 - mean)^T
+  // The six sums of the symmetric covariance in scalars: Eigen's cov += d d^T went through a
+  // temporary on the stack whose reloads stalled (a quarter of this loop's time in perf).
+  // p's own term is (0 - mean)(0 - mean)^T.
+  double xx = mean.x() * mean.x(), xy = mean.x() * mean.y(), xz = mean.x() * mean.z();
+  double yy = mean.y() * mean.y(), yz = mean.y() * mean.z(), zz = mean.z() * mean.z();
   for (const Neighbour& nb : s.found) {
     const Eigen::Vector3d d = positions[nb.index] - p - mean;
-    cov += d * d.transpose();
+    xx += d.x() * d.x(), xy += d.x() * d.y(), xz += d.x() * d.z();
+    yy += d.y() * d.y(), yz += d.y() * d.z(), zz += d.z() * d.z();
   }
+  Eigen::Matrix3d cov;
+  cov << xx, xy, xz, xy, yy, yz, xz, yz, zz;
   Eigen::Vector3d normal = kFallbackNormal;
   if (s.found.size() >= 2 && cov.allFinite() && cov.trace() > 0) {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
@@ -201,7 +209,9 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
     for (auto it = s.candidates.rbegin(); it != s.candidates.rend() && it->distance == dist; ++it)
       copy = copy || positions[it->index] == positions[nb.index];
     if (copy) continue;
-    s.candidates.push_back({nb.index, dist, x, y, 0.0});
+    // Filled in place (a Candidate built on the stack and copied stalled its reload).
+    Candidate& added = s.candidates.emplace_back();
+    added.index = nb.index, added.distance = dist, added.x = x, added.y = y, added.angle = 0.0;
   }
   return normal;
 }
