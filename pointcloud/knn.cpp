@@ -310,6 +310,7 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
                           frame.cell(positions[order[cellStarts_[cell]]]).array() /
                           (std::uint32_t(1) << (kBits - depth_)));
     scratch.x.clear(), scratch.y.clear(), scratch.z.clear(), scratch.slots.clear();
+    scratch.runEnds.clear(), scratch.runBoxes.clear();
     std::size_t selfOffset = 0;  // where the cell's own points start among the candidates
     bool crowded = false;
     const int r = radius_;
@@ -333,6 +334,13 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
             scratch.y.push_back(points[s].y());
             scratch.z.push_back(points[s].z());
             scratch.slots.push_back(s);
+          }
+          scratch.runEnds.push_back(std::uint32_t(scratch.x.size()));
+          // The cell's box (centred float coordinates), widened by the rounding margin.
+          for (int a = 0; a < 3; ++a) {
+            const double base = frame.lo[a] - index_->centre[a] + double(nc[a]) * cellSize_;
+            scratch.runBoxes.push_back(float(base - margin_));
+            scratch.runBoxes.push_back(float(base + cellSize_ + margin_));
           }
           crowded = scratch.x.size() > maxCandidates_;
         }
@@ -373,19 +381,29 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
                                     : float(std::min(0.25 * cellSize_ * cellSize_, double(reach)));
       if (!(t > 0)) t = reach;
       scratch.x[self] = std::numeric_limits<float>::quiet_NaN();  // never ranks (NaN <= t fails)
-      // Distances in one loop the compiler vectorises, the nearer ones gathered in another.
+      // Cells whose box lies beyond the limit are passed over; in the others, distances in one
+      // loop the compiler vectorises, the nearer ones gathered in another.
       float* dist = scratch.distances.data();
-      for (std::size_t j = 0; j < count; ++j) {
-        const float ddx = xs[j] - qx, ddy = ys[j] - qy, ddz = zs[j] - qz;
-        dist[j] = ddx * ddx + ddy * ddy + ddz * ddz;
-      }
+      const std::size_t runs = scratch.runEnds.size();
       std::size_t nearer = 0;
       for (;;) {
         const float limit = std::min(t, reach);
         nearer = 0;
-        for (std::size_t j = 0; j < count; ++j) {
-          keys[nearer] = keyOf(dist[j], j);
-          nearer += dist[j] <= limit ? 1 : 0;
+        for (std::size_t r = 0, from = 0; r < runs; from = scratch.runEnds[r++]) {
+          const float* box = scratch.runBoxes.data() + 6 * r;
+          const float gx = std::max({box[0] - qx, qx - box[1], 0.0f});
+          const float gy = std::max({box[2] - qy, qy - box[3], 0.0f});
+          const float gz = std::max({box[4] - qz, qz - box[5], 0.0f});
+          if (gx * gx + gy * gy + gz * gz > limit) continue;
+          const std::size_t to = scratch.runEnds[r];
+          for (std::size_t j = from; j < to; ++j) {
+            const float ddx = xs[j] - qx, ddy = ys[j] - qy, ddz = zs[j] - qz;
+            dist[j] = ddx * ddx + ddy * ddy + ddz * ddz;
+          }
+          for (std::size_t j = from; j < to; ++j) {
+            keys[nearer] = keyOf(dist[j], j);
+            nearer += dist[j] <= limit ? 1 : 0;
+          }
         }
         if (nearer >= ask || limit >= reach) break;
         t = t > 0 ? 4 * t : reach;

@@ -32,6 +32,8 @@ struct KnnScratch {
   // keys of one query's nearer candidates, one row, and the last k-th distance seen.
   std::vector<float> x, y, z;
   std::vector<std::uint32_t> slots;
+  std::vector<std::uint32_t> runEnds;  // candidates end of each cell's run
+  std::vector<float> runBoxes;         // each cell's box: x lo, x hi, y lo, y hi, z lo, z hi
   std::vector<float> distances;
   std::vector<std::uint64_t> keys;
   std::vector<Neighbour> row, treeRow;

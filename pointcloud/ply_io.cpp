@@ -1021,6 +1021,21 @@ void writePlyFile(const fs::path& path, const PointCloud& c, const std::vector<T
   for (std::size_t f = 0; f < faces.size(); ++f) {
     if (f % faceStep == 0)
       reportProgress(options.progress, "writing faces", double(f) / double(faces.size()));
+    if (!ascii) {
+      // The 13 bytes of a face copied at once, as putBinary would write them (count 3, then
+      // three int32, indices beyond int32 clamped): value by value, the 6 * 10^6 faces of a
+      // 10^6-point fan mesh took 0.15 s.
+      char record[13];
+      record[0] = 3;
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t v = std::int32_t(std::min<std::uint32_t>(
+            faces[f][std::size_t(k)], std::uint32_t(std::numeric_limits<std::int32_t>::max())));
+        std::memcpy(record + 1 + 4 * k, &v, sizeof v);
+      }
+      buffer.insert(buffer.end(), record, record + sizeof record);
+      flush(false);
+      continue;
+    }
     value(Type::UInt8, 3);
     for (auto v : faces[f]) value(Type::Int32, v);
     endRecord();

@@ -70,7 +70,8 @@ endforeach()
 
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
-add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp ${PF_CORE_COMMAND_SOURCES})
+add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp huge_pages.cpp
+                               ${PF_CORE_COMMAND_SOURCES})
 set_target_properties(pointfan_cli PROPERTIES POSITION_INDEPENDENT_CODE OFF)
 target_include_directories(pointfan_cli PRIVATE ${PF_GENERATED_ALL})
 target_compile_definitions(pointfan_cli PRIVATE PF_VERSION="${PROJECT_VERSION}"

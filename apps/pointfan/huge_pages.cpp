@@ -1,0 +1,54 @@
+// Large allocations of the pointfan programs on transparent huge pages.
+//
+// Why: on this kind of machine (a virtual machine with transparent huge pages on request only,
+// `madvise` in /sys/kernel/mm/transparent_hugepage/enabled) every first touch of a 4 KiB page
+// is a costly fault: faults were a tenth of the CPU time of `pointfan fans` on 10^6 points
+// (perf: pvm_irq_enable under exc_page_fault, in the zero-filling of the triangle and
+// neighbourhood arrays), and asking for huge pages took the whole command from 2.97 to 2.5 s
+// (glibc's tunable glibc.malloc.hugetlb=1 measured the same). So the global operator new asks
+// for 2 MiB alignment and huge pages on every block of 4 MiB or more; smaller blocks are plain
+// malloc. Everything is still malloc'd memory that the standard operator delete (free) returns.
+// Only the programs carry this, not the libraries; the sanitizer builds keep their own
+// allocator.
+
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__) && defined(__linux__)
+
+#include <sys/mman.h>
+
+// free() is the right partner here: these operators allocate with malloc/aligned_alloc.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include <cstdlib>
+#include <new>
+
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kLarge = std::size_t(4) << 20;
+
+void* allocate(std::size_t size) {
+  if (size < kLarge) return std::malloc(size == 0 ? 1 : size);
+  const std::size_t rounded = (size + kHugePage - 1) / kHugePage * kHugePage;
+  void* p = std::aligned_alloc(kHugePage, rounded);
+  if (p != nullptr) madvise(p, rounded, MADV_HUGEPAGE);  // a hint: failure changes nothing
+  return p;
+}
+
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (void* p = allocate(size)) return p;
+  throw std::bad_alloc();
+}
+
+void* operator new[](std::size_t size) {
+  if (void* p = allocate(size)) return p;
+  throw std::bad_alloc();
+}
+
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+#endif
