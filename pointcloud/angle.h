@@ -24,8 +24,8 @@ inline double polarAngle(double y, double x) {
   const bool steep = ay > ax;
   const double t = steep ? ax / ay : ay / ax;
   // The nearest table angle: boundaries at tan(pi/24), tan(pi/8), tan(5 pi/24).
-  const int j = (t > 0.13165249758739585347) + (t > 0.41421356237309504880) +
-                (t > 0.76732698797895818263);
+  const int j =
+      (t > 0.13165249758739585347) + (t > 0.41421356237309504880) + (t > 0.76732698797895818263);
   const double c = kTan[j];
   const double u = j == 0 ? t : (t - c) / (1.0 + t * c);
   const double z = u * u;

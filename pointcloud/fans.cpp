@@ -166,7 +166,9 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
           allHere += visitKeptTriangles(nb, x, std::uint32_t(p), [&](const Triangle& t) {
             ++keptHere;
             // t = (p, ring[j], ring[j + 1]): a ring holds each point once, so t[1] names j.
-            if (masked) mask |= std::uint16_t(1u << (std::find(ring.begin(), ring.end(), t[1]) - ring.begin()));
+            if (masked)
+              mask |=
+                  std::uint16_t(1u << (std::find(ring.begin(), ring.end(), t[1]) - ring.begin()));
           });
           if (masked) keptMask[p] = mask;
         }

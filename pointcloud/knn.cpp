@@ -297,9 +297,9 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
     ++fallbacks;
   };
 
-  std::size_t cell = std::size_t(
-      std::upper_bound(cellStarts_.begin(), cellStarts_.end(), std::uint32_t(begin)) -
-      cellStarts_.begin() - 1);
+  std::size_t cell =
+      std::size_t(std::upper_bound(cellStarts_.begin(), cellStarts_.end(), std::uint32_t(begin)) -
+                  cellStarts_.begin() - 1);
   for (; cell + 1 < cellStarts_.size() && cellStarts_[cell] < end; ++cell) {
     const std::size_t first = std::max<std::size_t>(begin, cellStarts_[cell]);
     const std::size_t last = std::min<std::size_t>(end, cellStarts_[cell + 1]);
@@ -356,7 +356,8 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
       const double base = frame.lo[a] - index_->centre[a];
       const std::int64_t lo = std::int64_t(c[a]) - r, hi = std::int64_t(c[a]) + r + 1;
       blockLo[a] = depth_ == 0 || lo <= 0 ? -inf : base + double(lo) * cellSize_;
-      blockHi[a] = depth_ == 0 || hi >= std::int64_t(cellsPerAxis) ? inf : base + double(hi) * cellSize_;
+      blockHi[a] =
+          depth_ == 0 || hi >= std::int64_t(cellsPerAxis) ? inf : base + double(hi) * cellSize_;
     }
     const std::size_t count = scratch.x.size();
     scratch.keys.resize(count + 1);

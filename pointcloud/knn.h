@@ -135,10 +135,10 @@ class KnnSweep {
 
  private:
   const KnnIndex::Impl* index_;
-  int want_ = 0;   // neighbours per row
-  int ask_ = 0;    // ranked by float distance before the exact re-ranking
+  int want_ = 0;  // neighbours per row
+  int ask_ = 0;   // ranked by float distance before the exact re-ranking
   int depth_ = 0;
-  int radius_ = 1;  // cells from the centre cell to the block's edge
+  int radius_ = 1;       // cells from the centre cell to the block's edge
   double cellSize_ = 0;  // model units; infinite for a one-point box
   double margin_ = 0;    // model units kept off the block's edge for float rounding
   std::size_t maxCandidates_ = 0;

@@ -90,9 +90,12 @@ void registerAll() {
   for (const std::string name : {"bunny00-170000", "bunny00-1000000", "bun000"})
     for (const bool sweep : {false, true}) {
       const std::string label = std::string(sweep ? "sweep" : "tree") + "/" + name;
-      benchmark::RegisterBenchmark(label.c_str(), [name, sweep](benchmark::State& st) {
-        run(st, name, sweep);
-      })->Arg(11)->Arg(27)->Unit(benchmark::kMillisecond)->UseRealTime();
+      benchmark::RegisterBenchmark(label.c_str(),
+                                   [name, sweep](benchmark::State& st) { run(st, name, sweep); })
+          ->Arg(11)
+          ->Arg(27)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
     }
 }
 

@@ -158,15 +158,15 @@ TEST(Knn, ResultDoesNotDependOnThreads) {
 }
 
 // The sweep's rows for every point, and how many queries it answered through the tree.
-std::pair<std::vector<std::vector<Neighbour>>, std::size_t> sweepAll(const KnnIndex& index,
-                                                                     int k) {
+std::pair<std::vector<std::vector<Neighbour>>, std::size_t> sweepAll(const KnnIndex& index, int k) {
   const KnnSweep sweep(index, k);
   std::vector<std::vector<Neighbour>> rows(index.size());
   std::size_t viaTree = 0;
   KnnScratch scratch;
   std::vector<Neighbour> block;
   // Uneven runs, so that runs start and end inside cells.
-  for (std::size_t begin = 0, step = 1; begin < index.size(); begin += step, step = step * 3 % 97 + 1) {
+  for (std::size_t begin = 0, step = 1; begin < index.size();
+       begin += step, step = step * 3 % 97 + 1) {
     const std::size_t end = std::min(index.size(), begin + step);
     viaTree += sweep.nearestOfSlots(begin, end, block, scratch);
     for (std::size_t s = begin; s < end; ++s) {
@@ -241,7 +241,8 @@ TEST(KnnSweep, AnswersMostQueriesItselfAndHandsTheRestToTheTree) {
   std::vector<Eigen::Vector3d> sphere;
   std::mt19937_64 rng(29);
   std::normal_distribution<double> g;
-  for (int i = 0; i < 20000; ++i) sphere.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+  for (int i = 0; i < 20000; ++i)
+    sphere.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
   EXPECT_LT(sweepAll(KnnIndex(sphere), 27).second, sphere.size() / 100);
   const auto uneven = unevenSphere(20000, 30);
   const std::size_t viaTree = sweepAll(KnnIndex(uneven), 27).second;
