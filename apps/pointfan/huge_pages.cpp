@@ -11,7 +11,17 @@
 // Only the programs carry this, not the libraries; the sanitizer builds keep their own
 // allocator.
 
-#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__) && defined(__linux__)
+// GCC names its sanitizers by macros, clang by __has_feature.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define PF_SANITIZED_BUILD 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
+    __has_feature(memory_sanitizer)
+#define PF_SANITIZED_BUILD 1
+#endif
+#endif
+
+#if !defined(PF_SANITIZED_BUILD) && defined(__linux__)
 
 #include <sys/mman.h>
 
