@@ -113,8 +113,8 @@ KnnIndex::KnnIndex(const std::vector<Eigen::Vector3d>& positions, int threads)
   }
   impl_->positions = &positions;
   if (n > 0) impl_->centre = 0.5 * (lo + hi);
-  impl_->frame = MortonFrame::of(positions);
-  impl_->order = mortonOrder(positions, threads);
+  impl_->frame = MortonFrame::ofBox(lo, hi);
+  impl_->order = mortonOrder(positions, impl_->frame, threads);
   impl_->tree_points.points.resize(n);
   for (std::size_t s = 0; s < n; ++s)
     impl_->tree_points.points[s] = (positions[impl_->order[s]] - impl_->centre).cast<float>();

@@ -40,6 +40,8 @@ struct KnnScratch {
   float lastKth = -1;
 };
 
+class KnnSweep;
+
 /// Options of KnnIndex::allNearest.
 struct KnnOptions {
   int threads = 0;  ///< worker threads, 0 = all cores
@@ -63,8 +65,6 @@ struct KnnGraph {
 /// results are nearest first with ties broken by the smaller index. Every index in a result
 /// refers to the caller's order. The index keeps a pointer to `positions`: they must outlive
 /// it unchanged. At most 2^32 - 1 points.
-class KnnSweep;
-
 class KnnIndex {
  public:
   /// Builds the tree. Throws InputError naming the point when a coordinate is not finite, or
@@ -103,16 +103,18 @@ class KnnIndex {
 
 /// The k nearest of every indexed point, answered a run of Morton-ordered points at a time,
 /// with the same results as KnnIndex::nearestOfPoint for each of them (nearest first, ties by
-/// index), about 3x faster (bench/knn: knn_bench, against the tree in the same run).
+/// index), 1.7-2x faster at 10^6 points (bench/knn: knn_bench, against the tree in the same
+/// run).
 ///
 /// Why by hand: a kd-tree answers each query from the root. Here the points are binned in the
-/// cubic cells of one Morton depth (a cell's points are contiguous in the tree's order), chosen
-/// so that a cell holds about k points; the 27 cells around a cell are gathered once for all
-/// its points, and each query ranks just those. The answer is exact when its k-th distance is
-/// below the distance from the query to the edge of the 27-cell block (the cloud holds no point
-/// outside the block that is nearer); a query that fails this (sparse regions, boundaries of
-/// density), or whose block is too crowded (many points in one place), asks the tree instead.
-/// Built once per k and shared by threads; it keeps a pointer to the index.
+/// cubic cells of one Morton depth (a cell's points are contiguous in the tree's order); the
+/// block of cells within R of a cell is gathered once for all its points, and each query ranks
+/// just those, passing over cells beyond its current limit. Depth and R come from a cost model
+/// (a cell of m points, a block reaching past the expected k-th distance). The answer is exact
+/// when its k-th distance is below the distance from the query to the edge of the block (the
+/// cloud holds no nearer point outside it); a query that fails this (sparse regions, outliers),
+/// or whose block is too crowded (many points in one place), asks the tree instead. Built once
+/// per k and shared by threads; it keeps a pointer to the index.
 class KnnSweep {
  public:
   KnnSweep(const KnnIndex& index, int k, int threads = 0);
@@ -129,9 +131,6 @@ class KnnSweep {
   /// to the tree (for tests and benchmarks).
   std::size_t nearestOfSlots(std::size_t begin, std::size_t end, std::vector<Neighbour>& rows,
                              KnnScratch& scratch) const;
-
-  /// The Morton depth of the cells (0 = one cell holds everything).
-  int depth() const { return depth_; }
 
  private:
   const KnnIndex::Impl* index_;

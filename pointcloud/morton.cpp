@@ -34,6 +34,10 @@ MortonFrame MortonFrame::of(const std::vector<Eigen::Vector3d>& positions) {
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
+  return ofBox(lo, hi);
+}
+
+MortonFrame MortonFrame::ofBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   MortonFrame frame;
   if (!(hi.array() >= lo.array()).all()) return frame;  // no finite point
   frame.lo = lo;
@@ -54,8 +58,12 @@ std::uint64_t MortonFrame::code(const Eigen::Matrix<std::uint32_t, 3, 1>& c) {
 }
 
 std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions, int threads) {
+  return mortonOrder(positions, MortonFrame::of(positions), threads);
+}
+
+std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions,
+                                       const MortonFrame& frame, int threads) {
   const std::size_t n = positions.size();
-  const MortonFrame frame = MortonFrame::of(positions);
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   arena.execute([&] {

@@ -20,6 +20,8 @@ struct MortonFrame {
 
   /// The frame of the finite points' bounding box.
   static MortonFrame of(const std::vector<Eigen::Vector3d>& positions);
+  /// The frame of the box [lo, hi] (no frame, scale 0, when lo > hi on some axis).
+  static MortonFrame ofBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
   /// The point's cell coordinates at depth kBits (each in [0, 2^21)).
   Eigen::Matrix<std::uint32_t, 3, 1> cell(const Eigen::Vector3d& p) const;
   /// The interleaved code of cell coordinates (x in bit 0, y in bit 1, z in bit 2, upwards);
@@ -34,5 +36,9 @@ struct MortonFrame {
 /// are ordered first; callers reject them before. `threads` 0 = all cores.
 std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions,
                                        int threads = 0);
+
+/// mortonOrder in a frame the caller already has (MortonFrame::of(positions)).
+std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions,
+                                       const MortonFrame& frame, int threads = 0);
 
 }  // namespace pf::pointcloud

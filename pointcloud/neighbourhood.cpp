@@ -47,10 +47,20 @@ void takeAngle(Candidate& c) {
   c.angle = polarAngle(c.y, c.x);
 }
 
+// One point's candidates: its row of the block's kNN rows (read in place, not copied).
+struct NeighbourRow {
+  const Neighbour* first = nullptr;
+  const Neighbour* last = nullptr;
+  const Neighbour* begin() const { return first; }
+  const Neighbour* end() const { return last; }
+  std::size_t size() const { return std::size_t(last - first); }
+};
+
 // Working memory of one thread.
 struct Scratch {
   KnnScratch knn;
-  std::vector<Neighbour> found;
+  std::vector<Neighbour> rows;  // the kNN rows of the current block of points
+  NeighbourRow found;
   std::vector<Candidate> candidates;
   std::vector<Candidate> ring;  // kept sorted by angle
 };
@@ -266,18 +276,17 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
       Scratch s;
       std::vector<std::uint32_t> ring;
-      std::vector<Neighbour> rows;
       for (std::size_t b = range.begin(); b != range.end(); ++b) {
         auto& data = blockRings[b];
         // Rings hold k members, a few more where gap fillers were needed: k + 2 per point
         // avoids the doubling of a vector that overflows (which made this 64 MB at 10^6 points).
         data.reserve(kBlock * std::size_t(options.k + 2));
         const std::size_t end = std::min(n, (b + 1) * kBlock);
-        sweep.nearestOfSlots(b * kBlock, end, rows, s.knn);
+        sweep.nearestOfSlots(b * kBlock, end, s.rows, s.knn);
         for (std::size_t slot = b * kBlock; slot < end; ++slot) {
           const std::uint32_t i = order[slot];
-          const auto row = rows.begin() + std::ptrdiff_t((slot - b * kBlock) * rowLength);
-          s.found.assign(row, row + std::ptrdiff_t(rowLength));
+          const Neighbour* row = s.rows.data() + (slot - b * kBlock) * rowLength;
+          s.found = {row, row + rowLength};
           const Eigen::Vector3d normal = fitAndProject(positions, i, s);
           bool boundary = true;
           selectRing(s, options.k, options.maxAngle, ring, boundary);

@@ -30,9 +30,8 @@ NormalResult computeInGivenOrder(const PointCloud& cloud, const NormalOptions& o
   reportProgress(options.neighbourhood.progress, "orientation", 0.0);
   switch (options.orientation) {
     case Orientation::MinimalSpanningTree:
-      result.components =
-          orientByMinimalSpanningTree(cloud.positions, result.neighbourhoods, result.normals,
-                                      options.neighbourhood.threads);
+      result.components = orientByMinimalSpanningTree(
+          cloud.positions, result.neighbourhoods, result.normals, options.neighbourhood.threads);
       break;
     case Orientation::TowardsScanner:
       orientTowardsScanners(cloud, result.normals);

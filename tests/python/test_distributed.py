@@ -1,6 +1,10 @@
 """Tiled processing on Dask (pointfan.distributed) against the single-machine module.
 
 A 200,000-point bunny sampling (fixed seed) in 8 tiles on a LocalCluster of 2 workers.
+
+Run with Debian's interpreter, which sees Debian's numpy and Dask (a bare `python3` or
+`pytest` may be another one first on PATH; conftest.py then stops with that message):
+``PF_PYTHON_PATH=build/release/python /usr/bin/python3 -m pytest -q tests/python``.
 """
 
 import glob

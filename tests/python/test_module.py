@@ -1,4 +1,9 @@
-"""The Python module: NumPy views, construction, pickling, files, algorithms, errors."""
+"""The Python module: NumPy views, construction, pickling, files, algorithms, errors.
+
+Run with Debian's interpreter, which sees Debian's numpy and Dask (a bare `python3` or
+`pytest` may be another one first on PATH; conftest.py then stops with that message):
+``PF_PYTHON_PATH=build/release/python /usr/bin/python3 -m pytest -q tests/python``.
+"""
 
 import gc
 import json
