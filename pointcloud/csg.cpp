@@ -5,6 +5,7 @@
 
 #include "pointcloud/fans.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/morton.h"
 #include "pointcloud/neighbourhood.h"
 
 #include <oneapi/tbb/blocked_range.h>
@@ -40,30 +41,27 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
 // the fan triangles of the other, and the root votes cast rays through the whole cloud; brute
 // force is O(edges x triangles). The core may not link Embree (STYLE.md: it belongs to eval/),
 // and a uniform grid suits the short tree edges but not the long root rays nor scans of very
-// uneven density. A median-split BVH handles segments and rays alike in O(log n) each, builds
-// in O(n log n), and in double precision its hits agree with the exact triangle test.
+// uneven density. A BVH handles segments and rays alike in O(log n) each, and in double
+// precision its hits agree with the exact triangle test.
+//
+// Built as a linear BVH: the triangles sorted by the Morton code of their centroids, each node
+// splitting its run of that order in half. A half of a Morton run is a union of octree cells,
+// so the split is spatial without looking at the triangles; the build is one sort and one
+// pass (it was a median split along the longest axis, nth_element at every level: 2.6 s of
+// one core for the 1.5 million fan triangles of 500,000 random sphere points, 0.25 s now,
+// with the same edge-test and ray times).
 class TriangleBvh {
  public:
-  TriangleBvh(const std::vector<Eigen::Vector3d>& positions, const std::vector<Triangle>& tris) {
+  TriangleBvh(const std::vector<Eigen::Vector3d>& positions, const std::vector<Triangle>& tris,
+              int threads) {
     const std::size_t n = tris.size();
-    std::vector<std::uint32_t> order(n);
-    std::iota(order.begin(), order.end(), 0u);
-    // Centroids in single precision: they only order the triangles for the splits; the boxes
-    // are taken in double from the triangles themselves at the leaves.
-    std::vector<Eigen::Vector3f> centroid(n);
+    std::vector<Eigen::Vector3d> centroid(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
       for (std::size_t t = range.begin(); t != range.end(); ++t)
-        centroid[t] =
-            ((positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0)
-                .cast<float>();
+        centroid[t] = (positions[tris[t][0]] + positions[tris[t][1]] + positions[tris[t][2]]) / 3.0;
     });
-    // Built top-down in parallel (the halves of a node are independent): each subtree's nodes
-    // occupy a fixed range of indices that depends on its triangle count only, so the tree is
-    // the same whatever the scheduling.
-    if (n > 0) {
-      nodes_.resize(subtreeNodes(std::uint32_t(n)));
-      build(0, 0, std::uint32_t(n), order, centroid, positions, tris);
-    }
+    const std::vector<std::uint32_t> order = mortonOrder(centroid, threads);
+    std::vector<Eigen::Vector3d>().swap(centroid);
     tris_.resize(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
@@ -72,6 +70,12 @@ class TriangleBvh {
                     positions[tri[2]] - positions[tri[0]]};
       }
     });
+    // Each subtree's nodes occupy a fixed range of indices that depends on its triangle count
+    // only, so the tree is the same whatever the scheduling.
+    if (n > 0) {
+      nodes_.resize(subtreeNodes(std::uint32_t(n)));
+      build(0, 0, std::uint32_t(n));
+    }
   }
 
   bool empty() const { return tris_.empty(); }
@@ -167,50 +171,34 @@ class TriangleBvh {
     return size;
   }
 
-  // Node `index` over order[first, first + count): its box, then a median split along the
-  // longest axis of the centroids' box (left child at index + 1, right child after the left
-  // subtree), or a leaf. Subtrees above kParallelCount are built concurrently.
-  void build(std::uint32_t index, std::uint32_t first, std::uint32_t count,
-             std::vector<std::uint32_t>& order, const std::vector<Eigen::Vector3f>& centroid,
-             const std::vector<Eigen::Vector3d>& positions, const std::vector<Triangle>& tris) {
+  // Node `index` over tris_[first, first + count): a leaf's box holds its grown triangles; an
+  // inner node splits its run in half (left child at index + 1, right child after the left
+  // subtree) and its box is its children's union. Subtrees above kParallelCount are built
+  // concurrently.
+  void build(std::uint32_t index, std::uint32_t first, std::uint32_t count) {
     Node& node = nodes_[index];
-    auto makeLeaf = [&] {  // its subtree's other slots stay unused
+    if (count <= kLeafSize) {  // a leaf; its subtree's other slots stay unused
       node.lo = Eigen::Vector3d::Constant(INFINITY);
       node.hi = Eigen::Vector3d::Constant(-INFINITY);
       for (std::uint32_t i = first; i < first + count; ++i) {
-        const Triangle& t = tris[order[i]];
-        const Eigen::Vector3d m = (positions[t[0]] + positions[t[1]] + positions[t[2]]) / 3.0;
-        for (int c = 0; c < 3; ++c) {
+        const Tri& t = tris_[i];
+        const Eigen::Vector3d m = t.a + (t.e1 + t.e2) / 3.0;
+        for (const Eigen::Vector3d& corner :
+             {t.a, Eigen::Vector3d(t.a + t.e1), Eigen::Vector3d(t.a + t.e2)}) {
           // The grown triangle's corner, a little further out for rounding.
-          const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (positions[t[c]] - m);
+          const Eigen::Vector3d v = m + (1 + 3 * kGrow + 1e-9) * (corner - m);
           node.lo = node.lo.cwiseMin(v);
           node.hi = node.hi.cwiseMax(v);
         }
       }
       node.first = first;
       node.count = count;
-    };
-    if (count <= kLeafSize) return makeLeaf();
-    // The split axis from the centroids' box; the node's own box is its children's union, so
-    // only the leaves look at triangle boxes.
-    Eigen::Vector3f clo = Eigen::Vector3f::Constant(INFINITY), chi = -clo;
-    for (std::uint32_t i = first; i < first + count; ++i) {
-      clo = clo.cwiseMin(centroid[order[i]]);
-      chi = chi.cwiseMax(centroid[order[i]]);
+      return;
     }
-    int axis = 0;
-    (chi - clo).maxCoeff(&axis);
-    if (!(chi[axis] > clo[axis])) return makeLeaf();
     const std::uint32_t half = count / 2;
-    auto begin = order.begin() + first;
-    std::nth_element(begin, begin + half, begin + count, [&](std::uint32_t x, std::uint32_t y) {
-      return centroid[x][axis] < centroid[y][axis];
-    });
     const std::uint32_t left = index + 1, right = left + subtreeSizes(half);
-    auto buildLeft = [&] { build(left, first, half, order, centroid, positions, tris); };
-    auto buildRight = [&] {
-      build(right, first + half, count - half, order, centroid, positions, tris);
-    };
+    auto buildLeft = [&] { build(left, first, half); };
+    auto buildRight = [&] { build(right, first + half, count - half); };
     if (count > kParallelCount) {
       tbb::parallel_invoke(buildLeft, buildRight);
     } else {
@@ -245,12 +233,11 @@ struct Surface {
   double mergeDistance = 0;                                // model units
   double longestEdge = 0;                                  // longest fan-triangle edge, model units
   const std::vector<Eigen::Vector3d>* vertices = nullptr;  // the surface's points
-  const KnnIndex* index = nullptr;  // over *vertices (the one its neighbourhoods used)
   std::size_t triangles = 0;
 };
 
-Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const KnnIndex& index,
-                     const Neighbourhoods& nb, int threads) {
+Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const Neighbourhoods& nb,
+                     int threads) {
   Surface s;
   const FanTriangles fans = fanTriangles(nb, positions, threads);
   s.triangles = fans.triangles.size();
@@ -275,9 +262,8 @@ Surface buildSurface(const std::vector<Eigen::Vector3d>& positions, const KnnInd
       });
   s.longestEdge = longest;
   s.vertices = &positions;
-  s.index = &index;
   s.mergeDistance = fans.triangles.empty() ? 0 : sum / double(2 * fans.triangles.size());
-  s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles);
+  s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles, threads);
   return s;
 }
 
@@ -294,6 +280,145 @@ int crossings(const Surface& s, const Eigen::Vector3d& origin, const Eigen::Vect
     if (scratch[i] - scratch[i - 1] > gap) ++count;
   return count;
 }
+
+// The points of a cloud bucketed in cubic cells of one size, for two questions of classify
+// about a point q and the other cloud's surface points: is any of them in q's cell or its 26
+// neighbours (then q is "near"), and is any within a radius no larger than the cell (then q is
+// not "clear")? Cells are keyed by their integer coordinates, packed exactly (no collisions),
+// in an open-addressing hash table.
+//
+// Why not the kd-tree of the surface: the clear test asks its nearest point for ~10^5 band
+// points, and that search (with the tree's build on first use) was 1-2 s of one core on 500,000
+// random sphere points; this grid answers from 27 cells of a few points each, 10x faster. The
+// near test used to look up 27 cell keys per point in a sorted array (0.7 s of one core); the
+// grid marks the neighbours of occupied cells once, and a point asks for its own cell.
+class CellGrid {
+ public:
+  /// `markNear`: answer nearCells (costs a table of up to 27 slots per occupied cell).
+  CellGrid(const std::vector<Eigen::Vector3d>& points, double cell, bool markNear) {
+    if (points.empty() || !(cell > 0) || !std::isfinite(cell)) return;
+    lo_ = hi_ = points[0];
+    for (const auto& p : points) lo_ = lo_.cwiseMin(p), hi_ = hi_.cwiseMax(p);
+    // At most 2^20 cells a side (keys of 21 bits per axis, with a margin of one cell on each
+    // side): a coarser cell keeps both answers right (the near test only grows, the clear test
+    // looks at every point of the 27 cells around q, and those hold the ball of the radius).
+    cell_ = std::max(cell, (hi_ - lo_).maxCoeff() / double(1 << 20));
+    inv_ = 1.0 / cell_;
+    const std::size_t n = points.size();
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
+      for (std::size_t i = range.begin(); i != range.end(); ++i)
+        keyed[i] = {pack(coordinates(points[i])), std::uint32_t(i)};
+    });
+    tbb::parallel_sort(keyed.begin(), keyed.end());
+    points_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) points_[i] = points[keyed[i].second];
+    std::size_t cells = 0;
+    for (std::size_t i = 0; i < n; ++i) cells += i == 0 || keyed[i].first != keyed[i - 1].first;
+    std::size_t slots = 16;
+    while (slots < 2 * (markNear ? 27 : 1) * cells) slots *= 2;  // room for the near marks
+    slots_.assign(slots, Slot{});
+    for (std::size_t i = 0; i < n;) {
+      std::size_t j = i;
+      while (j < n && keyed[j].first == keyed[i].first) ++j;
+      Slot& slot = find(keyed[i].first);
+      slot.key = keyed[i].first;
+      slot.first = std::uint32_t(i);
+      slot.count = std::uint32_t(j - i);
+      i = j;
+    }
+    // The near marks: every cell next to an occupied one (itself included).
+    for (std::size_t i = 0; i < n && markNear; ++i) {
+      if (i > 0 && keyed[i].first == keyed[i - 1].first) continue;
+      const Eigen::Vector3i c = unpack(keyed[i].first);
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const std::uint64_t key = pack(c + Eigen::Vector3i(dx, dy, dz));
+            Slot& slot = find(key);
+            slot.key = key;
+            slot.near = 1;
+          }
+    }
+  }
+
+  /// Whether a point lies in q's cell or one of its 26 neighbours.
+  bool nearCells(const Eigen::Vector3d& q) const {
+    if (slots_.empty()) return false;
+    const Eigen::Vector3i c = coordinates(q);
+    if (!inside(c)) return false;
+    const Slot& slot = find(pack(c));
+    return slot.key != kEmpty && slot.near;
+  }
+
+  /// Whether a point lies within `radius` (<= the cell size) of q.
+  bool anyWithin(const Eigen::Vector3d& q, double radius) const {
+    if (slots_.empty()) return false;
+    const Eigen::Vector3i c = coordinates(q);
+    const double r2 = radius * radius;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const Eigen::Vector3i d = c + Eigen::Vector3i(dx, dy, dz);
+          if (!inside(d)) continue;
+          const Slot& slot = find(pack(d));
+          if (slot.key == kEmpty) continue;
+          for (std::uint32_t i = slot.first; i < slot.first + slot.count; ++i)
+            if ((points_[i] - q).squaredNorm() <= r2) return true;
+        }
+    return false;
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
+  static constexpr int kSide = 1 << 21;  // cell coordinates in [0, kSide), margin included
+  struct Slot {
+    std::uint64_t key = kEmpty;
+    std::uint32_t first = 0, count = 0;  // the cell's points in points_ (count 0: none)
+    std::uint8_t near = 0;               // the cell or a neighbour holds a point
+  };
+
+  // Cell coordinates, shifted by one so that the neighbours of every point's cell are >= 0;
+  // far outside the box they are clamped to -1 or kSide (outside, no neighbours).
+  Eigen::Vector3i coordinates(const Eigen::Vector3d& p) const {
+    Eigen::Vector3i c;
+    for (int a = 0; a < 3; ++a) {
+      const double x = std::floor((p[a] - lo_[a]) * inv_) + 1;
+      c[a] = int(std::clamp(x, -2.0, double(kSide) + 1));
+    }
+    return c;
+  }
+  static bool inside(const Eigen::Vector3i& c) {
+    return (c.array() >= 0).all() && (c.array() < kSide).all();
+  }
+  static std::uint64_t pack(const Eigen::Vector3i& c) {
+    return std::uint64_t(c[0]) | std::uint64_t(c[1]) << 21 | std::uint64_t(c[2]) << 42;
+  }
+  static Eigen::Vector3i unpack(std::uint64_t key) {
+    const std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+    return Eigen::Vector3i(int(key & mask), int(key >> 21 & mask), int(key >> 42 & mask));
+  }
+  static std::size_t hash(std::uint64_t key) {
+    key ^= key >> 33;
+    key *= 0xff51afd7ed558ccdULL;
+    key ^= key >> 33;
+    return std::size_t(key);
+  }
+  // The slot holding `key`, or the empty slot where it would go (linear probing).
+  const Slot& find(std::uint64_t key) const {
+    const std::size_t mask = slots_.size() - 1;
+    for (std::size_t s = hash(key) & mask;; s = (s + 1) & mask)
+      if (slots_[s].key == key || slots_[s].key == kEmpty) return slots_[s];
+  }
+  Slot& find(std::uint64_t key) {
+    return const_cast<Slot&>(static_cast<const CellGrid&>(*this).find(key));
+  }
+
+  Eigen::Vector3d lo_ = Eigen::Vector3d::Zero(), hi_ = Eigen::Vector3d::Zero();
+  double cell_ = 0, inv_ = 0;
+  std::vector<Eigen::Vector3d> points_;  // sorted by cell
+  std::vector<Slot> slots_;
+};
 
 struct ClassifyStats {
   std::size_t components = 0;     // pieces classified by a ray vote
@@ -337,14 +462,21 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
   if (!surface.bvh || surface.bvh->empty()) {  // no surface: nothing is inside
     return inside;
   }
-  // Kruskal over the ring edges.
+  // Kruskal over the ring edges, each once: i - j from i's ring when i < j, or when j's ring
+  // does not hold i (most ring edges are in both rings; sorting them twice cost more than the
+  // look into j's ring).
   std::vector<Edge> edges;
-  edges.reserve(nb.indices.size());
+  edges.reserve(nb.indices.size() * 3 / 5);
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t j : nb.ring(i)) {
+      if (j == i) continue;
+      if (j < i) {
+        const auto ring = nb.ring(j);
+        if (std::find(ring.begin(), ring.end(), std::uint32_t(i)) != ring.end()) continue;
+      }
       const std::uint32_t a = std::min<std::uint32_t>(std::uint32_t(i), j);
       const std::uint32_t b = std::max<std::uint32_t>(std::uint32_t(i), j);
-      if (a != b) edges.push_back({(points[a] - points[b]).squaredNorm(), a, b});
+      edges.push_back({(points[a] - points[b]).squaredNorm(), a, b});
     }
   tbb::parallel_sort(edges.begin(), edges.end());
   std::vector<std::uint32_t> parent(n);
@@ -394,39 +526,20 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
   // along the tree, with the edge tests of Section 6.3, only through the band near the other
   // surface. A failed edge test then affects only band points downstream of it.
   const double grownEdge = (1 + 3 * 0.2) * surface.longestEdge;  // TriangleBvh::kGrow = 0.2
-  // Which points are far from the surface, by a hash grid of its points with cells of the
-  // reach: a point whose cell and 26 neighbour cells hold no surface point is farther than one
-  // cell. (A conservative test in O(1) per point; exact nearest-point distances cost 10x more.)
+  // Which points are far from the surface, by a grid of its points with cells of the reach: a
+  // point whose cell and 26 neighbour cells hold no surface point is farther than one cell.
+  // (A conservative test in O(1) per point; exact nearest-point distances cost 10x more.)
   double longestTreeEdge = 0;
   for (const auto& [a, b] : tree)
     longestTreeEdge = std::max(longestTreeEdge, (points[a] - points[b]).norm());
   const double cell = grownEdge + longestTreeEdge;
   std::vector<std::uint8_t> far(n, 0);
   if (cell > 0 && std::isfinite(cell)) {
-    auto key = [&](const Eigen::Vector3d& p, int dx, int dy, int dz) {
-      const std::int64_t x = std::int64_t(std::floor(p.x() / cell)) + dx;
-      const std::int64_t y = std::int64_t(std::floor(p.y() / cell)) + dy;
-      const std::int64_t z = std::int64_t(std::floor(p.z() / cell)) + dz;
-      return std::uint64_t(x * 73856093) ^ std::uint64_t(y * 19349663) ^
-             std::uint64_t(z * 83492791);
-    };
-    // Cell keys hashed (collisions only make more points "near", never fewer).
-    std::vector<std::uint64_t> occupied;
-    occupied.reserve(surface.vertices->size());
-    for (const auto& v : *surface.vertices) occupied.push_back(key(v, 0, 0, 0));
-    tbb::parallel_sort(occupied.begin(), occupied.end());
-    occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
+    const CellGrid grid(*surface.vertices, cell, /*markNear=*/true);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
                       [&](const tbb::blocked_range<std::size_t>& range) {
-                        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                          bool empty = true;
-                          for (int dx = -1; dx <= 1 && empty; ++dx)
-                            for (int dy = -1; dy <= 1 && empty; ++dy)
-                              for (int dz = -1; dz <= 1 && empty; ++dz)
-                                empty = !std::binary_search(occupied.begin(), occupied.end(),
-                                                            key(points[i], dx, dy, dz));
-                          far[i] = empty ? 1 : 0;
-                        }
+                        for (std::size_t i = range.begin(); i != range.end(); ++i)
+                          far[i] = grid.nearCells(points[i]) ? 0 : 1;
                       });
   }
   // An edge is safe when both ends are far: no triangle comes within its reach.
@@ -500,14 +613,13 @@ std::vector<std::uint8_t> classify(const std::vector<Eigen::Vector3d>& points,
     for (std::uint32_t i = 0; i < n; ++i)
       if (anchors[piece[i]] == UINT32_MAX) band.push_back(i);
     std::vector<std::uint8_t> clear(n, 0);
-    if (!band.empty() && clearance > 0) {
+    if (!band.empty() && clearance > 0 && std::isfinite(clearance)) {
+      // Clear: no surface point within the clearance (band points have surface points near).
+      const CellGrid grid(*surface.vertices, clearance, /*markNear=*/false);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, band.size(), 1024),
                         [&](const tbb::blocked_range<std::size_t>& range) {
-                          for (std::size_t b = range.begin(); b != range.end(); ++b) {
-                            const auto nearest = surface.index->nearest(points[band[b]], 1);
-                            clear[band[b]] = !nearest.empty() &&
-                                             nearest[0].squaredDistance > clearance * clearance;
-                          }
+                          for (std::size_t b = range.begin(); b != range.end(); ++b)
+                            clear[band[b]] = !grid.anyWithin(points[band[b]], clearance);
                         });
     }
     std::vector<double> scratch;
@@ -575,10 +687,8 @@ void checkOptions(const CsgOptions& o) {
     throw InputError("csg: maxBoundaryFraction must be in [0, 1]");
 }
 
-// The rings of `points` over `index`, the kNN index built on them once: CSG also asks it for
-// the distances to the surface's nearest point.
-Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, const KnnIndex& index,
-                                const CsgOptions& o) {
+// The rings of `points` (over a kNN index of their own).
+Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, const CsgOptions& o) {
   if (points.size() < 3) {  // no fan: every point alone
     Neighbourhoods nb;
     nb.offsets.assign(points.size() + 1, 0);
@@ -590,7 +700,7 @@ Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, cons
   no.k = o.k;
   no.maxAngle = o.maxAngle;
   no.threads = o.threads;
-  return computeNeighbourhoods(index, points, no);
+  return computeNeighbourhoods(KnnIndex(points, o.threads), points, no);
 }
 
 std::size_t boundaryCount(const Neighbourhoods& nb) {
@@ -670,6 +780,35 @@ PointCloud mergeKept(const PointCloud& a, const std::vector<bool>& keepA, const 
   return out;
 }
 
+// A cloud's positions in Morton order, and that order (slot -> caller index). CSG runs on
+// these copies: the rings, fans, tree walks and grids all look at neighbours, and in the
+// caller's order (random, say) every such look missed the cache: 500,000 random sphere points
+// each took 6.6 s in the caller's order, against 5.1 s in near-Morton order.
+struct MortonCopy {
+  std::vector<std::uint32_t> order;
+  std::vector<Eigen::Vector3d> positions;
+};
+
+MortonCopy inMortonOrder(const std::vector<Eigen::Vector3d>& points, int threads) {
+  MortonCopy copy;
+  copy.order = mortonOrder(points, threads);
+  copy.positions.resize(points.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1 << 14),
+                    [&](const auto& range) {
+                      for (std::size_t s = range.begin(); s != range.end(); ++s)
+                        copy.positions[s] = points[copy.order[s]];
+                    });
+  return copy;
+}
+
+// Per-slot labels back in the caller's order.
+std::vector<std::uint8_t> inCallerOrder(const std::vector<std::uint8_t>& labels,
+                                        const std::vector<std::uint32_t>& order) {
+  std::vector<std::uint8_t> out(labels.size());
+  for (std::size_t s = 0; s < labels.size(); ++s) out[order[s]] = labels[s];
+  return out;
+}
+
 void checkFinite(const std::vector<Eigen::Vector3d>& points, const std::string& name) {
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!points[i].allFinite())
@@ -694,15 +833,16 @@ std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& poi
   checkFinite(points, options.nameA);
   checkFinite(surface, options.nameB);
   return inArena(options.threads, [&] {
-    const KnnIndex indexPoints(points, options.threads), indexSurface(surface, options.threads);
-    const Neighbourhoods nbPoints = neighbourhoodsOf(points, indexPoints, options);
-    const Neighbourhoods nbSurface = neighbourhoodsOf(surface, indexSurface, options);
-    const Surface s = buildSurface(surface, indexSurface, nbSurface, options.threads);
+    const MortonCopy p = inMortonOrder(points, options.threads);
+    const MortonCopy q = inMortonOrder(surface, options.threads);
+    const Neighbourhoods nbPoints = neighbourhoodsOf(p.positions, options);
+    const Neighbourhoods nbSurface = neighbourhoodsOf(q.positions, options);
+    const Surface s = buildSurface(q.positions, nbSurface, options.threads);
     ClassifyStats stats;
     reportProgress(options.progress, "classification", 0.0);
-    auto inside = classify(points, nbPoints, s, options, stats);
+    const auto inside = classify(p.positions, nbPoints, s, options, stats);
     reportProgress(options.progress, "classification", 1.0);
-    return inside;
+    return inCallerOrder(inside, p.order);
   });
 }
 
@@ -715,9 +855,11 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
   inArena(options.threads, [&] {
     auto start = std::chrono::steady_clock::now();
     reportProgress(options.progress, "neighbourhoods", 0.0);
-    const KnnIndex indexA(a.positions, options.threads), indexB(b.positions, options.threads);
-    const Neighbourhoods nbA = neighbourhoodsOf(a.positions, indexA, options);
-    const Neighbourhoods nbB = neighbourhoodsOf(b.positions, indexB, options);
+    // Everything below runs on Morton-ordered copies (see MortonCopy).
+    const MortonCopy ma = inMortonOrder(a.positions, options.threads);
+    const MortonCopy mb = inMortonOrder(b.positions, options.threads);
+    const Neighbourhoods nbA = neighbourhoodsOf(ma.positions, options);
+    const Neighbourhoods nbB = neighbourhoodsOf(mb.positions, options);
     reportProgress(options.progress, "neighbourhoods", 1.0);
     result.boundaryA = boundaryCount(nbA);
     result.boundaryB = boundaryCount(nbB);
@@ -736,9 +878,8 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     // their serial parts (the BVH's top levels, Kruskal's union-find, the breadth-first
     // walks) overlap.
     Surface surfaceA, surfaceB;
-    tbb::parallel_invoke(
-        [&] { surfaceA = buildSurface(a.positions, indexA, nbA, options.threads); },
-        [&] { surfaceB = buildSurface(b.positions, indexB, nbB, options.threads); });
+    tbb::parallel_invoke([&] { surfaceA = buildSurface(ma.positions, nbA, options.threads); },
+                         [&] { surfaceB = buildSurface(mb.positions, nbB, options.threads); });
     result.trianglesA = surfaceA.triangles;
     result.trianglesB = surfaceB.triangles;
     reportProgress(options.progress, "fans", 1.0);
@@ -748,8 +889,14 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     ClassifyStats statsA, statsB;
     reportProgress(options.progress, "classification", 0.0);
     tbb::parallel_invoke(
-        [&] { result.aInsideB = classify(a.positions, nbA, surfaceB, options, statsA); },
-        [&] { result.bInsideA = classify(b.positions, nbB, surfaceA, options, statsB); });
+        [&] {
+          result.aInsideB =
+              inCallerOrder(classify(ma.positions, nbA, surfaceB, options, statsA), ma.order);
+        },
+        [&] {
+          result.bInsideA =
+              inCallerOrder(classify(mb.positions, nbB, surfaceA, options, statsB), mb.order);
+        });
     reportProgress(options.progress, "classification", 1.0);
     result.componentsA = statsA.components;
     result.componentsB = statsB.components;

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -147,6 +148,28 @@ TEST(Csg, SameResultOnOneThreadAndOnAll) {
   EXPECT_EQ(r1.aInsideB, rAll.aInsideB);
   EXPECT_EQ(r1.bInsideA, rAll.bInsideA);
   EXPECT_EQ(r1.cloud.positions, rAll.cloud.positions);
+}
+
+TEST(Csg, TheInputOrderDoesNotMatter) {
+  // csg works on Morton-ordered copies of the clouds; the labels must follow the points
+  // whatever order they come in (here: reversed).
+  const PointCloud a = test::sphere(20000, 1.0, Eigen::Vector3d::Zero(), 5, true);
+  const PointCloud b = test::sphere(15000, 0.8, Eigen::Vector3d(0.9, 0.3, -0.2), 6, true);
+  PointCloud ra = a, rb = b;
+  std::reverse(ra.positions.begin(), ra.positions.end());
+  std::reverse(ra.normals.begin(), ra.normals.end());
+  std::reverse(rb.positions.begin(), rb.positions.end());
+  std::reverse(rb.normals.begin(), rb.normals.end());
+  const CsgResult r = csg(a, b, CsgOperation::Union);
+  const CsgResult rr = csg(ra, rb, CsgOperation::Union);
+  ASSERT_EQ(rr.aInsideB.size(), a.size());
+  ASSERT_EQ(rr.bInsideA.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    EXPECT_EQ(r.aInsideB[i], rr.aInsideB[a.size() - 1 - i]) << "A point " << i;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    EXPECT_EQ(r.bInsideA[i], rr.bInsideA[b.size() - 1 - i]) << "B point " << i;
+  EXPECT_EQ(r.keptA, rr.keptA);
+  EXPECT_EQ(r.keptB, rr.keptB);
 }
 
 TEST(Csg, CloudsApartAndNested) {
