@@ -70,8 +70,12 @@ endforeach()
 
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
-add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp huge_pages.cpp
-                               ${PF_CORE_COMMAND_SOURCES})
+add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp ${PF_CORE_COMMAND_SOURCES})
+# The global operator new of the programs (large blocks on huge pages, kept for reuse; see the
+# file), also linked into the benchmarks that give the issues' figures, so that they measure
+# what the programs do.
+add_library(pointfan_huge_pages OBJECT huge_pages.cpp)
+target_link_libraries(pointfan_huge_pages PRIVATE pointfan_warnings)
 set_target_properties(pointfan_cli PROPERTIES POSITION_INDEPENDENT_CODE OFF)
 target_include_directories(pointfan_cli PRIVATE ${PF_GENERATED_ALL})
 target_compile_definitions(pointfan_cli PRIVATE PF_VERSION="${PROJECT_VERSION}"
@@ -84,7 +88,8 @@ target_precompile_headers(pointfan_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>
                           <Eigen/Geometry> <filesystem> <string> <vector>)
 
 function(pf_add_program name generated)
-  add_executable(${name} main.cpp ${ARGN} $<TARGET_OBJECTS:pointfan_cli>)
+  add_executable(${name} main.cpp ${ARGN} $<TARGET_OBJECTS:pointfan_cli>
+                         $<TARGET_OBJECTS:pointfan_huge_pages>)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
   target_precompile_headers(${name} REUSE_FROM pointfan_cli)
   target_include_directories(${name} PRIVATE ${generated})

@@ -8,8 +8,11 @@
 // (glibc's tunable glibc.malloc.hugetlb=1 measured the same). So the global operator new asks
 // for 2 MiB alignment and huge pages on every block of 4 MiB or more; smaller blocks are plain
 // malloc. Everything is still malloc'd memory that the standard operator delete (free) returns.
-// Only the programs carry this, not the libraries; the sanitizer builds keep their own
-// allocator.
+// Only the programs and the benchmarks that give the issues' figures carry this, not the
+// libraries; the sanitizer builds keep their own allocator. (Keeping freed large blocks for
+// reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
+// clear_page_erms in `pointfan csg` on two 500,000-point clouds but not the wall time, within
+// the +-10 % of this machine, so it was left out.)
 
 // GCC names its sanitizers by macros, clang by __has_feature.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)

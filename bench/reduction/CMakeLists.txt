@@ -11,7 +11,7 @@ if(CGAL_FOUND)
   if(TARGET CGAL::TBB_support)
     target_link_libraries(pf_bench_reduction_cgal PRIVATE CGAL::TBB_support)
   endif()
-  add_executable(reduction_bench reduction_bench.cpp)
+  add_executable(reduction_bench reduction_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
   target_link_libraries(reduction_bench PRIVATE pf::pointcloud pf_bench_reduction_cgal TBB::tbb
                         nlohmann_json::nlohmann_json pointfan_warnings)
   target_compile_definitions(reduction_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")

@@ -11,7 +11,7 @@ if(TARGET pf::registration)
     target_link_libraries(pf_bench_registration_pcl PUBLIC Eigen3::Eigen PRIVATE ${PCL_LIBRARIES})
     add_library(pf_bench_registration_open3d STATIC open3d_peer.cpp)
     target_link_libraries(pf_bench_registration_open3d PUBLIC Eigen3::Eigen PRIVATE Open3D::Open3D)
-    add_executable(registration_bench registration_bench.cpp)
+    add_executable(registration_bench registration_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
     target_link_libraries(registration_bench PRIVATE pf::registration pf_bench_registration_pcl
                           pf_bench_registration_open3d nlohmann_json::nlohmann_json pointfan_warnings)
     target_compile_definitions(registration_bench PRIVATE PF_SHARED_DATA_DIR="${PF_SHARED_DATA_DIR}")

@@ -15,7 +15,7 @@ if(CGAL_FOUND)
   if(TARGET CGAL::Eigen3_support)
     target_link_libraries(pf_bench_smoothing_cgal PRIVATE CGAL::Eigen3_support)
   endif()
-  add_executable(smoothing_bench smoothing_bench.cpp)
+  add_executable(smoothing_bench smoothing_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
   target_link_libraries(smoothing_bench PRIVATE pf::pointcloud pf_bench_smoothing_cgal TBB::tbb
                         nlohmann_json::nlohmann_json pointfan_warnings)
   target_compile_definitions(smoothing_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
