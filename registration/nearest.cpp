@@ -20,6 +20,24 @@ struct Points {
   }
 };
 
+// The one nearest point within a bound (nanoflann's result-set interface): the search starts
+// with the bound as its worst distance, so branches beyond it are never entered. Why: ICP asks
+// for every source point, and the half of a scan outside the overlap used to search the whole
+// tree for a nearest point far away, only to reject it: 70 % of the ten-scan bunny
+// registration's CPU time was in those searches.
+struct NearestWithin {
+  double worst;  // squared bound, then the squared distance of the best point so far
+  std::uint32_t index = 0;
+  bool found = false;
+  std::size_t size() const { return found ? 1 : 0; }
+  bool full() const { return true; }
+  bool addPoint(double d, std::uint32_t i) {
+    if (d < worst) worst = d, index = i, found = true;
+    return true;
+  }
+  double worstDist() const { return worst; }
+};
+
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>,
                                                  Points, 3, std::uint32_t>;
 
@@ -40,8 +58,10 @@ NearestNeighbours::NearestNeighbours(const std::vector<Eigen::Vector3d>& points)
   for (const auto& p : points) sum += p;
   impl_->origin = sum / double(points.size());
   impl_->points.centred.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) impl_->points.centred[i] = points[i] - impl_->origin;
-  impl_->tree = std::make_unique<Tree>(3, impl_->points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  for (std::size_t i = 0; i < points.size(); ++i)
+    impl_->points.centred[i] = points[i] - impl_->origin;
+  impl_->tree =
+      std::make_unique<Tree>(3, impl_->points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   impl_->tree->buildIndex();
 }
 
@@ -49,22 +69,23 @@ NearestNeighbours::~NearestNeighbours() = default;
 NearestNeighbours::NearestNeighbours(NearestNeighbours&&) noexcept = default;
 NearestNeighbours& NearestNeighbours::operator=(NearestNeighbours&&) noexcept = default;
 
-std::size_t NearestNeighbours::size() const { return impl_->points.centred.size(); }
+std::size_t NearestNeighbours::size() const {
+  return impl_->points.centred.size();
+}
 
 bool NearestNeighbours::nearest(const Eigen::Vector3d& query, double maxDistance,
                                 std::uint32_t& index, double& squaredDistance) const {
   if (!impl_->tree || !query.allFinite()) return false;
+  if (!(maxDistance >= 0)) return false;
   const Eigen::Vector3d q = query - impl_->origin;
-  std::uint32_t idx = 0;
-  double d2 = 0.0;
-  nanoflann::KNNResultSet<double, std::uint32_t> result(1);
-  result.init(&idx, &d2);
+  // The bound just above maxDistance^2, so that a point at exactly maxDistance is found.
+  NearestWithin result{std::nextafter(maxDistance * maxDistance, INFINITY)};
   impl_->tree->findNeighbors(result, q.data(), nanoflann::SearchParams());
-  if (result.size() < 1) return false;
+  if (!result.found) return false;
   // Exact distance from the centred copy (the same numbers the tree compared).
-  const double d = (impl_->points.centred[idx] - q).squaredNorm();
+  const double d = (impl_->points.centred[result.index] - q).squaredNorm();
   if (!(d <= maxDistance * maxDistance)) return false;
-  index = idx;
+  index = result.index;
   squaredDistance = d;
   return true;
 }

@@ -12,11 +12,14 @@ namespace {
 
 namespace reg = open3d::pipelines::registration;
 
-open3d::geometry::PointCloud toOpen3d(const PeerCloud& c) {
+open3d::geometry::PointCloud toOpen3d(const PeerCloud& c, double voxel) {
   open3d::geometry::PointCloud out;
   out.points_ = c.positions;
   out.normals_ = c.normals;
-  return out;
+  if (voxel <= 0) return out;
+  auto down = out.VoxelDownSample(voxel);
+  down->NormalizeNormals();
+  return *down;
 }
 
 Eigen::Matrix4d icp(const open3d::geometry::PointCloud& source,
@@ -36,7 +39,7 @@ Eigen::Matrix4d icp(const open3d::geometry::PointCloud& source,
 
 Eigen::Matrix4d open3dPointToPlane(const PeerCloud& source, const PeerCloud& target,
                                    const Eigen::Matrix4d& initial, const Schedule& schedule) {
-  return icp(toOpen3d(source), toOpen3d(target), initial, schedule);
+  return icp(toOpen3d(source, schedule.voxel), toOpen3d(target, schedule.voxel), initial, schedule);
 }
 
 std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
@@ -44,7 +47,7 @@ std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
                                             const std::vector<std::pair<int, int>>& pairs,
                                             const Schedule& schedule, double finalDistance) {
   std::vector<open3d::geometry::PointCloud> clouds;
-  for (const auto& s : scans) clouds.push_back(toOpen3d(s));
+  for (const auto& s : scans) clouds.push_back(toOpen3d(s, schedule.voxel));
   reg::PoseGraph graph;
   for (const auto& p : initial) graph.nodes_.emplace_back(p);
   for (const auto& [s, t] : pairs) {

@@ -1,5 +1,6 @@
 #include "bench/registration/peers.h"
 
+#include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
@@ -24,6 +25,21 @@ pcl::PointCloud<pcl::PointNormal>::Ptr toPcl(const PeerCloud& c, const Eigen::Ve
   return out;
 }
 
+pcl::PointCloud<pcl::PointNormal>::Ptr downsampled(pcl::PointCloud<pcl::PointNormal>::Ptr cloud,
+                                                   double voxel) {
+  if (voxel <= 0) return cloud;
+  pcl::VoxelGrid<pcl::PointNormal> grid;
+  grid.setInputCloud(cloud);
+  grid.setLeafSize(float(voxel), float(voxel), float(voxel));
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  grid.filter(*out);
+  for (auto& p : *out) {  // averaged normals, back to unit length
+    const Eigen::Vector3f n = p.getNormalVector3fMap();
+    if (n.norm() > 0) p.getNormalVector3fMap() = n.normalized();
+  }
+  return out;
+}
+
 }  // namespace
 
 Eigen::Matrix4d pclPointToPlane(const PeerCloud& source, const PeerCloud& target,
@@ -37,8 +53,8 @@ Eigen::Matrix4d pclPointToPlane(const PeerCloud& source, const PeerCloud& target
     moved.normals[i] = initial.topLeftCorner<3, 3>() * source.normals[i];
   }
   pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
-  icp.setInputSource(toPcl(moved, origin));
-  icp.setInputTarget(toPcl(target, origin));
+  icp.setInputSource(downsampled(toPcl(moved, origin), schedule.voxel));
+  icp.setInputTarget(downsampled(toPcl(target, origin), schedule.voxel));
   icp.setTransformationEpsilon(1e-10);
   icp.setEuclideanFitnessEpsilon(1e-12);
   Eigen::Matrix4f g = Eigen::Matrix4f::Identity();

@@ -20,7 +20,20 @@ struct PeerCloud {
 struct Schedule {
   std::vector<double> distances;
   int iterations = 30;
+  /// Voxel size (model units) of the peer's own downsampling of both clouds before ICP
+  /// (Open3D's VoxelDownSample, PCL's VoxelGrid: normals averaged and renormalised); 0 = none.
+  /// Open3D's multiway tutorial downsamples and runs two stages at 15 and 1.5 voxels.
+  double voxel = 0.0;
 };
+
+/// The schedule of Open3D's multiway-registration tutorial for a voxel size: two stages at
+/// 15 and 1.5 voxels, 30 iterations each, on clouds downsampled to that voxel.
+inline Schedule tutorialSchedule(double voxel) {
+  Schedule s;
+  s.voxel = voxel;
+  s.distances = {15 * voxel, 1.5 * voxel};
+  return s;
+}
 
 /// PCL's IterativeClosestPointWithNormals (point-to-plane LLS), stage after stage.
 Eigen::Matrix4d pclPointToPlane(const PeerCloud& source, const PeerCloud& target,

@@ -7,7 +7,9 @@
 //   - Open3D's multiway registration (pairwise ICP + PoseGraph + GlobalOptimization);
 //   - CloudCompare's ICP (command line) on the first pair.
 // Errors are against bun.conf, relative to scan 0. Prints one JSON object on stdout.
-// Usage: registration_bench [DATA_DIR] [--no-cloudcompare]
+// Usage: registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]
+// (--no-pcl leaves PCL out of the pairwise comparison, which takes it minutes; --ours-only
+// times our registration and merge alone.)
 
 #include "bench/registration/peers.h"
 #include "registration/conf.h"
@@ -92,13 +94,39 @@ bool parseCloudCompareMatrix(const std::string& log, Eigen::Matrix4d& m) {
 
 int main(int argc, char** argv) {
   fs::path data = fs::path(PF_SHARED_DATA_DIR) / "stanford-bunny/data";
-  bool cloudCompare = true;
+  bool cloudCompare = true, pcl = true, oursOnly = false;
+  registration::MultiviewOptions multiview;
+  double peerVoxel = 0, peerVoxelSpacings = 2.0;  // the peers' voxel: model units, or spacings
+  double peerCoarse = 0;         // the peers' first stage, voxels (0: the tutorial's 15)
+  bool multiwayAllPairs = true;  // Open3D's multiway on every pair (its tutorial), or on ours
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--no-cloudcompare")
       cloudCompare = false;
+    else if (a == "--no-pcl")
+      pcl = false;
+    else if (a == "--ours-only")
+      oursOnly = true;
+    else if (a == "--fine-samples" && i + 1 < argc)
+      multiview.icp.fineSamples = std::stoul(argv[++i]);
+    else if (a == "--coarse-samples" && i + 1 < argc)
+      multiview.icp.coarseSamples = std::stoul(argv[++i]);
+    else if (a == "--final-distance" && i + 1 < argc)
+      multiview.icp.finalDistance = std::stod(argv[++i]);
+    else if (a == "--peer-voxel" && i + 1 < argc)
+      peerVoxel = std::stod(argv[++i]);
+    else if (a == "--peer-voxel-spacings" && i + 1 < argc)
+      peerVoxelSpacings = std::stod(argv[++i]);
+    else if (a == "--peer-coarse" && i + 1 < argc)
+      peerCoarse = std::stod(argv[++i]);
+    else if (a == "--multiway-our-pairs")
+      multiwayAllPairs = false;
+    else if (a == "--rounds" && i + 1 < argc)
+      multiview.rounds = std::stoi(argv[++i]);
+    else if (a == "--min-fitness" && i + 1 < argc)
+      multiview.minFitness = std::stod(argv[++i]);
     else if (a == "--help") {
-      std::cout << "registration_bench [DATA_DIR] [--no-cloudcompare]\n";
+      std::cout << "registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]\n";
       return 0;
     } else
       data = a;
@@ -139,7 +167,8 @@ int main(int argc, char** argv) {
 
   // Ours: registration, then the merge.
   auto t0 = std::chrono::steady_clock::now();
-  const registration::MultiviewResult ours = registration::registerAllViews(clouds, start);
+  const registration::MultiviewResult ours =
+      registration::registerAllViews(clouds, start, multiview);
   const double oursRegistration = seconds(t0);
   std::vector<registration::RangeScan> placed = scans;
   for (std::size_t i = 0; i < placed.size(); ++i) placed[i].pose = ours.poses[i];
@@ -147,6 +176,11 @@ int main(int argc, char** argv) {
   const registration::MergeResult merged = registration::mergeScans(placed);
   const double oursMerge = seconds(t0);
   report["ours"] = toJson(worstPoseError(truth, ours.poses));
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    const Errors e =
+        relError(truth[0].inverse() * truth[i], ours.poses[0].inverse() * ours.poses[i]);
+    report["ours"]["per_scan"].push_back({e.rotationDeg, e.translationMm});
+  }
   report["ours"]["converged"] = ours.converged;
   report["ours"]["pairs_tried"] = ours.pairsTried;
   report["ours"]["edges"] = ours.edges.size();
@@ -160,6 +194,10 @@ int main(int argc, char** argv) {
   report["ours"]["overlap_points"] = merged.overlapPoints;
 
   // Pairwise ICP on the pairs our graph kept, from the perturbed relative poses.
+  if (oursOnly) {
+    std::cout << report.dump(2) << "\n";
+    return 0;
+  }
   std::vector<bench::PeerCloud> peers;
   for (const auto& c : clouds) {
     bench::PeerCloud p;
@@ -171,22 +209,26 @@ int main(int argc, char** argv) {
   for (const auto& e : ours.edges) pairs.emplace_back(int(e.source), int(e.target));
   std::vector<double> spacing;
   for (const auto& c : clouds) spacing.push_back(registration::IcpTarget(c).spacing());
-  const registration::IcpOptions icpOptions;
+  double meanSpacing = 0;
+  for (double sp : spacing) meanSpacing += sp / double(spacing.size());
+  // The peers run their own recipe (Open3D's multiway tutorial): both clouds downsampled to a
+  // voxel, two stages at 15 and 1.5 voxels. Driven with our schedule instead (first reach 40
+  // spacings, full clouds, no rejection) they diverged on most pairs (~110 degrees off).
+  const double voxel = peerVoxel > 0 ? peerVoxel : peerVoxelSpacings * meanSpacing;
+  bench::Schedule schedule = bench::tutorialSchedule(voxel);
+  if (peerCoarse > 0) schedule.distances.front() = peerCoarse * voxel;
+  report["peer_voxel"] = voxel;
   struct Method {
     std::string name;
     double seconds = 0;
     Errors worst;
+    std::vector<double> rotations, translations;
   };
-  std::vector<Method> methods = {{"ours"}, {"pcl"}, {"open3d"}};
+  std::vector<Method> methods = {{"ours"}, {"open3d"}};
+  if (pcl) methods.push_back({"pcl"});
   for (const auto& [s, t] : pairs) {
     const Eigen::Matrix4d init = start[t].inverse() * start[s];
     const Eigen::Matrix4d rel = truth[t].inverse() * truth[s];
-    bench::Schedule schedule;
-    schedule.iterations = icpOptions.maxIterations;
-    for (int k = 0; k < icpOptions.stages; ++k)
-      schedule.distances.push_back(spacing[t] * icpOptions.initialDistance *
-                                   std::pow(icpOptions.finalDistance / icpOptions.initialDistance,
-                                            double(k) / (icpOptions.stages - 1)));
     for (auto& m : methods) {
       t0 = std::chrono::steady_clock::now();
       Eigen::Matrix4d found;
@@ -197,30 +239,37 @@ int main(int argc, char** argv) {
       const Errors e = relError(rel, found);
       m.worst.rotationDeg = std::max(m.worst.rotationDeg, e.rotationDeg);
       m.worst.translationMm = std::max(m.worst.translationMm, e.translationMm);
+      m.rotations.push_back(e.rotationDeg);
+      m.translations.push_back(e.translationMm);
     }
   }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
   for (const auto& m : methods) {
     report["pairwise"][m.name] = toJson(m.worst);
+    report["pairwise"][m.name]["median_rotation_deg"] = median(m.rotations);
+    report["pairwise"][m.name]["median_translation_mm"] = median(m.translations);
     report["pairwise"][m.name]["seconds"] = m.seconds;
   }
   report["pairwise"]["pairs"] = pairs.size();
 
-  // Open3D multiway on the same pairs and schedule (the mean target spacing).
+  // Open3D's multiway registration as its tutorial does it: every pair of scans, the tutorial
+  // schedule, a pose graph pruned and optimised at the fine distance.
   {
-    double mean = 0;
-    for (double s : spacing) mean += s / double(spacing.size());
-    bench::Schedule schedule;
-    schedule.iterations = icpOptions.maxIterations;
-    for (int k = 0; k < icpOptions.stages; ++k)
-      schedule.distances.push_back(mean * icpOptions.initialDistance *
-                                   std::pow(icpOptions.finalDistance / icpOptions.initialDistance,
-                                            double(k) / (icpOptions.stages - 1)));
+    std::vector<std::pair<int, int>> all;
+    for (int i = 0; i < int(clouds.size()); ++i)
+      for (int j = i + 1; j < int(clouds.size()); ++j) all.emplace_back(i, j);
+    if (!multiwayAllPairs) all = pairs;
     t0 = std::chrono::steady_clock::now();
     const auto poses =
-        bench::open3dMultiway(peers, start, pairs, schedule, icpOptions.finalDistance * mean);
-    const double s = seconds(t0);
+        bench::open3dMultiway(peers, start, all, schedule, schedule.distances.back());
+    const double sec = seconds(t0);
     report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
-    report["open3d_multiway"]["seconds"] = s;
+    report["open3d_multiway"]["seconds"] = sec;
+    report["open3d_multiway"]["pairs"] = all.size();
   }
 
   // CloudCompare's ICP on the first pair, as a separate process (reading and writing included).
