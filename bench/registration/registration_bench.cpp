@@ -123,6 +123,12 @@ int main(int argc, char** argv) {
       multiwayAllPairs = false;
     else if (a == "--rounds" && i + 1 < argc)
       multiview.rounds = std::stoi(argv[++i]);
+    else if (a == "--median-factor" && i + 1 < argc)
+      multiview.icp.medianFactor = std::stod(argv[++i]);
+    else if (a == "--keep-boundary")
+      multiview.icp.rejectBoundary = false;
+    else if (a == "--stages" && i + 1 < argc)
+      multiview.icp.stages = std::stoi(argv[++i]);
     else if (a == "--min-fitness" && i + 1 < argc)
       multiview.minFitness = std::stod(argv[++i]);
     else if (a == "--help") {
