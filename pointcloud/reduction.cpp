@@ -8,6 +8,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
+#include "pointcloud/angle.h"
+
 #include <nanoflann.hpp>
 
 #include <algorithm>
@@ -15,7 +17,6 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <queue>
 #include <string>
 #include <utility>
 
@@ -59,7 +60,11 @@ class FilteredKnn {
   FilteredKnn(std::size_t capacity, const char* present, const std::uint32_t* slots,
               const std::uint32_t* rank, std::uint32_t exclude,
               std::vector<std::pair<double, std::uint64_t>>& items)
-      : capacity_(capacity), present_(present), slots_(slots), rank_(rank), exclude_(exclude),
+      : capacity_(capacity),
+        present_(present),
+        slots_(slots),
+        rank_(rank),
+        exclude_(exclude),
         items_(items) {
     items_.clear();
   }
@@ -180,7 +185,7 @@ struct MutableKnn::Impl {
   std::size_t absentInTree = 0;
   std::size_t count = 0;
   std::size_t builds = 0;
-  std::vector<Eigen::Vector3d> treePoints;  // positions of treeIds, contiguous
+  std::vector<Eigen::Vector3d> treePoints;           // positions of treeIds, contiguous
   const std::vector<std::uint32_t>* rank = nullptr;  // tie order, null = index
   TreeAdaptor adaptor;
   std::unique_ptr<Tree> tree;
@@ -315,7 +320,7 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
   byAngle.clear();
   for (std::size_t j = 0; j < m; ++j) {
     const Eigen::Vector3d d = pts[j] - p;
-    double a = std::atan2(d.dot(e2), d.dot(e1));
+    double a = polarAngle(d.dot(e2), d.dot(e1));
     if (a < 0) a += 2 * M_PI;
     byAngle.emplace_back(a, std::uint32_t(j));  // j: nearness rank breaks angle ties
   }
@@ -342,17 +347,92 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
 
 namespace {
 
-struct QueueEntry {
-  double m;
-  std::uint32_t id;       // internal (Morton-ordered) index
-  std::uint32_t version;
-  std::uint32_t rank;     // input index: breaks ties
-};
-// std::priority_queue keeps the largest on top: "larger" = higher M, then higher input index.
-struct LaterFirst {
-  bool operator()(const QueueEntry& a, const QueueEntry& b) const {
-    return a.m > b.m || (a.m == b.m && a.rank > b.rank);
+// The deletable points keyed by (M, input index), least first: a 4-ary heap that holds each
+// point once and moves it when its M changes. It gives the same order as a priority queue with
+// lazy updates (the keys are a total order), without the stale entries: those grew the queue
+// to ~20 entries per deleted point, and popping through them was 18 % of the reduction's time.
+class IndexedHeap {
+ public:
+  IndexedHeap(std::size_t n, const std::vector<std::uint32_t>& rank) : rank_(rank) {
+    slot_.assign(n, kAbsent);
+    key_.assign(n, 0.0);
   }
+  bool empty() const { return heap_.empty(); }
+  std::uint32_t top() const { return heap_.front(); }
+  // Adds `id` with key m, or moves it to key m if it is in.
+  void set(std::uint32_t id, double m) {
+    if (slot_[id] == kAbsent) {
+      key_[id] = m;
+      slot_[id] = std::uint32_t(heap_.size());
+      heap_.push_back(id);
+      up(slot_[id]);
+      return;
+    }
+    const double old = key_[id];
+    key_[id] = m;
+    if (m < old)
+      up(slot_[id]);
+    else
+      down(slot_[id]);
+  }
+  void pop() {
+    const std::uint32_t id = heap_.front();
+    slot_[id] = kAbsent;
+    const std::uint32_t last = heap_.back();
+    heap_.pop_back();
+    if (heap_.empty()) return;
+    heap_[0] = last;
+    slot_[last] = 0;
+    down(0);
+  }
+  // Builds the heap over ids (each once) in O(n).
+  void assign(std::vector<std::uint32_t> ids, const std::vector<double>& keys) {
+    heap_ = std::move(ids);
+    for (std::uint32_t id : heap_) key_[id] = keys[id];
+    for (std::size_t s = 0; s < heap_.size(); ++s) slot_[heap_[s]] = std::uint32_t(s);
+    for (std::size_t s = heap_.size(); s-- > 0;) down(s);
+  }
+
+ private:
+  static constexpr std::uint32_t kAbsent = ~std::uint32_t(0);
+  static constexpr std::size_t kArity = 4;
+  bool before(std::uint32_t a, std::uint32_t b) const {
+    return key_[a] < key_[b] || (key_[a] == key_[b] && rank_[a] < rank_[b]);
+  }
+  void place(std::size_t s, std::uint32_t id) {
+    heap_[s] = id;
+    slot_[id] = std::uint32_t(s);
+  }
+  void up(std::size_t s) {
+    const std::uint32_t id = heap_[s];
+    while (s > 0) {
+      const std::size_t parent = (s - 1) / kArity;
+      if (!before(id, heap_[parent])) break;
+      place(s, heap_[parent]);
+      s = parent;
+    }
+    place(s, id);
+  }
+  void down(std::size_t s) {
+    const std::uint32_t id = heap_[s];
+    const std::size_t n = heap_.size();
+    for (;;) {
+      const std::size_t first = kArity * s + 1;
+      if (first >= n) break;
+      std::size_t best = first;
+      const std::size_t end = std::min(n, first + kArity);
+      for (std::size_t c = first + 1; c < end; ++c)
+        if (before(heap_[c], heap_[best])) best = c;
+      if (!before(heap_[best], id)) break;
+      place(s, heap_[best]);
+      s = best;
+    }
+    place(s, id);
+  }
+  const std::vector<std::uint32_t>& rank_;
+  std::vector<std::uint32_t> heap_;
+  std::vector<std::uint32_t> slot_;
+  std::vector<double> key_;
 };
 
 class Reducer {
@@ -380,8 +460,25 @@ class Reducer {
 
  private:
   std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, knn_->presentCount() - 1); }
+  // The ring of i from its k nearest present points. Each point keeps its candidates_ nearest
+  // (in the tree's order: distance, then input index) from its last search; points are only
+  // deleted here, so the present ones among them, in that order, are still the nearest present
+  // points, and their first k the ring, while at least k remain. Why: every deletion rebuilds
+  // ~8 rings, and their tree searches were 28 % of the reduction's time.
   void computeRing(std::uint32_t i, std::vector<std::uint32_t>& scratch) {
-    knn_->nearest(pos_[i], ringSize(), i, scratch);
+    const std::size_t want = ringSize();
+    std::uint32_t* cached = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
+    std::uint32_t count = candidateCount_[i], kept = 0;
+    for (std::uint32_t c = 0; c < count; ++c)
+      if (knn_->present(cached[c])) cached[kept++] = cached[c];
+    count = kept;
+    if (count < want) {
+      knn_->nearest(pos_[i], candidatesPerPoint_, i, scratch);
+      count = std::uint32_t(scratch.size());
+      std::copy(scratch.begin(), scratch.end(), cached);
+    }
+    candidateCount_[i] = count;
+    scratch.assign(cached, cached + std::min<std::size_t>(want, count));
     LocalRing r = sortRing(pos_, i, scratch, opt_.maxAngle);
     rings_[i] = std::move(r.ids);
     normals_[i] = r.normal;
@@ -409,10 +506,13 @@ class Reducer {
   const ReductionOptions& opt_;
   const std::size_t n_;
   const bool useColour_;
-  std::vector<std::uint32_t> perm_;  // internal index -> input index
+  std::vector<std::uint32_t> perm_;   // internal index -> input index
   std::vector<Eigen::Vector3d> pos_;  // positions in internal order
   std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
+  std::size_t candidatesPerPoint_ = 0;         // 2k (3k measured slower: longer searches)
+  std::vector<std::uint32_t> candidates_;      // candidatesPerPoint_ per point (computeRing)
+  std::vector<std::uint32_t> candidateCount_;  // how many of them are valid
   std::vector<std::vector<std::uint32_t>> rings_;
   std::vector<std::vector<std::uint32_t>> reverse_;  // reverse_[q]: points whose ring holds q
   std::vector<Eigen::Vector3d> normals_;
@@ -479,12 +579,14 @@ ReductionResult Reducer::run() {
   };
   auto t0 = watch();
   knn_ = std::make_unique<MutableKnn>(pos_, nullptr, &perm_);
+  candidatesPerPoint_ = std::size_t(2 * std::max(opt_.k, 1));
+  candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
+  candidateCount_.assign(n_, 0);
   rings_.assign(n_, {});
   reverse_.assign(n_, {});
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
   std::vector<double> info(n_, 0.0);
-  std::vector<std::uint32_t> version(n_, 0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
     parallelFor(n_, opt_.threads, [&](std::size_t i) {
@@ -503,12 +605,14 @@ ReductionResult Reducer::run() {
   result.secondsNeighbourhoods = since(t0);
 
   t0 = watch();
-  std::vector<QueueEntry> entries;
-  entries.reserve(deletableCount);
-  for (std::size_t i = 0; i < n_; ++i)
-    if (deletable[i]) entries.push_back({info[i], std::uint32_t(i), 0, perm_[i]});
-  std::priority_queue<QueueEntry, std::vector<QueueEntry>, LaterFirst> queue(LaterFirst{},
-                                                                             std::move(entries));
+  IndexedHeap queue(n_, perm_);
+  {
+    std::vector<std::uint32_t> ids;
+    ids.reserve(deletableCount);
+    for (std::size_t i = 0; i < n_; ++i)
+      if (deletable[i]) ids.push_back(std::uint32_t(i));
+    queue.assign(std::move(ids), info);
+  }
   std::vector<char> deleted(n_, 0);
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
@@ -516,13 +620,8 @@ ReductionResult Reducer::run() {
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
-    const QueueEntry top = queue.top();
+    const std::uint32_t del = queue.top();
     queue.pop();
-    if (deleted[top.id] || top.version != version[top.id]) {
-      ++result.staleEntries;
-      continue;
-    }
-    const std::uint32_t del = top.id;
     if (opt_.recordDetails) recordDetail(del, h);
     deleted[del] = 1;
     result.deletionOrder.push_back(perm_[del]);
@@ -552,8 +651,8 @@ ReductionResult Reducer::run() {
         if (stamp[b] != round) stamp[b] = round, update.push_back(b);
     }
     for (std::uint32_t b : update) {
-      if (!deletable[b]) continue;
-      queue.push({information(b), b, ++version[b], perm_[b]});
+      if (!deletable[b] || deleted[b]) continue;
+      queue.set(b, information(b));
       ++result.informationUpdates;
     }
     affected.clear();

@@ -104,10 +104,12 @@ struct ReductionResult {
   MultiresolutionHierarchy hierarchy;
   std::size_t ringUpdates = 0;         ///< neighbourhoods recomputed after deletions
   std::size_t informationUpdates = 0;  ///< M values recomputed after deletions
-  std::size_t staleEntries = 0;        ///< queue entries skipped as outdated (lazy updates)
-  std::size_t treeRebuilds = 0;        ///< kd-tree builds
-  double secondsNeighbourhoods = 0;    ///< initial rings, normals and M
-  double secondsReduction = 0;         ///< the deletion loop
+  /// Queue entries skipped as outdated: always 0 since the queue holds each point once and
+  /// moves it when its M changes (kept for the Python module's "stale_entries").
+  std::size_t staleEntries = 0;
+  std::size_t treeRebuilds = 0;      ///< kd-tree builds
+  double secondsNeighbourhoods = 0;  ///< initial rings, normals and M
+  double secondsReduction = 0;       ///< the deletion loop
 };
 
 /// Reduces `cloud` (Linsen 2001, Section 5.1): every point gets its LocalRing (k nearest present
@@ -116,14 +118,15 @@ struct ReductionResult {
 /// ones is deleted, and the rings and normals of the points whose ring contained it, and M of
 /// those points and of every point whose ring contains one of them, are recomputed from the
 /// remaining points. The result is exactly the one a brute-force recomputation of everything
-/// after each deletion gives (pinned by a test). A priority queue with a version counter per
-/// point skips outdated entries. With recordDetails the deleted point's detail vector is stored
-/// (Section 5.2): p' from the geometric operator at lambda = 1 over its ring (linsenWeights of
-/// pointcloud/smoothing.h, falling back to uniform weights where it does), d = F^T (p - p') in
-/// the DetailFrame F of the ring. Throws InputError for a non-finite coordinate (naming the
-/// point), k < 1, keepFraction outside (0, 1] or a mask of the wrong size; Cancelled when
-/// progress asks. An empty cloud gives an empty result; a cloud with at most k points is
-/// reduced with all the others as neighbours.
+/// after each deletion gives (pinned by a test). An indexed heap holds each deletable point once
+/// and moves it when its M changes; each point keeps its 2k nearest as candidates, so that a
+/// ring is rebuilt from the present ones without a tree search until fewer than k remain. With
+/// recordDetails the deleted point's detail vector is stored (Section 5.2): p' from the geometric
+/// operator at lambda = 1 over its ring (linsenWeights of pointcloud/smoothing.h, falling back to
+/// uniform weights where it does), d = F^T (p - p') in the DetailFrame F of the ring. Throws
+/// InputError for a non-finite coordinate (naming the point), k < 1, keepFraction outside (0, 1] or
+/// a mask of the wrong size; Cancelled when progress asks. An empty cloud gives an empty result; a
+/// cloud with at most k points is reduced with all the others as neighbours.
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options = {});
 
 /// Distance from points to the triangle fans of a cloud, the reduction error of Figure 7.

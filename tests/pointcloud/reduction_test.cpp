@@ -129,7 +129,7 @@ TEST(MutableKnn, MatchesBruteForceThroughRemovalsAndAdditions) {
   EXPECT_GT(knn.rebuilds(), 1u);
 }
 
-TEST(Reduction, LazyQueueEqualsBruteForceRecomputation) {
+TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
   PointCloud c = bumpySurface(160, 1);
   c.positions.push_back(c.positions[10]);  // a duplicate
   for (std::size_t i = 0; i < c.size(); ++i)
@@ -139,7 +139,7 @@ TEST(Reduction, LazyQueueEqualsBruteForceRecomputation) {
   const auto fast = reducePointCloud(c, opt);
   ASSERT_EQ(fast.deletionOrder.size(), c.size() - 20);
   EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 20));
-  EXPECT_GT(fast.staleEntries, 0u);  // the lazy updates did happen
+  EXPECT_GT(fast.informationUpdates, 0u);  // M did change under deletions
   // With a mask, only masked points go, and the order is still exact.
   opt.mask.assign(c.size(), false);
   for (std::size_t i = 0; i < c.size(); i += 2) opt.mask[i] = true;
