@@ -66,8 +66,9 @@ bench::PeerResult matchCount(std::size_t target, double lo, double hi, int tries
 int main(int argc, char** argv) {
   std::size_t n = 1000000;
   double keep = 0.1;
-  bool wlop = true;
+  bool wlop = true, oursOnly = false;
   std::string jsonPath;
+  pointcloud::InformationWeights weights;  // the paper's full M by default
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--points" && i + 1 < argc)
@@ -78,8 +79,13 @@ int main(int argc, char** argv) {
       wlop = false;
     else if (a == "--json" && i + 1 < argc)
       jsonPath = argv[++i];
+    else if (a == "--weights" && i + 1 < argc)
+      weights = pointcloud::parseInformationWeights(argv[++i]);
+    else if (a == "--only-ours")
+      oursOnly = true;
     else {
-      std::cerr << "usage: reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH]\n";
+      std::cerr << "usage: reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH] "
+                   "[--weights d=1,p=1,...] [--only-ours]\n";
       return 2;
     }
   }
@@ -99,6 +105,8 @@ int main(int argc, char** argv) {
   pointcloud::ReductionOptions opt;
   opt.targetPoints = target;
   opt.recordDetails = false;
+  opt.weights = weights;
+  out["weights"] = {{"d", weights.d}, {"p", weights.p}, {"c", weights.c}, {"u", weights.u}};
   auto t0 = std::chrono::steady_clock::now();
   const auto ours = pointcloud::reducePointCloud(cloud, opt);
   const double oursSeconds = seconds(t0);
@@ -107,6 +115,10 @@ int main(int argc, char** argv) {
   out["pointfan"]["seconds_reduction"] = ours.secondsReduction;
   std::cerr << "pointfan: " << out["pointfan"].dump() << "\n";
 
+  if (oursOnly) {
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
   opt.recordDetails = true;
   t0 = std::chrono::steady_clock::now();
   const auto withDetails = pointcloud::reducePointCloud(cloud, opt);
