@@ -703,18 +703,40 @@ Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, cons
   return computeNeighbourhoods(KnnIndex(points, o.threads), points, no);
 }
 
-std::size_t boundaryCount(const Neighbourhoods& nb) {
-  return std::size_t(std::count(nb.boundary.begin(), nb.boundary.end(), std::uint8_t(1)));
+// Per point, 1 where it lies on an open rim: its ring does not close (a boundary point of
+// Section 3) and every member of its ring lies within 30 degrees of its plane. Why the second
+// condition: at the fold of a thin part (an ear, a horn, the tip of a tail) the nearest points
+// include the part's other side, a thickness below; projected into the plane it falls on the
+// same side as the near one, so the ring has a gap there although the surface goes on. Those
+// points are not a rim: counted as one, samples of 7 of CGAL's 57 closed demo meshes (cow,
+// camel, elk, hand, man, cheese, mpi_triang; 300,000 points each) had runs of 16-84 boundary
+// points and were refused as open. On a real rim the ring's members follow the surface, whose
+// bend over a ring is far below 30 degrees.
+std::vector<std::uint8_t> rimPoints(const Neighbourhoods& nb,
+                                    const std::vector<Eigen::Vector3d>& positions) {
+  const double sin30 = 0.5;
+  std::vector<std::uint8_t> rim(nb.size(), 0);
+  for (std::size_t i = 0; i < nb.size(); ++i) {
+    if (!nb.isBoundary(i)) continue;
+    const Eigen::Vector3d n = nb.planeNormals[i].cast<double>();
+    bool folded = false;
+    for (std::uint32_t j : nb.ring(i)) {
+      const Eigen::Vector3d d = positions[j] - positions[i];
+      folded = folded || std::abs(d.dot(n)) > sin30 * d.norm();
+    }
+    rim[i] = folded ? 0 : 1;
+  }
+  return rim;
 }
 
-// The largest set of boundary points connected through their rings.
-std::size_t largestBoundaryRun(const Neighbourhoods& nb) {
+// The largest set of rim points connected through their rings.
+std::size_t largestRun(const Neighbourhoods& nb, const std::vector<std::uint8_t>& rim) {
   const std::size_t n = nb.size();
   std::vector<std::uint8_t> seen(n, 0);
   std::vector<std::uint32_t> stack;
   std::size_t largest = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (!nb.isBoundary(i) || seen[i]) continue;
+    if (!rim[i] || seen[i]) continue;
     std::size_t size = 0;
     seen[i] = 1;
     stack.assign(1, std::uint32_t(i));
@@ -723,7 +745,7 @@ std::size_t largestBoundaryRun(const Neighbourhoods& nb) {
       stack.pop_back();
       ++size;
       for (std::uint32_t j : nb.ring(x))
-        if (nb.isBoundary(j) && !seen[j]) seen[j] = 1, stack.push_back(j);
+        if (rim[j] && !seen[j]) seen[j] = 1, stack.push_back(j);
     }
     largest = std::max(largest, size);
   }
@@ -743,7 +765,8 @@ std::string checkClosed(const std::string& name, std::size_t boundary, std::size
   if (many) msg << ", more than " << 100.0 * o.maxBoundaryFraction << " %";
   if (rim) msg << ", " << run << " of them in one connected run (a rim)";
   msg << ": the cloud is not closed, and CSG needs closed surfaces";
-  if (!o.allowOpen) throw InputError(msg.str());
+  if (!o.allowOpen)
+    throw InputError(msg.str() + " (to take it anyway: --allow-open, CsgOptions::allowOpen)");
   return msg.str() + " (taken anyway: inside/outside may be wrong)";
 }
 
@@ -861,10 +884,12 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     const Neighbourhoods nbA = neighbourhoodsOf(ma.positions, options);
     const Neighbourhoods nbB = neighbourhoodsOf(mb.positions, options);
     reportProgress(options.progress, "neighbourhoods", 1.0);
-    result.boundaryA = boundaryCount(nbA);
-    result.boundaryB = boundaryCount(nbB);
-    result.boundaryRunA = largestBoundaryRun(nbA);
-    result.boundaryRunB = largestBoundaryRun(nbB);
+    const std::vector<std::uint8_t> rimA = rimPoints(nbA, ma.positions);
+    const std::vector<std::uint8_t> rimB = rimPoints(nbB, mb.positions);
+    result.boundaryA = std::size_t(std::count(rimA.begin(), rimA.end(), std::uint8_t(1)));
+    result.boundaryB = std::size_t(std::count(rimB.begin(), rimB.end(), std::uint8_t(1)));
+    result.boundaryRunA = largestRun(nbA, rimA);
+    result.boundaryRunB = largestRun(nbB, rimB);
     const std::string warnA =
         checkClosed(options.nameA, result.boundaryA, result.boundaryRunA, a.size(), options);
     const std::string warnB =

@@ -35,11 +35,13 @@ struct CsgOptions {
   /// in the fans; true boundaries have gaps near pi.
   double maxAngle = 0.75 * M_PI;
   /// A cloud is not taken for closed when more than this fraction of its points are boundary
-  /// points (rings that do not close), or when boundary points form a connected run (through
-  /// the rings) of at least maxBoundaryRun points: an open surface's rim, where sampling
-  /// artefacts of closed surfaces give isolated boundary points (runs of <= 4 measured on
-  /// random spheres of 5,000 - 500,000 points). csg then throws InputError, or with allowOpen
-  /// proceeds with a warning.
+  /// points, or when boundary points form a connected run (through the rings) of at least
+  /// maxBoundaryRun points: an open surface's rim, where sampling artefacts of closed surfaces
+  /// give isolated boundary points (runs of <= 4 measured on random spheres of 5,000 - 500,000
+  /// points). Boundary points here are rim points: rings that do not close and whose members
+  /// all lie within 30 degrees of the ring's plane (at the fold of a thin part the ring holds
+  /// the other side, steeply off the plane: not a rim). csg then throws InputError, or with
+  /// allowOpen proceeds with a warning.
   double maxBoundaryFraction = 0.01;
   std::size_t maxBoundaryRun = 16;
   bool allowOpen = false;     ///< proceed on open clouds (CsgResult::warning says so)
@@ -59,7 +61,7 @@ struct CsgResult {
   std::vector<std::uint8_t> aInsideB;              ///< per point of A: 1 = inside the solid of B
   std::vector<std::uint8_t> bInsideA;              ///< per point of B: 1 = inside the solid of A
   std::size_t keptA = 0, keptB = 0;                ///< points of each cloud in the result
-  std::size_t boundaryA = 0, boundaryB = 0;        ///< points whose ring does not close
+  std::size_t boundaryA = 0, boundaryB = 0;        ///< rim points (see maxBoundaryFraction)
   std::size_t boundaryRunA = 0, boundaryRunB = 0;  ///< largest connected run of them
   std::size_t trianglesA = 0, trianglesB = 0;      ///< fan triangles of each cloud
   std::size_t componentsA = 0, componentsB = 0;    ///< spanning-tree components (roots voted)

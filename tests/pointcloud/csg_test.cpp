@@ -4,6 +4,9 @@
 
 #include "pointcloud/csg.h"
 
+#include "pointcloud/io.h"
+#include "pointcloud/sampling.h"
+
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -219,6 +222,26 @@ TEST(Csg, OpenCloudsAreRefusedOrWarnedAbout) {
   EXPECT_NE(r.warning.find("cap.ply"), std::string::npos) << r.warning;
   EXPECT_GT(r.boundaryB, 0u);
   EXPECT_EQ(r.boundaryA, 0u);
+}
+
+TEST(Csg, ClosedMeshesWithThinPartsAreTaken) {
+  // Real closed meshes (no border edge) with ears, horns, legs and tails: at the fold of a thin
+  // part the rings do not close, which is no rim. These were refused as open before; CSG with
+  // a sphere must take them and classify their points clear of the sphere as it says.
+  for (const char* name : {"cow.off", "camel.off"}) {
+    PF_REQUIRE_DATA(mesh, test::defaultData(std::string("meshes/") + name));
+    const PointCloud a = sampleSurface(readMesh(mesh), 200000, 5);
+    Eigen::Vector3d lo = a.positions[0], hi = lo;
+    for (const auto& p : a.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    const Sphere sb{0.5 * (lo + hi), 0.25 * (hi - lo).maxCoeff()};
+    const PointCloud b = test::fibonacciSphere(60000, sb.radius, sb.center, true);
+    const CsgResult r = csg(a, b, CsgOperation::Union);  // throws if refused as open
+    EXPECT_TRUE(r.warning.empty()) << name << ": " << r.warning;
+    EXPECT_LT(r.boundaryRunA, CsgOptions{}.maxBoundaryRun) << name;
+    const std::size_t miss =
+        expectAnalytic(a.positions, r.aInsideB, sb, band(b.size(), sb.radius), name);
+    EXPECT_LT(miss, a.size() / 100) << name;
+  }
 }
 
 TEST(Csg, EmptyTinyAndBadInput) {
