@@ -708,7 +708,7 @@ Neighbourhoods neighbourhoodsOf(const std::vector<Eigen::Vector3d>& points, cons
 // condition: at the fold of a thin part (an ear, a horn, the tip of a tail) the nearest points
 // include the part's other side, a thickness below; projected into the plane it falls on the
 // same side as the near one, so the ring has a gap there although the surface goes on. Those
-// points are not a rim: counted as one, samples of 7 of CGAL's 57 closed demo meshes (cow,
+// points are not a rim: counted as one, samples of 7 of CGAL's 55 closed demo meshes (cow,
 // camel, elk, hand, man, cheese, mpi_triang; 300,000 points each) had runs of 16-84 boundary
 // points and were refused as open. On a real rim the ring's members follow the surface, whose
 // bend over a ring is far below 30 degrees.
