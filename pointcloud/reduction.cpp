@@ -616,7 +616,7 @@ ReductionResult Reducer::run() {
   std::vector<char> deleted(n_, 0);
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
-  std::vector<std::uint32_t> affected, update, scratch;
+  std::vector<std::uint32_t> affected, update, scratch, oldRing;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
@@ -631,11 +631,19 @@ ReductionResult Reducer::run() {
     reverse_[del].clear();
     rings_[del].clear();
     rings_[del].shrink_to_fit();
+    // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
+    // its old members, so only the members it lost or gained are touched (each reverse list
+    // is its own block of memory, a cache miss apiece). Their order does not matter: it only
+    // orders recomputations whose results do not depend on it.
     for (std::uint32_t a : affected) {
-      for (std::uint32_t q : rings_[a])
-        if (q != del) eraseValue(reverse_[q], a);
+      oldRing.assign(rings_[a].begin(), rings_[a].end());
       computeRing(a, scratch);
-      for (std::uint32_t q : rings_[a]) reverse_[q].push_back(a);
+      const auto& ring = rings_[a];
+      for (std::uint32_t q : oldRing)
+        if (q != del && std::find(ring.begin(), ring.end(), q) == ring.end())
+          eraseValue(reverse_[q], a);
+      for (std::uint32_t q : ring)
+        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_[q].push_back(a);
     }
     result.ringUpdates += affected.size();
     // M of a point depends on its ring and on its neighbours' normals: the affected points and
