@@ -24,7 +24,7 @@ class NearestNeighbours {
 
   std::size_t size() const;
 
-  /// The nearest point to `query` closer than `maxDistance` (model units): its index and
+  /// The nearest point to `query` at most `maxDistance` away (model units): its index and
   /// squared distance. Returns false when there is none (or the set is empty).
   bool nearest(const Eigen::Vector3d& query, double maxDistance, std::uint32_t& index,
                double& squaredDistance) const;
