@@ -1,5 +1,7 @@
 #include "pointcloud/orientation.h"
 
+#include "pointcloud/indexed_heap.h"
+
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -63,78 +65,12 @@ std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t x) {
   return x;
 }
 
-// A 4-ary min-heap of points keyed by their tentative edge weight, with decrease-key. The keys
-// live in the heap's entries (no indirection per comparison), and four children per node halve
-// the levels: Prim's loop at 10^6 points took 0.38 s with a binary heap reading keys through
-// the points.
-class IndexedHeap {
- public:
-  explicit IndexedHeap(std::size_t n) : position_(n, kNone) {}
-  bool empty() const { return heap_.empty(); }
-  // Inserts v with `key` or lowers its key to `key`.
-  void push(std::uint32_t v, float key) {
-    if (position_[v] == kNone) {
-      position_[v] = std::uint32_t(heap_.size());
-      heap_.push_back({key, v});
-    } else {
-      heap_[position_[v]].key = key;
-    }
-    up(position_[v]);
-  }
-  std::uint32_t pop() {
-    const std::uint32_t top = heap_.front().point;
-    position_[top] = kNone;
-    const Entry last = heap_.back();
-    heap_.pop_back();
-    if (!heap_.empty()) {
-      heap_[0] = last;
-      position_[last.point] = 0;
-      down(0);
-    }
-    return top;
-  }
-
- private:
-  struct Entry {
-    float key;
-    std::uint32_t point;
-  };
-  // Ties by index keep the tree independent of the insertion history.
-  static bool less(const Entry& a, const Entry& b) {
+// Prim's order: least tentative edge weight first, ties by index, which keeps the tree
+// independent of the insertion history.
+struct LighterEdge {
+  bool operator()(const HeapEntry<float>& a, const HeapEntry<float>& b) const {
     return a.key < b.key || (a.key == b.key && a.point < b.point);
   }
-  void up(std::uint32_t at) {
-    const Entry e = heap_[at];
-    while (at > 0) {
-      const std::uint32_t parent = (at - 1) / 4;
-      if (!less(e, heap_[parent])) break;
-      heap_[at] = heap_[parent];
-      position_[heap_[at].point] = at;
-      at = parent;
-    }
-    heap_[at] = e;
-    position_[e.point] = at;
-  }
-  void down(std::uint32_t at) {
-    const Entry e = heap_[at];
-    const std::size_t size = heap_.size();
-    for (;;) {
-      const std::size_t first = 4 * std::size_t(at) + 1;
-      if (first >= size) break;
-      std::size_t best = first;
-      const std::size_t last = std::min(first + 4, size);
-      for (std::size_t c = first + 1; c < last; ++c)
-        if (less(heap_[c], heap_[best])) best = c;
-      if (!less(heap_[best], e)) break;
-      heap_[at] = heap_[best];
-      position_[heap_[at].point] = at;
-      at = std::uint32_t(best);
-    }
-    heap_[at] = e;
-    position_[e.point] = at;
-  }
-  std::vector<Entry> heap_;
-  std::vector<std::uint32_t> position_;
 };
 
 }  // namespace
@@ -166,7 +102,7 @@ std::size_t orientByMinimalSpanningTree(const std::vector<Eigen::Vector3d>& posi
   std::vector<float> key(n, std::numeric_limits<float>::infinity());
   std::vector<std::uint32_t> parent(n, kNone);
   std::vector<std::uint8_t> done(n, 0);
-  IndexedHeap heap(n);
+  IndexedHeap<float, LighterEdge> heap(n);
   std::size_t components = 0;
   for (std::size_t r = 0; r < n; ++r) {
     const std::uint32_t seed = seedOf[r];
@@ -174,7 +110,7 @@ std::size_t orientByMinimalSpanningTree(const std::vector<Eigen::Vector3d>& posi
     ++components;
     if (normals[seed].z() < 0) normals[seed] = -normals[seed];
     key[seed] = 0;
-    heap.push(seed, 0.0f);
+    heap.set(seed, 0.0f);
     while (!heap.empty()) {
       const std::uint32_t u = heap.pop();
       done[u] = 1;
@@ -186,7 +122,7 @@ std::size_t orientByMinimalSpanningTree(const std::vector<Eigen::Vector3d>& posi
         if (w < key[v]) {
           key[v] = w;
           parent[v] = u;
-          heap.push(v, w);
+          heap.set(v, w);
         }
       };
       for (std::uint32_t v : nb.ring(u)) relax(v);

@@ -2,14 +2,14 @@
 
 #include "pointcloud/reduction.h"
 
+#include "pointcloud/angle.h"
+#include "pointcloud/indexed_heap.h"
 #include "pointcloud/smoothing.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
-#include "pointcloud/angle.h"
-
 #include <nanoflann.hpp>
 
 #include <algorithm>
@@ -347,93 +347,14 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
 
 namespace {
 
-// The deletable points keyed by (M, input index), least first: a 4-ary heap that holds each
-// point once and moves it when its M changes. It gives the same order as a priority queue with
-// lazy updates (the keys are a total order), without the stale entries: those grew the queue
-// to ~20 entries per deleted point, and popping through them was 18 % of the reduction's time.
-class IndexedHeap {
- public:
-  IndexedHeap(std::size_t n, const std::vector<std::uint32_t>& rank) : rank_(rank) {
-    slot_.assign(n, kAbsent);
-    key_.assign(n, 0.0);
+// The reduction's order: least M first, ties by input index (rank).
+struct LessInformation {
+  const std::uint32_t* rank;
+  bool operator()(const HeapEntry<double>& a, const HeapEntry<double>& b) const {
+    return a.key < b.key || (a.key == b.key && rank[a.point] < rank[b.point]);
   }
-  bool empty() const { return heap_.empty(); }
-  std::uint32_t top() const { return heap_.front(); }
-  // Adds `id` with key m, or moves it to key m if it is in.
-  void set(std::uint32_t id, double m) {
-    if (slot_[id] == kAbsent) {
-      key_[id] = m;
-      slot_[id] = std::uint32_t(heap_.size());
-      heap_.push_back(id);
-      up(slot_[id]);
-      return;
-    }
-    const double old = key_[id];
-    key_[id] = m;
-    if (m < old)
-      up(slot_[id]);
-    else
-      down(slot_[id]);
-  }
-  void pop() {
-    const std::uint32_t id = heap_.front();
-    slot_[id] = kAbsent;
-    const std::uint32_t last = heap_.back();
-    heap_.pop_back();
-    if (heap_.empty()) return;
-    heap_[0] = last;
-    slot_[last] = 0;
-    down(0);
-  }
-  // Builds the heap over ids (each once) in O(n).
-  void assign(std::vector<std::uint32_t> ids, const std::vector<double>& keys) {
-    heap_ = std::move(ids);
-    for (std::uint32_t id : heap_) key_[id] = keys[id];
-    for (std::size_t s = 0; s < heap_.size(); ++s) slot_[heap_[s]] = std::uint32_t(s);
-    for (std::size_t s = heap_.size(); s-- > 0;) down(s);
-  }
-
- private:
-  static constexpr std::uint32_t kAbsent = ~std::uint32_t(0);
-  static constexpr std::size_t kArity = 4;
-  bool before(std::uint32_t a, std::uint32_t b) const {
-    return key_[a] < key_[b] || (key_[a] == key_[b] && rank_[a] < rank_[b]);
-  }
-  void place(std::size_t s, std::uint32_t id) {
-    heap_[s] = id;
-    slot_[id] = std::uint32_t(s);
-  }
-  void up(std::size_t s) {
-    const std::uint32_t id = heap_[s];
-    while (s > 0) {
-      const std::size_t parent = (s - 1) / kArity;
-      if (!before(id, heap_[parent])) break;
-      place(s, heap_[parent]);
-      s = parent;
-    }
-    place(s, id);
-  }
-  void down(std::size_t s) {
-    const std::uint32_t id = heap_[s];
-    const std::size_t n = heap_.size();
-    for (;;) {
-      const std::size_t first = kArity * s + 1;
-      if (first >= n) break;
-      std::size_t best = first;
-      const std::size_t end = std::min(n, first + kArity);
-      for (std::size_t c = first + 1; c < end; ++c)
-        if (before(heap_[c], heap_[best])) best = c;
-      if (!before(heap_[best], id)) break;
-      place(s, heap_[best]);
-      s = best;
-    }
-    place(s, id);
-  }
-  const std::vector<std::uint32_t>& rank_;
-  std::vector<std::uint32_t> heap_;
-  std::vector<std::uint32_t> slot_;
-  std::vector<double> key_;
 };
+using InformationQueue = IndexedHeap<double, LessInformation>;
 
 class Reducer {
  public:
@@ -605,13 +526,15 @@ ReductionResult Reducer::run() {
   result.secondsNeighbourhoods = since(t0);
 
   t0 = watch();
-  IndexedHeap queue(n_, perm_);
+  // Each deletable point once, moved when its M changes: the same order as a queue with lazy
+  // updates (the keys are a total order) without its stale entries.
+  InformationQueue queue(n_, LessInformation{perm_.data()});
   {
-    std::vector<std::uint32_t> ids;
-    ids.reserve(deletableCount);
+    std::vector<HeapEntry<double>> entries;
+    entries.reserve(deletableCount);
     for (std::size_t i = 0; i < n_; ++i)
-      if (deletable[i]) ids.push_back(std::uint32_t(i));
-    queue.assign(std::move(ids), info);
+      if (deletable[i]) entries.push_back({info[i], std::uint32_t(i)});
+    queue.assign(std::move(entries));
   }
   std::vector<char> deleted(n_, 0);
   std::vector<std::uint32_t> stamp(n_, 0);
@@ -620,8 +543,7 @@ ReductionResult Reducer::run() {
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
-    const std::uint32_t del = queue.top();
-    queue.pop();
+    const std::uint32_t del = queue.pop();
     if (opt_.recordDetails) recordDetail(del, h);
     deleted[del] = 1;
     result.deletionOrder.push_back(perm_[del]);

@@ -66,12 +66,11 @@ struct MultiviewOptions {
   /// source point (fineSamples 0): on the ten bunny scans that took the worst pose error
   /// against bun.conf from 0.38 deg / 0.70 mm to 0.29 deg / 0.57 mm for 1.2 s more
   /// (bench/registration).
-  IcpOptions icp = allPointsInTheLastStage();
-  static IcpOptions allPointsInTheLastStage() {
+  IcpOptions icp = [] {
     IcpOptions o;
     o.fineSamples = 0;
     return o;
-  }
+  }();
   double candidateOverlap = 0.05;  ///< a pair is tried when this share of the source's sampled
                                    ///< points lies within icp.initialDistance of the target
   double minFitness = 0.15;        ///< a pair whose ICP fitness is lower is no edge
