@@ -1,5 +1,7 @@
 #include "pointcloud/smoothing.h"
 
+#include "pointcloud/morton.h"
+
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
@@ -240,8 +242,60 @@ void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& 
                     });
 }
 
+// The steps run on the points in Morton order: a step gathers every point's ring from the
+// previous positions, and in the caller's order (e.g. area-sampled points, or scans stuck
+// together) ring members lie anywhere in memory. Measured with bench/smoothing at 10^6 points,
+// k = 16, 20 steps: 1.58 s in the caller's order (a sixth of the whole run, as much as the
+// kNN searches). Each point's arithmetic (its ring order, weights and step) is the same in
+// either layout, so the result is bit-identical; the rings themselves are still computed in the
+// caller's order, where kNN ties are broken by the caller's indices.
+struct MortonLayout {
+  std::vector<std::uint32_t> order;  // slot -> caller's index
+  std::vector<std::uint32_t> slot;   // caller's index -> slot
+
+  explicit MortonLayout(const std::vector<Eigen::Vector3d>& positions, int threads)
+      : order(mortonOrder(positions, threads)), slot(order.size()) {
+    for (std::size_t s = 0; s < order.size(); ++s) slot[order[s]] = std::uint32_t(s);
+  }
+
+  template <class T>
+  std::vector<T> toSlots(const std::vector<T>& byIndex) const {
+    std::vector<T> out(order.size());
+    for (std::size_t s = 0; s < order.size(); ++s) out[s] = byIndex[order[s]];
+    return out;
+  }
+  template <class T>
+  std::vector<T> toIndices(const std::vector<T>& bySlot) const {
+    std::vector<T> out(order.size());
+    for (std::size_t s = 0; s < order.size(); ++s) out[order[s]] = bySlot[s];
+    return out;
+  }
+  // The rings (offsets, members, boundary flags) by slot, members named by slot; no normals.
+  Neighbourhoods toSlots(const Neighbourhoods& nb) const {
+    const std::size_t n = order.size();
+    Neighbourhoods out;
+    out.offsets.resize(n + 1);
+    out.offsets[0] = 0;
+    for (std::size_t s = 0; s < n; ++s)
+      out.offsets[s + 1] = out.offsets[s] + (nb.offsets[order[s] + 1] - nb.offsets[order[s]]);
+    out.indices.resize(nb.indices.size());
+    out.boundary.resize(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        for (std::size_t s = range.begin(); s != range.end(); ++s) {
+                          const IndexRange ring = nb.ring(order[s]);
+                          std::uint32_t* members = out.indices.data() + out.offsets[s];
+                          for (std::size_t x = 0; x < ring.size(); ++x) members[x] = slot[ring[x]];
+                          out.boundary[s] = nb.boundary[order[s]];
+                        }
+                      });
+    return out;
+  }
+};
+
 SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
                     const SmoothingOptions& options) {
+  const auto runStart = Clock::now();
   checkOptions(cloud, options);
   const std::size_t n = cloud.size();
   const std::size_t kMin = static_cast<std::size_t>(std::max(options.neighbourhood.k, 0)) + 1;
@@ -256,55 +310,70 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   const NeighbourhoodOptions nbOptions = neighbourhoodOptions(options);
 
   SmoothingResult result;
-  Neighbourhoods own;
-  const Neighbourhoods* nb = given;
+  const MortonLayout layout =
+      arena.execute([&] { return MortonLayout(cloud.positions, options.threads); });
+  SmoothingOptions slotOptions = options;  // the mask by slot
+  if (!options.mask.empty()) slotOptions.mask = layout.toSlots(options.mask);
+  Neighbourhoods own;    // in the caller's order
+  Neighbourhoods rings;  // by slot
   auto rebuild = [&](const std::vector<Eigen::Vector3d>& positions) {
     const auto start = Clock::now();
     own = computeNeighbourhoods(positions, nbOptions);
-    nb = &own;
     ++result.neighbourhoodBuilds;
     result.secondsNeighbourhoods += secondsSince(start);
   };
-  if (!nb) rebuild(cloud.positions);
+  if (given) {
+    rings = arena.execute([&] { return layout.toSlots(*given); });
+  } else {
+    rebuild(cloud.positions);
+    rings = arena.execute([&] { return layout.toSlots(own); });
+    own = {};
+  }
 
-  std::vector<Eigen::Vector3d> current = cloud.positions;
+  std::vector<Eigen::Vector3d> current = layout.toSlots(cloud.positions);
   std::vector<Eigen::Vector3d> next(n);
-  std::vector<std::uint8_t> fellBack(n, 0);
+  std::vector<std::uint8_t> fellBack(n, 0);  // by slot
   StepWeights weights;
   const bool twoSteps = options.op != SmoothingOperator::Laplace;
   const std::size_t steps = std::size_t(options.iterations) * (twoSteps ? 2 : 1);
   {
     ProgressCounter counter(options.progress, "smoothing", steps * n);
     for (int it = 0; it < options.iterations; ++it) {
-      if (it > 0 && options.rebuildEvery > 0 && it % options.rebuildEvery == 0) {
-        rebuild(current);
-      }
       const bool rebuilt = it == 0 || (options.rebuildEvery > 0 && it % options.rebuildEvery == 0);
-      const auto start = Clock::now();
+      if (it > 0 && rebuilt) {
+        rebuild(layout.toIndices(current));
+        rings = arena.execute([&] { return layout.toSlots(own); });
+        own = {};
+      }
       arena.execute([&] {
         if (rebuilt || options.updateWeights)
-          computeWeights(current, *nb, options, weights, fellBack);
-        step(current, next, *nb, weights, options.lambda, counter);
+          computeWeights(current, rings, slotOptions, weights, fellBack);
+        step(current, next, rings, weights, options.lambda, counter);
         current.swap(next);
         if (twoSteps) {
-          if (options.updateWeights) computeWeights(current, *nb, options, weights, fellBack);
-          step(current, next, *nb, weights, options.mu, counter);
+          if (options.updateWeights) computeWeights(current, rings, slotOptions, weights, fellBack);
+          step(current, next, rings, weights, options.mu, counter);
           current.swap(next);
         }
       });
-      result.secondsSmoothing += secondsSince(start);
       ++result.iterations;
     }
     counter.finish();
   }
+  rings = {};
+  next = {};
+  weights = {};
 
   result.cloud = cloud;
-  result.cloud.positions = current;
+  result.cloud.positions = layout.toIndices(current);
+  current = {};
+  const std::vector<std::uint8_t> fellBackByIndex = layout.toIndices(fellBack);
+  const std::vector<Eigen::Vector3d>& smoothed = result.cloud.positions;
   result.cloud.normals.clear();
   if (cloud.hasNormals() && options.updateNormals && n >= kMin) {
     // The plane normals of the smoothed positions carry no orientation; the input normal of
     // the same point does, and smoothing moves a point far less than it turns its surface.
-    rebuild(current);
+    rebuild(smoothed);
     result.cloud.normals = cloud.normals;
     for (std::size_t i = 0; i < n; ++i) {
       if (!options.mask.empty() && !options.mask[i]) continue;
@@ -318,13 +387,14 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   double sum = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!options.mask.empty() && !options.mask[i]) continue;
-    const double d = (current[i] - cloud.positions[i]).norm();
+    const double d = (smoothed[i] - cloud.positions[i]).norm();
     sum += d;
     result.maxDisplacement = std::max(result.maxDisplacement, d);
     ++result.smoothedPoints;
-    result.fallbacks += fellBack[i];
+    result.fallbacks += fellBackByIndex[i];
   }
   result.meanDisplacement = result.smoothedPoints ? sum / double(result.smoothedPoints) : 0.0;
+  result.secondsSmoothing = secondsSince(runStart) - result.secondsNeighbourhoods;
   return result;
 }
 

@@ -114,7 +114,7 @@ struct SmoothingResult {
   std::size_t fallbacks = 0;
   std::size_t neighbourhoodBuilds = 0;  ///< computeNeighbourhoods calls (incl. normals refit)
   double secondsNeighbourhoods = 0;     ///< computing neighbourhoods, incl. the normals refit
-  double secondsSmoothing = 0;          ///< the lambda|mu steps
+  double secondsSmoothing = 0;  ///< everything else: the steps, their Morton layout, the copies
 };
 
 /// Smooths `cloud` (Linsen 2001, Section 4) with neighbourhoods computed by

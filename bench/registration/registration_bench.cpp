@@ -187,6 +187,34 @@ int main(int argc, char** argv) {
         relError(truth[0].inverse() * truth[i], ours.poses[0].inverse() * ours.poses[i]);
     report["ours"]["per_scan"].push_back({e.rotationDeg, e.translationMm});
   }
+  // The overlaps' residuals at bun.conf and at our poses (same measure, every point): which
+  // of the two lies lower tells whether a pose error is ours or bun.conf's. And each scan's
+  // error as the displacement of its centroid, which, unlike the translation of the scanner
+  // origin above, has no lever arm from the rotation error (the scans lie ~0.1 m from it).
+  {
+    std::vector<double> rmseTruth, fitTruth, rmseOurs, fitOurs;
+    registration::scanFigures(clouds, truth, multiview.icp.finalDistance, 0, 0, rmseTruth,
+                              fitTruth);
+    registration::scanFigures(clouds, ours.poses, multiview.icp.finalDistance, 0, 0, rmseOurs,
+                              fitOurs);
+    double worstCentroid = 0;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (const auto& p : clouds[i].positions) c += p;
+      c /= double(clouds[i].size());
+      const Eigen::Matrix4d a = truth[0].inverse() * truth[i];
+      const Eigen::Matrix4d b = ours.poses[0].inverse() * ours.poses[i];
+      const double d = ((a.topLeftCorner<3, 3>() * c + a.topRightCorner<3, 1>()) -
+                        (b.topLeftCorner<3, 3>() * c + b.topRightCorner<3, 1>()))
+                           .norm() *
+                       1e3;
+      worstCentroid = std::max(worstCentroid, d);
+      report["ours"]["centroid_mm"].push_back(d);
+      report["ours"]["rmse_mm"].push_back(rmseOurs[i] * 1e3);
+      report["truth_rmse_mm"].push_back(rmseTruth[i] * 1e3);
+    }
+    report["ours"]["worst_centroid_mm"] = worstCentroid;
+  }
   report["ours"]["converged"] = ours.converged;
   report["ours"]["pairs_tried"] = ours.pairsTried;
   report["ours"]["edges"] = ours.edges.size();

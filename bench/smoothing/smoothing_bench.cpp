@@ -6,7 +6,7 @@
 //   smoothing_bench [--sizes 170000,1000000] [--iterations 10] [--cgal-iterations 3]
 //                   [--threads 2] [--k 8] [--mesh PATH] [--noise 0.0025]
 //                   [--lambda 0.6307] [--mu -0.6732] [--normalise 1] [--update-weights 0]
-//                   [--rebuild-every 0]
+//                   [--rebuild-every 0] [--candidates 0 (= 3k)]
 // (--cgal-iterations 0 leaves the CGAL peers out.)
 //
 // JSON on stdout, a table on stderr.
@@ -77,6 +77,8 @@ Args parseArgs(int argc, char** argv) {
       a.ours.normaliseSteps = std::stoi(value) != 0;
     } else if (key == "--update-weights") {
       a.ours.updateWeights = std::stoi(value) != 0;
+    } else if (key == "--candidates") {
+      a.ours.neighbourhood.candidates = std::stoi(value);
     } else if (key == "--rebuild-every") {
       a.ours.rebuildEvery = std::stoi(value);
     } else {
@@ -134,6 +136,7 @@ int main(int argc, char** argv) {
   out["normalise_steps"] = args.ours.normaliseSteps;
   out["update_weights"] = args.ours.updateWeights;
   out["rebuild_every"] = args.ours.rebuildEvery;
+  out["candidates"] = args.ours.neighbourhood.candidates;
   out["runs"] = nlohmann::json::array();
   std::fprintf(stderr, "%-22s %9s %12s %12s %14s %14s\n", "method", "points", "s/iteration",
                "s total", "mean dist", "rms dist");

@@ -385,6 +385,46 @@ TEST(Smoothing, SameBitsForOneAndTwoThreads) {
   }
 }
 
+// The steps run on a Morton-ordered copy (smoothing.cpp): each point's arithmetic must not
+// depend on where the caller put it. Without exact distance ties (random points) a permuted
+// cloud gives every point the same bits, whatever the operator, mask or rebuilds.
+TEST(Smoothing, PointOrderDoesNotMatter) {
+  const PointCloud noisy = noisySphere(6000, 0.01, 81);
+  std::vector<std::uint32_t> perm(noisy.size());
+  for (std::uint32_t i = 0; i < perm.size(); ++i) perm[i] = i;
+  std::shuffle(perm.begin(), perm.end(), std::mt19937_64(82));
+  PointCloud shuffled = noisy;
+  for (std::size_t i = 0; i < perm.size(); ++i) {
+    shuffled.positions[i] = noisy.positions[perm[i]];
+    if (noisy.hasNormals()) shuffled.normals[i] = noisy.normals[perm[i]];
+  }
+  for (SmoothingOperator op :
+       {SmoothingOperator::Linsen, SmoothingOperator::Taubin, SmoothingOperator::Laplace}) {
+    SmoothingOptions options;
+    options.op = op;
+    options.iterations = 4;
+    options.rebuildEvery = 3;
+    options.mask.resize(noisy.size());
+    for (std::size_t i = 0; i < noisy.size(); ++i) options.mask[i] = noisy.positions[i].x() < 0.5;
+    const SmoothingResult a = smoothPointCloud(noisy, options);
+    for (std::size_t i = 0; i < perm.size(); ++i)
+      options.mask[i] = noisy.positions[perm[i]].x() < 0.5;
+    const SmoothingResult b = smoothPointCloud(shuffled, options);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < perm.size(); ++i)
+      differ += std::memcmp(b.cloud.positions[i].data(), a.cloud.positions[perm[i]].data(),
+                            sizeof(Eigen::Vector3d)) != 0;
+    EXPECT_EQ(differ, 0u) << "operator " << int(op);
+    EXPECT_EQ(a.fallbacks, b.fallbacks);
+    EXPECT_NEAR(a.meanDisplacement, b.meanDisplacement, 1e-12 * a.meanDisplacement);  // sums
+    if (noisy.hasNormals())
+      for (std::size_t i = 0; i < perm.size(); ++i)
+        differ += std::memcmp(b.cloud.normals[i].data(), a.cloud.normals[perm[i]].data(),
+                              sizeof(Eigen::Vector3f)) != 0;
+    EXPECT_EQ(differ, 0u) << "normals, operator " << int(op);
+  }
+}
+
 TEST(Smoothing, PrecomputedNeighbourhoodsGiveTheSameResult) {
   const PointCloud noisy = noisySphere(4000, 0.01, 71);
   SmoothingOptions options;
