@@ -89,9 +89,10 @@ struct KnnIndex::Impl {
     kdTree().findNeighbors(result, query.data(), nanoflann::SearchParams());
     const std::size_t found = result.size();
     for (std::size_t j = 0; j < found; ++j) {
-      const std::uint32_t index = order[scratch.treeIndices[j]];
+      const std::uint32_t slot = scratch.treeIndices[j];
+      const std::uint32_t index = order[slot];
       if (std::int64_t(index) == exclude) continue;
-      out.push_back({index, ((*positions)[index] - exactQuery).squaredNorm()});
+      out.push_back({index, ((*positions)[index] - exactQuery).squaredNorm(), slot});
     }
     std::sort(out.begin(), out.end(), nearerThan);
     if (out.size() > std::size_t(want)) out.resize(std::size_t(want));
@@ -423,8 +424,9 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
       const Eigen::Vector3d& p = positions[order[s]];
       Neighbour* row = scratch.row.data();
       for (std::size_t j = 0; j < ask; ++j) {
-        const std::uint32_t index = order[scratch.slots[std::uint32_t(keys[j])]];
-        Neighbour nb{index, (positions[index] - p).squaredNorm()};
+        const std::uint32_t slot = scratch.slots[std::uint32_t(keys[j])];
+        const std::uint32_t index = order[slot];
+        Neighbour nb{index, (positions[index] - p).squaredNorm(), slot};
         std::size_t at = j;
         for (; at > 0 && nearerThan(nb, row[at - 1]); --at) row[at] = row[at - 1];
         row[at] = nb;

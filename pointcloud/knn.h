@@ -17,10 +17,13 @@ namespace pf::pointcloud {
 void requireFinitePositions(const std::vector<Eigen::Vector3d>& positions);
 
 /// One neighbour of a query: its index in the caller's point order and its squared distance
-/// (model units squared, computed in double from the original coordinates).
+/// (model units squared, computed in double from the original coordinates), and its slot in
+/// the index's Morton order (KnnIndex::order()[slot] == index), for callers that work on the
+/// points in that order.
 struct Neighbour {
   std::uint32_t index = 0;
   double squaredDistance = 0;
+  std::uint32_t slot = 0;
 };
 
 /// Reusable per-thread working memory of KnnIndex queries (so that a loop over 10^6 points does

@@ -35,9 +35,10 @@ const Eigen::Vector3d kFallbackNormal(0.0, 0.0, 1.0);
 // A candidate with its direction in the plane.
 struct Candidate {
   std::uint32_t index;
-  double distance;  // from p, model units
-  double x, y;      // its offset from p projected into the plane (u, w axes)
-  double angle;     // in the plane, (-pi, pi], counter-clockwise about the plane normal
+  std::uint32_t slot;  // in the index's Morton order
+  double distance;     // from p, model units
+  double x, y;         // its offset from p projected into the plane (u, w axes)
+  double angle;        // in the plane, (-pi, pi], counter-clockwise about the plane normal
 };
 
 // The angle is taken only for the candidates the selection looks at: the k nearest, and the
@@ -130,7 +131,8 @@ bool fillsWideGap(const std::vector<Candidate>& ring, const Candidate& c, double
 // A ring that cannot close is a boundary ring: steps 1 and 2 only, rotated so that its
 // largest gap runs from the last member to the first. Pinned by neighbourhood_test.cpp
 // (Figure1CaseIsRepaired, SelectionRuleIsPinned).
-void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out, bool& boundary) {
+void selectRing(Scratch& s, int k, double limit, bool bySlot, std::vector<std::uint32_t>& out,
+                bool& boundary) {
   auto& cands = s.candidates;
   auto& ring = s.ring;
   ring.clear();
@@ -169,8 +171,10 @@ void selectRing(Scratch& s, int k, double limit, std::vector<std::uint32_t>& out
   out.clear();
   std::size_t start = 0;
   if (boundary && ring.size() >= 2) start = (largestGap(ring).second + 1) % ring.size();
-  for (std::size_t j = 0; j < ring.size(); ++j)
-    out.push_back(ring[(start + j) % ring.size()].index);
+  for (std::size_t j = 0; j < ring.size(); ++j) {
+    const Candidate& c = ring[(start + j) % ring.size()];
+    out.push_back(bySlot ? c.slot : c.index);
+  }
 }
 
 // Plane of p and its candidates by PCA of the coordinates relative to p (double), then the
@@ -221,7 +225,8 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
     if (copy) continue;
     // Filled in place (a Candidate built on the stack and copied stalled its reload).
     Candidate& added = s.candidates.emplace_back();
-    added.index = nb.index, added.distance = dist, added.x = x, added.y = y, added.angle = 0.0;
+    added.index = nb.index, added.slot = nb.slot, added.distance = dist, added.x = x, added.y = y;
+    added.angle = 0.0;
   }
   return normal;
 }
@@ -245,9 +250,12 @@ Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positio
   return computeNeighbourhoods(KnnIndex(positions, options.threads), positions, options);
 }
 
-Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
-                                     const std::vector<Eigen::Vector3d>& positions,
-                                     const NeighbourhoodOptions& options) {
+namespace {
+
+// computeNeighbourhoods and computeNeighbourhoodsBySlot: the same rings, stored and named by
+// caller's index or by slot.
+Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>& positions,
+                       const NeighbourhoodOptions& options, bool bySlot) {
   checkNeighbourhoodOptions(options);
   const std::size_t n = positions.size();
   if (index.size() != n)
@@ -289,10 +297,11 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
           s.found = {row, row + rowLength};
           const Eigen::Vector3d normal = fitAndProject(positions, i, s);
           bool boundary = true;
-          selectRing(s, options.k, options.maxAngle, ring, boundary);
-          result.planeNormals[i] = normal.cast<float>();
-          result.boundary[i] = boundary ? 1 : 0;
-          result.offsets[i + 1] = ring.size();
+          selectRing(s, options.k, options.maxAngle, bySlot, ring, boundary);
+          const std::size_t at = bySlot ? slot : i;
+          result.planeNormals[at] = normal.cast<float>();
+          result.boundary[at] = boundary ? 1 : 0;
+          result.offsets[at + 1] = ring.size();
           data.insert(data.end(), ring.begin(), ring.end());
         }
         counter.add(end - b * kBlock);
@@ -307,7 +316,7 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
         const std::uint32_t* src = blockRings[b].data();
         const std::size_t end = std::min(n, (b + 1) * kBlock);
         for (std::size_t slot = b * kBlock; slot < end; ++slot) {
-          const std::uint32_t i = order[slot];
+          const std::size_t i = bySlot ? slot : order[slot];
           const std::size_t m = result.offsets[i + 1] - result.offsets[i];
           std::copy(src, src + m, result.indices.begin() + std::ptrdiff_t(result.offsets[i]));
           src += m;
@@ -318,6 +327,20 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
   });
   counter.finish();
   return result;
+}
+
+}  // namespace
+
+Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
+                                     const std::vector<Eigen::Vector3d>& positions,
+                                     const NeighbourhoodOptions& options) {
+  return compute(index, positions, options, false);
+}
+
+Neighbourhoods computeNeighbourhoodsBySlot(const KnnIndex& index,
+                                           const std::vector<Eigen::Vector3d>& positions,
+                                           const NeighbourhoodOptions& options) {
+  return compute(index, positions, options, true);
 }
 
 }  // namespace pf::pointcloud

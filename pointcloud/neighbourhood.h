@@ -81,4 +81,13 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
                                      const std::vector<Eigen::Vector3d>& positions,
                                      const NeighbourhoodOptions& options = {});
 
+/// The same rings as computeNeighbourhoods(index, positions, options), renamed to the index's
+/// Morton order: entry s (ring, boundary flag, plane normal) belongs to point index.order()[s],
+/// and ring members are named by their slots. For callers that work on a Morton-ordered copy
+/// of the points (smoothing); renaming the caller-order result instead cost a random lookup per
+/// ring member (0.26 s at 10^6 points, k = 16). kNN ties are still broken by caller's indices.
+Neighbourhoods computeNeighbourhoodsBySlot(const KnnIndex& index,
+                                           const std::vector<Eigen::Vector3d>& positions,
+                                           const NeighbourhoodOptions& options = {});
+
 }  // namespace pf::pointcloud

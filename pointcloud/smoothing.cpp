@@ -1,5 +1,6 @@
 #include "pointcloud/smoothing.h"
 
+#include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
 
 #include <oneapi/tbb/blocked_range.h>
@@ -14,6 +15,7 @@
 #include <cstdint>
 #include <sstream>
 #include <string>
+#include <utility>
 
 namespace pf::pointcloud {
 
@@ -246,15 +248,16 @@ void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& 
 // previous positions, and in the caller's order (e.g. area-sampled points, or scans stuck
 // together) ring members lie anywhere in memory. Measured with bench/smoothing at 10^6 points,
 // k = 16, 20 steps: 1.58 s in the caller's order (a sixth of the whole run, as much as the
-// kNN searches). Each point's arithmetic (its ring order, weights and step) is the same in
-// either layout, so the result is bit-identical; the rings themselves are still computed in the
-// caller's order, where kNN ties are broken by the caller's indices.
+// kNN searches), 0.46 s in Morton order. Each point's arithmetic (its ring order, weights and
+// step) is the same in either layout, so the result is bit-identical; the rings themselves
+// are the caller-order ones (kNN ties broken by the caller's indices), delivered by slot
+// (computeNeighbourhoodsBySlot) or renamed here (given rings, rebuilds).
 struct MortonLayout {
   std::vector<std::uint32_t> order;  // slot -> caller's index
   std::vector<std::uint32_t> slot;   // caller's index -> slot
 
-  explicit MortonLayout(const std::vector<Eigen::Vector3d>& positions, int threads)
-      : order(mortonOrder(positions, threads)), slot(order.size()) {
+  explicit MortonLayout(std::vector<std::uint32_t> mortonOrder)
+      : order(std::move(mortonOrder)), slot(order.size()) {
     for (std::size_t s = 0; s < order.size(); ++s) slot[order[s]] = std::uint32_t(s);
   }
 
@@ -310,10 +313,6 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   const NeighbourhoodOptions nbOptions = neighbourhoodOptions(options);
 
   SmoothingResult result;
-  const MortonLayout layout =
-      arena.execute([&] { return MortonLayout(cloud.positions, options.threads); });
-  SmoothingOptions slotOptions = options;  // the mask by slot
-  if (!options.mask.empty()) slotOptions.mask = layout.toSlots(options.mask);
   Neighbourhoods own;    // in the caller's order
   Neighbourhoods rings;  // by slot
   auto rebuild = [&](const std::vector<Eigen::Vector3d>& positions) {
@@ -322,13 +321,22 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
     ++result.neighbourhoodBuilds;
     result.secondsNeighbourhoods += secondsSince(start);
   };
+  // The first rings come by slot from an index whose Morton order is the layout's.
+  std::vector<std::uint32_t> order;
   if (given) {
-    rings = arena.execute([&] { return layout.toSlots(*given); });
+    order = arena.execute([&] { return mortonOrder(cloud.positions, options.threads); });
   } else {
-    rebuild(cloud.positions);
-    rings = arena.execute([&] { return layout.toSlots(own); });
-    own = {};
+    const auto start = Clock::now();
+    const KnnIndex index(cloud.positions, options.threads);
+    rings = computeNeighbourhoodsBySlot(index, cloud.positions, nbOptions);
+    order = index.order();
+    ++result.neighbourhoodBuilds;
+    result.secondsNeighbourhoods += secondsSince(start);
   }
+  const MortonLayout layout(std::move(order));
+  if (given) rings = arena.execute([&] { return layout.toSlots(*given); });
+  SmoothingOptions slotOptions = options;  // the mask by slot
+  if (!options.mask.empty()) slotOptions.mask = layout.toSlots(options.mask);
 
   std::vector<Eigen::Vector3d> current = layout.toSlots(cloud.positions);
   std::vector<Eigen::Vector3d> next(n);

@@ -2,6 +2,7 @@
 
 #include "pointcloud/neighbourhood.h"
 
+#include "pointcloud/knn.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -239,6 +240,50 @@ TEST(Neighbourhoods, ResultDoesNotDependOnThreads) {
   EXPECT_EQ(a.offsets, b.offsets);
   EXPECT_EQ(a.indices, b.indices);
   EXPECT_EQ(a.boundary, b.boundary);
+}
+
+// computeNeighbourhoodsBySlot is computeNeighbourhoods renamed to the index's Morton order,
+// also where kNN distances tie everywhere (a grid: ties still go by the caller's indices).
+TEST(Neighbourhoods, BySlotIsTheSameRingsRenamed) {
+  for (const auto& p :
+       {test::planeGrid(40, 30).positions, test::torus(5000, 1.0, 0.3, 3).positions}) {
+    for (int k : {6, 8}) {
+      NeighbourhoodOptions options;
+      options.k = k;
+      const KnnIndex index(p);
+      const Neighbourhoods byIndex = computeNeighbourhoods(index, p, options);
+      const Neighbourhoods bySlot = computeNeighbourhoodsBySlot(index, p, options);
+      const auto& order = index.order();
+      ASSERT_EQ(bySlot.size(), p.size());
+      ASSERT_EQ(bySlot.indices.size(), byIndex.indices.size());
+      std::size_t differ = 0;
+      for (std::size_t s = 0; s < p.size(); ++s) {
+        const std::uint32_t i = order[s];
+        const auto a = byIndex.ring(i), b = bySlot.ring(s);
+        bool same = a.size() == b.size() && byIndex.boundary[i] == bySlot.boundary[s] &&
+                    byIndex.planeNormals[i] == bySlot.planeNormals[s];
+        for (std::size_t x = 0; same && x < a.size(); ++x) same = a[x] == order[b[x]];
+        differ += same ? 0 : 1;
+      }
+      EXPECT_EQ(differ, 0u) << "k = " << k << ", " << p.size() << " points";
+    }
+  }
+}
+
+// Every neighbour's slot names it in the index's order.
+TEST(Neighbourhoods, NeighbourSlotsNameTheirPoints) {
+  const auto p = test::torus(3000, 1.0, 0.3, 4).positions;
+  const KnnIndex index(p);
+  KnnScratch scratch;
+  std::vector<Neighbour> row;
+  for (std::uint32_t i = 0; i < p.size(); i += 7) {
+    index.nearestOfPoint(i, 12, row, scratch);
+    for (const Neighbour& nb : row) EXPECT_EQ(index.order()[nb.slot], nb.index);
+  }
+  const KnnSweep sweep(index, 12);
+  std::vector<Neighbour> rows;
+  sweep.nearestOfSlots(0, p.size(), rows, scratch);
+  for (const Neighbour& nb : rows) EXPECT_EQ(index.order()[nb.slot], nb.index);
 }
 
 }  // namespace
