@@ -24,13 +24,14 @@ open3d::geometry::PointCloud toOpen3d(const PeerCloud& c, double voxel) {
 
 Eigen::Matrix4d icp(const open3d::geometry::PointCloud& source,
                     const open3d::geometry::PointCloud& target, const Eigen::Matrix4d& initial,
-                    const Schedule& schedule) {
+                    const Schedule& schedule, double* fitness = nullptr) {
   Eigen::Matrix4d t = initial;
   for (double d : schedule.distances) {
     const auto r =
         reg::RegistrationICP(source, target, d, t, reg::TransformationEstimationPointToPlane(),
                              reg::ICPConvergenceCriteria(1e-6, 1e-6, schedule.iterations));
     t = r.transformation_;
+    if (fitness) *fitness = r.fitness_;
   }
   return t;
 }
@@ -45,18 +46,22 @@ Eigen::Matrix4d open3dPointToPlane(const PeerCloud& source, const PeerCloud& tar
 std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
                                             const std::vector<Eigen::Matrix4d>& initial,
                                             const std::vector<std::pair<int, int>>& pairs,
-                                            const Schedule& schedule, double finalDistance) {
+                                            const Schedule& schedule, double finalDistance,
+                                            const MultiwayOptions& options) {
   std::vector<open3d::geometry::PointCloud> clouds;
   for (const auto& s : scans) clouds.push_back(toOpen3d(s, schedule.voxel));
   reg::PoseGraph graph;
   for (const auto& p : initial) graph.nodes_.emplace_back(p);
   for (const auto& [s, t] : pairs) {
     const Eigen::Matrix4d init = initial[t].inverse() * initial[s];
-    const Eigen::Matrix4d rel = icp(clouds[s], clouds[t], init, schedule);
+    double fitness = 0;
+    const Eigen::Matrix4d rel = icp(clouds[s], clouds[t], init, schedule, &fitness);
+    if (fitness < options.minFitness) continue;
     const Eigen::Matrix6d info =
         reg::GetInformationMatrixFromPointClouds(clouds[s], clouds[t], finalDistance, rel);
     // Open3D's recipe: neighbours in sequence are odometry edges, the rest loop closures.
-    graph.edges_.emplace_back(s, t, rel, info, /*uncertain=*/t != s + 1 && s != t + 1);
+    const bool uncertain = options.allUncertain || (t != s + 1 && s != t + 1);
+    graph.edges_.emplace_back(s, t, rel, info, uncertain);
   }
   reg::GlobalOptimization(graph, reg::GlobalOptimizationLevenbergMarquardt(),
                           reg::GlobalOptimizationConvergenceCriteria(),

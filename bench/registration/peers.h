@@ -43,12 +43,23 @@ Eigen::Matrix4d pclPointToPlane(const PeerCloud& source, const PeerCloud& target
 Eigen::Matrix4d open3dPointToPlane(const PeerCloud& source, const PeerCloud& target,
                                    const Eigen::Matrix4d& initial, const Schedule& schedule);
 
+/// Variations of the multiway recipe, for a fair try of the peer.
+struct MultiwayOptions {
+  /// The tutorial treats neighbours in sequence as odometry edges that are never pruned; the
+  /// bunny's scans are not a sequence (chin -> ear_back face away from each other).
+  bool allUncertain = false;
+  /// Pairs whose last ICP stage has a lower fitness (Open3D's: inlier share of the source)
+  /// are left out of the graph; 0 = all kept.
+  double minFitness = 0.0;
+};
+
 /// Open3D's multiway registration (its tutorial's recipe): pairwise point-to-plane ICP on
 /// `pairs` (source, target) from the initial poses, a PoseGraph with the ICP information
 /// matrices, GlobalOptimization (Levenberg-Marquardt, reference node 0). Returns the poses.
 std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
                                             const std::vector<Eigen::Matrix4d>& initial,
                                             const std::vector<std::pair<int, int>>& pairs,
-                                            const Schedule& schedule, double finalDistance);
+                                            const Schedule& schedule, double finalDistance,
+                                            const MultiwayOptions& options = {});
 
 }  // namespace pf::bench

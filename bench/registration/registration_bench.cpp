@@ -29,6 +29,7 @@
 #include <iostream>
 #include <random>
 #include <regex>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -97,7 +98,9 @@ int main(int argc, char** argv) {
   bool cloudCompare = true, pcl = true, oursOnly = false;
   registration::MultiviewOptions multiview;
   double peerVoxel = 0, peerVoxelSpacings = 2.0;  // the peers' voxel: model units, or spacings
-  double peerCoarse = 0;         // the peers' first stage, voxels (0: the tutorial's 15)
+  double peerCoarse = 0;           // the peers' first stage, voxels (0: the tutorial's 15)
+  std::vector<double> peerStages;  // all the peers' stages, voxels (empty: the tutorial's)
+  bench::MultiwayOptions multiwayOptions;
   bool multiwayAllPairs = true;  // Open3D's multiway on every pair (its tutorial), or on ours
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -119,6 +122,14 @@ int main(int argc, char** argv) {
       peerVoxelSpacings = std::stod(argv[++i]);
     else if (a == "--peer-coarse" && i + 1 < argc)
       peerCoarse = std::stod(argv[++i]);
+    else if (a == "--peer-stages" && i + 1 < argc) {
+      std::stringstream list(argv[++i]);
+      std::string item;
+      while (std::getline(list, item, ',')) peerStages.push_back(std::stod(item));
+    } else if (a == "--multiway-all-uncertain")
+      multiwayOptions.allUncertain = true;
+    else if (a == "--multiway-min-fitness" && i + 1 < argc)
+      multiwayOptions.minFitness = std::stod(argv[++i]);
     else if (a == "--multiway-our-pairs")
       multiwayAllPairs = false;
     else if (a == "--rounds" && i + 1 < argc)
@@ -251,6 +262,10 @@ int main(int argc, char** argv) {
   const double voxel = peerVoxel > 0 ? peerVoxel : peerVoxelSpacings * meanSpacing;
   bench::Schedule schedule = bench::tutorialSchedule(voxel);
   if (peerCoarse > 0) schedule.distances.front() = peerCoarse * voxel;
+  if (!peerStages.empty()) {
+    schedule.distances.clear();
+    for (double v : peerStages) schedule.distances.push_back(v * voxel);
+  }
   report["peer_voxel"] = voxel;
   struct Method {
     std::string name;
@@ -298,8 +313,8 @@ int main(int argc, char** argv) {
       for (int j = i + 1; j < int(clouds.size()); ++j) all.emplace_back(i, j);
     if (!multiwayAllPairs) all = pairs;
     t0 = std::chrono::steady_clock::now();
-    const auto poses =
-        bench::open3dMultiway(peers, start, all, schedule, schedule.distances.back());
+    const auto poses = bench::open3dMultiway(peers, start, all, schedule, schedule.distances.back(),
+                                             multiwayOptions);
     const double sec = seconds(t0);
     report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
     report["open3d_multiway"]["seconds"] = sec;
