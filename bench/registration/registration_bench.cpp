@@ -8,6 +8,10 @@
 //   - CloudCompare's ICP (command line) on the first pair.
 // Errors are against bun.conf, relative to scan 0. Prints one JSON object on stdout.
 // Usage: registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]
+//   ours:  [--fine-samples N] [--coarse-samples N] [--final-distance S] [--rounds N]
+//          [--median-factor F] [--keep-boundary] [--stages N] [--min-fitness F]
+//   peers: [--peer-voxel M | --peer-voxel-spacings S] [--peer-coarse V] [--peer-stages V,V,..]
+//          [--multiway-tutorial] [--multiway-min-fitness F] [--multiway-our-pairs]
 // (--no-pcl leaves PCL out of the pairwise comparison, which takes it minutes; --ours-only
 // times our registration and merge alone.)
 
@@ -100,7 +104,11 @@ int main(int argc, char** argv) {
   double peerVoxel = 0, peerVoxelSpacings = 2.0;  // the peers' voxel: model units, or spacings
   double peerCoarse = 0;           // the peers' first stage, voxels (0: the tutorial's 15)
   std::vector<double> peerStages;  // all the peers' stages, voxels (empty: the tutorial's)
-  bench::MultiwayOptions multiwayOptions;
+  // Open3D's multiway as its tutorial does it treats scans in sequence as certain odometry
+  // edges and keeps every pair: on the bunny (not a sequence) that ended 37 degrees off. Every
+  // edge uncertain (its line process may prune it) and pairs below fitness 0.3 left out made
+  // it work (0.30 degrees); that is the default, --multiway-tutorial the recipe as printed.
+  bench::MultiwayOptions multiwayOptions{true, 0.3};
   bool multiwayAllPairs = true;  // Open3D's multiway on every pair (its tutorial), or on ours
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -126,8 +134,8 @@ int main(int argc, char** argv) {
       std::stringstream list(argv[++i]);
       std::string item;
       while (std::getline(list, item, ',')) peerStages.push_back(std::stod(item));
-    } else if (a == "--multiway-all-uncertain")
-      multiwayOptions.allUncertain = true;
+    } else if (a == "--multiway-tutorial")
+      multiwayOptions = {};
     else if (a == "--multiway-min-fitness" && i + 1 < argc)
       multiwayOptions.minFitness = std::stod(argv[++i]);
     else if (a == "--multiway-our-pairs")
@@ -319,6 +327,8 @@ int main(int argc, char** argv) {
     report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
     report["open3d_multiway"]["seconds"] = sec;
     report["open3d_multiway"]["pairs"] = all.size();
+    report["open3d_multiway"]["all_uncertain"] = multiwayOptions.allUncertain;
+    report["open3d_multiway"]["min_fitness"] = multiwayOptions.minFitness;
   }
 
   // CloudCompare's ICP on the first pair, as a separate process (reading and writing included).
@@ -335,7 +345,12 @@ int main(int argc, char** argv) {
     t0 = std::chrono::steady_clock::now();
     const int rc = std::system(command.c_str());
     const double sec = seconds(t0);
-    std::ifstream log(dir / "cc.log");
+    // Silent mode writes the matrix to source_REGISTRATION_MATRIX_<date>.txt, not to the log.
+    fs::path matrixFile = dir / "cc.log";
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().filename().string().find("REGISTRATION_MATRIX") != std::string::npos)
+        matrixFile = entry.path();
+    std::ifstream log(matrixFile);
     const std::string text((std::istreambuf_iterator<char>(log)), {});
     Eigen::Matrix4d m;
     report["cloudcompare"]["seconds"] = sec;
