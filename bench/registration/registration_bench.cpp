@@ -68,6 +68,26 @@ Errors worstPoseError(const std::vector<Eigen::Matrix4d>& truth,
   return worst;
 }
 
+// Per scan, the displacement of its centroid (mm) between truth and found, relative to scan
+// 0: unlike the translation of the scanner origin, free of the rotation error's lever arm.
+std::vector<double> centroidErrors(const std::vector<Eigen::Matrix4d>& truth,
+                                   const std::vector<Eigen::Matrix4d>& found,
+                                   const std::vector<pointcloud::PointCloud>& clouds) {
+  std::vector<double> out;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : clouds[i].positions) c += p;
+    c /= double(clouds[i].size());
+    const Eigen::Matrix4d a = truth[0].inverse() * truth[i];
+    const Eigen::Matrix4d b = found[0].inverse() * found[i];
+    out.push_back(((a.topLeftCorner<3, 3>() * c + a.topRightCorner<3, 1>()) -
+                   (b.topLeftCorner<3, 3>() * c + b.topRightCorner<3, 1>()))
+                      .norm() *
+                  1e3);
+  }
+  return out;
+}
+
 nlohmann::json toJson(const Errors& e) {
   return {{"worst_rotation_deg", e.rotationDeg}, {"worst_translation_mm", e.translationMm}};
 }
@@ -216,23 +236,13 @@ int main(int argc, char** argv) {
                               fitTruth);
     registration::scanFigures(clouds, ours.poses, multiview.icp.finalDistance, 0, 0, rmseOurs,
                               fitOurs);
-    double worstCentroid = 0;
+    const std::vector<double> centroid = centroidErrors(truth, ours.poses, clouds);
     for (std::size_t i = 0; i < truth.size(); ++i) {
-      Eigen::Vector3d c = Eigen::Vector3d::Zero();
-      for (const auto& p : clouds[i].positions) c += p;
-      c /= double(clouds[i].size());
-      const Eigen::Matrix4d a = truth[0].inverse() * truth[i];
-      const Eigen::Matrix4d b = ours.poses[0].inverse() * ours.poses[i];
-      const double d = ((a.topLeftCorner<3, 3>() * c + a.topRightCorner<3, 1>()) -
-                        (b.topLeftCorner<3, 3>() * c + b.topRightCorner<3, 1>()))
-                           .norm() *
-                       1e3;
-      worstCentroid = std::max(worstCentroid, d);
-      report["ours"]["centroid_mm"].push_back(d);
+      report["ours"]["centroid_mm"].push_back(centroid[i]);
       report["ours"]["rmse_mm"].push_back(rmseOurs[i] * 1e3);
       report["truth_rmse_mm"].push_back(rmseTruth[i] * 1e3);
     }
-    report["ours"]["worst_centroid_mm"] = worstCentroid;
+    report["ours"]["worst_centroid_mm"] = *std::max_element(centroid.begin(), centroid.end());
   }
   report["ours"]["converged"] = ours.converged;
   report["ours"]["pairs_tried"] = ours.pairsTried;
@@ -326,6 +336,9 @@ int main(int argc, char** argv) {
     const double sec = seconds(t0);
     report["open3d_multiway"] = toJson(worstPoseError(truth, poses));
     report["open3d_multiway"]["seconds"] = sec;
+    const std::vector<double> centroid = centroidErrors(truth, poses, clouds);
+    report["open3d_multiway"]["worst_centroid_mm"] =
+        *std::max_element(centroid.begin(), centroid.end());
     report["open3d_multiway"]["pairs"] = all.size();
     report["open3d_multiway"]["all_uncertain"] = multiwayOptions.allUncertain;
     report["open3d_multiway"]["min_fitness"] = multiwayOptions.minFitness;
