@@ -209,7 +209,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
 
       std::vector<Step> steps;
       int stepNo = 0;
-      const int totalSteps = 14 + int(a.methods.size());
+      const int totalSteps = 19 + int(a.methods.size());
+      // run() hands out references into `steps`, kept for the report: no reallocation.
+      steps.reserve(std::size_t(totalSteps) + 1);
       auto run = [&](const std::string& name, std::vector<std::string> command,
                      bool required) -> const ChildResult& {
         reportProgress(cli.progress(), "demo: " + name, double(stepNo++) / totalSteps);
@@ -299,6 +301,46 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                           "--views", "4", "--size", a.quick ? "160" : "320"},
                          false)
                          .ok();
+        }
+      }
+      // 7b. Figure 7 of the paper (Section 5.1): the same cloud reduced to 42 % by the
+      // distance term M_d alone and by the full information content M, each measured as the
+      // distance from the original points to the fans of the reduced cloud, and both shown as
+      // fans from the same cameras.
+      const nlohmann::json *figure7d = nullptr, *figure7m = nullptr;
+      bool figure7 = false;
+      {
+        fs::create_directories(dir / "figure7", ec);
+        const fs::path source = virtualScans         ? mesh
+                                : !reference.empty() ? reference
+                                                     : dir / "smoothed.ply";
+        const auto& rd = run("figure7-distances",
+                             {"reduce", source.string(), "--out", file("figure7/distances.ply"),
+                              "--keep", "0.42", "--weights", "d=1", "--measure"},
+                             false);
+        if (rd.ok()) figure7d = &rd.json;
+        const auto& rm = run("figure7-information",
+                             {"reduce", source.string(), "--out", file("figure7/information.ply"),
+                              "--keep", "0.42", "--measure"},
+                             false);
+        if (rm.ok()) figure7m = &rm.json;
+        if (figure7d && figure7m &&
+            run("figure7-fans-distances",
+                {"fans", file("figure7/distances.ply"), "--out",
+                 file("figure7/distances-fans.ply")},
+                false)
+                .ok() &&
+            run("figure7-fans-information",
+                {"fans", file("figure7/information.ply"), "--out",
+                 file("figure7/information-fans.ply")},
+                false)
+                .ok()) {
+          figure7 = run("render-figure7",
+                        {"render", file("figure7/distances-fans.ply"),
+                         file("figure7/information-fans.ply"), "--out", file("figure7/images"),
+                         "--views", "4", "--size", a.quick ? "200" : "360"},
+                        false)
+                        .ok();
         }
       }
       // 8. Evaluation.
@@ -524,6 +566,38 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                << image("modelling/images/0-fans" + std::string(suffix) + "shaded.png", 240)
                << image("modelling/images/1-edited-fans" + std::string(suffix) + "shaded.png", 240)
                << image("modelling/images/2-csg-fans" + std::string(suffix) + "shaded.png", 240)
+               << "</tr>\n";
+        }
+        html << "</table>\n";
+      }
+
+      if (figure7) {
+        html << "<h2>Information content: the paper's Figure 7 (Section 5.1)</h2>\n<p>The same "
+                "cloud reduced to 42 % by the distance term M<sub>d</sub> alone (<code>pointfan "
+                "reduce --keep 0.42 --weights d=1</code>) and by the full information content M "
+                "(<code>--keep 0.42</code>: M<sub>d</sub> + M<sub>p</sub> + M<sub>c</sub> + "
+                "M<sub>u</sub>), each measured as the distance from the original points to the "
+                "triangle fans of the reduced cloud (<code>--measure</code>), and both shown as "
+                "fans from the same cameras. The paper's claim: the full M keeps the fine detail "
+                "that M<sub>d</sub> alone smooths away, so its distance is lower.</p>\n"
+             << "<table><tr><th>weights</th><th>points kept</th><th>mean distance</th>"
+                "<th>95th percentile</th><th>max</th></tr>\n";
+        for (const auto& [name, j] :
+             {std::pair{"M<sub>d</sub> alone", figure7d}, std::pair{"full M", figure7m}})
+          html << "<tr><td>" << name << "</td><td>" << jsonNumber(*j, "points_out", "%.0f")
+               << " of " << jsonNumber(*j, "points_in", "%.0f") << "</td><td>"
+               << jsonNumber(*j, "fan_distance_mean") << "</td><td>"
+               << jsonNumber(*j, "fan_distance_p95") << "</td><td>"
+               << jsonNumber(*j, "fan_distance_max") << "</td></tr>\n";
+        html << "</table>\n<table class=\"grid\"><tr><th>view</th><th>M<sub>d</sub> alone</th>"
+                "<th>full M</th></tr>\n";
+        for (int v = 0; v < 4; ++v) {
+          char suffix[16];
+          std::snprintf(suffix, sizeof suffix, "-v%02d-", v);
+          html << "<tr><td>" << v << "</td>"
+               << image("figure7/images/0-distances-fans" + std::string(suffix) + "shaded.png", 360)
+               << image("figure7/images/1-information-fans" + std::string(suffix) + "shaded.png",
+                        360)
                << "</tr>\n";
         }
         html << "</table>\n";

@@ -66,6 +66,30 @@ TEST_F(DemoCommand, RunsEveryStepAndReportsRegistrationErrors) {
         << e.dump();
 }
 
+// The report shows the paper's Figure 7: the cloud reduced to 42 % by M_d alone and by the
+// full M, both measured against the original points and both shown as fans.
+TEST_F(DemoCommand, ReportShowsFigure7SideBySide) {
+  const fs::path steps = demo() / "steps";
+  double mean[2] = {0, 0};
+  int i = 0;
+  for (const char* step : {"figure7-distances", "figure7-information"}) {
+    std::ifstream in(steps / (std::string(step) + ".json"));
+    ASSERT_TRUE(in) << step;
+    const auto j = nlohmann::json::parse(in);
+    EXPECT_NEAR(j["points_out"].get<double>(), 0.42 * j["points_in"].get<double>(), 1.0) << step;
+    mean[i++] = j["fan_distance_mean"].get<double>();
+  }
+  EXPECT_GT(mean[0], 0.0);
+  EXPECT_GT(mean[1], 0.0);
+  const std::string html = readText(demo() / "report.html");
+  EXPECT_NE(html.find("Figure 7"), std::string::npos);
+  for (const char* image : {"figure7/images/0-distances-fans-v00-shaded.png",
+                            "figure7/images/1-information-fans-v00-shaded.png"}) {
+    EXPECT_NE(html.find(image), std::string::npos) << image;
+    EXPECT_TRUE(fs::exists(demo() / image)) << image;
+  }
+}
+
 TEST_F(DemoCommand, ReportReferencesOnlyFilesThatExist) {
   const std::string html = readText(demo() / "report.html");
   ASSERT_FALSE(html.empty());
