@@ -9,7 +9,7 @@
 // Errors are against bun.conf, relative to scan 0. Prints one JSON object on stdout.
 // Usage: registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]
 //   ours:  [--fine-samples N] [--coarse-samples N] [--final-distance S] [--rounds N]
-//          [--median-factor F] [--keep-boundary] [--stages N] [--min-fitness F]
+//          [--median-factor F] [--keep-boundary] [--stages N] [--min-fitness F] [--seed N]
 //   peers: [--peer-voxel M | --peer-voxel-spacings S] [--peer-coarse V] [--peer-stages V,V,..]
 //          [--multiway-tutorial] [--multiway-min-fitness F] [--multiway-our-pairs]
 // (--no-pcl leaves PCL out of the pairwise comparison, which takes it minutes; --ours-only
@@ -120,6 +120,7 @@ bool parseCloudCompareMatrix(const std::string& log, Eigen::Matrix4d& m) {
 int main(int argc, char** argv) {
   fs::path data = fs::path(PF_SHARED_DATA_DIR) / "stanford-bunny/data";
   bool cloudCompare = true, pcl = true, oursOnly = false;
+  std::uint64_t seed = 2026;  // of the perturbation; 2026 = tests/registration/pose_graph_test
   registration::MultiviewOptions multiview;
   double peerVoxel = 0, peerVoxelSpacings = 2.0;  // the peers' voxel: model units, or spacings
   double peerCoarse = 0;           // the peers' first stage, voxels (0: the tutorial's 15)
@@ -158,6 +159,8 @@ int main(int argc, char** argv) {
       multiwayOptions = {};
     else if (a == "--multiway-min-fitness" && i + 1 < argc)
       multiwayOptions.minFitness = std::stod(argv[++i]);
+    else if (a == "--seed" && i + 1 < argc)
+      seed = std::stoull(argv[++i]);
     else if (a == "--multiway-our-pairs")
       multiwayAllPairs = false;
     else if (a == "--rounds" && i + 1 < argc)
@@ -181,7 +184,7 @@ int main(int argc, char** argv) {
   std::vector<Eigen::Matrix4d> truth, start;
   std::size_t points = 0;
   // The perturbation of tests/registration/pose_graph_test.cpp (same seed, same draws).
-  std::mt19937_64 rng(2026);
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0), mag(5.0, 10.0);
   auto unit = [&] {
     Eigen::Vector3d v;
@@ -207,6 +210,7 @@ int main(int argc, char** argv) {
   }
   nlohmann::json report;
   report["scans"] = scans.size();
+  report["seed"] = seed;
   report["points"] = points;
   report["start"] = toJson(worstPoseError(truth, start));
 
