@@ -482,6 +482,19 @@ void add_demo_command(CLI::App& app, Cli& cli) {
         return "<td><img src=\"" + htmlEscape(rel) + "\" width=\"" + std::to_string(width) +
                "\" alt=\"" + htmlEscape(rel) + "\"></td>";
       };
+      // Table rows of `render`'s shaded images, one row per view, one column per stem
+      // ("DIR/images/I-NAME"; the file is STEM-vNN-shaded.png).
+      auto viewRows = [&](const std::vector<std::string>& stems, int views, int width) {
+        std::string rows;
+        for (int v = 0; v < views; ++v) {
+          char suffix[32];
+          std::snprintf(suffix, sizeof suffix, "-v%02d-shaded.png", v);
+          rows += "<tr><td>" + std::to_string(v) + "</td>";
+          for (const auto& stem : stems) rows += image(stem + suffix, width);
+          rows += "</tr>\n";
+        }
+        return rows;
+      };
 
       // Metrics and pictures.
       if (evaluation && evaluation->ok()) {
@@ -559,16 +572,10 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                "points from the other end. Both results are shown as fans, from the same "
                "cameras as the unedited fans.</p>\n<table class=\"grid\"><tr><th>view</th>"
                "<th>fans</th><th>edited</th><th>CSG difference</th></tr>\n";
-        for (int v = 0; v < 4; ++v) {
-          char suffix[16];
-          std::snprintf(suffix, sizeof suffix, "-v%02d-", v);
-          html << "<tr><td>" << v << "</td>"
-               << image("modelling/images/0-fans" + std::string(suffix) + "shaded.png", 240)
-               << image("modelling/images/1-edited-fans" + std::string(suffix) + "shaded.png", 240)
-               << image("modelling/images/2-csg-fans" + std::string(suffix) + "shaded.png", 240)
-               << "</tr>\n";
-        }
-        html << "</table>\n";
+        html << viewRows({"modelling/images/0-fans", "modelling/images/1-edited-fans",
+                          "modelling/images/2-csg-fans"},
+                         4, 240)
+             << "</table>\n";
       }
 
       if (figure7) {
@@ -591,16 +598,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                << jsonNumber(*j, "fan_distance_max") << "</td></tr>\n";
         html << "</table>\n<table class=\"grid\"><tr><th>view</th><th>M<sub>d</sub> alone</th>"
                 "<th>full M</th></tr>\n";
-        for (int v = 0; v < 4; ++v) {
-          char suffix[16];
-          std::snprintf(suffix, sizeof suffix, "-v%02d-", v);
-          html << "<tr><td>" << v << "</td>"
-               << image("figure7/images/0-distances-fans" + std::string(suffix) + "shaded.png", 360)
-               << image("figure7/images/1-information-fans" + std::string(suffix) + "shaded.png",
-                        360)
-               << "</tr>\n";
-        }
-        html << "</table>\n";
+        html << viewRows({"figure7/images/0-distances-fans", "figure7/images/1-information-fans"},
+                         4, 360)
+             << "</table>\n";
       }
 
       // Timing table.
