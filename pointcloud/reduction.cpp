@@ -292,6 +292,16 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
                    const std::vector<std::uint32_t>& nearest, double maxAngle,
                    std::size_t ringMembers) {
   LocalRing ring;
+  sortRingInto(positions, centre, nearest, maxAngle, ringMembers, ring);
+  return ring;
+}
+
+void sortRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                  const std::vector<std::uint32_t>& nearest, double maxAngle,
+                  std::size_t ringMembers, LocalRing& ring) {
+  ring.ids.clear();
+  ring.normal = Eigen::Vector3d::UnitZ();
+  ring.closed = true;
   const Eigen::Vector3d& p = positions[centre];
   thread_local std::vector<Eigen::Vector3d> pts;
   pts.clear();
@@ -299,7 +309,7 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
   ring.normal = leastSquaresNormal(p, pts);
   const std::size_t m = std::min(ringMembers, nearest.size());
   pts.resize(m);
-  if (m == 0) return ring;
+  if (m == 0) return;
   const Eigen::Vector3d& n = ring.normal;
   // In-plane axes from the nearest neighbour whose projection is not negligible.
   Eigen::Vector3d e1 = Eigen::Vector3d::Zero();
@@ -339,7 +349,6 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
   const std::size_t start = ring.closed ? 0 : (gapAfter + 1) % m;
   ring.ids.reserve(m);
   for (std::size_t j = 0; j < m; ++j) ring.ids.push_back(nearest[byAngle[(start + j) % m].second]);
-  return ring;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -400,10 +409,18 @@ class Reducer {
     }
     candidateCount_[i] = count;
     scratch.assign(cached, cached + std::min<std::size_t>(want, count));
-    LocalRing r = sortRing(pos_, i, scratch, opt_.maxAngle);
-    rings_[i] = std::move(r.ids);
+    thread_local LocalRing r;
+    sortRingInto(pos_, i, scratch, opt_.maxAngle, SIZE_MAX, r);
+    std::copy(r.ids.begin(), r.ids.end(), ringIds_.data() + std::size_t(i) * ringCap_);
+    ringLen_[i] = std::uint32_t(r.ids.size());
     normals_[i] = r.normal;
     closed_[i] = r.closed;
+  }
+  // Rings live in one flat array of k slots per point (a ring has at most k members): no
+  // allocation per rebuilt ring, whose malloc/free were ~4 % of the loop (perf, 10^6 points).
+  IndexRange ring(std::uint32_t i) const {
+    const std::uint32_t* first = ringIds_.data() + std::size_t(i) * ringCap_;
+    return {first, first + ringLen_[i]};
   }
   double information(std::uint32_t i) const {
     thread_local std::vector<Eigen::Vector3d> qs, ns;
@@ -411,7 +428,7 @@ class Reducer {
     qs.clear();
     ns.clear();
     cs.clear();
-    for (std::uint32_t q : rings_[i]) {
+    for (std::uint32_t q : ring(i)) {
       qs.push_back(pos_[q]);
       ns.push_back(normals_[q]);
       if (useColour_) cs.push_back(colors_[q]);
@@ -431,10 +448,13 @@ class Reducer {
   std::vector<Eigen::Vector3d> pos_;  // positions in internal order
   std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
-  std::size_t candidatesPerPoint_ = 0;         // 2k (3k measured slower: longer searches)
+  std::size_t candidatesPerPoint_ =
+      0;  // 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8)
   std::vector<std::uint32_t> candidates_;      // candidatesPerPoint_ per point (computeRing)
   std::vector<std::uint32_t> candidateCount_;  // how many of them are valid
-  std::vector<std::vector<std::uint32_t>> rings_;
+  std::size_t ringCap_ = 0;                    // k
+  std::vector<std::uint32_t> ringIds_;         // ringCap_ per point, the first ringLen_[i] used
+  std::vector<std::uint32_t> ringLen_;
   std::vector<std::vector<std::uint32_t>> reverse_;  // reverse_[q]: points whose ring holds q
   std::vector<Eigen::Vector3d> normals_;
   std::vector<char> closed_;
@@ -451,7 +471,7 @@ void eraseValue(std::vector<std::uint32_t>& v, std::uint32_t x) {
 void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
   thread_local std::vector<Eigen::Vector3d> ring;
   ring.clear();
-  for (std::uint32_t q : rings_[id]) ring.push_back(pos_[q]);
+  for (std::uint32_t q : this->ring(id)) ring.push_back(pos_[q]);
   std::vector<float> gamma(ring.size());
   if (!ring.empty()) {
     const RingWeights w = linsenWeights(pos_[id], ring, closed_[id] != 0);
@@ -468,7 +488,7 @@ void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
   const std::uint32_t input = perm_[id];
   h.recordIds.push_back(input);
   h.recordClosed.push_back(closed_[id] ? 1 : 0);
-  for (std::uint32_t q : rings_[id]) h.ringIds.push_back(perm_[q]);
+  for (std::uint32_t q : this->ring(id)) h.ringIds.push_back(perm_[q]);
   h.ringOffsets.push_back(h.ringIds.size());
   h.gammas.insert(h.gammas.end(), gamma.begin(), gamma.end());
   h.details.push_back(frame.axes.transpose() * (pos_[id] - base));
@@ -500,10 +520,12 @@ ReductionResult Reducer::run() {
   };
   auto t0 = watch();
   knn_ = std::make_unique<MutableKnn>(pos_, nullptr, &perm_);
-  candidatesPerPoint_ = std::size_t(2 * std::max(opt_.k, 1));
+  candidatesPerPoint_ = std::max<std::size_t>(2 * std::size_t(std::max(opt_.k, 1)), 16);
   candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
   candidateCount_.assign(n_, 0);
-  rings_.assign(n_, {});
+  ringCap_ = std::size_t(std::max(opt_.k, 1));
+  ringIds_.assign(n_ * ringCap_, 0);
+  ringLen_.assign(n_, 0);
   reverse_.assign(n_, {});
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
@@ -520,7 +542,7 @@ ReductionResult Reducer::run() {
       rings.add(1);
     });
     for (std::size_t i = 0; i < n_; ++i)
-      for (std::uint32_t q : rings_[i]) reverse_[q].push_back(std::uint32_t(i));
+      for (std::uint32_t q : ring(std::uint32_t(i))) reverse_[q].push_back(std::uint32_t(i));
     rings.finish();
   }
   result.secondsNeighbourhoods = since(t0);
@@ -548,23 +570,23 @@ ReductionResult Reducer::run() {
     deleted[del] = 1;
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
-    for (std::uint32_t q : rings_[del]) eraseValue(reverse_[q], del);
+    for (std::uint32_t q : ring(del)) eraseValue(reverse_[q], del);
     affected.swap(reverse_[del]);
     reverse_[del].clear();
-    rings_[del].clear();
-    rings_[del].shrink_to_fit();
+    ringLen_[del] = 0;
     // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
     // its old members, so only the members it lost or gained are touched (each reverse list
     // is its own block of memory, a cache miss apiece). Their order does not matter: it only
     // orders recomputations whose results do not depend on it.
     for (std::uint32_t a : affected) {
-      oldRing.assign(rings_[a].begin(), rings_[a].end());
+      const IndexRange before = ring(a);
+      oldRing.assign(before.begin(), before.end());
       computeRing(a, scratch);
-      const auto& ring = rings_[a];
+      const IndexRange now = ring(a);
       for (std::uint32_t q : oldRing)
-        if (q != del && std::find(ring.begin(), ring.end(), q) == ring.end())
+        if (q != del && std::find(now.begin(), now.end(), q) == now.end())
           eraseValue(reverse_[q], a);
-      for (std::uint32_t q : ring)
+      for (std::uint32_t q : now)
         if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_[q].push_back(a);
     }
     result.ringUpdates += affected.size();

@@ -75,6 +75,11 @@ LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t 
                    const std::vector<std::uint32_t>& nearest, double maxAngle = M_PI / 2.0,
                    std::size_t ringMembers = SIZE_MAX);
 
+/// sortRing into `ring`, reusing its memory (the reduction sorts a few rings per deletion).
+void sortRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                  const std::vector<std::uint32_t>& nearest, double maxAngle,
+                  std::size_t ringMembers, LocalRing& ring);
+
 /// Options of reducePointCloud.
 struct ReductionOptions {
   InformationWeights weights;    ///< alpha of M (Section 5.1); M_colour counts only with colours

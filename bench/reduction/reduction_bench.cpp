@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
   bool wlop = true, oursOnly = false;
   std::string jsonPath;
   pointcloud::InformationWeights weights;  // the paper's full M by default
+  int ringK = 8;                           // our reduction's rings (the measure keeps k = 8)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--points" && i + 1 < argc)
@@ -79,13 +80,15 @@ int main(int argc, char** argv) {
       wlop = false;
     else if (a == "--json" && i + 1 < argc)
       jsonPath = argv[++i];
+    else if (a == "--k" && i + 1 < argc)
+      ringK = std::stoi(argv[++i]);
     else if (a == "--weights" && i + 1 < argc)
       weights = pointcloud::parseInformationWeights(argv[++i]);
     else if (a == "--only-ours")
       oursOnly = true;
     else {
       std::cerr << "usage: reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH] "
-                   "[--weights d=1,p=1,...] [--only-ours]\n";
+                   "[--weights d=1,p=1,...] [--k 8] [--only-ours]\n";
       return 2;
     }
   }
@@ -106,6 +109,8 @@ int main(int argc, char** argv) {
   opt.targetPoints = target;
   opt.recordDetails = false;
   opt.weights = weights;
+  opt.k = ringK;
+  out["k"] = ringK;
   out["weights"] = {{"d", weights.d}, {"p", weights.p}, {"c", weights.c}, {"u", weights.u}};
   auto t0 = std::chrono::steady_clock::now();
   const auto ours = pointcloud::reducePointCloud(cloud, opt);
