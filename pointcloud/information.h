@@ -56,6 +56,41 @@ InformationTerms informationTerms(const Eigen::Vector3d& p, const Eigen::Vector3
                                   const Eigen::Vector3f* colour = nullptr,
                                   const std::vector<Eigen::Vector3f>* neighbourColours = nullptr);
 
+/// informationTerms over neighbours given by index: `ids` into `positions` and `normals` (and
+/// `colours` when `colour` is given), with the same arithmetic in the same order, so the same
+/// bits. For the reduction, which recomputes M a dozen times per deletion and had copied the
+/// ring's positions and normals into vectors first.
+template <typename Ids>
+InformationTerms informationTermsOf(const Eigen::Vector3d& p, const Eigen::Vector3d& n,
+                                    const Ids& ids, const std::vector<Eigen::Vector3d>& positions,
+                                    const std::vector<Eigen::Vector3d>& normals,
+                                    const Eigen::Vector3f* colour = nullptr,
+                                    const std::vector<Eigen::Vector3f>* colours = nullptr) {
+  InformationTerms t;
+  const std::size_t k = std::size_t(ids.size());
+  if (k == 0) return t;
+  double normalChange = 0;  // sum |n - n_j|^2, multiplied by dbar below
+  double colourChange = 0;  // sum |c - c_j|^2
+  for (std::size_t j = 0; j < k; ++j) {
+    const Eigen::Vector3d dj = positions[ids[j]] - p;
+    const Eigen::Vector3d& normal = normals[ids[j]];
+    const double along = n.dot(dj);
+    const double nn = n.dot(normal);
+    // Plane normals carry no orientation: take n_j on the side of n.
+    const Eigen::Vector3d nj = nn < 0 ? Eigen::Vector3d(-normal) : Eigen::Vector3d(normal);
+    t.d += dj.squaredNorm();
+    t.p += along * along;
+    normalChange += (n - nj).squaredNorm();
+    const double u = (n + nj).dot(dj);
+    t.u += u * u;
+    if (colour && colours) colourChange += double(((*colour) - (*colours)[ids[j]]).squaredNorm());
+  }
+  const double dbar = t.d / double(k);
+  t.c = normalChange * dbar;
+  t.colour = colourChange * dbar;
+  return t;
+}
+
 /// Unit normal of the least-squares plane through `centre` and `points` (PCA of the coordinates
 /// centred on `centre`, so that far-from-origin coordinates keep their precision; the
 /// eigenvector of the smallest eigenvalue). Its sign is arbitrary but deterministic. Fewer than

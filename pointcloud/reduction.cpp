@@ -423,19 +423,9 @@ class Reducer {
     return {first, first + ringLen_[i]};
   }
   double information(std::uint32_t i) const {
-    thread_local std::vector<Eigen::Vector3d> qs, ns;
-    thread_local std::vector<Eigen::Vector3f> cs;
-    qs.clear();
-    ns.clear();
-    cs.clear();
-    for (std::uint32_t q : ring(i)) {
-      qs.push_back(pos_[q]);
-      ns.push_back(normals_[q]);
-      if (useColour_) cs.push_back(colors_[q]);
-    }
     const InformationTerms t =
-        informationTerms(pos_[i], normals_[i], qs, ns, useColour_ ? &colors_[i] : nullptr,
-                         useColour_ ? &cs : nullptr);
+        informationTermsOf(pos_[i], normals_[i], ring(i), pos_, normals_,
+                           useColour_ ? &colors_[i] : nullptr, useColour_ ? &colors_ : nullptr);
     return t.total(opt_.weights);
   }
   void recordDetail(std::uint32_t id, MultiresolutionHierarchy& h);
