@@ -52,6 +52,14 @@ class IndexedHeap {
       down(position_[point]);
   }
 
+  /// Asks the cache for `point`'s entry (and its parent's, which an increase of its key does
+  /// not need but a decrease does), ahead of a set() that would otherwise wait for it.
+  void prefetch(std::uint32_t point) const {
+    const std::uint32_t at = position_[point];
+    if (at == kNone) return;
+    __builtin_prefetch(&heap_[at]);
+    if (at > 0) __builtin_prefetch(&heap_[(at - 1) / kArity]);
+  }
   /// Removes the least entry and returns its point.
   std::uint32_t pop() {
     const std::uint32_t top = heap_.front().point;

@@ -365,6 +365,78 @@ struct LessInformation {
 };
 using InformationQueue = IndexedHeap<double, LessInformation>;
 
+// The reverse rings: for each point q, the points whose ring holds q. Up to `perPoint` of them
+// live in one flat array (in the reduction's Morton order, so the lists one deletion touches lie
+// near each other in memory; as one std::vector each, their headers and blocks were a cache
+// miss apiece, the largest share of the loop's own time in perf), longer lists in an overflow
+// vector of their point. Removal moves the last entry into the gap, as before, so every list
+// keeps the order it had.
+class ReverseRings {
+ public:
+  void reset(std::size_t n, std::size_t perPoint) {
+    cap_ = std::max<std::size_t>(perPoint, 1);
+    data_.assign(n * cap_, 0);
+    count_.assign(n, 0);
+    spill_.assign(n, kNone);
+    overflow_.clear();
+  }
+  IndexRange of(std::uint32_t q) const {
+    if (spill_[q] != kNone) {
+      const auto& v = overflow_[spill_[q]];
+      return {v.data(), v.data() + v.size()};
+    }
+    const std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
+    return {first, first + count_[q]};
+  }
+  void push(std::uint32_t q, std::uint32_t a) {
+    if (spill_[q] != kNone) {
+      overflow_[spill_[q]].push_back(a);
+      return;
+    }
+    std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
+    if (count_[q] < cap_) {
+      first[count_[q]++] = a;
+      return;
+    }
+    spill_[q] = std::uint32_t(overflow_.size());
+    overflow_.emplace_back(first, first + count_[q]);
+    overflow_.back().push_back(a);
+  }
+  // Removes the first `a` of q's list (the last entry takes its place).
+  void erase(std::uint32_t q, std::uint32_t a) {
+    if (spill_[q] != kNone) {
+      auto& v = overflow_[spill_[q]];
+      const auto it = std::find(v.begin(), v.end(), a);
+      if (it != v.end()) {
+        *it = v.back();
+        v.pop_back();
+      }
+      return;
+    }
+    std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
+    for (std::uint32_t j = 0; j < count_[q]; ++j)
+      if (first[j] == a) {
+        first[j] = first[--count_[q]];
+        return;
+      }
+  }
+  void clear(std::uint32_t q) {
+    if (spill_[q] != kNone)
+      overflow_[spill_[q]].clear();
+    else
+      count_[q] = 0;
+  }
+  void prefetch(std::uint32_t q) const { __builtin_prefetch(data_.data() + std::size_t(q) * cap_); }
+
+ private:
+  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::size_t cap_ = 1;
+  std::vector<std::uint32_t> data_;   // cap_ per point
+  std::vector<std::uint32_t> count_;  // entries of data_ used
+  std::vector<std::uint32_t> spill_;  // index into overflow_, or kNone
+  std::vector<std::vector<std::uint32_t>> overflow_;
+};
+
 class Reducer {
  public:
   // The work runs on the points in Morton order (index i here is input point perm_[i]): the
@@ -445,18 +517,10 @@ class Reducer {
   std::size_t ringCap_ = 0;                    // k
   std::vector<std::uint32_t> ringIds_;         // ringCap_ per point, the first ringLen_[i] used
   std::vector<std::uint32_t> ringLen_;
-  std::vector<std::vector<std::uint32_t>> reverse_;  // reverse_[q]: points whose ring holds q
+  ReverseRings reverse_;  // reverse_.of(q): the points whose ring holds q
   std::vector<Eigen::Vector3d> normals_;
   std::vector<char> closed_;
 };
-
-void eraseValue(std::vector<std::uint32_t>& v, std::uint32_t x) {
-  const auto it = std::find(v.begin(), v.end(), x);
-  if (it != v.end()) {
-    *it = v.back();
-    v.pop_back();
-  }
-}
 
 void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
   thread_local std::vector<Eigen::Vector3d> ring;
@@ -516,7 +580,7 @@ ReductionResult Reducer::run() {
   ringCap_ = std::size_t(std::max(opt_.k, 1));
   ringIds_.assign(n_ * ringCap_, 0);
   ringLen_.assign(n_, 0);
-  reverse_.assign(n_, {});
+  reverse_.reset(n_, 2 * ringCap_);
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
   std::vector<double> info(n_, 0.0);
@@ -532,7 +596,7 @@ ReductionResult Reducer::run() {
       rings.add(1);
     });
     for (std::size_t i = 0; i < n_; ++i)
-      for (std::uint32_t q : ring(std::uint32_t(i))) reverse_[q].push_back(std::uint32_t(i));
+      for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
     rings.finish();
   }
   result.secondsNeighbourhoods = since(t0);
@@ -552,6 +616,7 @@ ReductionResult Reducer::run() {
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
   std::vector<std::uint32_t> affected, update, scratch, oldRing;
+  std::vector<HeapEntry<double>> fresh;  // the points of `update` still in the queue, new M
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
@@ -560,24 +625,23 @@ ReductionResult Reducer::run() {
     deleted[del] = 1;
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
-    for (std::uint32_t q : ring(del)) eraseValue(reverse_[q], del);
-    affected.swap(reverse_[del]);
-    reverse_[del].clear();
+    for (std::uint32_t q : ring(del)) reverse_.erase(q, del);
+    const IndexRange rev = reverse_.of(del);
+    affected.assign(rev.begin(), rev.end());
+    reverse_.clear(del);
     ringLen_[del] = 0;
     // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
-    // its old members, so only the members it lost or gained are touched (each reverse list
-    // is its own block of memory, a cache miss apiece). Their order does not matter: it only
-    // orders recomputations whose results do not depend on it.
+    // its old members, so only the members it lost or gained are touched. Their order does not
+    // matter: it only orders recomputations whose results do not depend on it.
     for (std::uint32_t a : affected) {
       const IndexRange before = ring(a);
       oldRing.assign(before.begin(), before.end());
       computeRing(a, scratch);
       const IndexRange now = ring(a);
       for (std::uint32_t q : oldRing)
-        if (q != del && std::find(now.begin(), now.end(), q) == now.end())
-          eraseValue(reverse_[q], a);
+        if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
       for (std::uint32_t q : now)
-        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_[q].push_back(a);
+        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
     }
     result.ringUpdates += affected.size();
     // M of a point depends on its ring and on its neighbours' normals: the affected points and
@@ -589,14 +653,22 @@ ReductionResult Reducer::run() {
     update.clear();
     for (std::uint32_t a : affected) {
       if (stamp[a] != round) stamp[a] = round, update.push_back(a);
-      for (std::uint32_t b : reverse_[a])
+      for (std::uint32_t b : reverse_.of(a))
         if (stamp[b] != round) stamp[b] = round, update.push_back(b);
     }
+    // M first, then the queue: the heap entries are far apart in memory, so they are fetched
+    // while M is computed rather than one at a time as each set() reaches them (the entries'
+    // cache misses were a fifth of this loop's own time in perf). The order of the sets does
+    // not matter: the queue's order is a total order on (M, rank).
+    fresh.clear();
     for (std::uint32_t b : update) {
       if (!deletable[b] || deleted[b]) continue;
-      queue.set(b, information(b));
-      ++result.informationUpdates;
+      queue.prefetch(b);
+      fresh.push_back({0.0, b});
     }
+    for (HeapEntry<double>& e : fresh) e.key = information(e.point);
+    for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
+    result.informationUpdates += fresh.size();
     affected.clear();
     if (result.deletionOrder.size() % kProgressEvery == 0)
       reportProgress(opt_.progress, "reduction",
