@@ -4,6 +4,7 @@
 
 #include "pointcloud/angle.h"
 #include "pointcloud/indexed_heap.h"
+#include "pointcloud/knn.h"
 #include "pointcloud/smoothing.h"
 
 #include <tbb/blocked_range.h>
@@ -494,6 +495,56 @@ class Reducer {
     const std::uint32_t* first = ringIds_.data() + std::size_t(i) * ringCap_;
     return {first, first + ringLen_[i]};
   }
+  // Every point's first candidates: the sweep of pointcloud/knn.h over an index of the
+  // Morton-ordered points (1.7-2x a kd-tree search per point, knn_bench), then ordered by this
+  // file's distance and rank, so that they are what MutableKnn::nearest returns. The sweep
+  // ranks by Eigen's squaredNorm and breaks ties by slot, so four more are asked for and
+  // re-ranked here; where the last of them is not clearly farther than the last one kept (a
+  // tie or near-tie across the edge of the list, e.g. on a grid) the point asks the tree.
+  void initialCandidates() {
+    const KnnIndex index(pos_, opt_.threads);
+    const KnnSweep sweep(index, int(candidatesPerPoint_) + 4, opt_.threads);
+    const std::size_t row = std::size_t(sweep.k());
+    const auto& order = index.order();  // slot -> internal index
+    constexpr std::size_t kBlock = 2048;
+    constexpr double kClearlyFarther = 1 + 1e-9;
+    const std::size_t blocks = (n_ + kBlock - 1) / kBlock;
+    auto work = [&](std::size_t b) {
+      thread_local KnnScratch scratch;
+      thread_local std::vector<Neighbour> rows;
+      thread_local std::vector<std::pair<double, std::uint64_t>> ranked;
+      thread_local std::vector<std::uint32_t> found;
+      const std::size_t begin = b * kBlock, end = std::min(n_, begin + kBlock);
+      sweep.nearestOfSlots(begin, end, rows, scratch);
+      for (std::size_t s = begin; s < end; ++s) {
+        const std::uint32_t id = order[s];
+        std::uint32_t* cached = candidates_.data() + std::size_t(id) * candidatesPerPoint_;
+        ranked.clear();
+        for (std::size_t j = 0; j < row; ++j) {
+          const std::uint32_t q = rows[(s - begin) * row + j].index;
+          ranked.push_back(
+              {squaredDistance(pos_[id], pos_[q]), (std::uint64_t(perm_[q]) << 32) | q});
+        }
+        const double last = ranked.empty() ? 0.0 : ranked.back().first;
+        std::sort(ranked.begin(), ranked.end());
+        const std::size_t count = std::min(candidatesPerPoint_, ranked.size());
+        if (count < ranked.size() && !(last > ranked[count - 1].first * kClearlyFarther)) {
+          knn_->nearest(pos_[id], candidatesPerPoint_, id, found);
+          std::copy(found.begin(), found.end(), cached);
+          candidateCount_[id] = std::uint32_t(found.size());
+          continue;
+        }
+        for (std::size_t j = 0; j < count; ++j) cached[j] = std::uint32_t(ranked[j].second);
+        candidateCount_[id] = std::uint32_t(count);
+      }
+    };
+    tbb::task_arena arena(opt_.threads > 0 ? opt_.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& r) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b) work(b);
+      });
+    });
+  }
   double information(std::uint32_t i) const {
     const InformationTerms t =
         informationTermsOf(pos_[i], normals_[i], ring(i), pos_, normals_,
@@ -586,6 +637,7 @@ ReductionResult Reducer::run() {
   std::vector<double> info(n_, 0.0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
+    initialCandidates();
     parallelFor(n_, opt_.threads, [&](std::size_t i) {
       thread_local std::vector<std::uint32_t> scratch;
       computeRing(std::uint32_t(i), scratch);
