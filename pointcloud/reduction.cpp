@@ -710,12 +710,17 @@ ReductionResult Reducer::run() {
     }
     // M first, then the queue: the heap entries are far apart in memory, so they are fetched
     // while M is computed rather than one at a time as each set() reaches them (the entries'
-    // cache misses were a fifth of this loop's own time in perf). The order of the sets does
+    // cache misses were a fifth of this loop's own time in perf); likewise the positions and
+    // normals M reads. The order of the sets does
     // not matter: the queue's order is a total order on (M, rank).
     fresh.clear();
     for (std::uint32_t b : update) {
       if (!deletable[b] || deleted[b]) continue;
       queue.prefetch(b);
+      for (std::uint32_t q : ring(b)) {
+        __builtin_prefetch(&pos_[q]);
+        __builtin_prefetch(&normals_[q]);
+      }
       fresh.push_back({0.0, b});
     }
     for (HeapEntry<double>& e : fresh) e.key = information(e.point);
