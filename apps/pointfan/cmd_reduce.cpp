@@ -75,7 +75,8 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   if (!a.hierarchy.empty()) cli.json["records"] = r.hierarchy.records();
   if (a.measure) {
     const auto d = cli.timed("measure", [&] {
-      return pointcloud::distanceToFans(cloud.positions, r.cloud, a.k, 8, cli.threads);
+      // The fans as `pointfan fans` makes them (k = 8), whatever k the reduction used.
+      return pointcloud::distanceToFans(cloud.positions, r.cloud, 8, 8, cli.threads);
     });
     cli.json["fan_distance_mean"] = d.mean;
     cli.json["fan_distance_p95"] = d.p95;
@@ -109,10 +110,14 @@ void add_reduce_command(CLI::App& app, Cli& cli) {
       ->capture_default_str();
   cmd->add_option("--hierarchy", a->hierarchy,
                   "Also write the multiresolution hierarchy (coarse level + detail vectors), .pfh");
-  cmd->add_option("--k", a->k, "Neighbours per point")->capture_default_str();
+  cmd->add_option("--k", a->k,
+                  "Neighbours per point; 4 reduces faster and leaves a more even cloud (10^6 "
+                  "points to 10 %: 9.3-9.8 s against 26.5 s), 8 gives hierarchies whose details "
+                  "filter and edit with less sag")
+      ->capture_default_str();
   cmd->add_flag("--measure", a->measure,
-                "Also report the distance from the input points to the fans of the result "
-                "(fan_distance_mean, fan_distance_p95, fan_distance_max)");
+                "Also report the distance from the input points to the fans (k = 8) of the "
+                "result (fan_distance_mean, fan_distance_p95, fan_distance_max)");
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
   cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runReduce(*a, cli); }); });
 }
