@@ -149,6 +149,20 @@ TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
   for (std::uint32_t d : masked.deletionOrder) EXPECT_TRUE(opt.mask[d]);
 }
 
+// On a grid kNN distances tie everywhere, also across the end of the cached candidate lists
+// (their first fill then comes from the tree, not the sweep): the order must still be exact.
+TEST(Reduction, QueueOrderEqualsBruteForceRecomputationOnAGrid) {
+  const PointCloud grid = test::planeGrid(14, 12, 0.1);
+  for (int k : {4, 8}) {
+    ReductionOptions opt;
+    opt.k = k;
+    opt.targetPoints = 30;
+    const auto fast = reducePointCloud(grid, opt);
+    ASSERT_EQ(fast.deletionOrder.size(), grid.size() - 30);
+    EXPECT_EQ(fast.deletionOrder, bruteForceOrder(grid, opt, grid.size() - 30)) << "k = " << k;
+  }
+}
+
 TEST(Reduction, PlaneLosesInteriorBeforeBoundaryAndKeepsCorners) {
   // On a plane M_p and M_c vanish, so under M_d + M_p + M_c the order is that of M_d:
   // boundary points have one-sided, farther neighbours and a larger M_d. Asserted: M_p and M_c
