@@ -64,35 +64,24 @@ InformationWeights parseInformationWeights(const std::string& text) {
   return w;
 }
 
+namespace {
+
+// The ids 0..size-1: informationTermsOf over the neighbours as given.
+struct AllOf {
+  std::size_t n;
+  std::size_t size() const { return n; }
+  std::size_t operator[](std::size_t j) const { return j; }
+};
+
+}  // namespace
+
 InformationTerms informationTerms(const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                                   const std::vector<Eigen::Vector3d>& neighbours,
                                   const std::vector<Eigen::Vector3d>& neighbourNormals,
                                   const Eigen::Vector3f* colour,
                                   const std::vector<Eigen::Vector3f>* neighbourColours) {
-  InformationTerms t;
-  const std::size_t k = neighbours.size();
-  if (k == 0) return t;
-  double normalChange = 0;  // sum |n - n_j|^2, multiplied by dbar below
-  double colourChange = 0;  // sum |c - c_j|^2
-  for (std::size_t j = 0; j < k; ++j) {
-    const Eigen::Vector3d dj = neighbours[j] - p;
-    const double along = n.dot(dj);
-    const double nn = n.dot(neighbourNormals[j]);
-    // Plane normals carry no orientation: take n_j on the side of n.
-    const Eigen::Vector3d nj =
-        nn < 0 ? Eigen::Vector3d(-neighbourNormals[j]) : Eigen::Vector3d(neighbourNormals[j]);
-    t.d += dj.squaredNorm();
-    t.p += along * along;
-    normalChange += (n - nj).squaredNorm();
-    const double u = (n + nj).dot(dj);
-    t.u += u * u;
-    if (colour && neighbourColours)
-      colourChange += double(((*colour) - (*neighbourColours)[j]).squaredNorm());
-  }
-  const double dbar = t.d / double(k);
-  t.c = normalChange * dbar;
-  t.colour = colourChange * dbar;
-  return t;
+  return informationTermsOf(p, n, AllOf{neighbours.size()}, neighbours, neighbourNormals, colour,
+                            neighbourColours);
 }
 
 Eigen::Vector3d leastSquaresNormal(const Eigen::Vector3d& centre,

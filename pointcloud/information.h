@@ -56,10 +56,10 @@ InformationTerms informationTerms(const Eigen::Vector3d& p, const Eigen::Vector3
                                   const Eigen::Vector3f* colour = nullptr,
                                   const std::vector<Eigen::Vector3f>* neighbourColours = nullptr);
 
-/// informationTerms over neighbours given by index: `ids` into `positions` and `normals` (and
-/// `colours` when `colour` is given), with the same arithmetic in the same order, so the same
-/// bits. For the reduction, which recomputes M a dozen times per deletion and had copied the
-/// ring's positions and normals into vectors first.
+/// informationTerms over neighbours given by index: `ids` (size() and operator[]) into
+/// `positions` and `normals` (and `colours` when `colour` is given). informationTerms is this
+/// over all of its vectors; the reduction calls it with a ring's ids, which recomputes M a
+/// dozen times per deletion and had copied the ring's positions and normals into vectors.
 template <typename Ids>
 InformationTerms informationTermsOf(const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                                     const Ids& ids, const std::vector<Eigen::Vector3d>& positions,

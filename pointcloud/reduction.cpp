@@ -427,7 +427,6 @@ class ReverseRings {
     else
       count_[q] = 0;
   }
-  void prefetch(std::uint32_t q) const { __builtin_prefetch(data_.data() + std::size_t(q) * cap_); }
 
  private:
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
@@ -561,8 +560,8 @@ class Reducer {
   std::vector<Eigen::Vector3d> pos_;  // positions in internal order
   std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
-  std::size_t candidatesPerPoint_ =
-      0;  // 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8)
+  // 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8).
+  std::size_t candidatesPerPoint_ = 0;
   std::vector<std::uint32_t> candidates_;      // candidatesPerPoint_ per point (computeRing)
   std::vector<std::uint32_t> candidateCount_;  // how many of them are valid
   std::size_t ringCap_ = 0;                    // k
@@ -711,8 +710,8 @@ ReductionResult Reducer::run() {
     // M first, then the queue: the heap entries are far apart in memory, so they are fetched
     // while M is computed rather than one at a time as each set() reaches them (the entries'
     // cache misses were a fifth of this loop's own time in perf); likewise the positions and
-    // normals M reads. The order of the sets does
-    // not matter: the queue's order is a total order on (M, rank).
+    // normals M reads. The order of the sets does not matter: the queue's order is a total
+    // order on (M, rank).
     fresh.clear();
     for (std::uint32_t b : update) {
       if (!deletable[b] || deleted[b]) continue;

@@ -375,7 +375,6 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   result.cloud = cloud;
   result.cloud.positions = layout.toIndices(current);
   current = {};
-  const std::vector<std::uint8_t> fellBackByIndex = layout.toIndices(fellBack);
   const std::vector<Eigen::Vector3d>& smoothed = result.cloud.positions;
   result.cloud.normals.clear();
   if (cloud.hasNormals() && options.updateNormals && n >= kMin) {
@@ -399,8 +398,9 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
     sum += d;
     result.maxDisplacement = std::max(result.maxDisplacement, d);
     ++result.smoothedPoints;
-    result.fallbacks += fellBackByIndex[i];
   }
+  for (std::size_t s = 0; s < n; ++s)  // a count: its order does not matter
+    if (slotOptions.mask.empty() || slotOptions.mask[s]) result.fallbacks += fellBack[s];
   result.meanDisplacement = result.smoothedPoints ? sum / double(result.smoothedPoints) : 0.0;
   result.secondsSmoothing = secondsSince(runStart) - result.secondsNeighbourhoods;
   return result;
