@@ -14,11 +14,15 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <string>
+#include <system_error>
+#include <thread>
 #include <utility>
 
 namespace pf::pointcloud {
@@ -131,6 +135,43 @@ void mortonSort(const std::vector<Eigen::Vector3d>& positions, std::vector<std::
   for (std::size_t s = 0; s < keyed.size(); ++s) ids[s] = keyed[s].second;
 }
 
+// Runs `task` on a thread of its own when `inBackground` (and a thread can be had), else at
+// once; wait() (or the destructor) joins it and rethrows what it threw.
+class BackgroundTask {
+ public:
+  template <typename F>
+  BackgroundTask(F& task, bool inBackground) {
+    if (inBackground) {
+      try {
+        thread_ = std::thread([this, &task] {
+          try {
+            task();
+          } catch (...) {
+            error_ = std::current_exception();
+          }
+        });
+        return;
+      } catch (const std::system_error&) {
+        // no thread: run it here
+      }
+    }
+    task();
+  }
+  ~BackgroundTask() {
+    if (thread_.joinable()) thread_.join();
+  }
+  BackgroundTask(const BackgroundTask&) = delete;
+  BackgroundTask& operator=(const BackgroundTask&) = delete;
+  void wait() {
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  std::thread thread_;
+  std::exception_ptr error_;
+};
+
 template <typename F>
 void parallelFor(std::size_t n, int threads, F&& body) {
   auto run = [&] {
@@ -177,53 +218,137 @@ double pointTriangleDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& a,
 // ---------------------------------------------------------------------------------------------
 // MutableKnn
 
+// One build of the kd-tree: the ids it holds (the points present when it was made), their
+// positions in that order, contiguous, and the tree over them (which refers to the adaptor, so
+// the three live and move together).
+struct TreeBuild {
+  std::vector<std::uint32_t> ids;
+  std::vector<Eigen::Vector3d> points;
+  TreeAdaptor adaptor;
+  std::unique_ptr<Tree> tree;
+
+  // `ids` must be set; sorts them along a Morton curve unless they already are, then builds.
+  void make(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
+    if (!mortonOrdered) mortonSort(positions, ids);
+    points.resize(ids.size());
+    for (std::size_t s = 0; s < ids.size(); ++s) points[s] = positions[ids[s]];
+    finish();
+  }
+  void finish() {
+    adaptor.points = &points;
+    tree.reset();
+    if (!ids.empty()) {
+      tree = std::make_unique<Tree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+      tree->buildIndex();
+    }
+  }
+};
+
 struct MutableKnn::Impl {
   const std::vector<Eigen::Vector3d>* positions = nullptr;
   std::vector<char> present;
   std::vector<char> inTree;
-  std::vector<std::uint32_t> treeIds;
-  std::vector<std::uint32_t> recent;  // added since the last build, searched linearly
+  std::vector<std::uint32_t> recent;  // present but not in the tree, searched linearly
   std::size_t absentInTree = 0;
   std::size_t count = 0;
   std::size_t builds = 0;
-  std::vector<Eigen::Vector3d> treePoints;           // positions of treeIds, contiguous
   const std::vector<std::uint32_t>* rank = nullptr;  // tie order, null = index
-  TreeAdaptor adaptor;
-  std::unique_ptr<Tree> tree;
+  MutableKnnOptions options;
+  std::unique_ptr<TreeBuild> current = std::make_unique<TreeBuild>();
+  // A build on its own thread (options.backgroundRebuild): searches go on in `current`
+  // meanwhile, and the finished build replaces it at the next remove() or add().
+  std::unique_ptr<TreeBuild> pending;
+  std::thread builder;
+  std::atomic<bool> pendingReady{false};
 
-  void sortMorton() { mortonSort(*positions, treeIds); }
+  ~Impl() { waitPending(); }
 
-  void rebuild() {
-    treeIds.clear();
-    recent.clear();
-    std::fill(inTree.begin(), inTree.end(), 0);
+  std::vector<std::uint32_t> presentIds() const {
+    std::vector<std::uint32_t> ids;
+    ids.reserve(count);
     for (std::size_t i = 0; i < present.size(); ++i)
-      if (present[i]) {
-        treeIds.push_back(std::uint32_t(i));
-        inTree[i] = 1;
-      }
+      if (present[i]) ids.push_back(std::uint32_t(i));
+    return ids;
+  }
+  // Makes `b` the tree: marks its points, counts those removed since it was started, and
+  // lists the present points it lacks (added since) for the linear scan.
+  void install(std::unique_ptr<TreeBuild> b) {
+    current = std::move(b);
+    std::fill(inTree.begin(), inTree.end(), 0);
     absentInTree = 0;
-    sortMorton();
-    treePoints.resize(treeIds.size());
-    for (std::size_t s = 0; s < treeIds.size(); ++s) treePoints[s] = (*positions)[treeIds[s]];
-    adaptor.points = &treePoints;
-    tree.reset();
-    if (!treeIds.empty()) {
-      tree = std::make_unique<Tree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-      tree->buildIndex();
+    for (std::uint32_t id : current->ids) {
+      inTree[id] = 1;
+      if (!present[id]) ++absentInTree;
     }
+    recent.clear();
+    for (std::size_t i = 0; i < present.size(); ++i)
+      if (present[i] && !inTree[i]) recent.push_back(std::uint32_t(i));
     ++builds;
+  }
+  void rebuild() {
+    waitPending();
+    auto b = std::make_unique<TreeBuild>();
+    b->ids = presentIds();
+    b->make(*positions, options.mortonOrdered);
+    install(std::move(b));
+  }
+  // Starts a build of the present points on the builder thread. The positions are copied here,
+  // so that the thread reads nothing the caller may change (positions may grow by add).
+  void startRebuild() {
+    pending = std::make_unique<TreeBuild>();
+    pending->ids = presentIds();
+    if (!options.mortonOrdered) mortonSort(*positions, pending->ids);
+    pending->points.resize(pending->ids.size());
+    for (std::size_t s = 0; s < pending->ids.size(); ++s)
+      pending->points[s] = (*positions)[pending->ids[s]];
+    pendingReady.store(false, std::memory_order_relaxed);
+    try {
+      builder = std::thread([this] {
+        pending->finish();
+        pendingReady.store(true, std::memory_order_release);
+      });
+    } catch (const std::system_error&) {
+      pending->finish();  // no thread to be had: build here
+      install(std::move(pending));
+    }
+  }
+  void waitPending() {
+    if (builder.joinable()) builder.join();
+    if (pending) install(std::move(pending));
+  }
+  // After a remove or add: install a finished background build, or start one (or build now)
+  // when absent points have become half of the tree or recent ones too many for the scan.
+  void maintain() {
+    if (pending && pendingReady.load(std::memory_order_acquire)) waitPending();
+    // Absent points cost search time while they stay in the tree: rebuild once they are half.
+    constexpr std::size_t kMinRebuild = 64;
+    // A linear scan of the recent points is cheap while they are few against the tree.
+    constexpr std::size_t kMinRecent = 256;
+    const std::size_t size = current->ids.size();
+    const bool stale = size > kMinRebuild && 2 * absentInTree > size;
+    const bool crowded = recent.size() > std::max(kMinRecent, size / 8);
+    if (!stale && !crowded) return;
+    if (!options.backgroundRebuild || crowded)
+      rebuild();
+    else if (!pending)
+      startRebuild();
   }
 };
 
 MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
                        const std::vector<bool>* present, const std::vector<std::uint32_t>* tieRank)
+    : MutableKnn(positions, MutableKnnOptions{present, tieRank}) {}
+
+MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
+                       const MutableKnnOptions& options)
     : impl_(std::make_unique<Impl>()) {
   impl_->positions = &positions;
-  impl_->rank = tieRank;
+  impl_->rank = options.tieRank;
+  impl_->options = options;
   impl_->present.assign(positions.size(), 1);
-  if (present)
-    for (std::size_t i = 0; i < positions.size(); ++i) impl_->present[i] = (*present)[i] ? 1 : 0;
+  if (options.present)
+    for (std::size_t i = 0; i < positions.size(); ++i)
+      impl_->present[i] = (*options.present)[i] ? 1 : 0;
   impl_->inTree.assign(positions.size(), 0);
   impl_->count = std::size_t(std::count(impl_->present.begin(), impl_->present.end(), 1));
   impl_->rebuild();
@@ -237,9 +362,7 @@ void MutableKnn::remove(std::uint32_t i) {
   m.present[i] = 0;
   --m.count;
   if (m.inTree[i]) ++m.absentInTree;
-  // Absent points cost search time while they stay in the tree: rebuild once they are half.
-  constexpr std::size_t kMinRebuild = 64;
-  if (m.treeIds.size() > kMinRebuild && 2 * m.absentInTree > m.treeIds.size()) m.rebuild();
+  m.maintain();
 }
 
 void MutableKnn::add(std::uint32_t i) {
@@ -251,14 +374,11 @@ void MutableKnn::add(std::uint32_t i) {
   if (m.present[i]) return;
   m.present[i] = 1;
   ++m.count;
-  if (m.inTree[i]) {
+  if (m.inTree[i])
     --m.absentInTree;
-    return;
-  }
-  m.recent.push_back(i);
-  // A linear scan of the recent points is cheap while they are few against the tree.
-  constexpr std::size_t kMinRecent = 256;
-  if (m.recent.size() > std::max(kMinRecent, m.treeIds.size() / 8)) m.rebuild();
+  else
+    m.recent.push_back(i);
+  m.maintain();
 }
 
 bool MutableKnn::present(std::uint32_t i) const {
@@ -279,9 +399,10 @@ void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint3
   out.clear();
   if (k == 0) return;
   thread_local std::vector<std::pair<double, std::uint64_t>> items;
-  FilteredKnn result(k, m.present.data(), m.treeIds.data(), m.rank ? m.rank->data() : nullptr,
+  const TreeBuild& t = *m.current;
+  FilteredKnn result(k, m.present.data(), t.ids.data(), m.rank ? m.rank->data() : nullptr,
                      exclude, items);
-  if (m.tree) m.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
+  if (t.tree) t.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
   for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
   for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
 }
@@ -461,7 +582,11 @@ class Reducer {
   ReductionResult run();
 
  private:
-  std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, knn_->presentCount() - 1); }
+  // Threads for the deletion loop: the caller's count, or what the enclosing task arena allows.
+  int loopThreads() const {
+    return opt_.threads > 0 ? opt_.threads : tbb::this_task_arena::max_concurrency();
+  }
+  std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, presentCount_ - 1); }
   // The ring of i from its k nearest present points. Each point keeps its candidates_ nearest
   // (in the tree's order: distance, then input index) from its last search; points are only
   // deleted here, so the present ones among them, in that order, are still the nearest present
@@ -472,7 +597,7 @@ class Reducer {
     std::uint32_t* cached = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
     std::uint32_t count = candidateCount_[i], kept = 0;
     for (std::uint32_t c = 0; c < count; ++c)
-      if (knn_->present(cached[c])) cached[kept++] = cached[c];
+      if (!deleted_[cached[c]]) cached[kept++] = cached[c];
     count = kept;
     if (count < want) {
       knn_->nearest(pos_[i], candidatesPerPoint_, i, scratch);
@@ -497,22 +622,23 @@ class Reducer {
   // Every point's first candidates: the sweep of pointcloud/knn.h over an index of the
   // Morton-ordered points (1.7-2x a kd-tree search per point, knn_bench), then ordered by this
   // file's distance and rank, so that they are what MutableKnn::nearest returns. The sweep
-  // ranks by Eigen's squaredNorm and breaks ties by slot, so four more are asked for and
+  // ranks by Eigen's squaredNorm and breaks ties by slot, so two more are asked for and
   // re-ranked here; where the last of them is not clearly farther than the last one kept (a
-  // tie or near-tie across the edge of the list, e.g. on a grid) the point asks the tree.
-  void initialCandidates() {
+  // tie or near-tie across the edge of the list, e.g. on a grid) the point asks the tree:
+  // those points are returned, for initialCandidatesFromTree once the tree is built.
+  std::vector<std::uint32_t> initialCandidates() {
     const KnnIndex index(pos_, opt_.threads);
-    const KnnSweep sweep(index, int(candidatesPerPoint_) + 4, opt_.threads);
+    const KnnSweep sweep(index, int(candidatesPerPoint_) + 2, opt_.threads);
     const std::size_t row = std::size_t(sweep.k());
     const auto& order = index.order();  // slot -> internal index
     constexpr std::size_t kBlock = 2048;
     constexpr double kClearlyFarther = 1 + 1e-9;
     const std::size_t blocks = (n_ + kBlock - 1) / kBlock;
+    std::vector<std::vector<std::uint32_t>> askTree(blocks);
     auto work = [&](std::size_t b) {
       thread_local KnnScratch scratch;
       thread_local std::vector<Neighbour> rows;
       thread_local std::vector<std::pair<double, std::uint64_t>> ranked;
-      thread_local std::vector<std::uint32_t> found;
       const std::size_t begin = b * kBlock, end = std::min(n_, begin + kBlock);
       sweep.nearestOfSlots(begin, end, rows, scratch);
       for (std::size_t s = begin; s < end; ++s) {
@@ -528,9 +654,7 @@ class Reducer {
         std::sort(ranked.begin(), ranked.end());
         const std::size_t count = std::min(candidatesPerPoint_, ranked.size());
         if (count < ranked.size() && !(last > ranked[count - 1].first * kClearlyFarther)) {
-          knn_->nearest(pos_[id], candidatesPerPoint_, id, found);
-          std::copy(found.begin(), found.end(), cached);
-          candidateCount_[id] = std::uint32_t(found.size());
+          askTree[b].push_back(id);
           continue;
         }
         for (std::size_t j = 0; j < count; ++j) cached[j] = std::uint32_t(ranked[j].second);
@@ -542,6 +666,19 @@ class Reducer {
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& r) {
         for (std::size_t b = r.begin(); b != r.end(); ++b) work(b);
       });
+    });
+    std::vector<std::uint32_t> ids;
+    for (const auto& list : askTree) ids.insert(ids.end(), list.begin(), list.end());
+    return ids;
+  }
+  void initialCandidatesFromTree(const std::vector<std::uint32_t>& ids) {
+    parallelFor(ids.size(), opt_.threads, [&](std::size_t j) {
+      thread_local std::vector<std::uint32_t> found;
+      const std::uint32_t id = ids[j];
+      knn_->nearest(pos_[id], candidatesPerPoint_, id, found);
+      std::copy(found.begin(), found.end(),
+                candidates_.data() + std::size_t(id) * candidatesPerPoint_);
+      candidateCount_[id] = std::uint32_t(found.size());
     });
   }
   double information(std::uint32_t i) const {
@@ -570,6 +707,10 @@ class Reducer {
   ReverseRings reverse_;  // reverse_.of(q): the points whose ring holds q
   std::vector<Eigen::Vector3d> normals_;
   std::vector<char> closed_;
+  // Deleted points: exactly those absent from knn_ (which starts with all), kept here too so
+  // that the candidate filter of computeRing tests a byte inline instead of calling out.
+  std::vector<char> deleted_;
+  std::size_t presentCount_ = 0;
 };
 
 void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
@@ -623,7 +764,14 @@ ReductionResult Reducer::run() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   auto t0 = watch();
-  knn_ = std::make_unique<MutableKnn>(pos_, nullptr, &perm_);
+  MutableKnnOptions knnOptions;
+  knnOptions.tieRank = &perm_;
+  knnOptions.mortonOrdered = true;  // pos_ is
+  knnOptions.backgroundRebuild = loopThreads() >= 2;
+  // The kd-tree is first needed by the few points whose sweep list ends in a tie: it is built
+  // on a thread of its own meanwhile (0.2-0.4 s at 10^6 points, in one thread).
+  auto makeKnn = [&] { knn_ = std::make_unique<MutableKnn>(pos_, knnOptions); };
+  BackgroundTask knnBuild(makeKnn, toDelete > 0 && loopThreads() >= 2);
   candidatesPerPoint_ = std::max<std::size_t>(2 * std::size_t(std::max(opt_.k, 1)), 16);
   candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
   candidateCount_.assign(n_, 0);
@@ -633,23 +781,27 @@ ReductionResult Reducer::run() {
   reverse_.reset(n_, 2 * ringCap_);
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
+  deleted_.assign(n_, 0);
+  presentCount_ = n_;
   std::vector<double> info(n_, 0.0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
-    initialCandidates();
-    parallelFor(n_, opt_.threads, [&](std::size_t i) {
+      const std::vector<std::uint32_t> askTree = initialCandidates();
+    knnBuild.wait();
+    initialCandidatesFromTree(askTree);
+      parallelFor(n_, opt_.threads, [&](std::size_t i) {
       thread_local std::vector<std::uint32_t> scratch;
       computeRing(std::uint32_t(i), scratch);
       rings.add(1);
     });
-    parallelFor(n_, opt_.threads, [&](std::size_t i) {
+      parallelFor(n_, opt_.threads, [&](std::size_t i) {
       if (deletable[i]) info[i] = information(std::uint32_t(i));
       rings.add(1);
     });
-    for (std::size_t i = 0; i < n_; ++i)
+      for (std::size_t i = 0; i < n_; ++i)
       for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
     rings.finish();
-  }
+    }
   result.secondsNeighbourhoods = since(t0);
 
   t0 = watch();
@@ -663,7 +815,6 @@ ReductionResult Reducer::run() {
       if (deletable[i]) entries.push_back({info[i], std::uint32_t(i)});
     queue.assign(std::move(entries));
   }
-  std::vector<char> deleted(n_, 0);
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
   std::vector<std::uint32_t> affected, update, scratch, oldRing;
@@ -673,7 +824,8 @@ ReductionResult Reducer::run() {
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
     const std::uint32_t del = queue.pop();
     if (opt_.recordDetails) recordDetail(del, h);
-    deleted[del] = 1;
+    deleted_[del] = 1;
+    --presentCount_;
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
     for (std::uint32_t q : ring(del)) reverse_.erase(q, del);
@@ -714,7 +866,7 @@ ReductionResult Reducer::run() {
     // order on (M, rank).
     fresh.clear();
     for (std::uint32_t b : update) {
-      if (!deletable[b] || deleted[b]) continue;
+      if (!deletable[b] || deleted_[b]) continue;
       queue.prefetch(b);
       for (std::uint32_t q : ring(b)) {
         __builtin_prefetch(&pos_[q]);
@@ -735,7 +887,7 @@ ReductionResult Reducer::run() {
   result.treeRebuilds = knn_->rebuilds();
 
   std::vector<bool> keep(n_);
-  for (std::size_t i = 0; i < n_; ++i) keep[perm_[i]] = !deleted[i];
+  for (std::size_t i = 0; i < n_; ++i) keep[perm_[i]] = !deleted_[i];
   for (std::size_t i = 0; i < n_; ++i)
     if (keep[i]) result.keptIds.push_back(std::uint32_t(i));
   result.cloud = selectPoints(cloud_, keep);

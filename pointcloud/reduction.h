@@ -18,12 +18,27 @@
 
 namespace pf::pointcloud {
 
+/// How a MutableKnn starts and rebuilds its kd-tree. None of it changes a query's answer.
+struct MutableKnnOptions {
+  const std::vector<bool>* present = nullptr;            ///< see MutableKnn's constructor
+  const std::vector<std::uint32_t>* tieRank = nullptr;  ///< see MutableKnn's constructor
+  /// The positions lie along a Morton curve already (ascending index), as the reduction's do:
+  /// the tree's copies keep that order instead of sorting again.
+  bool mortonOrdered = false;
+  /// Rebuild the tree after removals on a thread of its own, searching the old one until the
+  /// new one is done (the reduction's loop did not have to wait for its three rebuilds, 0.27 s
+  /// at 10^6 points). Rebuilds after many additions stay in the caller's thread.
+  bool backgroundRebuild = false;
+};
+
 /// Exact k-nearest-neighbour queries over a point set that changes: points can be removed and
 /// appended. Distances are squared Euclidean, evaluated as dx*dx + dy*dy + dz*dz (left to right),
 /// and ties are broken by the smaller index, so that the answer is one well-defined list that a
 /// brute-force search reproduces bit for bit. Removed points stay in the kd-tree, skipped, until
 /// they make up half of it; appended points are searched linearly until there are enough of
 /// them to rebuild. Holds a pointer to `positions`, which may grow (append) but must outlive it.
+struct MutableKnnOptions;
+
 class MutableKnn {
  public:
   /// Every index of `positions` is present at the start unless `present` (same size) says no.
@@ -32,6 +47,7 @@ class MutableKnn {
   explicit MutableKnn(const std::vector<Eigen::Vector3d>& positions,
                       const std::vector<bool>* present = nullptr,
                       const std::vector<std::uint32_t>* tieRank = nullptr);
+  MutableKnn(const std::vector<Eigen::Vector3d>& positions, const MutableKnnOptions& options);
   ~MutableKnn();
   MutableKnn(const MutableKnn&) = delete;
   MutableKnn& operator=(const MutableKnn&) = delete;
