@@ -15,9 +15,9 @@
 
 #include <algorithm>
 #include <atomic>
-#include <exception>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -61,12 +61,15 @@ inline double squaredDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b
 // index here: the result does not depend on the tree's layout.
 class FilteredKnn {
  public:
-  // `rank` (may be null: the index itself) orders points of equal distance.
-  FilteredKnn(std::size_t capacity, const char* present, const std::uint32_t* slots,
+  // `rank` (may be null: the index itself) orders points of equal distance. A point `id` is
+  // present when flags[id] != absent; the flags are read with relaxed atomic loads, since the
+  // reduction's refills ahead (RefillAhead) read them while the loop deletes points.
+  FilteredKnn(std::size_t capacity, const char* flags, char absent, const std::uint32_t* slots,
               const std::uint32_t* rank, std::uint32_t exclude,
               std::vector<std::pair<double, std::uint64_t>>& items)
       : capacity_(capacity),
-        present_(present),
+        flags_(flags),
+        absent_(absent),
         slots_(slots),
         rank_(rank),
         exclude_(exclude),
@@ -78,7 +81,7 @@ class FilteredKnn {
     return true;
   }
   void offer(double dist, std::uint32_t id) {
-    if (!present_[id] || id == exclude_) return;
+    if (__atomic_load_n(flags_ + id, __ATOMIC_RELAXED) == absent_ || id == exclude_) return;
     const std::uint64_t key = (std::uint64_t(rank_ ? rank_[id] : id) << 32) | id;
     const std::pair<double, std::uint64_t> item{dist, key};
     if (items_.size() == capacity_) {
@@ -97,7 +100,8 @@ class FilteredKnn {
 
  private:
   std::size_t capacity_;
-  const char* present_;
+  const char* flags_;
+  char absent_;
   const std::uint32_t* slots_;
   const std::uint32_t* rank_;
   std::uint32_t exclude_;
@@ -400,7 +404,7 @@ void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint3
   if (k == 0) return;
   thread_local std::vector<std::pair<double, std::uint64_t>> items;
   const TreeBuild& t = *m.current;
-  FilteredKnn result(k, m.present.data(), t.ids.data(), m.rank ? m.rank->data() : nullptr,
+  FilteredKnn result(k, m.present.data(), 0, t.ids.data(), m.rank ? m.rank->data() : nullptr,
                      exclude, items);
   if (t.tree) t.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
   for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
@@ -556,6 +560,124 @@ class ReverseRings {
   std::vector<std::uint32_t> count_;  // entries of data_ used
   std::vector<std::uint32_t> spill_;  // index into overflow_, or kNone
   std::vector<std::vector<std::uint32_t>> overflow_;
+};
+
+// Candidate lists refilled ahead of need, on a second thread. A point's cached list is asked
+// for again (request) when only a few of its members are left, and the answer (the point's
+// nearest present points, found in a kd-tree of this thread's own) is put in place by the loop
+// (drain) when it beats what the point has by then. Why: the loop's own refills, when a list
+// runs out, were a fifth of its time at 10^6 points (some 5 us each, 200,000 of them).
+//
+// The answer is exact whenever it arrives: it lists the nearest points of a set S between the
+// points present when the search ended and those present when it began (a point deleted
+// meanwhile may or may not be in it). Points are only deleted, so every point present later is
+// in S, and the present members of the answer, in its order, are the nearest present points
+// then, as with any cached list (Reducer::computeRing). Nothing else is shared: positions are
+// not written during the loop, the deleted flags are written and read atomically, and the two
+// queues hand over their entries with release and acquire.
+class RefillAhead {
+ public:
+  RefillAhead(const std::vector<Eigen::Vector3d>& positions, const std::vector<char>& deleted,
+              const std::uint32_t* rank, std::size_t listSize)
+      : positions_(positions),
+        deleted_(deleted),
+        rank_(rank),
+        listSize_(listSize),
+        answers_(kQueue * (listSize + 2)) {
+    thread_ = std::thread([this] { serve(); });
+  }
+  ~RefillAhead() {
+    stop_.store(true, std::memory_order_release);
+    thread_.join();
+  }
+  RefillAhead(const RefillAhead&) = delete;
+  RefillAhead& operator=(const RefillAhead&) = delete;
+
+  /// Asks for point i's list; false when the queue is full.
+  bool request(std::uint32_t i) {
+    const std::uint32_t tail = requestTail_.load(std::memory_order_relaxed);
+    if (tail - requestHead_.load(std::memory_order_acquire) == kQueue) return false;
+    requests_[tail % kQueue] = i;
+    requestTail_.store(tail + 1, std::memory_order_release);
+    return true;
+  }
+  /// install(point, ids, count) for every answer that has arrived.
+  template <typename F>
+  void drain(F&& install) {
+    const std::uint32_t tail = answerTail_.load(std::memory_order_acquire);
+    std::uint32_t head = answerHead_.load(std::memory_order_relaxed);
+    for (; head != tail; ++head) {
+      const std::uint32_t* slot = answers_.data() + std::size_t(head % kQueue) * (listSize_ + 2);
+      install(slot[0], slot + 2, slot[1]);
+    }
+    answerHead_.store(head, std::memory_order_release);
+  }
+
+ private:
+  static constexpr std::uint32_t kQueue = 4096;
+
+  // The tree holds the points present when it was built; rebuilt when half of them are gone
+  // (counted every so many searches).
+  void rebuild() {
+    tree_ = std::make_unique<TreeBuild>();
+    for (std::size_t i = 0; i < deleted_.size(); ++i)
+      if (!__atomic_load_n(&deleted_[i], __ATOMIC_RELAXED)) tree_->ids.push_back(std::uint32_t(i));
+    tree_->make(positions_, /*mortonOrdered=*/true);
+  }
+  bool stale() const {
+    std::size_t absent = 0;
+    for (std::uint32_t id : tree_->ids)
+      absent += __atomic_load_n(&deleted_[id], __ATOMIC_RELAXED) != 0;
+    return 2 * absent > tree_->ids.size();
+  }
+  void serve() {
+    rebuild();
+    std::vector<std::pair<double, std::uint64_t>> items;
+    std::uint32_t idle = 0, searches = 0;
+    for (;;) {
+      const std::uint32_t head = requestHead_.load(std::memory_order_relaxed);
+      if (head == requestTail_.load(std::memory_order_acquire)) {
+        if (stop_.load(std::memory_order_acquire)) return;
+        if (++idle % 64 == 0) std::this_thread::yield();
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#endif
+        continue;
+      }
+      const std::uint32_t i = requests_[head % kQueue];
+      requestHead_.store(head + 1, std::memory_order_release);
+      if (++searches % 8192 == 0 && stale()) rebuild();
+      FilteredKnn result(listSize_, deleted_.data(), 1, tree_->ids.data(), rank_, i, items);
+      if (tree_->tree)
+        tree_->tree->findNeighbors(result, positions_[i].data(), nanoflann::SearchParams(32, 0.0f));
+      // Wait for room (the loop drains at every deletion).
+      const std::uint32_t tail = answerTail_.load(std::memory_order_relaxed);
+      while (tail - answerHead_.load(std::memory_order_acquire) == kQueue) {
+        if (stop_.load(std::memory_order_acquire)) return;
+        std::this_thread::yield();
+      }
+      std::uint32_t* slot = answers_.data() + std::size_t(tail % kQueue) * (listSize_ + 2);
+      slot[0] = i;
+      slot[1] = std::uint32_t(items.size());
+      for (std::size_t j = 0; j < items.size(); ++j)
+        slot[2 + j] = std::uint32_t(items[j].second & 0xffffffffu);
+      answerTail_.store(tail + 1, std::memory_order_release);
+    }
+  }
+
+  const std::vector<Eigen::Vector3d>& positions_;
+  const std::vector<char>& deleted_;
+  const std::uint32_t* rank_;
+  const std::size_t listSize_;
+  std::unique_ptr<TreeBuild> tree_;  // this thread's
+  std::uint32_t requests_[kQueue];
+  std::vector<std::uint32_t> answers_;  // kQueue slots of (point, count, listSize ids)
+  alignas(64) std::atomic<std::uint32_t> requestHead_{0};
+  alignas(64) std::atomic<std::uint32_t> requestTail_{0};
+  alignas(64) std::atomic<std::uint32_t> answerHead_{0};
+  alignas(64) std::atomic<std::uint32_t> answerTail_{0};
+  alignas(64) std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 class Reducer {
@@ -786,22 +908,22 @@ ReductionResult Reducer::run() {
   std::vector<double> info(n_, 0.0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
-      const std::vector<std::uint32_t> askTree = initialCandidates();
+    const std::vector<std::uint32_t> askTree = initialCandidates();
     knnBuild.wait();
     initialCandidatesFromTree(askTree);
-      parallelFor(n_, opt_.threads, [&](std::size_t i) {
+    parallelFor(n_, opt_.threads, [&](std::size_t i) {
       thread_local std::vector<std::uint32_t> scratch;
       computeRing(std::uint32_t(i), scratch);
       rings.add(1);
     });
-      parallelFor(n_, opt_.threads, [&](std::size_t i) {
+    parallelFor(n_, opt_.threads, [&](std::size_t i) {
       if (deletable[i]) info[i] = information(std::uint32_t(i));
       rings.add(1);
     });
-      for (std::size_t i = 0; i < n_; ++i)
+    for (std::size_t i = 0; i < n_; ++i)
       for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
     rings.finish();
-    }
+  }
   result.secondsNeighbourhoods = since(t0);
 
   t0 = watch();
@@ -819,12 +941,39 @@ ReductionResult Reducer::run() {
   std::uint32_t round = 0;
   std::vector<std::uint32_t> affected, update, scratch, oldRing;
   std::vector<HeapEntry<double>> fresh;  // the points of `update` still in the queue, new M
+  std::unique_ptr<RefillAhead> ahead;
+  std::vector<char> requested;  // a refill ahead is on its way
+  if (loopThreads() >= 2 && toDelete > 0) {
+    try {
+      ahead = std::make_unique<RefillAhead>(pos_, deleted_, perm_.data(), candidatesPerPoint_);
+      requested.assign(n_, 0);
+    } catch (const std::system_error&) {
+      // no second thread: the loop refills every list itself
+    }
+  }
+  // An answer replaces the list a point has if more of its members are present.
+  auto install = [&](std::uint32_t i, const std::uint32_t* ids, std::uint32_t count) {
+    requested[i] = 0;
+    if (deleted_[i]) return;
+    std::uint32_t* cached = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
+    std::uint32_t now = 0, offered = 0;
+    for (std::uint32_t c = 0; c < candidateCount_[i]; ++c) now += !deleted_[cached[c]];
+    for (std::uint32_t c = 0; c < count; ++c) offered += !deleted_[ids[c]];
+    if (offered <= now) return;
+    std::uint32_t kept = 0;
+    for (std::uint32_t c = 0; c < count; ++c)
+      if (!deleted_[ids[c]]) cached[kept++] = ids[c];
+    candidateCount_[i] = kept;
+  };
+  // Asked for once a list is down to this many present members beyond the ring's.
+  constexpr std::uint32_t kAskAhead = 2;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
     const std::uint32_t del = queue.pop();
+    if (ahead) ahead->drain(install);
     if (opt_.recordDetails) recordDetail(del, h);
-    deleted_[del] = 1;
+    __atomic_store_n(&deleted_[del], char(1), __ATOMIC_RELAXED);  // RefillAhead reads it
     --presentCount_;
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
@@ -840,6 +989,9 @@ ReductionResult Reducer::run() {
       const IndexRange before = ring(a);
       oldRing.assign(before.begin(), before.end());
       computeRing(a, scratch);
+      if (ahead && !requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
+          candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
+        requested[a] = 1;
       const IndexRange now = ring(a);
       for (std::uint32_t q : oldRing)
         if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);

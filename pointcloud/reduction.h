@@ -20,7 +20,7 @@ namespace pf::pointcloud {
 
 /// How a MutableKnn starts and rebuilds its kd-tree. None of it changes a query's answer.
 struct MutableKnnOptions {
-  const std::vector<bool>* present = nullptr;            ///< see MutableKnn's constructor
+  const std::vector<bool>* present = nullptr;           ///< see MutableKnn's constructor
   const std::vector<std::uint32_t>* tieRank = nullptr;  ///< see MutableKnn's constructor
   /// The positions lie along a Morton curve already (ascending index), as the reduction's do:
   /// the tree's copies keep that order instead of sorting again.

@@ -87,14 +87,20 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
   return order;
 }
 
-TEST(MutableKnn, MatchesBruteForceThroughRemovalsAndAdditions) {
+// Both ways of rebuilding the tree: in the caller's thread and on a thread of its own (whose
+// build is put in place whenever it is done, so the checks see either tree).
+class MutableKnnRebuilds : public ::testing::TestWithParam<bool> {};
+
+TEST_P(MutableKnnRebuilds, MatchesBruteForceThroughRemovalsAndAdditions) {
   PointCloud c = bumpySurface(600, 3);
   // Exact ties: duplicates and a regular row.
   for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[i]);
   for (int i = 0; i < 10; ++i) c.positions.emplace_back(0.5 + 0.01 * i, 0.5, 0.0);
   std::vector<Eigen::Vector3d> pos = c.positions;
   pos.reserve(pos.size() + 2000);  // appended below
-  MutableKnn knn(pos);
+  MutableKnnOptions options;
+  options.backgroundRebuild = GetParam();
+  MutableKnn knn(pos, options);
   std::vector<bool> alive(pos.size(), true);
   std::mt19937 rng(5);
   auto check = [&](std::size_t k) {
@@ -127,6 +133,30 @@ TEST(MutableKnn, MatchesBruteForceThroughRemovalsAndAdditions) {
   }
   EXPECT_EQ(knn.presentCount(), std::size_t(std::count(alive.begin(), alive.end(), true)));
   EXPECT_GT(knn.rebuilds(), 1u);
+}
+
+INSTANTIATE_TEST_SUITE_P(InCallerOrBackground, MutableKnnRebuilds, ::testing::Bool());
+
+// The loop's second thread (refills ahead, background rebuilds) and the first kd-tree built
+// beside the sweep change nothing: one thread and two give the same deletions and details.
+TEST(Reduction, OneThreadOrTwoGiveTheSameResult) {
+  const PointCloud c = bumpySurface(20000, 9);
+  for (int k : {4, 8}) {
+    ReductionOptions opt;
+    opt.k = k;
+    opt.keepFraction = 0.1;
+    opt.threads = 1;
+    const auto one = reducePointCloud(c, opt);
+    opt.threads = 2;
+    const auto two = reducePointCloud(c, opt);
+    EXPECT_EQ(one.deletionOrder, two.deletionOrder) << "k = " << k;
+    EXPECT_EQ(one.keptIds, two.keptIds);
+    EXPECT_EQ(one.hierarchy.ringIds, two.hierarchy.ringIds);
+    ASSERT_EQ(one.hierarchy.details.size(), two.hierarchy.details.size());
+    for (std::size_t i = 0; i < one.hierarchy.details.size(); ++i)
+      ASSERT_EQ(one.hierarchy.details[i], two.hierarchy.details[i]) << "record " << i;
+    EXPECT_GT(two.treeRebuilds, 1u);  // the background rebuilds did happen
+  }
 }
 
 TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
