@@ -110,7 +110,10 @@ struct ReductionOptions {
   /// merged scans this way).
   std::vector<bool> mask;
   bool recordDetails = true;  ///< build the hierarchy (detail vectors, Section 5.2)
-  int threads = 0;            ///< for the initial neighbourhoods; 0 = all cores
+  /// Threads, 0 = all cores (of the enclosing task arena): the initial neighbourhoods use them
+  /// all; with two or more the deletion loop also keeps a second thread busy (the kd-tree's
+  /// rebuilds, candidate lists refilled ahead). The result is the same for every count.
+  int threads = 0;
   ProgressCallback progress;  ///< stages "neighbourhoods", "reduction"
 };
 
