@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -140,40 +141,45 @@ void mortonSort(const std::vector<Eigen::Vector3d>& positions, std::vector<std::
 }
 
 // Runs `task` on a thread of its own when `inBackground` (and a thread can be had), else at
-// once; wait() (or the destructor) joins it and rethrows what it threw.
+// once; done() says whether it has finished, wait() (or the destructor) joins it and rethrows
+// what it threw.
 class BackgroundTask {
  public:
-  template <typename F>
-  BackgroundTask(F& task, bool inBackground) {
+  BackgroundTask(std::function<void()> task, bool inBackground) : task_(std::move(task)) {
     if (inBackground) {
       try {
-        thread_ = std::thread([this, &task] {
-          try {
-            task();
-          } catch (...) {
-            error_ = std::current_exception();
-          }
-        });
+        thread_ = std::thread([this] { run(); });
         return;
       } catch (const std::system_error&) {
         // no thread: run it here
       }
     }
-    task();
+    run();
   }
   ~BackgroundTask() {
     if (thread_.joinable()) thread_.join();
   }
   BackgroundTask(const BackgroundTask&) = delete;
   BackgroundTask& operator=(const BackgroundTask&) = delete;
+  bool done() const { return done_.load(std::memory_order_acquire); }
   void wait() {
     if (thread_.joinable()) thread_.join();
     if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
   }
 
  private:
+  void run() {
+    try {
+      task_();
+    } catch (...) {
+      error_ = std::current_exception();
+    }
+    done_.store(true, std::memory_order_release);
+  }
+  std::function<void()> task_;
   std::thread thread_;
   std::exception_ptr error_;
+  std::atomic<bool> done_{false};
 };
 
 template <typename F>
@@ -231,11 +237,15 @@ struct TreeBuild {
   TreeAdaptor adaptor;
   std::unique_ptr<Tree> tree;
 
-  // `ids` must be set; sorts them along a Morton curve unless they already are, then builds.
-  void make(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
+  // `ids` must be set; sorts them along a Morton curve unless they already are and copies
+  // their positions (after which the build reads nothing but its own members), then builds.
+  void prepare(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
     if (!mortonOrdered) mortonSort(positions, ids);
     points.resize(ids.size());
     for (std::size_t s = 0; s < ids.size(); ++s) points[s] = positions[ids[s]];
+  }
+  void make(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
+    prepare(positions, mortonOrdered);
     finish();
   }
   void finish() {
@@ -262,8 +272,7 @@ struct MutableKnn::Impl {
   // A build on its own thread (options.backgroundRebuild): searches go on in `current`
   // meanwhile, and the finished build replaces it at the next remove() or add().
   std::unique_ptr<TreeBuild> pending;
-  std::thread builder;
-  std::atomic<bool> pendingReady{false};
+  std::unique_ptr<BackgroundTask> builder;  // finishing `pending`
 
   ~Impl() { waitPending(); }
 
@@ -301,29 +310,20 @@ struct MutableKnn::Impl {
   void startRebuild() {
     pending = std::make_unique<TreeBuild>();
     pending->ids = presentIds();
-    if (!options.mortonOrdered) mortonSort(*positions, pending->ids);
-    pending->points.resize(pending->ids.size());
-    for (std::size_t s = 0; s < pending->ids.size(); ++s)
-      pending->points[s] = (*positions)[pending->ids[s]];
-    pendingReady.store(false, std::memory_order_relaxed);
-    try {
-      builder = std::thread([this] {
-        pending->finish();
-        pendingReady.store(true, std::memory_order_release);
-      });
-    } catch (const std::system_error&) {
-      pending->finish();  // no thread to be had: build here
-      install(std::move(pending));
-    }
+    pending->prepare(*positions, options.mortonOrdered);
+    builder = std::make_unique<BackgroundTask>([b = pending.get()] { b->finish(); }, true);
   }
   void waitPending() {
-    if (builder.joinable()) builder.join();
+    if (builder) {
+      builder->wait();
+      builder.reset();
+    }
     if (pending) install(std::move(pending));
   }
   // After a remove or add: install a finished background build, or start one (or build now)
   // when absent points have become half of the tree or recent ones too many for the scan.
   void maintain() {
-    if (pending && pendingReady.load(std::memory_order_acquire)) waitPending();
+    if (pending && builder->done()) waitPending();
     // Absent points cost search time while they stay in the tree: rebuild once they are half.
     constexpr std::size_t kMinRebuild = 64;
     // A linear scan of the recent points is cheap while they are few against the tree.
@@ -892,8 +892,8 @@ ReductionResult Reducer::run() {
   knnOptions.backgroundRebuild = loopThreads() >= 2;
   // The kd-tree is first needed by the few points whose sweep list ends in a tie: it is built
   // on a thread of its own meanwhile (0.2-0.4 s at 10^6 points, in one thread).
-  auto makeKnn = [&] { knn_ = std::make_unique<MutableKnn>(pos_, knnOptions); };
-  BackgroundTask knnBuild(makeKnn, toDelete > 0 && loopThreads() >= 2);
+  BackgroundTask knnBuild([&] { knn_ = std::make_unique<MutableKnn>(pos_, knnOptions); },
+                          toDelete > 0 && loopThreads() >= 2);
   candidatesPerPoint_ = std::max<std::size_t>(2 * std::size_t(std::max(opt_.k, 1)), 16);
   candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
   candidateCount_.assign(n_, 0);

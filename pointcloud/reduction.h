@@ -37,8 +37,6 @@ struct MutableKnnOptions {
 /// brute-force search reproduces bit for bit. Removed points stay in the kd-tree, skipped, until
 /// they make up half of it; appended points are searched linearly until there are enough of
 /// them to rebuild. Holds a pointer to `positions`, which may grow (append) but must outlive it.
-struct MutableKnnOptions;
-
 class MutableKnn {
  public:
   /// Every index of `positions` is present at the start unless `present` (same size) says no.
