@@ -268,7 +268,9 @@ struct MutableKnn::Impl {
   std::size_t builds = 0;
   const std::vector<std::uint32_t>* rank = nullptr;  // tie order, null = index
   MutableKnnOptions options;
-  std::unique_ptr<TreeBuild> current = std::make_unique<TreeBuild>();
+  // Replaced with std::atomic_store, so that nearestConcurrently (another thread) can take
+  // it with std::atomic_load; this thread reads it directly.
+  std::shared_ptr<const TreeBuild> current = std::make_shared<TreeBuild>();
   // A build on its own thread (options.backgroundRebuild): searches go on in `current`
   // meanwhile, and the finished build replaces it at the next remove() or add().
   std::unique_ptr<TreeBuild> pending;
@@ -286,7 +288,7 @@ struct MutableKnn::Impl {
   // Makes `b` the tree: marks its points, counts those removed since it was started, and
   // lists the present points it lacks (added since) for the linear scan.
   void install(std::unique_ptr<TreeBuild> b) {
-    current = std::move(b);
+    std::atomic_store(&current, std::shared_ptr<const TreeBuild>(std::move(b)));
     std::fill(inTree.begin(), inTree.end(), 0);
     absentInTree = 0;
     for (std::uint32_t id : current->ids) {
@@ -408,6 +410,20 @@ void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint3
                      exclude, items);
   if (t.tree) t.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
   for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
+  for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
+}
+
+void MutableKnn::nearestConcurrently(const Eigen::Vector3d& query, std::size_t k,
+                                     std::uint32_t exclude, const char* removed,
+                                     std::vector<std::uint32_t>& out) const {
+  const Impl& m = *impl_;
+  out.clear();
+  if (k == 0) return;
+  thread_local std::vector<std::pair<double, std::uint64_t>> items;
+  const std::shared_ptr<const TreeBuild> t = std::atomic_load(&m.current);
+  FilteredKnn result(k, removed, 1, t->ids.data(), m.rank ? m.rank->data() : nullptr, exclude,
+                     items);
+  if (t->tree) t->tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
   for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
 }
 
@@ -564,9 +580,10 @@ class ReverseRings {
 
 // Candidate lists refilled ahead of need, on a second thread. A point's cached list is asked
 // for again (request) when only a few of its members are left, and the answer (the point's
-// nearest present points, found in a kd-tree of this thread's own) is put in place by the loop
-// (drain) when it beats what the point has by then. Why: the loop's own refills, when a list
-// runs out, were a fifth of its time at 10^6 points (some 5 us each, 200,000 of them).
+// nearest present points, from MutableKnn::nearestConcurrently: the loop's own kd-tree, whose
+// rebuilds it shares) is put in place by the loop (drain) when it beats what the point has by
+// then. Why: the loop's own refills, when a list runs out, were a fifth of its time at 10^6
+// points (some 5 us each, 200,000 of them).
 //
 // The answer is exact whenever it arrives: it lists the nearest points of a set S between the
 // points present when the search ended and those present when it began (a point deleted
@@ -578,10 +595,10 @@ class ReverseRings {
 class RefillAhead {
  public:
   RefillAhead(const std::vector<Eigen::Vector3d>& positions, const std::vector<char>& deleted,
-              const std::uint32_t* rank, std::size_t listSize)
+              const MutableKnn& knn, std::size_t listSize)
       : positions_(positions),
         deleted_(deleted),
-        rank_(rank),
+        knn_(knn),
         listSize_(listSize),
         answers_(kQueue * (listSize + 2)) {
     thread_ = std::thread([this] { serve(); });
@@ -616,24 +633,9 @@ class RefillAhead {
  private:
   static constexpr std::uint32_t kQueue = 4096;
 
-  // The tree holds the points present when it was built; rebuilt when half of them are gone
-  // (counted every so many searches).
-  void rebuild() {
-    tree_ = std::make_unique<TreeBuild>();
-    for (std::size_t i = 0; i < deleted_.size(); ++i)
-      if (!__atomic_load_n(&deleted_[i], __ATOMIC_RELAXED)) tree_->ids.push_back(std::uint32_t(i));
-    tree_->make(positions_, /*mortonOrdered=*/true);
-  }
-  bool stale() const {
-    std::size_t absent = 0;
-    for (std::uint32_t id : tree_->ids)
-      absent += __atomic_load_n(&deleted_[id], __ATOMIC_RELAXED) != 0;
-    return 2 * absent > tree_->ids.size();
-  }
   void serve() {
-    rebuild();
-    std::vector<std::pair<double, std::uint64_t>> items;
-    std::uint32_t idle = 0, searches = 0;
+    std::vector<std::uint32_t> found;
+    std::uint32_t idle = 0;
     for (;;) {
       const std::uint32_t head = requestHead_.load(std::memory_order_relaxed);
       if (head == requestTail_.load(std::memory_order_acquire)) {
@@ -646,10 +648,7 @@ class RefillAhead {
       }
       const std::uint32_t i = requests_[head % kQueue];
       requestHead_.store(head + 1, std::memory_order_release);
-      if (++searches % 8192 == 0 && stale()) rebuild();
-      FilteredKnn result(listSize_, deleted_.data(), 1, tree_->ids.data(), rank_, i, items);
-      if (tree_->tree)
-        tree_->tree->findNeighbors(result, positions_[i].data(), nanoflann::SearchParams(32, 0.0f));
+      knn_.nearestConcurrently(positions_[i], listSize_, i, deleted_.data(), found);
       // Wait for room (the loop drains at every deletion).
       const std::uint32_t tail = answerTail_.load(std::memory_order_relaxed);
       while (tail - answerHead_.load(std::memory_order_acquire) == kQueue) {
@@ -658,18 +657,16 @@ class RefillAhead {
       }
       std::uint32_t* slot = answers_.data() + std::size_t(tail % kQueue) * (listSize_ + 2);
       slot[0] = i;
-      slot[1] = std::uint32_t(items.size());
-      for (std::size_t j = 0; j < items.size(); ++j)
-        slot[2 + j] = std::uint32_t(items[j].second & 0xffffffffu);
+      slot[1] = std::uint32_t(found.size());
+      std::copy(found.begin(), found.end(), slot + 2);
       answerTail_.store(tail + 1, std::memory_order_release);
     }
   }
 
   const std::vector<Eigen::Vector3d>& positions_;
   const std::vector<char>& deleted_;
-  const std::uint32_t* rank_;
+  const MutableKnn& knn_;
   const std::size_t listSize_;
-  std::unique_ptr<TreeBuild> tree_;  // this thread's
   std::uint32_t requests_[kQueue];
   std::vector<std::uint32_t> answers_;  // kQueue slots of (point, count, listSize ids)
   alignas(64) std::atomic<std::uint32_t> requestHead_{0};
@@ -945,7 +942,7 @@ ReductionResult Reducer::run() {
   std::vector<char> requested;  // a refill ahead is on its way
   if (loopThreads() >= 2 && toDelete > 0) {
     try {
-      ahead = std::make_unique<RefillAhead>(pos_, deleted_, perm_.data(), candidatesPerPoint_);
+      ahead = std::make_unique<RefillAhead>(pos_, deleted_, *knn_, candidatesPerPoint_);
       requested.assign(n_, 0);
     } catch (const std::system_error&) {
       // no second thread: the loop refills every list itself

@@ -62,6 +62,14 @@ class MutableKnn {
   void nearest(const Eigen::Vector3d& query, std::size_t k, std::uint32_t exclude,
                std::vector<std::uint32_t>& out) const;
 
+  /// nearest() from another thread while this one removes points, for sets that only lose
+  /// points (points added since the last build are not seen): searches the tree as it stands,
+  /// skipping points with removed[id] != 0 (an array the remover writes with atomic stores)
+  /// instead of reading this object's own flags. The answer is the nearest points of a set
+  /// between those present when the search ended and those present when it began.
+  void nearestConcurrently(const Eigen::Vector3d& query, std::size_t k, std::uint32_t exclude,
+                           const char* removed, std::vector<std::uint32_t>& out) const;
+
   std::size_t rebuilds() const;  ///< kd-tree builds so far (the first included)
 
  private:
