@@ -2,6 +2,7 @@
 
 #include "pointcloud/angle.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/progress.h"
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -259,7 +260,7 @@ Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>
   checkNeighbourhoodOptions(options);
   const std::size_t n = positions.size();
   if (index.size() != n)
-    throw std::invalid_argument("computeNeighbourhoods: the index holds " +
+    throw InputError("computeNeighbourhoods: the index holds " +
                                 std::to_string(index.size()) + " points, not " + std::to_string(n));
   Neighbourhoods result;
   result.offsets.assign(n + 1, 0);

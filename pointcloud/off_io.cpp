@@ -1,6 +1,7 @@
 #include "pointcloud/off_io.h"
 
 #include "pointcloud/atomic_file.h"
+#include "pointcloud/progress.h"
 
 #include <algorithm>
 #include <charconv>
@@ -203,7 +204,7 @@ void writeOff(const fs::path& path, const TriangleMesh& mesh, const WriteOptions
   for (std::size_t f = 0; f < mesh.faces.size(); ++f)
     for (auto v : mesh.faces[f])
       if (v >= n)
-        throw std::invalid_argument(path.string() + ": face " + std::to_string(f) +
+        throw InputError(path.string() + ": face " + std::to_string(f) +
                                     ": vertex index " + std::to_string(v) + " out of range (" +
                                     std::to_string(n) + " vertices)");
   AtomicFile out(path);

@@ -1,6 +1,7 @@
 #include "pointcloud/ply_io.h"
 
 #include "pointcloud/atomic_file.h"
+#include "pointcloud/progress.h"
 
 #include <algorithm>
 #include <charconv>
@@ -926,17 +927,17 @@ void writePlyFile(const fs::path& path, const PointCloud& c, const std::vector<T
   for (std::size_t f = 0; f < faces.size(); ++f)
     for (auto v : faces[f])
       if (v >= n)
-        throw std::invalid_argument(file + ": face " + std::to_string(f) + ": vertex index " +
+        throw InputError(file + ": face " + std::to_string(f) + ": vertex index " +
                                     std::to_string(v) + " out of range (" + std::to_string(n) +
                                     " vertices)");
   std::vector<Type> scalarTypes;
   for (const auto& s : c.scalars) {
     Type t;
     if (!parseType(s.plyType, t))
-      throw std::invalid_argument(file + ": scalar '" + s.name + "' has unknown PLY type '" +
+      throw InputError(file + ": scalar '" + s.name + "' has unknown PLY type '" +
                                   s.plyType + "'");
     if (s.name.empty() || s.name.find_first_of(" \t\r\n") != std::string::npos)
-      throw std::invalid_argument(file + ": scalar name '" + s.name +
+      throw InputError(file + ": scalar name '" + s.name +
                                   "' is not a PLY property name");
     scalarTypes.push_back(t);
   }

@@ -1,5 +1,7 @@
 #include "pointcloud/point_cloud.h"
 
+#include "pointcloud/progress.h"
+
 #include <stdexcept>
 
 namespace pf::pointcloud {
@@ -40,7 +42,7 @@ std::vector<T> keepOf(const std::vector<T>& values, const std::vector<bool>& kee
 
 PointCloud selectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
   if (keep.size() != cloud.size())
-    throw std::invalid_argument("selectPoints: mask has " + std::to_string(keep.size()) +
+    throw InputError("selectPoints: mask has " + std::to_string(keep.size()) +
                                 " entries for " + std::to_string(cloud.size()) + " points");
   PointCloud out;
   out.positions = keepOf(cloud.positions, keep);
@@ -66,7 +68,7 @@ void checkConsistent(const PointCloud& cloud) {
   const std::size_t n = cloud.size();
   auto check = [n](std::size_t size, const char* what) {
     if (size != 0 && size != n)
-      throw std::invalid_argument(std::string("point cloud: ") + what + " has " +
+      throw InputError(std::string("point cloud: ") + what + " has " +
                                   std::to_string(size) + " entries for " + std::to_string(n) +
                                   " points");
   };
@@ -77,16 +79,16 @@ void checkConsistent(const PointCloud& cloud) {
   if (cloud.rangeGrid) {
     const auto& g = *cloud.rangeGrid;
     if (g.rows < 0 || g.cols < 0 || static_cast<std::size_t>(g.rows * g.cols) != g.pixelToPoint.size())
-      throw std::invalid_argument("point cloud: range grid size does not match rows x cols");
+      throw InputError("point cloud: range grid size does not match rows x cols");
     for (auto p : g.pixelToPoint)
       if (p < -1 || p >= static_cast<std::int64_t>(n))
-        throw std::invalid_argument("point cloud: range grid pixel refers to point " +
+        throw InputError("point cloud: range grid pixel refers to point " +
                                     std::to_string(p) + " of " + std::to_string(n));
   }
   if (!cloud.scanIds.empty())
     for (auto id : cloud.scanIds)
       if (id >= cloud.scanners.size())
-        throw std::invalid_argument("point cloud: scan id " + std::to_string(id) +
+        throw InputError("point cloud: scan id " + std::to_string(id) +
                                     " has no scanner position");
 }
 
