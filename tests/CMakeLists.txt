@@ -33,6 +33,8 @@ set_target_properties(pf_test_support PROPERTIES POSITION_INDEPENDENT_CODE OFF)
 target_precompile_headers(pf_test_support PRIVATE <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry>
                           <nlohmann/json.hpp> <filesystem> <random> <string> <vector>)
 
+pf_add_test(support_test_data_test SOURCES support/test_data_test.cpp LIBS pf::pointcloud)
+
 add_subdirectory(pointcloud)
 add_subdirectory(cli)
 if(PF_WITH_REGISTRATION AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/registration/CMakeLists.txt)

@@ -1,8 +1,8 @@
 #include "tests/support/test_data.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
-#include <atomic>
 #include <random>
 
 namespace pf::test {
@@ -10,6 +10,12 @@ namespace pf::test {
 namespace fs = std::filesystem;
 
 std::optional<fs::path> sharedData(const std::string& relative) {
+  // The environment variable first, so that a built test suite can be pointed at the scans
+  // without reconfiguring; then the folder the build was configured with.
+  if (const char* env = std::getenv("PF_SHARED_DATA_DIR"); env && *env) {
+    fs::path p = fs::path(env) / relative;
+    if (fs::exists(p)) return p;
+  }
   fs::path p = fs::path(PF_SHARED_DATA_DIR) / relative;
   if (fs::exists(p)) return p;
   return std::nullopt;

@@ -12,7 +12,9 @@
 
 namespace pf::test {
 
-/// `../shared/data/<relative>` if it exists, else nullopt (the caller skips with a message).
+/// The Stanford scans: `<dir>/<relative>` if it exists, where `<dir>` is the environment variable
+/// PF_SHARED_DATA_DIR, else the CMake option of the same name (default `../shared/data` beside
+/// the source tree); nullopt when absent (the caller skips with a message).
 std::optional<std::filesystem::path> sharedData(const std::string& relative);
 
 /// The set-up's default data (the unpacked CGAL demo data, `<data>/meshes/bunny00.off`), found
@@ -20,9 +22,12 @@ std::optional<std::filesystem::path> sharedData(const std::string& relative);
 std::optional<std::filesystem::path> defaultData(const std::string& relative);
 
 /// Skips the current test, saying which file it looked for, when `path` is empty.
-#define PF_REQUIRE_DATA(var, expr)                                                      \
-  const auto var##_opt = (expr);                                                        \
-  if (!var##_opt) GTEST_SKIP() << "test data not found: " #expr " (run scripts/setup)"; \
+#define PF_REQUIRE_DATA(var, expr)                                             \
+  const auto var##_opt = (expr);                                               \
+  if (!var##_opt)                                                              \
+    GTEST_SKIP() << "test data not found: " #expr                              \
+                    " (default data: run scripts/setup; "                      \
+                    "Stanford scans: set PF_SHARED_DATA_DIR, see the README)"; \
   const std::filesystem::path var = *var##_opt
 
 /// A fresh empty folder under the system temp dir, removed by the destructor.
