@@ -4,8 +4,10 @@
 #   pointfan          the core commands (pf::pointcloud only): starts in ~20 ms with ~5 MB;
 #   pointfan-modules  every command, linking registration (PCL, OpenCV), baselines (CGAL, PCL,
 #                     Open3D) and eval (Embree, OpenCV).
-# `pointfan` runs a module command (merge, reconstruct, scan, ...) and --help by exec'ing
-# pointfan-modules beside it with the same arguments (same process, same exit code): loading
+# `pointfan` runs a module command (merge, reconstruct, scan, ...) by exec'ing pointfan-modules
+# beside it with the same arguments (same process, same exit code; 127 when it cannot be
+# started); it answers --help (listing the module commands with their lines from
+# module_commands.h) and --version itself. Loading
 # PCL, VTK and Open3D costs ~0.7 s and ~115 MB at every start, which would otherwise be paid by
 # `pointfan fans` on a 37,706-point cloud that takes 0.1 s (bench/fans/run.py).
 set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
@@ -70,7 +72,8 @@ endforeach()
 
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
-add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp ${PF_CORE_COMMAND_SOURCES})
+add_library(pointfan_cli OBJECT cli.cpp exit_status.cpp subprocess.cpp report.cpp
+                               ${PF_CORE_COMMAND_SOURCES})
 # The global operator new of the programs (large blocks on huge pages, kept for reuse; see the
 # file), also linked into the benchmarks that give the issues' figures, so that they measure
 # what the programs do.

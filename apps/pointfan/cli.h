@@ -2,6 +2,8 @@
 // What every `pointfan` command shares: global options, the JSON figures, progress bars,
 // timing, outputs that appear whole or not at all, and exit codes (see ../shared/CLI.md).
 
+#include "apps/pointfan/exit_status.h"
+#include "apps/pointfan/module_commands.h"
 #include "pointcloud/io.h"
 #include "pointcloud/progress.h"
 
@@ -17,16 +19,6 @@
 #include <vector>
 
 namespace pf::cli {
-
-/// Exit codes of the program.
-enum ExitCode : int { kOk = 0, kFailed = 1, kBadInput = 2, kInterrupted = 130 };
-
-/// The job ran but did not succeed (registration did not converge, a method failed): the
-/// command exits with 1 and prints the reason.
-class JobFailed : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// Wall-clock stopwatch in seconds.
 class Stopwatch {
@@ -58,14 +50,22 @@ class Cli {
   std::ostream& out() const;
 
   /// A progress callback: draws a bar on stderr when it is a terminal and not --quiet, and
-  /// asks the work to stop once SIGINT arrived.
+  /// asks the work to stop once SIGINT, SIGTERM or SIGHUP arrived.
   ProgressCallback progress() const;
 
   /// Read options carrying --drop-invalid and the progress callback.
   pointcloud::ReadOptions readOptions() const;
 
   /// Reads a file as readFile does, adding `dropped` to the JSON when --drop-invalid was used.
+  /// Throws InputError when `path` is one of the command's output files (an input the command
+  /// found inside another one, such as a scan listed in a .conf, is checked here).
   pointcloud::ReadResult read(const std::filesystem::path& path);
+
+  /// Records the paths the parsed command line names, for the checks run() makes before the
+  /// command's action: the outputs (`--json`, `--out`, `--hierarchy`, `--out-conf`, convert's
+  /// OUT; see kOutputOptions in cli.cpp) and, as inputs, every other value of the command's
+  /// options and positionals (and the FILE of NAME=FILE) that names an existing file.
+  void recordPaths(const CLI::App& app);
 
   /// Registers an output path the command is about to write: after an interrupt, temporary
   /// files for it are removed before the program exits.
@@ -91,17 +91,33 @@ class Cli {
   /// Sets the action the chosen subcommand runs after parsing.
   void setAction(std::function<int()> action) { action_ = std::move(action); }
 
-  /// Runs the action, then writes the JSON (seconds.total added); maps exceptions to exit codes.
+  /// Checks the recorded paths (every output's folder exists, no output is an input or another
+  /// output; InputError otherwise), runs the action, then writes the JSON atomically
+  /// (seconds.total added); maps exceptions to exit codes (failureOf) and an interrupt to
+  /// 128 + the signal.
   int run();
 
-  /// Whether SIGINT was received.
+  /// Whether SIGINT, SIGTERM or SIGHUP was received.
   static bool interrupted();
+
+  /// The first of SIGINT, SIGTERM, SIGHUP that was received; 0 when none was.
+  static int interruptSignal();
 
   const std::vector<std::filesystem::path>& outputs() const { return outputs_; }
 
  private:
   std::function<int()> action_;
+  /// A path the command line names as an output, and whether it is a folder the command makes.
+  struct OutputPath {
+    std::string option;  ///< --out, --json, ... (for the messages)
+    std::filesystem::path path;
+    bool folder = false;
+  };
+  void checkPaths() const;
+
   std::vector<std::filesystem::path> outputs_;
+  std::vector<OutputPath> namedOutputs_;
+  std::vector<std::filesystem::path> namedInputs_;
   Stopwatch total_;
 };
 
@@ -109,15 +125,18 @@ class Cli {
 /// subcommands, accepted before or after the command name).
 void addGlobalOptions(CLI::App& app, Cli& cli);
 
-/// Installs the SIGINT handler and the watchdog that ends the program with 130 within a
-/// second of Ctrl-C even when the running step does not report progress.
+/// Installs the handler of SIGINT, SIGTERM and SIGHUP (all three stop the command as Ctrl-C
+/// does: no partial output, exit 128 + the signal) and the watchdog that ends the program so
+/// within a second of the signal even when the running step does not report progress.
 void installInterruptHandling(Cli& cli);
 
 /// Throws InputError "PATH: no such file" unless `path` is an existing regular file.
 void requireInputFile(const std::filesystem::path& path);
 
-/// Fails before a long computation rather than after it: throws InputError unless the folder
-/// of `out` exists and `out` is not `input` (inputs are never touched).
+/// Fails before a long computation rather than after it: throws InputError naming `out` unless
+/// it can be written as a file (its folder exists, it is not a folder, a device or a FIFO) and
+/// it is not `input` (inputs are never touched). Cli::run makes these checks for the outputs
+/// and inputs named on the command line; commands call this for inputs found otherwise.
 void checkOutputPath(const std::filesystem::path& input, const std::filesystem::path& out);
 
 /// requireInputFile(input), then checkOutputPath(input, out).

@@ -155,7 +155,7 @@ ModellingPlan modellingPlan(const pointcloud::PointCloud& cloud) {
 void add_demo_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<DemoArgs>();
   auto* cmd = app.add_subcommand(
-      "demo", "The whole workbench on the default data, written up as report.html");
+      "demo", std::string(moduleCommandDescription("demo")));
   cmd->add_option("--out", args->out, "Output folder (created): report.html and what it shows")
       ->required();
   cmd->add_option("--mesh", args->mesh,

@@ -58,9 +58,7 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<EvaluateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "evaluate",
-      "Image metrics (PSNR, SSIM, depth RMSE, normal error, coverage, silhouette IoU) "
-      "and geometric metrics (Chamfer, Hausdorff, F-score) of candidates against a "
-      "reference mesh; point clouds are rendered as splats");
+      std::string(moduleCommandDescription("evaluate")));
   cmd->add_option("--reference", args->reference, "Reference mesh")->required();
   cmd->add_option("--candidate", args->candidates, "Candidate as NAME=FILE (repeat)")->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();

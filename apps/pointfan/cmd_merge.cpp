@@ -65,8 +65,7 @@ void add_merge_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<MergeArgs>();
   CLI::App* cmd = app.add_subcommand(
       "merge",
-      "Register range scans (pairwise ICP + pose graph, or coarse FPFH alignment) and merge "
-      "them into one cloud, smoothing and reducing only where scans overlap");
+      std::string(moduleCommandDescription("merge")));
   cmd->add_option("SCAN", args->scans, "Scan files (.ply, ...), the first one fixed");
   cmd->add_option("--conf", args->conf, "Stanford .conf file listing the scans and their poses");
   cmd->add_option("--out", args->out, "Merged cloud (.ply); carries normals, scan_id")->required();

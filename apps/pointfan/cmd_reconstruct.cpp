@@ -139,10 +139,7 @@ void add_reconstruct_command(CLI::App& app, Cli& cli) {
     names << (names.tellp() > 0 ? " | " : "") << baselines::methodName(m);
   CLI::App* cmd = app.add_subcommand(
       "reconstruct",
-      "Reconstruct a mesh with a baseline method: cgal-delaunay (3D Delaunay + advancing front), "
-      "cgal-alpha (alpha shapes), cgal-poisson, pcl-gp3 (greedy projection), pcl-hoppe (Hoppe "
-      "et al. 1992), open3d-bpa (ball pivoting), open3d-tsdf (volumetric, from a .conf of range "
-      "images)");
+      std::string(moduleCommandDescription("reconstruct")));
   cmd->add_option("input", a->input,
                   "Point cloud (.ply, .off, .xyz, .pcd), or .conf for open3d-tsdf")
       ->required();

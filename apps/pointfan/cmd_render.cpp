@@ -24,7 +24,7 @@ struct RenderArgs {
 };
 
 std::string viewSuffix(std::size_t i) {
-  char text[16];
+  char text[32];  // room for any size_t: no truncation warning
   std::snprintf(text, sizeof text, "-v%02zu", i);
   return text;
 }
@@ -33,10 +33,7 @@ std::string viewSuffix(std::size_t i) {
 
 void add_render_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<RenderArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "render",
-      "Embree images of meshes, fans and point clouds (as splats): shaded, depth "
-      "(16-bit PNG and preview) and normals, from views on a ring plus top and bottom");
+  CLI::App* cmd = app.add_subcommand("render", std::string(moduleCommandDescription("render")));
   cmd->add_option("MESH", args->inputs, "Meshes or point clouds; cameras follow the first")
       ->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();
@@ -64,7 +61,7 @@ void add_render_command(CLI::App& app, Cli& cli) {
       }
       eval::OrbitOptions orbit;
       orbit.views = args->views;
-      orbit.topAndBottom = true;
+      orbit.topAndBottom = true;  // reported as extra_views
       orbit.width = orbit.height = args->size;
       const auto cameras =
           eval::orbitCameras(pointcloud::boundingBox(meshes.front().vertices.positions), orbit);
@@ -123,7 +120,10 @@ void add_render_command(CLI::App& app, Cli& cli) {
       }
       reportProgress(cli.progress(), "rendering", 1.0);
       cli.time("render", renderSeconds);
-      cli.json["views"] = cameras.size();
+      // What was asked: the ring's views. The cameras added to them (orbitCameras puts top and
+      // bottom after the ring) are listed apart; images[] has the files of every camera.
+      cli.json["views"] = args->views;
+      cli.json["extra_views"] = nlohmann::json::array({"top", "bottom"});
       cli.json["images"] = images;
       cli.json["inputs"] = inputs;
       cli.out() << "rendered " << meshes.size() << " input(s) from " << cameras.size()

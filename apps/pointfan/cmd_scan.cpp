@@ -39,8 +39,7 @@ void add_scan_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<ScanArgs>();
   CLI::App* cmd = app.add_subcommand(
       "scan",
-      "Virtual range scanner (Embree): range-grid PLY scans of MESH from views around it, "
-      "with truth.conf (true poses) and scans.conf (perturbed poses)");
+      std::string(moduleCommandDescription("scan")));
   cmd->add_option("MESH", args->mesh, "Mesh to scan (.ply, .off)")->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();
   cmd->add_option("--views", args->options.views, "Viewpoints on a ring around the up axis")

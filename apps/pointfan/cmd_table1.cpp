@@ -1,6 +1,6 @@
 // `pointfan table1`: the paper's Table 1 remeasured on this machine. Every method runs in a
-// child process with a time and memory limit, so one that crashes or runs out only marks its
-// cell and the table still completes.
+// child process with a time and an address-space limit, so one that crashes or runs out only
+// marks its cell and the table still completes.
 
 #include "apps/pointfan/cli.h"
 #include "apps/pointfan/report.h"
@@ -28,7 +28,7 @@ struct Table1Args {
                                       "pcl-gp3", "pcl-hoppe",     "open3d-bpa"};
   std::string source;
   double timeLimit = 300;
-  double memoryLimitGb = 16;
+  double addressSpaceLimitGb = 16;  // RLIMIT_AS of each run, GiB (virtual memory, not resident)
   bool keepOutputs = false;
 };
 
@@ -61,8 +61,7 @@ std::string formatSeconds(double s) {
 
 void add_table1_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<Table1Args>();
-  auto* cmd = app.add_subcommand(
-      "table1", "The paper's Table 1 (fans against mesh generation) on this machine");
+  auto* cmd = app.add_subcommand("table1", std::string(moduleCommandDescription("table1")));
   cmd->add_option("--out", args->out, "Output folder (created): table1.md, table1.json, table1.svg")
       ->required();
   cmd->add_option("--sizes", args->sizes, "Point counts sampled from the source mesh")
@@ -76,7 +75,9 @@ void add_table1_command(CLI::App& app, Cli& cli) {
                   "Mesh the clouds are sampled from (default: the set-up's meshes/bunny00.off)");
   cmd->add_option("--time-limit", args->timeLimit, "Seconds one run may take")
       ->capture_default_str();
-  cmd->add_option("--memory-limit-gb", args->memoryLimitGb, "Address space one run may use, GiB")
+  cmd->add_option("--address-space-limit-gb,--memory-limit-gb", args->addressSpaceLimitGb,
+                  "Address space (virtual memory, RLIMIT_AS) one run may map, GiB; an "
+                  "allocation beyond it fails and the run counts as out of memory")
       ->capture_default_str();
   cmd->add_flag("--keep-outputs", args->keepOutputs, "Keep every method's output mesh");
   cmd->callback([args, &cli] {
@@ -96,7 +97,8 @@ void add_table1_command(CLI::App& app, Cli& cli) {
 
       ChildLimits limits;
       limits.seconds = a.timeLimit;
-      limits.memoryBytes = static_cast<std::size_t>(a.memoryLimitGb * 1024.0 * 1024.0 * 1024.0);
+      limits.addressSpaceBytes =
+          static_cast<std::size_t>(a.addressSpaceLimitGb * 1024.0 * 1024.0 * 1024.0);
       const std::string threads = std::to_string(cli.threads);
       const std::string seed = std::to_string(cli.seed);
 
@@ -140,7 +142,9 @@ void add_table1_command(CLI::App& app, Cli& cli) {
               for (const char* key : {"faces", "triangles", "vertices"})
                 if (r.json.contains(key)) row[key] = r.json[key];
             } else {
-              row["error"] = r.stderrTail;
+              // Why: the child's last lines, or the reason when it said nothing (a run that
+              // exited 0 without readable figures).
+              row["error"] = r.stderrTail.empty() ? r.reason : r.stderrTail;
               if (r.status == ChildResult::Status::TimedOut ||
                   r.status == ChildResult::Status::OutOfMemory)
                 givenUp[method] = true;
@@ -185,7 +189,8 @@ void add_table1_command(CLI::App& app, Cli& cli) {
          << cli.seed
          << "). Seconds of computing (reading and writing files excluded), one run each, "
          << "each method in its own process limited to " << a.timeLimit << " s and "
-         << a.memoryLimitGb << " GiB. `fans` = neighbourhoods + normals + orientation + fans + "
+         << a.addressSpaceLimitGb
+         << " GiB of address space. `fans` = neighbourhoods + normals + orientation + fans + "
          << "duplicate removal.\n\n| method |";
       for (auto n : a.sizes) md << " " << n << " |";
       md << " exponent |\n|---|";
@@ -241,7 +246,7 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       table["exponents"] = exponents;
       table["paper"] = paperTable1();
       table["time_limit_seconds"] = a.timeLimit;
-      table["memory_limit_gb"] = a.memoryLimitGb;
+      table["memory_limit_gb"] = a.addressSpaceLimitGb;  // the key scripts read: RLIMIT_AS
       pointcloud::writeTextFileAtomically(dir / "table1.md", md.str());
       pointcloud::writeTextFileAtomically(dir / "table1.json", table.dump(2) + "\n");
       if (!a.keepOutputs) fs::remove(dir / "runs", ec);

@@ -1,6 +1,7 @@
 // pointfan: a workbench for scanned 3D objects as point clouds (Linsen 2001).
 
 #include "apps/pointfan/cli.h"
+#include "apps/pointfan/subprocess.h"
 
 #include <unistd.h>
 
@@ -8,56 +9,51 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
-#include <set>
 #include <string>
 
 namespace {
 
-// Commands this program hands to pointfan-modules (see apps/pointfan/CMakeLists.txt).
-const std::set<std::string>& forwardedCommands() {
-  static const std::set<std::string> names = {
-#define PF_FORWARDED(name) name,
-#include "apps/pointfan/forwarded.inc"
-#undef PF_FORWARDED
-  };
-  return names;
+using namespace pf::cli;
+
+// The modules program beside this one, by this program's own file (never a path relative to
+// the current folder); empty when that file cannot be found.
+std::filesystem::path modulesProgram() {
+  const std::filesystem::path self = programFile();
+  return self.empty() ? self : self.parent_path() / "pointfan-modules";
 }
 
-// The command word of the arguments: the first one that is neither an option nor the value of
-// a global option taking one; empty when there is none (pointfan --help, pointfan --version).
-std::string commandWord(int argc, char** argv) {
-  static const std::set<std::string> withValue = {"--json", "--threads", "--seed"};
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (withValue.count(a)) {
-      ++i;
-      continue;
-    }
-    if (!a.empty() && a[0] == '-') continue;
-    return a;
+// Replaces this process by pointfan-modules with the same arguments; returns 127 with one line
+// when it cannot be started (exit 2 would say the user's input was bad).
+int runModulesProgram(const std::string& command, char** argv) {
+  const std::filesystem::path modules = modulesProgram();
+  if (modules.empty()) {
+    std::cerr << "pointfan: error: " << command
+              << ": needs pointfan-modules beside pointfan, but the folder of this program "
+                 "cannot be found (/proc/self/exe is unreadable and argv[0] does not lead to "
+                 "it)\n";
+    return kCannotRun;
   }
-  return {};
-}
-
-// Replaces this process by pointfan-modules beside the running program, same arguments.
-int runModulesProgram(char** argv) {
-  std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  const std::filesystem::path modules = self.parent_path() / "pointfan-modules";
   execv(modules.c_str(), argv);
   std::cerr << "pointfan: error: " << modules.string() << ": cannot run (" << std::strerror(errno)
-            << "); it is built with pointfan\n";
-  return pf::cli::kBadInput;
+            << "); the command " << command << " needs it, built and installed with pointfan\n";
+  return kCannotRun;
+}
+
+// A command of pointfan-modules, listed in this program's --help with its description: every
+// argument after the name is left to pointfan-modules (its own --help included).
+CLI::App* addForwardedCommand(CLI::App& app, const std::string& name) {
+  CLI::App* cmd = app.add_subcommand(name, std::string(moduleCommandDescription(name)));
+  cmd->set_help_flag();
+  cmd->fallthrough(false);
+  cmd->prefix_command();
+  cmd->allow_extras();
+  return cmd;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  using namespace pf::cli;
-  if (!forwardedCommands().empty()) {
-    const std::string word = commandWord(argc, argv);
-    if (word.empty() || forwardedCommands().count(word)) return runModulesProgram(argv);
-  }
+  rememberProgramName(argc > 0 ? argv[0] : nullptr);
   Cli cli;
   CLI::App app{
       "pointfan: scanned objects as point clouds, after L. Linsen, Point Cloud Representation "
@@ -70,6 +66,11 @@ int main(int argc, char** argv) {
 #define PF_COMMAND(name) add_##name##_command(app, cli);
 #include "apps/pointfan/commands.inc"
 #undef PF_COMMAND
+  // In the lean program: the commands pointfan-modules runs (none in pointfan-modules itself).
+  std::vector<CLI::App*> forwarded;
+#define PF_FORWARDED(name) forwarded.push_back(addForwardedCommand(app, name));
+#include "apps/pointfan/forwarded.inc"
+#undef PF_FORWARDED
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -82,6 +83,9 @@ int main(int argc, char** argv) {
     std::cerr << "pointfan: error: " << e.what() << " (see pointfan --help)\n";
     return kBadInput;
   }
+  for (const CLI::App* cmd : forwarded)
+    if (cmd->parsed()) return runModulesProgram(cmd->get_name(), argv);
+  cli.recordPaths(app);
   installInterruptHandling(cli);
   return cli.run();
 }

@@ -6,6 +6,22 @@ set(PF_TEST_NEEDS_eval_commands eval)
 set(PF_TEST_NEEDS_merge_commands registration)
 set(PF_TEST_NEEDS_demo_commands registration eval baselines)
 set(PF_TEST_NEEDS_table1_commands baselines)
+# The program's own parts, linked with its objects (apps/pointfan/CMakeLists.txt: pointfan_cli):
+# the exit codes, and child processes run against a helper standing in for `pointfan`.
+set(PF_CLI_OBJECTS $<TARGET_OBJECTS:pointfan_cli>)
+set(PF_CLI_GENERATED ${PROJECT_BINARY_DIR}/apps/pointfan/generated-core)
+set(PF_CLI_LIBS pf::pointcloud CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb Threads::Threads)
+add_executable(pf_child_helper child_helper.cpp ${PF_CLI_OBJECTS})
+target_include_directories(pf_child_helper PRIVATE ${PF_CLI_GENERATED})
+target_link_libraries(pf_child_helper PRIVATE ${PF_CLI_LIBS} pointfan_warnings)
+set_target_properties(pf_child_helper PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+pf_add_test(cli_exit_status_test SOURCES exit_status_test.cpp
+            ${PROJECT_SOURCE_DIR}/apps/pointfan/exit_status.cpp LIBS pf::pointcloud)
+pf_add_test(cli_subprocess_test SOURCES subprocess_test.cpp ${PF_CLI_OBJECTS} LIBS ${PF_CLI_LIBS})
+target_include_directories(cli_subprocess_test PRIVATE ${PF_CLI_GENERATED})
+target_compile_definitions(cli_subprocess_test PRIVATE PF_CHILD_HELPER="$<TARGET_FILE:pf_child_helper>")
+add_dependencies(cli_subprocess_test pf_child_helper)
+
 foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
           reconstruct_commands eval_commands merge_commands table1_commands demo_commands
           modelling_commands)
@@ -18,7 +34,8 @@ foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands redu
   if(available AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)
     pf_add_test(cli_${t}_test SOURCES ${t}_test.cpp run_pointfan.cpp
                 LIBS pf::pointcloud nlohmann_json::nlohmann_json)
-    target_compile_definitions(cli_${t}_test PRIVATE PF_POINTFAN="$<TARGET_FILE:pointfan>")
-    add_dependencies(cli_${t}_test pointfan)  # which brings pointfan-modules
+    target_compile_definitions(cli_${t}_test PRIVATE PF_POINTFAN="$<TARGET_FILE:pointfan>"
+                                                     PF_CHILD_HELPER="$<TARGET_FILE:pf_child_helper>")
+    add_dependencies(cli_${t}_test pointfan pf_child_helper)  # pointfan brings pointfan-modules
   endif()
 endforeach()

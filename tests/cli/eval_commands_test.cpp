@@ -93,8 +93,11 @@ TEST_F(EvalCommands, RenderWritesEveryImageOfMeshesAndSplats) {
   const fs::path out = dir / "images";
   const auto j = runJson({"render", sphere.string(), cloud.string(), "--out", out.string(),
                           "--views", "2", "--size", "32"});
-  EXPECT_EQ(j.at("views"), 4);  // the ring, top and bottom
+  EXPECT_EQ(j.at("views"), 2);  // as asked: the ring
+  EXPECT_EQ(j.at("extra_views"), nlohmann::json::array({"top", "bottom"}));
+  // Every camera's images: 2 inputs x (2 ring + 2 extra views) x 4 kinds, named v00..v03.
   ASSERT_EQ(j.at("images").size(), 2u * 4u * 4u);
+  EXPECT_NE(j.at("images").back().get<std::string>().find("-v03-"), std::string::npos);
   for (const auto& image : j.at("images")) EXPECT_TRUE(fs::exists(image.get<std::string>()));
   EXPECT_EQ(j.at("inputs")[1].at("as"), "splats");
 }

@@ -10,9 +10,15 @@
 namespace pf::test {
 
 RunResult runPointfan(const std::vector<std::string>& args) {
+  std::vector<std::string> all{"--quiet"};
+  all.insert(all.end(), args.begin(), args.end());
+  return runProgram(PF_POINTFAN, all);
+}
+
+RunResult runProgram(const std::string& program, const std::vector<std::string>& args) {
   int outPipe[2], errPipe[2];
   if (pipe(outPipe) != 0 || pipe(errPipe) != 0) throw std::runtime_error("pipe failed");
-  std::vector<std::string> all{PF_POINTFAN, "--quiet"};
+  std::vector<std::string> all{program};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : all) argv.push_back(a.data());

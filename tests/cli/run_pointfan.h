@@ -16,4 +16,7 @@ struct RunResult {
 /// Runs `pointfan ARGS...` (no shell, no standard input) and waits for it.
 RunResult runPointfan(const std::vector<std::string>& args);
 
+/// Runs `program ARGS...` as runPointfan does (`program` is a path; no --quiet is added).
+RunResult runProgram(const std::string& program, const std::vector<std::string>& args);
+
 }  // namespace pf::test
