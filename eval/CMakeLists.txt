@@ -12,6 +12,7 @@ add_library(pointfan_eval STATIC
   image_metrics.cpp
   closest_point.cpp
   geometric_metrics.cpp
+  topology.cpp
 )
 add_library(pf::eval ALIAS pointfan_eval)
 target_include_directories(pointfan_eval PUBLIC ${PROJECT_SOURCE_DIR})

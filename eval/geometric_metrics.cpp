@@ -22,11 +22,12 @@ struct Direction {
   double within = 0.0;
   double normalSum = 0.0;
   std::size_t normalCount = 0;
+  std::vector<double> angleDeg;  // per sample with a normal, when asked for
 };
 
 Direction measure(const pointcloud::PointCloud& samples, const ClosestPointIndex& target,
                   double threshold, int threads, const ProgressCallback& progress,
-                  const std::string& stage, std::vector<ClosestHit>* keep = nullptr) {
+                  const std::string& stage, bool keepAngles = false) {
   const auto hits = target.closestAll(samples.positions, threads, progress, stage);
   Direction d;
   std::size_t within = 0;
@@ -38,8 +39,10 @@ Direction measure(const pointcloud::PointCloud& samples, const ClosestPointIndex
     if (samples.hasNormals() && h.normal.squaredNorm() > 0.0) {
       const Eigen::Vector3d n = samples.normals[i].cast<double>();
       if (n.squaredNorm() > 0.0) {
-        d.normalSum += std::abs(n.normalized().dot(h.normal));
+        const double agreement = std::min(1.0, std::abs(n.normalized().dot(h.normal)));
+        d.normalSum += agreement;
         ++d.normalCount;
+        if (keepAngles) d.angleDeg.push_back(std::acos(agreement) * (180.0 / M_PI));
       }
     }
   }
@@ -47,7 +50,6 @@ Direction measure(const pointcloud::PointCloud& samples, const ClosestPointIndex
     d.mean /= hits.size();
     d.within = double(within) / hits.size();
   }
-  if (keep) *keep = hits;
   return d;
 }
 
@@ -129,7 +131,7 @@ GeometricMetrics compareGeometry(const pointcloud::TriangleMesh& reference,
                       : std::make_unique<ClosestPointIndex>(candidate.vertices);
 
   const Direction c2r = measure(candidateSamples, referenceIndex, m.threshold, o.threads,
-                                o.progress, "candidate to reference");
+                                o.progress, "candidate to reference", true);
   const Direction r2c = measure(referenceSamples, *candidateIndex, m.threshold, o.threads,
                                 o.progress, "reference to candidate");
   m.referenceSamples = referenceSamples.size();
@@ -148,6 +150,17 @@ GeometricMetrics compareGeometry(const pointcloud::TriangleMesh& reference,
       (candidateIsMesh || candidate.vertices.hasNormals())) {
     m.normalConsistency =
         (c2r.normalSum + r2c.normalSum) / double(c2r.normalCount + r2c.normalCount);
+  }
+  if (!c2r.angleDeg.empty()) {
+    std::vector<double> angles = c2r.angleDeg;
+    double sum = 0.0;
+    for (double a : angles) sum += a;
+    m.normalAngleMeanDeg = sum / double(angles.size());
+    // The nearest-rank 95th percentile.
+    const std::size_t rank =
+        std::min(angles.size() - 1, std::size_t(std::ceil(0.95 * double(angles.size()))) - 1);
+    std::nth_element(angles.begin(), angles.begin() + rank, angles.end());
+    m.normalAngleP95Deg = angles[rank];
   }
   const auto vertexHits = referenceIndex.closestAll(candidate.vertices.positions, o.threads,
                                                     o.progress, "vertex distances");

@@ -49,6 +49,12 @@ struct GeometricMetrics {
   double referenceToCandidateMax = 0.0;
   std::optional<double>
       normalConsistency;  ///< nullopt when the candidate has neither faces nor normals
+  /// The angle between each candidate sample's normal and the reference's face normal at its
+  /// closest point, taken without orientation (acos |n . m|, 0-90 degrees, so that a surface
+  /// whose normals point inwards is not counted as wrong): mean and nearest-rank 95th
+  /// percentile in degrees; nullopt when the candidate has neither faces nor normals.
+  std::optional<double> normalAngleMeanDeg;
+  std::optional<double> normalAngleP95Deg;
   /// Unsigned distance of every candidate vertex (a mesh's vertices, a cloud's points) to
   /// the reference surface, model units.
   std::vector<double> vertexDistances;

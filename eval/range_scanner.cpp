@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -43,6 +44,76 @@ std::string viewName(std::size_t i) {
   return name;
 }
 
+// A generator for one artifact of one view: artifacts and views never share draws.
+std::mt19937_64 artifactRng(std::uint64_t seed, std::size_t view, std::uint64_t artifact) {
+  std::seed_seq seq{seed, std::uint64_t(view), artifact};
+  return std::mt19937_64(seq);
+}
+
+// Density falloff, then missing patches, then outliers (each on what the one before left), on
+// the view's depth image.
+void applyArtifacts(const ScanOptions& o, std::size_t i, const RenderedView& view,
+                    const Camera& camera, const Eigen::Vector3d& centre, double radius,
+                    ScanView& scan) {
+  auto& depth = scan.depth.depth;
+  const int w = o.width, h = o.height;
+  if (o.densityFalloff > 0.0) {
+    float nearest = INFINITY;
+    for (float d : depth)
+      if (d > 0.0f) nearest = std::min(nearest, d);
+    auto rng = artifactRng(o.seed, i, 1);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int v = 0; v < h; ++v) {
+      for (int x = 0; x < w; ++x) {
+        float& d = depth[std::size_t(v) * w + x];
+        if (!(d > 0.0f)) continue;
+        const double density = std::clamp(double(view.incidence.at<float>(v, x)), 0.0, 1.0) *
+                               std::pow(double(nearest) / double(d), 2);
+        if (u(rng) >= 1.0 - o.densityFalloff * (1.0 - density)) {
+          d = 0.0f;
+          ++scan.thinned;
+        }
+      }
+    }
+  }
+  std::vector<std::size_t> returns;
+  for (std::size_t p = 0; p < depth.size(); ++p)
+    if (depth[p] > 0.0f) returns.push_back(p);
+  if (o.dropoutFraction > 0.0 && !returns.empty()) {
+    auto rng = artifactRng(o.seed, i, 2);
+    const double r = o.dropoutPatchRadius * w;
+    const auto target = std::size_t(std::ceil(o.dropoutFraction * double(returns.size())));
+    std::uniform_int_distribution<std::size_t> pick(0, returns.size() - 1);
+    while (scan.droppedInPatches < target) {
+      const std::size_t c = returns[pick(rng)];
+      const int cv = int(c / w), cu = int(c % w);
+      for (int v = std::max(0, int(cv - r)); v <= std::min(h - 1, int(cv + r)); ++v) {
+        for (int x = std::max(0, int(cu - r)); x <= std::min(w - 1, int(cu + r)); ++x) {
+          float& d = depth[std::size_t(v) * w + x];
+          if (d > 0.0f && (v - cv) * (v - cv) + (x - cu) * (x - cu) <= r * r) {
+            d = 0.0f;
+            ++scan.droppedInPatches;
+          }
+        }
+      }
+    }
+    returns.clear();
+    for (std::size_t p = 0; p < depth.size(); ++p)
+      if (depth[p] > 0.0f) returns.push_back(p);
+  }
+  if (o.outlierFraction > 0.0) {
+    auto rng = artifactRng(o.seed, i, 3);
+    const double distance = (camera.position - centre).norm();
+    const double nearDepth = std::max(1e-3 * distance, distance - radius);
+    const double farDepth = distance + radius;
+    std::uniform_real_distribution<double> z(nearDepth, farDepth);
+    std::uniform_int_distribution<std::size_t> pixel(0, depth.size() - 1);
+    const auto count = std::size_t(std::llround(o.outlierFraction * double(returns.size())));
+    for (std::size_t k = 0; k < count; ++k) depth[pixel(rng)] = float(z(rng));
+    scan.outliers = count;
+  }
+}
+
 }  // namespace
 
 ScanResult scanMesh(const pointcloud::TriangleMesh& mesh, const ScanOptions& o) {
@@ -60,6 +131,18 @@ ScanResult scanMesh(const pointcloud::TriangleMesh& mesh, const ScanOptions& o) 
   if (!(o.grazingCos >= 0.0 && o.grazingCos < 1.0)) {
     throw InputError("scan: grazing cosine " + std::to_string(o.grazingCos) + " outside [0, 1)");
   }
+  if (!(o.outlierFraction >= 0.0 && o.outlierFraction < 1.0))
+    throw InputError("scan: --outliers " + std::to_string(o.outlierFraction) + " outside [0, 1)");
+  if (!(o.dropoutFraction >= 0.0 && o.dropoutFraction < 1.0))
+    throw InputError("scan: --dropout " + std::to_string(o.dropoutFraction) + " outside [0, 1)");
+  if (!(o.dropoutPatchRadius > 0.0 && o.dropoutPatchRadius <= 1.0)) {
+    throw InputError("scan: dropout patch radius " + std::to_string(o.dropoutPatchRadius) +
+                     " outside (0, 1]");
+  }
+  if (!(o.densityFalloff >= 0.0 && o.densityFalloff <= 1.0)) {
+    throw InputError("scan: --density-falloff " + std::to_string(o.densityFalloff) +
+                     " outside [0, 1]");
+  }
   Renderer renderer(RendererOptions{o.threads});
   renderer.addMesh(mesh);
   const auto box = renderer.bounds();
@@ -75,6 +158,8 @@ ScanResult scanMesh(const pointcloud::TriangleMesh& mesh, const ScanOptions& o) 
   const double radius = 0.5 * box.diagonal().norm();
 
   ScanResult result;
+  result.options = o;
+  result.options.progress = nullptr;
   const double farthest = (cameras.front().position - centre).norm() + radius;
   result.depthUnitsPerStep = depthUnitsPerStepFor(farthest);
 
@@ -106,6 +191,7 @@ ScanResult scanMesh(const pointcloud::TriangleMesh& mesh, const ScanOptions& o) 
         if (d > 0.0) scan.depth.depth[std::size_t(v) * o.width + u] = float(d);
       }
     }
+    applyArtifacts(o, i, view, cameras[i], centre, radius, scan);
     scan.cloud = pointcloud::depthToPointCloud(scan.depth);
     result.points += scan.cloud.size();
     scan.truePose = camera.cameraToWorld();
@@ -182,6 +268,33 @@ std::vector<fs::path> writeScanFolder(const ScanResult& result, const fs::path& 
   pointcloud::writeTextFileAtomically(dir / "scans.conf", perturbed);
   written.push_back(dir / "truth.conf");
   written.push_back(dir / "scans.conf");
+
+  const ScanOptions& o = result.options;
+  nlohmann::json settings;
+  settings["views"] = result.views.size();
+  settings["width"] = o.width;
+  settings["height"] = o.height;
+  settings["seed"] = o.seed;
+  settings["artifacts"] = {{"noise", o.noiseSigma},
+                           {"outliers", o.outlierFraction},
+                           {"dropout", o.dropoutFraction},
+                           {"dropout_patch_radius", o.dropoutPatchRadius},
+                           {"density_falloff", o.densityFalloff},
+                           {"grazing_cos", o.grazingCos},
+                           {"pose_error_deg", o.poseErrorDeg},
+                           {"pose_error_mm", o.poseErrorMm}};
+  nlohmann::json perView = nlohmann::json::array();
+  for (std::size_t i = 0; i < result.views.size(); ++i) {
+    const ScanView& view = result.views[i];
+    perView.push_back({{"ply", viewName(i) + ".ply"},
+                       {"points", view.cloud.size()},
+                       {"outliers", view.outliers},
+                       {"dropped_in_patches", view.droppedInPatches},
+                       {"thinned", view.thinned}});
+  }
+  settings["per_view"] = perView;
+  pointcloud::writeTextFileAtomically(dir / "scans.json", settings.dump(2) + "\n");
+  written.push_back(dir / "scans.json");
   return written;
 }
 

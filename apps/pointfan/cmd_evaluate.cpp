@@ -7,6 +7,7 @@
 #include "eval/image_io.h"
 #include "eval/image_metrics.h"
 #include "eval/renderer.h"
+#include "eval/topology.h"
 
 #include <cstdio>
 #include <map>
@@ -38,6 +39,29 @@ void putOptional(nlohmann::json& j, const char* key, const std::optional<double>
   if (value) j[key] = *value;
 }
 
+// The topology figures under the names of ../shared/CLI.md.
+nlohmann::json topologyJson(const eval::MeshTopology& t) {
+  nlohmann::json j;
+  j["vertices"] = t.vertices;
+  j["edges"] = t.edges;
+  j["faces"] = t.faces;
+  j["degenerate_faces"] = t.degenerateFaces;
+  j["components"] = t.components;
+  j["boundary_edges"] = t.boundaryEdges;
+  j["boundary_loops"] = t.boundaryLoops;
+  j["nonmanifold_edges"] = t.nonmanifoldEdges;
+  j["nonmanifold_vertices"] = t.nonmanifoldVertices;
+  j["euler"] = t.euler;
+  if (t.genus) j["genus"] = *t.genus;
+  j["closed"] = t.closed();
+  j["manifold"] = t.manifold();
+  j["orientable"] = t.orientable;
+  j["consistently_oriented"] = t.consistentlyOriented;
+  if (t.selfIntersectingFaces) j["self_intersecting_faces"] = *t.selfIntersectingFaces;
+  if (t.selfIntersectingShare) j["self_intersecting_share"] = *t.selfIntersectingShare;
+  return j;
+}
+
 std::pair<std::string, std::string> splitCandidate(const std::string& text) {
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == text.size()) {
@@ -58,9 +82,11 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<EvaluateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "evaluate",
-      "Image metrics (PSNR, SSIM, depth RMSE, normal error, coverage, silhouette IoU) "
-      "and geometric metrics (Chamfer, Hausdorff, F-score) of candidates against a "
-      "reference mesh; point clouds are rendered as splats");
+      "Image metrics (PSNR, SSIM, depth RMSE, normal error, coverage, silhouette IoU), "
+      "geometric metrics (Chamfer, Hausdorff, F-score, normal angles) and the topology "
+      "of mesh candidates (components, boundary loops, non-manifold edges and vertices, "
+      "Euler characteristic, genus, self-intersections) against a reference mesh; point "
+      "clouds are rendered as splats");
   cmd->add_option("--reference", args->reference, "Reference mesh")->required();
   cmd->add_option("--candidate", args->candidates, "Candidate as NAME=FILE (repeat)")->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();
@@ -126,7 +152,13 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
                          eval::normalsPreview(referenceViews.back().normals));
         }
       }
-      double imageSeconds = watch.seconds(), geometrySeconds = 0.0;
+      double imageSeconds = watch.seconds(), geometrySeconds = 0.0, topologySeconds = 0.0;
+      eval::TopologyOptions topologyOptions;
+      topologyOptions.threads = cli.threads;
+      topologyOptions.progress = cli.progress();
+      watch.restart();
+      cli.json["reference_topology"] = topologyJson(eval::meshTopology(reference, topologyOptions));
+      topologySeconds += watch.seconds();
 
       const double diagonal =
           pointcloud::boundingBox(reference.vertices.positions).diagonal().norm();
@@ -205,6 +237,16 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
         j["recall"] = g.recall;
         j["fscore_threshold"] = g.threshold;
         putOptional(j, "normal_consistency", g.normalConsistency);
+        if (g.normalAngleMeanDeg) {
+          j["normals"]["mean_deg"] = *g.normalAngleMeanDeg;
+          j["normals"]["p95_deg"] = *g.normalAngleP95Deg;
+        }
+        // Topology is a property of a surface: a point cloud (splats) has none to report.
+        if (!mesh.faces.empty()) {
+          watch.restart();
+          j["topology"] = topologyJson(eval::meshTopology(mesh, topologyOptions));
+          topologySeconds += watch.seconds();
+        }
         j["reference_samples"] = g.referenceSamples;
         j["candidate_samples"] = g.candidateSamples;
         j["per_view"] = perView;
@@ -214,6 +256,7 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
       }
       cli.time("images", imageSeconds);
       cli.time("geometry", geometrySeconds);
+      cli.time("topology", topologySeconds);
       cli.json["candidates"] = all;
       cli.json["views"] = cameras.size();
       cli.json["psnr_cap_db"] = eval::kPsnrCapDb;

@@ -65,6 +65,21 @@ void add_scan_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--grazing-cos", args->options.grazingCos,
                   "Drop returns whose |cos| to the surface normal is below this")
       ->capture_default_str();
+  cmd->add_option("--outliers", args->options.outlierFraction,
+                  "Outliers as a fraction of each view's returns, spread over the view frustum "
+                  "(0 = none)")
+      ->capture_default_str();
+  cmd->add_option("--dropout", args->options.dropoutFraction,
+                  "Missing data: this fraction of each view's returns lost in round patches "
+                  "(0 = none)")
+      ->capture_default_str();
+  cmd->add_option("--dropout-patch", args->options.dropoutPatchRadius,
+                  "Radius of a missing patch, fraction of the image width")
+      ->capture_default_str();
+  cmd->add_option("--density-falloff", args->options.densityFalloff,
+                  "Non-uniform density in [0, 1]: returns thinned with distance and grazing "
+                  "angle as a scanner's sampling density falls (0 = none, 1 = in proportion)")
+      ->capture_default_str();
   cmd->add_option("--pose-error-deg", args->options.poseErrorDeg,
                   "Rotation of each perturbed pose in scans.conf, degrees, random axis")
       ->capture_default_str();
@@ -93,6 +108,22 @@ void add_scan_command(CLI::App& app, Cli& cli) {
       nlohmann::json perView = nlohmann::json::array();
       for (const auto& view : result.views) perView.push_back(view.cloud.size());
       cli.json["points_per_view"] = perView;
+      std::size_t outliers = 0, dropped = 0, thinned = 0;
+      for (const auto& view : result.views) {
+        outliers += view.outliers;
+        dropped += view.droppedInPatches;
+        thinned += view.thinned;
+      }
+      cli.json["artifacts"] = {{"noise", options.noiseSigma},
+                               {"outliers", options.outlierFraction},
+                               {"dropout", options.dropoutFraction},
+                               {"density_falloff", options.densityFalloff},
+                               {"pose_error_deg", options.poseErrorDeg},
+                               {"pose_error_mm", options.poseErrorMm}};
+      cli.json["outlier_points"] = outliers;
+      cli.json["dropped_in_patches"] = dropped;
+      cli.json["thinned"] = thinned;
+      cli.json["settings"] = (std::filesystem::path(args->out) / "scans.json").string();
       cli.json["truth_conf"] = (std::filesystem::path(args->out) / "truth.conf").string();
       cli.json["scans_conf"] = (std::filesystem::path(args->out) / "scans.conf").string();
       cli.out() << "scanned " << result.views.size() << " views, " << result.points << " points, "

@@ -183,5 +183,42 @@ TEST_F(EvalCommands, BadInputExitsWithTwoAndOneLine) {
   expectBad({"render", (dir / "nothing.off").string(), "--out", out.string()}, "nothing.off");
 }
 
+TEST_F(EvalCommands, EvaluateReportsTheTopologyOfMeshesAndTheNormalsOfEveryCandidate) {
+  auto holed = sphereMesh(1.0, 24, 48);
+  // The 48 faces around the north pole: their removal leaves one hole, a disc.
+  holed.faces.erase(holed.faces.begin(), holed.faces.begin() + 48);
+  pointcloud::writePly(dir / "holed.ply", holed);
+  const fs::path cloud = dir / "points.ply";
+  pointcloud::writePly(cloud, sphereMesh(1.0, 48, 96).vertices);
+  const auto j =
+      runJson({"evaluate", "--reference", sphere.string(), "--candidate", "same=" + sphere.string(),
+               "--candidate", "holed=" + (dir / "holed.ply").string(), "--candidate",
+               "points=" + cloud.string(), "--out", (dir / "e").string(), "--views", "2", "--size",
+               "48", "--samples", "3000"});
+  const auto& reference = j.at("reference_topology");
+  EXPECT_EQ(reference.at("genus"), 0);
+  const auto& same = j.at("candidates").at("same");
+  const auto& t = same.at("topology");
+  EXPECT_EQ(t.at("components"), 1);
+  EXPECT_EQ(t.at("boundary_loops"), 0);
+  EXPECT_EQ(t.at("nonmanifold_edges"), 0);
+  EXPECT_EQ(t.at("nonmanifold_vertices"), 0);
+  EXPECT_EQ(t.at("euler"), 2);
+  EXPECT_EQ(t.at("genus"), 0);
+  EXPECT_EQ(t.at("self_intersecting_share"), 0.0);
+  // The candidate's samples lie on the reference's own faces.
+  EXPECT_LT(same.at("normals").at("mean_deg").get<double>(), 0.1);
+  const auto& h = j.at("candidates").at("holed").at("topology");
+  EXPECT_EQ(h.at("boundary_loops"), 1);
+  EXPECT_EQ(h.at("euler"), 1);
+  EXPECT_FALSE(h.contains("genus")) << "genus is given for closed surfaces only";
+  const auto& points = j.at("candidates").at("points");
+  EXPECT_FALSE(points.contains("topology")) << "a point cloud has no surface topology";
+  // Exact sphere normals against a 24 x 48 UV sphere's faces: within its facet angles.
+  EXPECT_LT(points.at("normals").at("p95_deg").get<double>(), 10.0);
+  EXPECT_GE(points.at("normals").at("p95_deg").get<double>(),
+            points.at("normals").at("mean_deg").get<double>());
+}
+
 }  // namespace
 }  // namespace pf::test

@@ -274,5 +274,34 @@ TEST(GeometricMetrics, DistancesAgreeWithCloudCompare) {
   for (std::size_t i = 0; i < ours.size(); ++i) EXPECT_NEAR(sf->values[i], ours[i], kFloat);
 }
 
+TEST(GeometricMetrics, NormalAnglesOfATiltedSquareAreItsTilt) {
+  const auto reference = test::square(4.0);
+  auto tilted = test::square(2.0, 0.5);
+  constexpr double kTiltDeg = 10.0;
+  const Eigen::AngleAxisd turn(kTiltDeg * kPi / 180.0, Eigen::Vector3d::UnitX());
+  for (auto& p : tilted.vertices.positions) p = turn * p;
+  GeometricOptions o;
+  o.samples = 2000;
+  // Sample normals are stored as floats: a few 1e-8 rad, i.e. some 1e-6 degrees.
+  constexpr double kFloatNormalDeg = 1e-5;
+  const auto m = compareGeometry(reference, tilted, o);
+  ASSERT_TRUE(m.normalAngleMeanDeg.has_value());
+  // Every sample of the tilted face has the reference plane's normal at its closest point.
+  EXPECT_NEAR(*m.normalAngleMeanDeg, kTiltDeg, kFloatNormalDeg);
+  EXPECT_NEAR(*m.normalAngleP95Deg, kTiltDeg, kFloatNormalDeg);
+  // Without orientation: the same faces wound the other way are as good.
+  for (auto& f : tilted.faces) std::swap(f[1], f[2]);
+  EXPECT_NEAR(*compareGeometry(reference, tilted, o).normalAngleMeanDeg, kTiltDeg, kFloatNormalDeg);
+}
+
+TEST(GeometricMetrics, NormalAnglesAreLeftOutForPointsWithoutNormals) {
+  const auto reference = test::square(4.0);
+  pointcloud::TriangleMesh points;
+  points.vertices.positions = {{0, 0, 0.1}, {0.5, 0.5, 0.2}};
+  const auto m = compareGeometry(reference, points);
+  EXPECT_FALSE(m.normalAngleMeanDeg.has_value());
+  EXPECT_FALSE(m.normalAngleP95Deg.has_value());
+}
+
 }  // namespace
 }  // namespace pf::eval

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -234,6 +236,165 @@ TEST(RangeScanner, BunnyScanLiesOnTheBunny) {
     for (double d : distancesToMesh(common, mesh)) ASSERT_LT(d, kNoiseFree);
   }
   EXPECT_GT(result.points, 2000u);
+}
+
+// Which pixels of a view returned a depth.
+std::size_t returnsOf(const ScanView& v) {
+  return std::size_t(
+      std::count_if(v.depth.depth.begin(), v.depth.depth.end(), [](float d) { return d > 0.0f; }));
+}
+
+TEST(RangeScannerArtifacts, OutliersAreTheStatedShareAndLieOffTheSurfaceInTheFrustum) {
+  const auto mesh = test::uvSphere(1.0, 32, 64);
+  const ScanResult clean = scanMesh(mesh, smallScan());
+  ScanOptions o = smallScan();
+  o.outlierFraction = 0.1;
+  const ScanResult noisy = scanMesh(mesh, o);
+  for (std::size_t i = 0; i < noisy.views.size(); ++i) {
+    const auto& view = noisy.views[i];
+    const std::size_t expected = std::size_t(std::llround(0.1 * double(returnsOf(clean.views[i]))));
+    EXPECT_EQ(view.outliers, expected);
+    std::vector<Eigen::Vector3d> world;
+    for (const auto& p : view.cloud.positions) world.push_back(view.truePose * p);
+    std::size_t off = 0;
+    for (double d : distancesToMesh(world, mesh)) off += d > kNoiseFree;
+    // Every point off the sphere is an outlier; an outlier lands on it only by a rare chance.
+    EXPECT_LE(off, view.outliers);
+    EXPECT_GE(double(off), 0.9 * double(view.outliers));
+    // In the frustum around the object: depths between the nearest and farthest its bounding
+    // sphere (half the box diagonal, sqrt 3 for the unit sphere's box) can have.
+    const double distance = view.camera.position.norm(), radius = std::sqrt(3.0);
+    constexpr double kFloatDepth = 1e-5;  // depths are floats
+    for (float d : view.depth.depth) {
+      if (d > 0.0f) {
+        EXPECT_GE(d, distance - radius - kFloatDepth);
+        EXPECT_LE(d, distance + radius + kFloatDepth);
+      }
+    }
+  }
+}
+
+TEST(RangeScannerArtifacts, DropoutRemovesTheStatedShareInPatchesAndTouchesNothingElse) {
+  const auto mesh = test::uvSphere(1.0, 32, 64);
+  const ScanResult clean = scanMesh(mesh, smallScan());
+  ScanOptions o = smallScan();
+  o.dropoutFraction = 0.2;
+  const ScanResult holed = scanMesh(mesh, o);
+  for (std::size_t i = 0; i < holed.views.size(); ++i) {
+    const auto& a = clean.views[i].depth.depth;
+    const auto& b = holed.views[i].depth.depth;
+    std::vector<char> removed(a.size(), 0);
+    std::size_t count = 0;
+    for (std::size_t p = 0; p < a.size(); ++p) {
+      if (b[p] > 0.0f) EXPECT_EQ(b[p], a[p]) << "a kept return is unchanged";
+      removed[p] = a[p] > 0.0f && !(b[p] > 0.0f);
+      count += removed[p];
+    }
+    EXPECT_EQ(count, holed.views[i].droppedInPatches);
+    EXPECT_GE(double(count), 0.2 * double(returnsOf(clean.views[i])));
+    // In patches: few 4-connected pieces, each of many pixels (a patch of radius 0.04 of a
+    // 96-pixel width covers about 46 pixels; single-pixel dropouts would give ~count pieces).
+    const int w = o.width, h = o.height;
+    std::vector<char> seen(a.size(), 0);
+    std::size_t pieces = 0;
+    for (std::size_t p = 0; p < a.size(); ++p) {
+      if (!removed[p] || seen[p]) continue;
+      ++pieces;
+      std::vector<std::size_t> stack{p};
+      seen[p] = 1;
+      while (!stack.empty()) {
+        const std::size_t q = stack.back();
+        stack.pop_back();
+        const int v = int(q / w), u = int(q % w);
+        const int dv[] = {1, -1, 0, 0}, du[] = {0, 0, 1, -1};
+        for (int k = 0; k < 4; ++k) {
+          const int vv = v + dv[k], uu = u + du[k];
+          if (vv < 0 || vv >= h || uu < 0 || uu >= w) continue;
+          const std::size_t r = std::size_t(vv) * w + uu;
+          if (removed[r] && !seen[r]) {
+            seen[r] = 1;
+            stack.push_back(r);
+          }
+        }
+      }
+    }
+    EXPECT_LT(pieces * 10, count) << "view " << i;
+  }
+}
+
+TEST(RangeScannerArtifacts, DensityFalloffThinsGrazingReturnsMost) {
+  const auto mesh = test::uvSphere(1.0, 32, 64);
+  ScanOptions o = smallScan();
+  o.width = 192;
+  o.height = 144;
+  const ScanResult clean = scanMesh(mesh, o);
+  o.densityFalloff = 0.0;
+  EXPECT_EQ(scanMesh(mesh, o).points, clean.points) << "0 is off";
+  o.densityFalloff = 1.0;
+  const ScanResult thin = scanMesh(mesh, o);
+  EXPECT_LT(thin.points, clean.points);
+  auto meanCos = [](const ScanResult& r) {
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (const auto& view : r.views) {
+      for (const auto& p : view.cloud.positions) {
+        const Eigen::Vector3d world = view.truePose * p;
+        sum += std::abs((world - view.camera.position).normalized().dot(world.normalized()));
+        ++n;
+      }
+    }
+    return sum / double(n);
+  };
+  // Kept with probability ~ cos(incidence): the survivors face the scanner more squarely.
+  EXPECT_GT(meanCos(thin), meanCos(clean) + 0.03);
+}
+
+TEST(RangeScannerArtifacts, EachArtifactLeavesTheOthersDrawsAlone) {
+  const auto mesh = test::uvSphere(1.0, 32, 64);
+  ScanOptions o = smallScan();
+  o.noiseSigma = 0.002;
+  const ScanResult noise = scanMesh(mesh, o);
+  o.outlierFraction = 0.05;
+  const ScanResult both = scanMesh(mesh, o);
+  for (std::size_t i = 0; i < noise.views.size(); ++i) {
+    const auto& a = noise.views[i].depth.depth;
+    const auto& b = both.views[i].depth.depth;
+    std::size_t changed = 0;
+    for (std::size_t p = 0; p < a.size(); ++p) changed += a[p] != b[p];
+    // Only the outlier pixels differ (two outliers may fall on one pixel).
+    EXPECT_LE(changed, both.views[i].outliers);
+  }
+}
+
+TEST(RangeScannerArtifacts, SettingsAreWrittenBesideTheConf) {
+  test::TempDir dir;
+  ScanOptions o = smallScan();
+  o.outlierFraction = 0.01;
+  o.dropoutFraction = 0.05;
+  o.densityFalloff = 0.5;
+  writeScanFolder(scanMesh(test::uvSphere(1.0, 16, 32), o), dir.path());
+  std::ifstream in(dir / "scans.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("artifacts").at("outliers"), 0.01);
+  EXPECT_EQ(j.at("artifacts").at("dropout"), 0.05);
+  EXPECT_EQ(j.at("artifacts").at("density_falloff"), 0.5);
+  EXPECT_EQ(j.at("per_view").size(), 4u);
+  EXPECT_GT(j.at("per_view")[0].at("dropped_in_patches").get<int>(), 0);
+}
+
+TEST(RangeScannerArtifacts, RejectsFractionsOutOfRange) {
+  const auto mesh = test::uvSphere(1.0, 8, 16);
+  for (double bad : std::array<double, 3>{-0.1, 1.0, NAN}) {
+    ScanOptions o = smallScan();
+    o.outlierFraction = bad;
+    EXPECT_THROW(scanMesh(mesh, o), InputError) << bad;
+    o = smallScan();
+    o.dropoutFraction = bad;
+    EXPECT_THROW(scanMesh(mesh, o), InputError) << bad;
+  }
+  ScanOptions o = smallScan();
+  o.densityFalloff = 1.5;
+  EXPECT_THROW(scanMesh(mesh, o), InputError);
 }
 
 }  // namespace
