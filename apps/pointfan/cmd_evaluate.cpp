@@ -7,6 +7,7 @@
 #include "eval/image_io.h"
 #include "eval/image_metrics.h"
 #include "eval/renderer.h"
+#include "eval/topology.h"
 
 #include <cstdio>
 #include <map>
@@ -36,6 +37,29 @@ std::string viewSuffix(std::size_t i) {
 
 void putOptional(nlohmann::json& j, const char* key, const std::optional<double>& value) {
   if (value) j[key] = *value;
+}
+
+// The topology figures under the names of ../shared/CLI.md.
+nlohmann::json topologyJson(const eval::MeshTopology& t) {
+  nlohmann::json j;
+  j["vertices"] = t.vertices;
+  j["edges"] = t.edges;
+  j["faces"] = t.faces;
+  j["degenerate_faces"] = t.degenerateFaces;
+  j["components"] = t.components;
+  j["boundary_edges"] = t.boundaryEdges;
+  j["boundary_loops"] = t.boundaryLoops;
+  j["nonmanifold_edges"] = t.nonmanifoldEdges;
+  j["nonmanifold_vertices"] = t.nonmanifoldVertices;
+  j["euler"] = t.euler;
+  if (t.genus) j["genus"] = *t.genus;
+  j["closed"] = t.closed();
+  j["manifold"] = t.manifold();
+  j["orientable"] = t.orientable;
+  j["consistently_oriented"] = t.consistentlyOriented;
+  if (t.selfIntersectingFaces) j["self_intersecting_faces"] = *t.selfIntersectingFaces;
+  if (t.selfIntersectingShare) j["self_intersecting_share"] = *t.selfIntersectingShare;
+  return j;
 }
 
 std::pair<std::string, std::string> splitCandidate(const std::string& text) {
@@ -124,7 +148,13 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
                          eval::normalsPreview(referenceViews.back().normals));
         }
       }
-      double imageSeconds = watch.seconds(), geometrySeconds = 0.0;
+      double imageSeconds = watch.seconds(), geometrySeconds = 0.0, topologySeconds = 0.0;
+      eval::TopologyOptions topologyOptions;
+      topologyOptions.threads = cli.threads;
+      topologyOptions.progress = cli.progress();
+      watch.restart();
+      cli.json["reference_topology"] = topologyJson(eval::meshTopology(reference, topologyOptions));
+      topologySeconds += watch.seconds();
 
       const double diagonal =
           pointcloud::boundingBox(reference.vertices.positions).diagonal().norm();
@@ -203,6 +233,16 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
         j["recall"] = g.recall;
         j["fscore_threshold"] = g.threshold;
         putOptional(j, "normal_consistency", g.normalConsistency);
+        if (g.normalAngleMeanDeg) {
+          j["normals"]["mean_deg"] = *g.normalAngleMeanDeg;
+          j["normals"]["p95_deg"] = *g.normalAngleP95Deg;
+        }
+        // Topology is a property of a surface: a point cloud (splats) has none to report.
+        if (!mesh.faces.empty()) {
+          watch.restart();
+          j["topology"] = topologyJson(eval::meshTopology(mesh, topologyOptions));
+          topologySeconds += watch.seconds();
+        }
         j["reference_samples"] = g.referenceSamples;
         j["candidate_samples"] = g.candidateSamples;
         j["per_view"] = perView;
@@ -212,6 +252,7 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
       }
       cli.time("images", imageSeconds);
       cli.time("geometry", geometrySeconds);
+      cli.time("topology", topologySeconds);
       cli.json["candidates"] = all;
       cli.json["views"] = cameras.size();
       cli.json["psnr_cap_db"] = eval::kPsnrCapDb;

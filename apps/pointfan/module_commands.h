@@ -18,7 +18,8 @@ struct CommandSummary {
 inline constexpr CommandSummary kModuleCommands[] = {
     {"scan",
      "Virtual range scanner (Embree): range-grid PLY scans of MESH from views around it, "
-     "with truth.conf (true poses) and scans.conf (perturbed poses)"},
+     "with scanner artifacts (noise, outliers, missing patches, density falloff, pose errors), "
+     "truth.conf (true poses) and scans.conf (perturbed poses)"},
     {"merge",
      "Register range scans (pairwise ICP + pose graph, or coarse FPFH alignment) and merge "
      "them into one cloud, smoothing and reducing only where scans overlap"},
@@ -31,9 +32,11 @@ inline constexpr CommandSummary kModuleCommands[] = {
      "Embree images of meshes, fans and point clouds (as splats): shaded, depth "
      "(16-bit PNG and preview) and normals, from views on a ring plus top and bottom"},
     {"evaluate",
-     "Image metrics (PSNR, SSIM, depth RMSE, normal error, coverage, silhouette IoU) "
-     "and geometric metrics (Chamfer, Hausdorff, F-score) of candidates against a "
-     "reference mesh; point clouds are rendered as splats"},
+     "Image metrics (PSNR, SSIM, depth RMSE, normal error, coverage, silhouette IoU), "
+     "geometric metrics (Chamfer, Hausdorff, F-score, normal angles) and the topology of mesh "
+     "candidates (components, boundary loops, non-manifold edges and vertices, Euler "
+     "characteristic, genus, self-intersections) against a reference mesh; point clouds are "
+     "rendered as splats"},
     {"table1", "The paper's Table 1 (fans against mesh generation) on this machine"},
     {"demo", "The whole workbench on the default data, written up as report.html"},
 };
