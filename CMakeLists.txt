@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
-# C as well as C++: PCL's io component pulls VTK 9.1, whose config wants MPI::MPI_C.
+# C as well as C++: PCL's config finds VTK 9.1 for any module that uses PCL (VTK is an optional
+# dependency of its io, surface and 2d components; features and registration need 2d), and
+# VTK's config wants MPI::MPI_C.
 project(pointfan VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)

@@ -6,27 +6,21 @@
 # its plain library names resolve anyway.)
 find_package(CGAL REQUIRED GLOBAL)
 include(CGAL_Eigen3_support)
+# PCL components: those pcl_gp3.cpp, pcl_hoppe.cpp and pcl_adapter.h include (surface, search,
+# kdtree through pcl/search/kdtree.h, common).
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search surface)
 find_package(Open3D REQUIRED GLOBAL)
 
-set(PF_BASELINES_SOURCES
-  reconstruction.cpp
+add_library(pointfan_baselines STATIC
+  reconstruction.cpp  # the dispatcher: checks, spacing, normals, the method table, timing
+  mesh_repair.cpp     # the clean-up every method's mesh goes through (no third-party header)
   cgal_delaunay.cpp
   cgal_alpha.cpp
   cgal_poisson.cpp
   pcl_gp3.cpp
   pcl_hoppe.cpp
   open3d_bpa.cpp
-  open3d_tsdf.cpp
-)
-set(PF_BASELINES_PRESENT)
-foreach(src ${PF_BASELINES_SOURCES})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND PF_BASELINES_PRESENT ${src})
-  endif()
-endforeach()
-
-add_library(pointfan_baselines STATIC ${PF_BASELINES_PRESENT})
+  open3d_tsdf.cpp)
 add_library(pf::baselines ALIAS pointfan_baselines)
 target_include_directories(pointfan_baselines PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(pointfan_baselines SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -155,12 +155,12 @@ struct RangeScan {
   std::string name;  ///< file name, for messages
 };
 
-/// Reads a Stanford `.conf` file: each `bmesh FILE tx ty tz qx qy qz qw` line gives a scan
-/// (FILE relative to the .conf's folder) whose points go to the common frame as R(q)^T p + t
-/// (scalar-last quaternion; ../shared/data/README.md); `camera` and `mesh` lines are ignored.
+/// Reads the scans of a Stanford `.conf` file with pointcloud::readConf (the one reader:
+/// `bmesh FILE tx ty tz qx qy qz qw`, FILE relative to the .conf's folder, p -> R(q)^T p + t,
+/// scalar-last quaternion; `camera` and `mesh` lines ignored), each scan with readFile.
 /// Intrinsics are read from a PLY comment `pointfan_pinhole fx fy cx cy` (width and height
-/// from the range grid; pointcloud::findPinhole). Throws InputError naming the file and line for
-/// malformed lines, missing scans or a .conf without bmesh lines.
+/// from the range grid; pointcloud::findPinhole). Throws InputError as readConf does ("CONF:LINE:
+/// ..." for a malformed line) and as readFile does for a missing or unreadable scan.
 std::vector<RangeScan> readRangeScans(const std::filesystem::path& conf,
                                       const ProgressCallback& progress = {});
 

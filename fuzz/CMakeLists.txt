@@ -22,11 +22,11 @@ endforeach()
 # The .pfh hierarchy reader and reinsertion.
 pf_add_fuzzer(fuzz_pfh SOURCES fuzz_pfh.cpp)
 
+# The Stanford .conf reader (pointcloud/conf.h).
+pf_add_fuzzer(fuzz_conf SOURCES fuzz_conf.cpp)
+
 # The registration module's parsers, compiled here without the module (which links PCL).
 set(PF_REGISTRATION_DIR ${PROJECT_SOURCE_DIR}/registration)
-if(EXISTS ${PF_REGISTRATION_DIR}/conf.cpp)
-  pf_add_fuzzer(fuzz_conf SOURCES fuzz_conf.cpp ${PF_REGISTRATION_DIR}/conf.cpp)
-endif()
 # depth_image_io.cpp needs OpenCV (the image) and, for depthImageToScan, range_scan.cpp and
 # nearest.cpp (nanoflann); none of them needs PCL.
 find_package(OpenCV QUIET COMPONENTS core imgcodecs)
@@ -34,7 +34,6 @@ if(OpenCV_FOUND AND EXISTS ${PF_REGISTRATION_DIR}/depth_image_io.cpp)
   pf_add_fuzzer(fuzz_depth_sidecar
     SOURCES fuzz_depth_sidecar.cpp ${PF_REGISTRATION_DIR}/depth_image_io.cpp
             ${PF_REGISTRATION_DIR}/range_scan.cpp ${PF_REGISTRATION_DIR}/nearest.cpp
-            ${PF_REGISTRATION_DIR}/conf.cpp
     LIBS ${OpenCV_LIBS} nlohmann_json::nlohmann_json nanoflann::nanoflann TBB::tbb)
   target_include_directories(fuzz_depth_sidecar SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 else()

@@ -1,10 +1,9 @@
-// libFuzzer target: the Stanford .conf reader (registration/conf.h readConf), as `pointfan merge
-// --conf` reads it. conf.cpp needs Eigen only, so it is compiled into this target without the
-// rest of the registration module (PCL, OpenCV).
+// libFuzzer target: the project's one Stanford .conf reader (pointcloud/conf.h readConf), as
+// `pointfan merge --conf` and `pointfan reconstruct --method open3d-tsdf` read it.
 
 #include "fuzz/fuzz_input.h"
+#include "pointcloud/conf.h"
 #include "pointcloud/progress.h"
-#include "registration/conf.h"
 
 #include <Eigen/LU>
 
@@ -13,7 +12,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::filesystem::path path = pf::fuzz::writeInput("input.conf", data, size);
   try {
-    const pf::registration::Conf conf = pf::registration::readConf(path);
+    const pf::pointcloud::Conf conf = pf::pointcloud::readConf(path);
     if (conf.scans.empty()) std::abort();  // promised: no bmesh line is an error
     for (const auto& scan : conf.scans) {
       // Every pose is rigid: finite, orthonormal rotation with determinant 1, last row 0 0 0 1.

@@ -9,6 +9,7 @@ set(PF_POINTCLOUD_SOURCES
 # (Integration replaces this with the plain list above.)
 foreach(src
     io.cpp ply_io.cpp off_io.cpp xyz_io.cpp pcd_io.cpp atomic_file.cpp
+    conf.cpp
     knn.cpp morton.cpp neighbourhood.cpp normals.cpp orientation.cpp fans.cpp sampling.cpp
     range_image.cpp
     smoothing.cpp

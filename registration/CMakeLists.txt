@@ -1,25 +1,22 @@
-# pf::registration — range scans and .conf files, pairwise ICP, coarse alignment, all views
+# pf::registration — range scans, pairwise ICP, coarse alignment, all views
 # together (pose graph), merging. PCL and OpenCV stay private: no public header includes them.
-find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features registration)
+# PCL components: those the sources include (coarse.cpp: features, registration, search;
+# gicp.cpp: registration; pcl/search/kdtree.h: kdtree). No io: nothing here reads or writes
+# through PCL. VTK still comes along: PCL's config finds it as an optional dependency of
+# features (through 2d) and puts it in PCL_LIBRARIES.
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search features registration)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 
-# Sources written in parallel are added as soon as they exist (integration lists them plainly).
-set(PF_REGISTRATION_SOURCES)
-foreach(src
-    conf.cpp
-    nearest.cpp         # our kd-tree class (nanoflann, hidden)
-    range_scan.cpp
-    icp.cpp
-    gicp.cpp            # PCL GeneralizedIterativeClosestPoint (heavy TU)
-    coarse.cpp          # PCL FPFH + SampleConsensusPrerejective (heavy TU)
-    pose_graph.cpp
-    merge.cpp
-    depth_image_io.cpp)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
-    list(APPEND PF_REGISTRATION_SOURCES ${src})
-  endif()
-endforeach()
-add_library(pointfan_registration STATIC ${PF_REGISTRATION_SOURCES})
+# The .conf reader is pointcloud/conf.h (baselines/ reads .conf files too).
+add_library(pointfan_registration STATIC
+  nearest.cpp         # our kd-tree class (nanoflann, hidden)
+  range_scan.cpp
+  icp.cpp
+  gicp.cpp            # PCL GeneralizedIterativeClosestPoint (heavy TU)
+  coarse.cpp          # PCL FPFH + SampleConsensusPrerejective (heavy TU)
+  pose_graph.cpp
+  merge.cpp
+  depth_image_io.cpp)
 add_library(pf::registration ALIAS pointfan_registration)
 target_include_directories(pointfan_registration PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(pointfan_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})

@@ -1,7 +1,7 @@
 #include "registration/range_scan.h"
 
+#include "pointcloud/conf.h"
 #include "pointcloud/io.h"
-#include "registration/conf.h"
 #include "registration/nearest.h"
 
 #include <tbb/blocked_range.h>
@@ -210,10 +210,11 @@ RangeScan loadScan(const std::filesystem::path& path, const Eigen::Matrix4d& pos
 
 std::vector<RangeScan> loadConfScans(const std::filesystem::path& confPath,
                                      const ScanNormalOptions& options) {
-  const Conf conf = readConf(confPath);
+  const pointcloud::Conf conf = pointcloud::readConf(confPath);
   std::vector<RangeScan> scans;
   scans.reserve(conf.scans.size());
-  for (const ConfScan& c : conf.scans) scans.push_back(loadScan(c.file, c.pose, options));
+  for (const pointcloud::ConfScan& c : conf.scans)
+    scans.push_back(loadScan(c.file, c.pose, options));
   return scans;
 }
 

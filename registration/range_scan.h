@@ -58,7 +58,7 @@ RangeScan loadScan(const std::filesystem::path& path,
                    const Eigen::Matrix4d& pose = Eigen::Matrix4d::Identity(),
                    const ScanNormalOptions& options = {});
 
-/// Every scan of a .conf file (readConf), loaded with its pose.
+/// Every scan of a .conf file (pointcloud::readConf), loaded with its pose.
 std::vector<RangeScan> loadConfScans(const std::filesystem::path& confPath,
                                      const ScanNormalOptions& options = {});
 

@@ -10,8 +10,8 @@
 #include "apps/pointfan/subprocess.h"
 
 #include "pointcloud/atomic_file.h"
+#include "pointcloud/conf.h"
 #include "pointcloud/io.h"
-#include "registration/conf.h"
 
 #include <Eigen/Geometry>
 
@@ -74,7 +74,7 @@ std::string commandLine(const std::vector<std::string>& args) {
 
 // Moves merged.ply and registered.conf in `dir` from the first scan's frame to the frame of
 // `truth` (the scanner's true poses): p -> T0 p with T0 the first scan's true pose.
-void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
+void toWorldFrame(const fs::path& dir, const pointcloud::Conf& truth) {
   if (truth.scans.empty()) return;
   const Eigen::Matrix4d t0 = truth.scans[0].pose;
   const Eigen::Matrix3d r0 = t0.topLeftCorner<3, 3>();
@@ -101,9 +101,9 @@ void toWorldFrame(const fs::path& dir, const registration::Conf& truth) {
     }
   }
   pointcloud::writePly(dir / "merged.ply", merged.mesh, w);
-  registration::Conf registered = registration::readConf(dir / "registered.conf");
+  pointcloud::Conf registered = pointcloud::readConf(dir / "registered.conf");
   for (auto& s : registered.scans) s.pose = t0 * s.pose;
-  registration::writeConf(dir / "registered.conf", registered);
+  pointcloud::writeConf(dir / "registered.conf", registered);
 }
 
 // The modelling examples of Section 6 for any object, placed by its shape: `pullEdit` pulls
@@ -244,7 +244,7 @@ void add_demo_command(CLI::App& app, Cli& cli) {
       // virtual scans. The first scan's true pose takes the merged cloud (and the registered
       // poses) there, so that every candidate is rendered and measured where the reference is;
       // registration errors are relative to the first scan and do not change.
-      if (virtualScans) toWorldFrame(dir, registration::readConf(dir / "scans" / "truth.conf"));
+      if (virtualScans) toWorldFrame(dir, pointcloud::readConf(dir / "scans" / "truth.conf"));
       // 3-5. Smoothing, reduction, fans and splats.
       run("smooth",
           {"smooth", file("merged.ply"), "--out", file("smoothed.ply"), "--iterations", "5"}, true);
@@ -385,9 +385,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
       // Registration errors against the truth (virtual scans only).
       nlohmann::json registration = nlohmann::json::array();
       if (virtualScans) {
-        const auto truth = registration::readConf(dir / "scans" / "truth.conf");
-        const auto start = registration::readConf(dir / "scans" / "scans.conf");
-        const auto found = registration::readConf(dir / "registered.conf");
+        const auto truth = pointcloud::readConf(dir / "scans" / "truth.conf");
+        const auto start = pointcloud::readConf(dir / "scans" / "scans.conf");
+        const auto found = pointcloud::readConf(dir / "registered.conf");
         // Poses are compared relative to the first scan: registration fixes scan 0's frame.
         for (std::size_t i = 0;
              i < truth.scans.size() && i < found.scans.size() && i < start.scans.size(); ++i) {

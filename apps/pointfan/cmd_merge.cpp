@@ -2,8 +2,8 @@
 // (registration/pose_graph.h, registration/coarse.h, registration/merge.h).
 
 #include "apps/pointfan/cli.h"
+#include "pointcloud/conf.h"
 #include "registration/coarse.h"
-#include "registration/conf.h"
 #include "registration/merge.h"
 #include "registration/pose_graph.h"
 #include "registration/range_scan.h"
@@ -99,10 +99,10 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       // Read the scans (nothing is written before registration succeeded).
       std::vector<RangeScan> scans;
       cli.timed("read", [&] {
-        std::vector<registration::ConfScan> entries;
+        std::vector<pointcloud::ConfScan> entries;
         if (!args->conf.empty()) {
           requireInputFile(args->conf);
-          entries = registration::readConf(args->conf).scans;
+          entries = pointcloud::readConf(args->conf).scans;
         } else {
           for (const auto& s : args->scans) entries.push_back({s, Eigen::Matrix4d::Identity()});
         }
@@ -196,9 +196,9 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       cli.timed("write", [&] {
         pointcloud::writePly(args->out, merged.cloud, write);
         if (!args->outConf.empty()) {
-          registration::Conf out;
+          pointcloud::Conf out;
           for (const auto& s : scans) out.scans.push_back({s.file, firstInverse * s.pose});
-          registration::writeConf(args->outConf, out);
+          pointcloud::writeConf(args->outConf, out);
         }
       });
 

@@ -321,18 +321,32 @@ TEST(RangeScans, ConfPosesFollowTheStanfordConvention) {
   for (const auto& p : merged.positions) EXPECT_NEAR(p.norm(), kRadius, kFloatTolerance);
 }
 
+// The .conf is read by pointcloud::readConf (tests/pointcloud/conf_test.cpp covers its
+// cases); here, that readRangeScans reports its errors and a missing scan by name.
 TEST(RangeScans, MalformedConfIsRefused) {
   test::TempDir dir;
+  auto errorOf = [](const std::filesystem::path& conf) -> std::string {
+    try {
+      readRangeScans(conf);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
   {
     std::ofstream conf(dir / "bad.conf");
     conf << "bmesh missing.ply 0 0 0 0 0 0 1\n";
   }
-  EXPECT_THROW(readRangeScans(dir / "bad.conf"), InputError);
+  const std::string missing = (dir.path() / "missing.ply").string() + ": no such file";
+  EXPECT_NE(errorOf(dir / "bad.conf").find(missing), std::string::npos)
+      << errorOf(dir / "bad.conf");
   {
     std::ofstream conf(dir / "short.conf");
     conf << "bmesh a.ply 0 0 0 0 0 1\n";
   }
-  EXPECT_THROW(readRangeScans(dir / "short.conf"), InputError);
+  EXPECT_NE(errorOf(dir / "short.conf").find("short.conf:1: bmesh a.ply: missing qw"),
+            std::string::npos)
+      << errorOf(dir / "short.conf");
   {
     std::ofstream conf(dir / "empty.conf");
     conf << "camera 0 0 0 0 0 0 1\n";

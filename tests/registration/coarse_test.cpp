@@ -2,7 +2,7 @@
 
 #include "registration/coarse.h"
 
-#include "registration/conf.h"
+#include "pointcloud/conf.h"
 #include "registration/range_scan.h"
 #include "tests/support/test_data.h"
 
@@ -80,7 +80,7 @@ TEST(Coarse, TooFewPointsForFeaturesIsNotConverged) {
 // identity, end within 1 degree and 2 mm of the relative pose their .conf gives.
 TEST(Coarse, NeighbouringDragonScansFromNoPose) {
   PF_REQUIRE_DATA(conf, test::sharedData("stanford-dragon-stand/dragonStandRight.conf"));
-  const Conf c = readConf(conf);
+  const pointcloud::Conf c = pointcloud::readConf(conf);
   ASSERT_GE(c.scans.size(), 3u);
   constexpr double kMaxRotation = 1.0 * kDeg;  // the conf poses themselves came from ICP
   constexpr double kMaxTranslation = 2e-3;     // 2 mm, a few point spacings of these scans

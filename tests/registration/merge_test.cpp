@@ -5,7 +5,6 @@
 
 #include "pointcloud/io.h"
 #include "pointcloud/knn.h"
-#include "registration/conf.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>

@@ -3,7 +3,6 @@
 
 #include "registration/pose_graph.h"
 
-#include "registration/conf.h"
 #include "registration/range_scan.h"
 #include "tests/support/test_data.h"
 

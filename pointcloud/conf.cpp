@@ -1,4 +1,4 @@
-#include "registration/conf.h"
+#include "pointcloud/conf.h"
 
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/progress.h"
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-namespace pf::registration {
+namespace pf::pointcloud {
 
 namespace fs = std::filesystem;
 
@@ -60,6 +60,9 @@ void confFromPose(const Eigen::Matrix4d& pose, Eigen::Vector3d& t, Eigen::Vector
 }
 
 Conf readConf(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw InputError(path.string() + ": is a directory, not a .conf file");
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot open the .conf file");
   const fs::path folder = path.parent_path();
@@ -74,7 +77,8 @@ Conf readConf(const fs::path& path) {
     std::string keyword;
     if (!(tokens >> keyword) || keyword[0] == '#') continue;
     if (keyword == "camera" || keyword == "mesh") continue;
-    if (keyword != "bmesh") lineError(path, line, "unknown keyword '" + keyword + "'");
+    if (keyword != "bmesh")
+      lineError(path, line, "unknown keyword '" + keyword + "' (expected bmesh, camera or mesh)");
     std::string file;
     if (!(tokens >> file)) lineError(path, line, "bmesh needs a file name");
     double values[7];
@@ -113,7 +117,7 @@ void writeConf(const fs::path& path, const Conf& conf) {
     text << "bmesh " << file.string() << ' ' << t[0] << ' ' << t[1] << ' ' << t[2] << ' ' << q[0]
          << ' ' << q[1] << ' ' << q[2] << ' ' << q[3] << '\n';
   }
-  pointcloud::writeTextFileAtomically(path, text.str());
+  writeTextFileAtomically(path, text.str());
 }
 
-}  // namespace pf::registration
+}  // namespace pf::pointcloud
