@@ -9,16 +9,17 @@ find_package(CGAL QUIET)
 if(CGAL_DIR)
   list(APPEND CMAKE_MODULE_PATH "${CGAL_DIR}")
 endif()
-foreach(area io knn fans smoothing reduction baselines registration eval modelling large)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
-    add_subdirectory(${area})
-  endif()
+# bench/large and bench/python are scripts that drive the built programs (scripts/bench).
+foreach(area io knn fans smoothing reduction registration eval modelling)
+  add_subdirectory(${area})
 endforeach()
 
-# `cmake --build --preset release --target benchmarks` builds every benchmark program present.
+# `cmake --build --preset release --target benchmarks` builds every benchmark program. A program
+# whose peer library (PCL, CGAL, Open3D) or measured module was not found is not defined, and is
+# left out here.
 add_custom_target(benchmarks)
 foreach(t ply_read_bench knn_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
-          bench_eval_render modelling_bench large_bench)
+          bench_eval_render modelling_bench)
   if(TARGET ${t})
     add_dependencies(benchmarks ${t})
   endif()

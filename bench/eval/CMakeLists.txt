@@ -4,5 +4,5 @@ if(NOT TARGET pf::eval)
 endif()
 add_executable(bench_eval_render render_bench.cpp)
 target_link_libraries(bench_eval_render PRIVATE pf::eval pf::pointcloud benchmark::benchmark
-                                                pointfan_warnings)
+                                                CLI11::CLI11 pointfan_warnings)
 target_compile_definitions(bench_eval_render PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")

@@ -6,6 +6,7 @@
 //
 // The figure of merit is Mrays/s of BM_Render over Mrays/s of BM_PrimaryRays (target >= 0.8).
 
+#include "bench/bench_cli.h"
 #include "eval/camera.h"
 #include "eval/geometric_metrics.h"
 #include "eval/renderer.h"
@@ -15,11 +16,11 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace {
 
@@ -109,19 +110,21 @@ BENCHMARK(BM_RenderFreshBuffers)->Unit(benchmark::kMillisecond)->UseRealTime()->
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Our own flags first; the rest go to Google Benchmark.
+  // Our own options; everything else (--benchmark_filter, --benchmark_out, ...) goes to
+  // Google Benchmark.
+  CLI::App app{"Render time per view of the fans of N points against plain Embree primary rays"};
+  app.add_option("--points", gPoints, "Points sampled on bunny00 (or a sphere)")
+      ->capture_default_str();
+  app.add_option("--size", gSize, "Image width and height, pixels")->capture_default_str();
+  app.allow_extras();
+  app.footer("Other options are Google Benchmark's (--benchmark_filter, --benchmark_out, ...).");
+  if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
+  std::vector<std::string> extras = app.remaining();
   std::vector<char*> rest = {argv[0]};
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--points") && i + 1 < argc) {
-      gPoints = std::strtoull(argv[++i], nullptr, 10);
-    } else if (!std::strcmp(argv[i], "--size") && i + 1 < argc) {
-      gSize = std::atoi(argv[++i]);
-    } else {
-      rest.push_back(argv[i]);
-    }
-  }
+  for (std::string& arg : extras) rest.push_back(arg.data());
   int count = int(rest.size());
   benchmark::Initialize(&count, rest.data());
+  if (benchmark::ReportUnrecognizedArguments(count, rest.data())) return 2;
   scene();  // build outside the timed loops
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

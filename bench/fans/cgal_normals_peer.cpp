@@ -1,11 +1,13 @@
 // CGAL peer of `pointfan fans` / `pointfan normals`: jet_estimate_normals + mst_orient_normals
 // (k neighbours, CGAL::Parallel_if_available_tag), reading and writing PLY itself.
 //
-//   cgal_normals_peer IN.ply OUT.ply [K]
+//   cgal_normals_peer IN.ply OUT.ply [K]     (K = 8 unless given; --help)
 //
 // Writes the points in their input order with the oriented normals (CGAL's orientation
 // reorders them; the order is restored so that outputs can be compared point by point), and
 // prints one JSON line with the step times (seconds) to stdout.
+
+#include "bench/bench_cli.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/IO/read_ply_points.h>
@@ -17,7 +19,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -40,19 +41,23 @@ double since(std::chrono::steady_clock::time_point t) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 3) {
-    std::cerr << "usage: cgal_normals_peer IN.ply OUT.ply [K]\n";
-    return 2;
-  }
-  const unsigned k = argc > 3 ? unsigned(std::atoi(argv[3])) : 8u;
+  CLI::App app{
+      "CGAL jet_estimate_normals + mst_orient_normals on a PLY point cloud, timed per "
+      "step (one JSON line on stdout)"};
+  std::string inPath, outPath;
+  unsigned k = 8;
+  app.add_option("IN", inPath, "Input PLY")->required();
+  app.add_option("OUT", outPath, "Output PLY (points with the oriented normals)")->required();
+  app.add_option("K", k, "Neighbours per point")->capture_default_str()->check(CLI::PositiveNumber);
+  if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
   auto t = std::chrono::steady_clock::now();
   std::vector<Item> points;
   {
-    std::ifstream in(argv[1], std::ios::binary);
+    std::ifstream in(inPath, std::ios::binary);
     if (!in ||
         !CGAL::IO::read_PLY(in, std::back_inserter(points),
                             CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()))) {
-      std::cerr << "cgal_normals_peer: error: " << argv[1] << ": cannot read PLY\n";
+      std::cerr << "cgal_normals_peer: error: " << inPath << ": cannot read PLY\n";
       return 2;
     }
   }
@@ -74,11 +79,11 @@ int main(int argc, char** argv) {
   std::sort(points.begin(), points.end(),
             [](const Item& a, const Item& b) { return std::get<2>(a) < std::get<2>(b); });
   {
-    std::ofstream out(argv[2], std::ios::binary);
+    std::ofstream out(outPath, std::ios::binary);
     CGAL::IO::set_binary_mode(out);
     if (!out || !CGAL::IO::write_PLY(
                     out, points, CGAL::parameters::point_map(PointMap()).normal_map(NormalMap()))) {
-      std::cerr << "cgal_normals_peer: error: " << argv[2] << ": cannot write PLY\n";
+      std::cerr << "cgal_normals_peer: error: " << outPath << ": cannot write PLY\n";
       return 1;
     }
   }

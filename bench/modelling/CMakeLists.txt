@@ -3,4 +3,4 @@
 # core is linked.
 add_executable(modelling_bench modelling_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
 target_link_libraries(modelling_bench PRIVATE pf::pointcloud TBB::tbb nlohmann_json::nlohmann_json
-                      pointfan_warnings)
+                      CLI11::CLI11 pointfan_warnings)

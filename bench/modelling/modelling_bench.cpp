@@ -1,11 +1,12 @@
 // Modelling benchmark: `modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh]
-// [--threads T] [--json PATH]`.
+// [--threads T] [--json PATH] [--random-csg]` (--help lists them with their defaults).
 // Times (Linsen 2001, Section 6) a multiresolution edit (a rotation of a capped region with a
 // falloff, applied to the coarse level, every detail reinserted) and a low-pass filter on a
 // hierarchy of N = 1,000,000 points (a bumpy sphere, reduced to 5 %), and CSG (union) of two
 // overlapping spheres of M = 500,000 points each. The hierarchy is built once (not timed) and,
 // with --hierarchy, kept in that .pfh file for later runs. Prints one JSON object.
 
+#include "bench/bench_cli.h"
 #include "pointcloud/csg.h"
 #include "pointcloud/editing.h"
 #include "pointcloud/hierarchy.h"
@@ -70,26 +71,18 @@ int main(int argc, char** argv) {
   int threads = 0;
   std::string hierarchyPath, jsonPath;
   bool randomCsg = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--points" && i + 1 < argc)
-      n = std::stoul(argv[++i]);
-    else if (a == "--csg-points" && i + 1 < argc)
-      m = std::stoul(argv[++i]);
-    else if (a == "--hierarchy" && i + 1 < argc)
-      hierarchyPath = argv[++i];
-    else if (a == "--threads" && i + 1 < argc)
-      threads = std::stoi(argv[++i]);
-    else if (a == "--json" && i + 1 < argc)
-      jsonPath = argv[++i];
-    else if (a == "--random-csg")
-      randomCsg = true;
-    else {
-      std::cerr << "usage: modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh] "
-                   "[--threads T] [--json PATH] [--random-csg]\n";
-      return 2;
-    }
-  }
+  CLI::App app{
+      "Modelling benchmark (Linsen 2001, Section 6): edit, filter and CSG; one JSON object"};
+  app.add_option("--points", n, "Points of the hierarchy (a bumpy sphere, reduced to 5 %)")
+      ->capture_default_str();
+  app.add_option("--csg-points", m, "Points of each of the two CSG spheres")->capture_default_str();
+  app.add_option("--hierarchy", hierarchyPath,
+                 "Keep the hierarchy in this .pfh file (read when it holds --points points)");
+  app.add_option("--threads", threads, "Threads (0 = all cores)")->capture_default_str();
+  app.add_option("--json", jsonPath, "Write the JSON to this file instead of stdout (- = stdout)");
+  app.add_flag("--random-csg", randomCsg,
+               "CSG of uniformly random sphere samples (default: Fibonacci, near-uniform)");
+  if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0)
     limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,

@@ -2,7 +2,9 @@
 # point-to-plane ICP on the same pairs, Open3D's multiway registration and CloudCompare's ICP,
 # all in one run (bench/registration/README in the program's --help).
 if(TARGET pf::registration)
-  find_package(PCL 1.13 QUIET COMPONENTS common kdtree search registration)
+  # PCL components: those pcl_peer.cpp includes (filters/voxel_grid.h, registration/icp.h;
+  # kdtree and search under the ICP).
+  find_package(PCL 1.13 QUIET COMPONENTS common kdtree search filters registration)
   find_package(Open3D QUIET)
   if(PCL_FOUND AND Open3D_FOUND)
     add_library(pf_bench_registration_pcl STATIC pcl_peer.cpp)
@@ -13,7 +15,8 @@ if(TARGET pf::registration)
     target_link_libraries(pf_bench_registration_open3d PUBLIC Eigen3::Eigen PRIVATE Open3D::Open3D)
     add_executable(registration_bench registration_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
     target_link_libraries(registration_bench PRIVATE pf::registration pf_bench_registration_pcl
-                          pf_bench_registration_open3d nlohmann_json::nlohmann_json pointfan_warnings)
+                          pf_bench_registration_open3d nlohmann_json::nlohmann_json CLI11::CLI11
+                          pointfan_warnings)
     target_compile_definitions(registration_bench PRIVATE PF_SHARED_DATA_DIR="${PF_SHARED_DATA_DIR}")
   else()
     message(STATUS "bench/registration: PCL or Open3D not found, registration_bench not built")

@@ -7,7 +7,8 @@
 //   - Open3D's multiway registration (pairwise ICP + PoseGraph + GlobalOptimization);
 //   - CloudCompare's ICP (command line) on the first pair.
 // Errors are against bun.conf, relative to scan 0. Prints one JSON object on stdout.
-// Usage: registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]
+// Usage (--help lists every option with its default):
+//        registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]
 //   ours:  [--fine-samples N] [--coarse-samples N] [--final-distance S] [--rounds N]
 //          [--median-factor F] [--keep-boundary] [--stages N] [--min-fitness F] [--seed N]
 //   peers: [--peer-voxel M | --peer-voxel-spacings S] [--peer-coarse V] [--peer-stages V,V,..]
@@ -15,8 +16,8 @@
 // (--no-pcl leaves PCL out of the pairwise comparison, which takes it minutes; --ours-only
 // times our registration and merge alone.)
 
+#include "bench/bench_cli.h"
 #include "bench/registration/peers.h"
-#include "registration/conf.h"
 #include "registration/icp.h"
 #include "registration/merge.h"
 #include "registration/pose_graph.h"
@@ -131,54 +132,83 @@ int main(int argc, char** argv) {
   // it work (0.30 degrees); that is the default, --multiway-tutorial the recipe as printed.
   bench::MultiwayOptions multiwayOptions{true, 0.3};
   bool multiwayAllPairs = true;  // Open3D's multiway on every pair (its tutorial), or on ours
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--no-cloudcompare")
-      cloudCompare = false;
-    else if (a == "--no-pcl")
-      pcl = false;
-    else if (a == "--ours-only")
-      oursOnly = true;
-    else if (a == "--fine-samples" && i + 1 < argc)
-      multiview.icp.fineSamples = std::stoul(argv[++i]);
-    else if (a == "--coarse-samples" && i + 1 < argc)
-      multiview.icp.coarseSamples = std::stoul(argv[++i]);
-    else if (a == "--final-distance" && i + 1 < argc)
-      multiview.icp.finalDistance = std::stod(argv[++i]);
-    else if (a == "--peer-voxel" && i + 1 < argc)
-      peerVoxel = std::stod(argv[++i]);
-    else if (a == "--peer-voxel-spacings" && i + 1 < argc)
-      peerVoxelSpacings = std::stod(argv[++i]);
-    else if (a == "--peer-coarse" && i + 1 < argc)
-      peerCoarse = std::stod(argv[++i]);
-    else if (a == "--peer-stages" && i + 1 < argc) {
-      std::stringstream list(argv[++i]);
-      std::string item;
-      while (std::getline(list, item, ',')) peerStages.push_back(std::stod(item));
-    } else if (a == "--multiway-tutorial")
-      multiwayOptions = {};
-    else if (a == "--multiway-min-fitness" && i + 1 < argc)
-      multiwayOptions.minFitness = std::stod(argv[++i]);
-    else if (a == "--seed" && i + 1 < argc)
-      seed = std::stoull(argv[++i]);
-    else if (a == "--multiway-our-pairs")
-      multiwayAllPairs = false;
-    else if (a == "--rounds" && i + 1 < argc)
-      multiview.rounds = std::stoi(argv[++i]);
-    else if (a == "--median-factor" && i + 1 < argc)
-      multiview.icp.medianFactor = std::stod(argv[++i]);
-    else if (a == "--keep-boundary")
-      multiview.icp.rejectBoundary = false;
-    else if (a == "--stages" && i + 1 < argc)
-      multiview.icp.stages = std::stoi(argv[++i]);
-    else if (a == "--min-fitness" && i + 1 < argc)
-      multiview.minFitness = std::stod(argv[++i]);
-    else if (a == "--help") {
-      std::cout << "registration_bench [DATA_DIR] [--no-cloudcompare] [--no-pcl] [--ours-only]\n";
-      return 0;
-    } else
-      data = a;
-  }
+  CLI::App app{
+      "Registration benchmark: merging the ten Stanford bunny scans, ours against "
+      "PCL's and Open3D's ICP, Open3D's multiway registration and CloudCompare's ICP; "
+      "one JSON object on stdout"};
+  std::string dataDir = data.string();
+  app.add_option("DATA_DIR", dataDir, "Folder holding bun.conf and the scans")
+      ->capture_default_str();
+  app.add_flag("!--no-cloudcompare", cloudCompare, "Leave CloudCompare's ICP out");
+  app.add_flag("!--no-pcl", pcl, "Leave PCL out of the pairwise comparison (it takes minutes)");
+  app.add_flag("--ours-only", oursOnly, "Time our registration and merge alone");
+  const std::string oursGroup = "ours";
+  app.add_option("--fine-samples", multiview.icp.fineSamples,
+                 "ICP: source points of the last stage (0 = all)")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--coarse-samples", multiview.icp.coarseSamples,
+                 "ICP: source points of the stages before the last (0 = all)")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--final-distance", multiview.icp.finalDistance,
+                 "ICP: largest pair distance of the last stage, point spacings")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--rounds", multiview.rounds, "Rounds of pairwise ICP and pose graph")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--median-factor", multiview.icp.medianFactor,
+                 "ICP: pairs farther than this times the median distance are rejected")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_flag("!--keep-boundary", multiview.icp.rejectBoundary,
+               "ICP: keep pairs that end on a scan's boundary")
+      ->group(oursGroup);
+  app.add_option("--stages", multiview.icp.stages, "ICP: coarse-to-fine stages")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--min-fitness", multiview.minFitness,
+                 "Pose graph: pairs with a lower fitness are left out")
+      ->capture_default_str()
+      ->group(oursGroup);
+  app.add_option("--seed", seed, "Seed of the pose perturbation")
+      ->capture_default_str()
+      ->group(oursGroup);
+  const std::string peersGroup = "peers";
+  app.add_option("--peer-voxel", peerVoxel,
+                 "The peers' voxel, model units (0 = --peer-voxel-spacings)")
+      ->capture_default_str()
+      ->group(peersGroup);
+  app.add_option("--peer-voxel-spacings", peerVoxelSpacings, "The peers' voxel, point spacings")
+      ->capture_default_str()
+      ->group(peersGroup);
+  app.add_option("--peer-coarse", peerCoarse,
+                 "The peers' first stage, voxels (0 = the Open3D tutorial's 15)")
+      ->capture_default_str()
+      ->group(peersGroup);
+  app.add_option("--peer-stages", peerStages,
+                 "All the peers' stages, voxels, comma-separated (default: the tutorial's)")
+      ->delimiter(',')
+      ->group(peersGroup);
+  bool multiwayTutorial = false;
+  app.add_flag("--multiway-tutorial", multiwayTutorial,
+               "Open3D's multiway as its tutorial prints it (odometry edges certain, every pair)")
+      ->group(peersGroup);
+  double multiwayMinFitness = multiwayOptions.minFitness;
+  auto* minFitness = app.add_option("--multiway-min-fitness", multiwayMinFitness,
+                                    "Open3D's multiway: pairs with a lower fitness are left out")
+                         ->capture_default_str()
+                         ->group(peersGroup);
+  app.add_flag("!--multiway-our-pairs", multiwayAllPairs,
+               "Open3D's multiway on the pairs our graph kept, not on every pair")
+      ->group(peersGroup);
+  if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
+  data = dataDir;
+  // --multiway-tutorial resets both multiway options; --multiway-min-fitness, when given, then
+  // sets the fitness threshold.
+  if (multiwayTutorial) multiwayOptions = {};
+  if (minFitness->count() > 0) multiwayOptions.minFitness = multiwayMinFitness;
   const auto scans = registration::loadConfScans(data / "bun.conf");
   std::vector<pointcloud::PointCloud> clouds;
   std::vector<Eigen::Matrix4d> truth, start;

@@ -7,10 +7,11 @@
 //                   [--threads 2] [--k 8] [--mesh PATH] [--noise 0.0025]
 //                   [--lambda 0.6307] [--mu -0.6732] [--normalise 1] [--update-weights 0]
 //                   [--rebuild-every 0] [--candidates 0 (= 3k)]
-// (--cgal-iterations 0 leaves the CGAL peers out.)
+// (--cgal-iterations 0 leaves the CGAL peers out; --help lists every option with its default.)
 //
 // JSON on stdout, a table on stderr.
 
+#include "bench/bench_cli.h"
 #include "bench/smoothing/cgal_peer.h"
 #include "pointcloud/io.h"
 #include "pointcloud/point_cloud.h"
@@ -26,7 +27,6 @@
 #include <cstdlib>
 #include <iostream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -45,48 +45,6 @@ struct Args {
   pf::pointcloud::SmoothingOptions ours;  // lambda, mu and the switches of our operators
   std::string mesh = std::string(PF_DEFAULT_DATA_DIR) + "/meshes/bunny00.off";
 };
-
-Args parseArgs(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string key = argv[i];
-    if (i + 1 >= argc) throw std::invalid_argument(key + ": missing value");
-    const std::string value = argv[++i];
-    if (key == "--sizes") {
-      a.sizes.clear();
-      std::stringstream s(value);
-      std::string item;
-      while (std::getline(s, item, ',')) a.sizes.push_back(std::stoull(item));
-    } else if (key == "--iterations") {
-      a.iterations = std::stoi(value);
-    } else if (key == "--cgal-iterations") {
-      a.cgalIterations = std::stoi(value);
-    } else if (key == "--threads") {
-      a.threads = std::stoi(value);
-    } else if (key == "--k") {
-      a.k = std::stoi(value);
-    } else if (key == "--mesh") {
-      a.mesh = value;
-    } else if (key == "--noise") {
-      a.noise = std::stod(value);
-    } else if (key == "--lambda") {
-      a.ours.lambda = std::stod(value);
-    } else if (key == "--mu") {
-      a.ours.mu = std::stod(value);
-    } else if (key == "--normalise") {
-      a.ours.normaliseSteps = std::stoi(value) != 0;
-    } else if (key == "--update-weights") {
-      a.ours.updateWeights = std::stoi(value) != 0;
-    } else if (key == "--candidates") {
-      a.ours.neighbourhood.candidates = std::stoi(value);
-    } else if (key == "--rebuild-every") {
-      a.ours.rebuildEvery = std::stoi(value);
-    } else {
-      throw std::invalid_argument(key + ": unknown option");
-    }
-  }
-  return a;
-}
 
 struct Distance {
   double mean = 0;
@@ -112,12 +70,38 @@ nlohmann::json toJson(const Distance& d) {
 
 int main(int argc, char** argv) {
   Args args;
-  try {
-    args = parseArgs(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "smoothing_bench: " << e.what() << "\n";
-    return 2;
-  }
+  CLI::App app{
+      "Smoothing benchmark (Linsen 2001, Section 4): ours against CGAL's jet and "
+      "bilateral smoothing on noisy bunny samples; JSON on stdout, a table on stderr"};
+  app.add_option("--sizes", args.sizes, "Sample sizes, comma-separated")
+      ->delimiter(',')
+      ->capture_default_str();
+  app.add_option("--iterations", args.iterations, "Iterations of our operators")
+      ->capture_default_str();
+  app.add_option("--cgal-iterations", args.cgalIterations,
+                 "Passes of each CGAL smoother (0 leaves the CGAL peers out)")
+      ->capture_default_str();
+  app.add_option("--threads", args.threads, "Threads")->capture_default_str();
+  app.add_option("--k", args.k, "Our neighbourhood size")->capture_default_str();
+  app.add_option("--mesh", args.mesh, "Mesh sampled (its surface is the truth)")
+      ->capture_default_str();
+  app.add_option("--noise", args.noise,
+                 "Gaussian noise, sigma per axis as a fraction of the bounding-box diagonal")
+      ->capture_default_str();
+  app.add_option("--lambda", args.ours.lambda, "Taubin's lambda step")->capture_default_str();
+  app.add_option("--mu", args.ours.mu, "Taubin's mu step")->capture_default_str();
+  app.add_option("--normalise", args.ours.normaliseSteps, "Normalise our steps (1 or 0)")
+      ->capture_default_str();
+  app.add_option("--update-weights", args.ours.updateWeights,
+                 "Recompute our weights every iteration (1 or 0)")
+      ->capture_default_str();
+  app.add_option("--candidates", args.ours.neighbourhood.candidates,
+                 "Neighbourhood candidates (0 = 3k)")
+      ->capture_default_str();
+  app.add_option("--rebuild-every", args.ours.rebuildEvery,
+                 "Rebuild the neighbourhoods every this many iterations (0 = never)")
+      ->capture_default_str();
+  if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, args.threads);
   const pf::pointcloud::TriangleMesh mesh = pf::pointcloud::readMesh(args.mesh);
   std::vector<std::array<std::uint32_t, 3>> faces(mesh.faces.begin(), mesh.faces.end());
