@@ -48,8 +48,12 @@ int main(int argc, char** argv) {
   unsigned k = 8;
   app.add_option("IN", inPath, "Input PLY")->required();
   app.add_option("OUT", outPath, "Output PLY (points with the oriented normals)")->required();
-  app.add_option("K", k, "Neighbours per point")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("K", k, "Neighbours per point (at least 1)")->capture_default_str();
   if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
+  if (k < 1) {
+    std::cerr << "cgal_normals_peer: error: K must be at least 1, got " << k << "\n";
+    return 2;
+  }
   auto t = std::chrono::steady_clock::now();
   std::vector<Item> points;
   {
