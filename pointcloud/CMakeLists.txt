@@ -9,7 +9,8 @@ set(PF_POINTCLOUD_SOURCES
 # (Integration replaces this with the plain list above.)
 foreach(src
     io.cpp ply_io.cpp off_io.cpp xyz_io.cpp pcd_io.cpp atomic_file.cpp
-    knn.cpp morton.cpp neighbourhood.cpp normals.cpp orientation.cpp fans.cpp sampling.cpp
+    kd_tree.cpp knn.cpp mutable_knn.cpp morton.cpp parallel.cpp neighbourhood.cpp local_ring.cpp
+    triangle_distance.cpp fan_distance.cpp normals.cpp orientation.cpp fans.cpp sampling.cpp
     range_image.cpp
     smoothing.cpp
     information.cpp reduction.cpp hierarchy.cpp refinement.cpp

@@ -1,10 +1,10 @@
 #include "pointcloud/knn.h"
 
+#include "pointcloud/kd_tree.h"
 #include "pointcloud/morton.h"
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
-#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -27,21 +27,6 @@ void requireFinitePositions(const std::vector<Eigen::Vector3d>& positions) {
 
 namespace {
 
-// The tree's view of the points: Morton-ordered, centred, single precision. float halves the
-// memory traffic of the search; the exact order is restored afterwards from the doubles.
-struct TreePoints {
-  std::vector<Eigen::Vector3f> points;
-  std::size_t kdtree_get_point_count() const { return points.size(); }
-  float kdtree_get_pt(std::uint32_t i, std::size_t dim) const { return points[i][int(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, TreePoints>,
-                                                 TreePoints, 3, std::uint32_t>;
-
 // Float rounding (relative 6e-8 of the centred coordinates) can swap candidates whose distances
 // nearly tie, so the tree is asked for a few more than needed and the exact doubles decide.
 constexpr int kExtraCandidates = 2;
@@ -60,17 +45,16 @@ struct KnnIndex::Impl {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   MortonFrame frame;
   std::vector<std::uint32_t> order;  // tree slot -> caller index
-  TreePoints tree_points;
+  // The tree's view of the points: Morton-ordered, centred, single precision. float halves the
+  // memory traffic of the search; the exact order is restored afterwards from the doubles.
+  std::vector<Eigen::Vector3f> treePoints;
   // Built on the first search that needs it: the sweep answers most queries without it (its
   // build was 0.17 s of the 10^6-point fan pipeline, on one thread).
   mutable std::once_flag treeBuilt;
-  mutable std::unique_ptr<Tree> tree;
+  mutable std::unique_ptr<KdTree<float>> tree;
 
-  const Tree& kdTree() const {
-    std::call_once(treeBuilt, [this] {
-      tree = std::make_unique<Tree>(3, tree_points, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-      if (!order.empty()) tree->buildIndex();
-    });
+  const KdTree<float>& kdTree() const {
+    std::call_once(treeBuilt, [this] { tree = std::make_unique<KdTree<float>>(treePoints, 16); });
     return *tree;
   }
 
@@ -84,10 +68,8 @@ struct KnnIndex::Impl {
         std::min<std::size_t>(n, std::size_t(want) + (exclude >= 0 ? 1 : 0) + kExtraCandidates);
     scratch.treeIndices.resize(ask);
     scratch.treeDistances.resize(ask);
-    nanoflann::KNNResultSet<float, std::uint32_t, std::size_t> result(ask);
-    result.init(scratch.treeIndices.data(), scratch.treeDistances.data());
-    kdTree().findNeighbors(result, query.data(), nanoflann::SearchParams());
-    const std::size_t found = result.size();
+    const std::size_t found =
+        kdTree().nearest(query, ask, scratch.treeIndices.data(), scratch.treeDistances.data());
     for (std::size_t j = 0; j < found; ++j) {
       const std::uint32_t slot = scratch.treeIndices[j];
       const std::uint32_t index = order[slot];
@@ -116,9 +98,9 @@ KnnIndex::KnnIndex(const std::vector<Eigen::Vector3d>& positions, int threads)
   if (n > 0) impl_->centre = 0.5 * (lo + hi);
   impl_->frame = MortonFrame::ofBox(lo, hi);
   impl_->order = mortonOrder(positions, impl_->frame, threads);
-  impl_->tree_points.points.resize(n);
+  impl_->treePoints.resize(n);
   for (std::size_t s = 0; s < n; ++s)
-    impl_->tree_points.points[s] = (positions[impl_->order[s]] - impl_->centre).cast<float>();
+    impl_->treePoints[s] = (positions[impl_->order[s]] - impl_->centre).cast<float>();
 }
 
 KnnIndex::~KnnIndex() = default;
@@ -282,7 +264,7 @@ std::size_t KnnSweep::nearestOfSlots(std::size_t begin, std::size_t end,
   if (kk == 0 || begin >= end) return 0;
   const auto& positions = *index_->positions;
   const auto& order = index_->order;
-  const auto& points = index_->tree_points.points;
+  const auto& points = index_->treePoints;
   const MortonFrame& frame = index_->frame;
   constexpr int kBits = MortonFrame::kBits;
   const std::uint32_t cellsPerAxis = std::uint32_t(1) << depth_;

@@ -1,54 +1,19 @@
 #include "registration/nearest.h"
 
-#include <nanoflann.hpp>
+#include "pointcloud/kd_tree.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace pf::registration {
 
-namespace {
-
-// nanoflann reads the points through this adaptor: the centred copy held by the Impl.
-struct Points {
-  std::vector<Eigen::Vector3d> centred;
-  std::size_t kdtree_get_point_count() const { return centred.size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const { return centred[i][int(d)]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const {
-    return false;
-  }
-};
-
-// The one nearest point within a bound (nanoflann's result-set interface): the search starts
-// with the bound as its worst distance, so branches beyond it are never entered. Why: ICP asks
-// for every source point, and the half of a scan outside the overlap used to search the whole
-// tree for a nearest point far away, only to reject it: 70 % of the ten-scan bunny
-// registration's CPU time was in those searches.
-struct NearestWithin {
-  double worst;  // squared bound, then the squared distance of the best point so far
-  std::uint32_t index = 0;
-  bool found = false;
-  std::size_t size() const { return found ? 1 : 0; }
-  bool full() const { return true; }
-  bool addPoint(double d, std::uint32_t i) {
-    if (d < worst) worst = d, index = i, found = true;
-    return true;
-  }
-  double worstDist() const { return worst; }
-};
-
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>,
-                                                 Points, 3, std::uint32_t>;
-
-}  // namespace
-
-// A kd-tree in double precision over the points centred on their centroid (nanoflann; PCL's
-// FLANN tree was several times slower per query here, and ICP makes millions of them).
+// The core's kd-tree (pointcloud/kd_tree.h: nanoflann) in double precision over the points
+// centred on their centroid (PCL's FLANN tree was several times slower per query here, and ICP
+// makes millions of them).
 struct NearestNeighbours::Impl {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  Points points;
-  std::unique_ptr<Tree> tree;
+  std::vector<Eigen::Vector3d> centred;
+  std::unique_ptr<pointcloud::KdTree<double>> tree;  // over `centred`
 };
 
 NearestNeighbours::NearestNeighbours(const std::vector<Eigen::Vector3d>& points)
@@ -57,12 +22,9 @@ NearestNeighbours::NearestNeighbours(const std::vector<Eigen::Vector3d>& points)
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& p : points) sum += p;
   impl_->origin = sum / double(points.size());
-  impl_->points.centred.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i)
-    impl_->points.centred[i] = points[i] - impl_->origin;
-  impl_->tree =
-      std::make_unique<Tree>(3, impl_->points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  impl_->tree->buildIndex();
+  impl_->centred.resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) impl_->centred[i] = points[i] - impl_->origin;
+  impl_->tree = std::make_unique<pointcloud::KdTree<double>>(impl_->centred, 10);
 }
 
 NearestNeighbours::~NearestNeighbours() = default;
@@ -70,7 +32,7 @@ NearestNeighbours::NearestNeighbours(NearestNeighbours&&) noexcept = default;
 NearestNeighbours& NearestNeighbours::operator=(NearestNeighbours&&) noexcept = default;
 
 std::size_t NearestNeighbours::size() const {
-  return impl_->points.centred.size();
+  return impl_->centred.size();
 }
 
 bool NearestNeighbours::nearest(const Eigen::Vector3d& query, double maxDistance,
@@ -79,13 +41,15 @@ bool NearestNeighbours::nearest(const Eigen::Vector3d& query, double maxDistance
   if (!(maxDistance >= 0)) return false;
   const Eigen::Vector3d q = query - impl_->origin;
   // The bound just above maxDistance^2, so that a point at exactly maxDistance is found.
-  NearestWithin result{std::nextafter(maxDistance * maxDistance, INFINITY)};
-  impl_->tree->findNeighbors(result, q.data(), nanoflann::SearchParams());
-  if (!result.found) return false;
+  std::uint32_t found = 0;
+  double treeDistance = 0;
+  if (!impl_->tree->nearestWithin(q, std::nextafter(maxDistance * maxDistance, INFINITY), found,
+                                  treeDistance))
+    return false;
   // Exact distance from the centred copy (the same numbers the tree compared).
-  const double d = (impl_->points.centred[result.index] - q).squaredNorm();
+  const double d = (impl_->centred[found] - q).squaredNorm();
   if (!(d <= maxDistance * maxDistance)) return false;
-  index = result.index;
+  index = found;
   squaredDistance = d;
   return true;
 }
@@ -98,11 +62,8 @@ void NearestNeighbours::knn(const Eigen::Vector3d& query, int k, std::vector<int
   const std::size_t kk = std::min<std::size_t>(std::size_t(k), size());
   std::vector<std::uint32_t> idx(kk);
   std::vector<double> d2(kk);
-  nanoflann::KNNResultSet<double, std::uint32_t> result(kk);
-  result.init(idx.data(), d2.data());
   const Eigen::Vector3d q = query - impl_->origin;
-  impl_->tree->findNeighbors(result, q.data(), nanoflann::SearchParams());
-  const std::size_t found = result.size();
+  const std::size_t found = impl_->tree->nearest(q, kk, idx.data(), d2.data());
   for (std::size_t i = 0; i < found; ++i) {
     indices.push_back(int(idx[i]));
     squaredDistances.push_back(float(d2[i]));

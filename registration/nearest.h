@@ -1,6 +1,6 @@
 #pragma once
-// Nearest-neighbour queries for the registration module: the kd-tree library (nanoflann) is
-// hidden behind this class and never appears in a public header.
+// Nearest-neighbour queries for the registration module, on the core's kd-tree
+// (pointcloud/kd_tree.h, which keeps the kd-tree library out of every header).
 
 #include <Eigen/Core>
 
