@@ -1,11 +1,12 @@
 #include "eval/closest_point.h"
 
+#include "pointcloud/kd_tree.h"
+
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
-#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -15,29 +16,6 @@
 namespace pf::eval {
 
 namespace {
-
-Eigen::Vector3d closestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                 const Eigen::Vector3d& b) {
-  const Eigen::Vector3d ab = b - a;
-  const double len2 = ab.squaredNorm();
-  if (!(len2 > 0.0)) return a;
-  const double t = std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
-  return a + t * ab;
-}
-
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3d>* points;
-  std::size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][dim]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using KdTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
-                                        CloudAdaptor, 3, std::uint32_t>;
 
 void checkFinite(const pointcloud::PointCloud& cloud) {
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -50,40 +28,6 @@ void checkFinite(const pointcloud::PointCloud& cloud) {
 
 }  // namespace
 
-Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a;
-  // Degenerate (zero-area) triangles make the barycentric denominators vanish.
-  const double area2 = ab.cross(ac).squaredNorm();
-  const double scale2 = std::max({ab.squaredNorm(), ac.squaredNorm(), (c - b).squaredNorm()});
-  if (!(area2 > 1e-24 * scale2 * scale2)) {
-    Eigen::Vector3d best = closestOnSegment(p, a, b);
-    for (const Eigen::Vector3d& q : {closestOnSegment(p, b, c), closestOnSegment(p, c, a)}) {
-      if ((q - p).squaredNorm() < (best - p).squaredNorm()) best = q;
-    }
-    return best;
-  }
-  const Eigen::Vector3d ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0 && d2 <= 0.0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + (d1 / (d1 - d3)) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + (d2 / (d2 - d6)) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
 struct ClosestPointIndex::Impl {
   // Faces.
   RTCDevice device = nullptr;
@@ -94,8 +38,7 @@ struct ClosestPointIndex::Impl {
   // Points.
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3f> pointNormals;
-  CloudAdaptor adaptor{&points};
-  std::unique_ptr<KdTree> tree;
+  std::unique_ptr<pointcloud::KdTree<double>> tree;  // over `points`
 
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -177,8 +120,7 @@ ClosestPointIndex::ClosestPointIndex(const pointcloud::PointCloud& cloud)
   checkFinite(cloud);
   impl_->points = cloud.positions;
   if (cloud.hasNormals()) impl_->pointNormals = cloud.normals;
-  impl_->tree =
-      std::make_unique<KdTree>(3, impl_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  impl_->tree = std::make_unique<pointcloud::KdTree<double>>(impl_->points, 10);
 }
 
 ClosestPointIndex::~ClosestPointIndex() = default;
@@ -191,7 +133,7 @@ ClosestHit ClosestPointIndex::closest(const Eigen::Vector3d& p) const {
   if (!overFaces()) {
     std::uint32_t index = 0;
     double d2 = 0.0;
-    impl_->tree->knnSearch(p.data(), 1, &index, &d2);
+    impl_->tree->nearest(p, 1, &index, &d2);
     ClosestHit hit;
     hit.distance = std::sqrt(d2);
     hit.point = impl_->points[index];
@@ -225,7 +167,7 @@ double ClosestPointIndex::nearestOther(std::size_t i) const {
   if (impl_->points.size() < 2) return std::numeric_limits<double>::infinity();
   std::uint32_t indices[2];
   double d2[2];
-  const std::size_t found = impl_->tree->knnSearch(impl_->points[i].data(), 2, indices, d2);
+  const std::size_t found = impl_->tree->nearest(impl_->points[i], 2, indices, d2);
   // The query point itself is one of the two (or a duplicate at distance 0 is).
   for (std::size_t j = 0; j < found; ++j) {
     if (indices[j] != i) return std::sqrt(d2[j]);

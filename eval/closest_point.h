@@ -4,6 +4,7 @@
 
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
+#include "pointcloud/triangle_distance.h"
 
 #include <Eigen/Core>
 
@@ -25,10 +26,9 @@ struct ClosestHit {
   std::int64_t primitive = -1;  ///< face or point index; -1 when the set is empty
 };
 
-/// The point of triangle (a, b, c) closest to p (Ericson, Real-Time Collision Detection,
-/// 5.1.5, in double precision); a degenerate triangle is treated as its longest edge.
-Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+/// The point of triangle (a, b, c) closest to p: the core's (pointcloud/triangle_distance.h),
+/// the one implementation shared with the reduction's fan distance.
+using pointcloud::closestPointOnTriangle;
 
 /// A search structure over a mesh's faces (an Embree BVH queried with rtcPointQuery and an
 /// exact double-precision point-to-triangle callback) or a point set (a kd-tree). Queries are
