@@ -2,9 +2,8 @@
 
 #include "pointcloud/editing.h"
 
-#include <oneapi/tbb/blocked_range.h>
-#include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
+#include "pointcloud/parallel.h"
+
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
@@ -354,16 +353,8 @@ Eigen::Matrix3d jacobian(const std::vector<Edit>& edits, const Eigen::Vector3d& 
   return J;
 }
 
-template <typename F>
-void parallelFor(std::size_t n, int threads, F&& body) {
-  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
-                      });
-  });
-}
+// Points per parallel task: an edit of one point is a few tens of nanoseconds.
+constexpr std::size_t kPointsPerTask = 4096;
 
 double secondsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -441,9 +432,12 @@ Eigen::Vector3d applyEdit(const Edit& edit, const Eigen::Vector3d& p) {
 void applyEdits(const std::vector<Edit>& edits, std::vector<Eigen::Vector3d>& positions,
                 int threads) {
   if (edits.empty()) return;
-  parallelFor(positions.size(), threads, [&](std::size_t i) {
-    for (const Edit& e : edits) positions[i] = applyEdit(e, positions[i]);
-  });
+  parallelFor(
+      positions.size(), threads,
+      [&](std::size_t i) {
+        for (const Edit& e : edits) positions[i] = applyEdit(e, positions[i]);
+      },
+      kPointsPerTask);
 }
 
 Edit parseEdit(const std::string& json, const std::string& source) {
@@ -580,13 +574,16 @@ EditResult editLevel(const MultiresolutionHierarchy& hierarchy, double level,
       rebuilt = reinsert(hierarchy, hierarchy.coarse.size() + hierarchy.records());
       originalPositions = &rebuilt.cloud.positions;
     }
-    parallelFor(result.cloud.size(), threads, [&](std::size_t i) {
-      const Eigen::Matrix3d J = jacobian(edits, (*originalPositions)[i]);
-      const double det = J.determinant();
-      if (!(std::abs(det) > 0) || !std::isfinite(det)) return;  // a collapsing edit: keep it
-      Eigen::Vector3d n = J.inverse().transpose() * result.cloud.normals[i].cast<double>();
-      if (n.norm() > 0) result.cloud.normals[i] = n.normalized().cast<float>();
-    });
+    parallelFor(
+        result.cloud.size(), threads,
+        [&](std::size_t i) {
+          const Eigen::Matrix3d J = jacobian(edits, (*originalPositions)[i]);
+          const double det = J.determinant();
+          if (!(std::abs(det) > 0) || !std::isfinite(det)) return;  // a collapsing edit: keep it
+          Eigen::Vector3d n = J.inverse().transpose() * result.cloud.normals[i].cast<double>();
+          if (n.norm() > 0) result.cloud.normals[i] = n.normalized().cast<float>();
+        },
+        kPointsPerTask);
   }
   return result;
 }
