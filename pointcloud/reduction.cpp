@@ -2,499 +2,28 @@
 
 #include "pointcloud/reduction.h"
 
-#include "pointcloud/angle.h"
 #include "pointcloud/indexed_heap.h"
+#include "pointcloud/kd_tree.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/local_ring.h"
+#include "pointcloud/morton.h"
+#include "pointcloud/mutable_knn.h"
+#include "pointcloud/parallel.h"
 #include "pointcloud/smoothing.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 #include <Eigen/Geometry>
-#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
-#include <functional>
 #include <limits>
-#include <numeric>
 #include <string>
 #include <system_error>
 #include <thread>
 #include <utility>
 
 namespace pf::pointcloud {
-
-namespace {
-
-// The kd-tree sees the points through a list of ids (the points present when it was built).
-// The tree reads a contiguous copy of the present points in Morton order (`points`, aligned with
-// `ids`), so that a query touches few cache lines: the input's own order may be random.
-struct TreeAdaptor {
-  const std::vector<Eigen::Vector3d>* points = nullptr;
-  std::size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(std::uint32_t slot, std::size_t dim) const { return (*points)[slot][dim]; }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const {
-    return false;
-  }
-};
-
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, TreeAdaptor>,
-                                                 TreeAdaptor, 3, std::uint32_t>;
-
-// The distance the kd-tree computes (nanoflann's L2_Simple_Adaptor: left to right), so that a
-// linear scan and the tree agree bit for bit.
-inline double squaredDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  double r = 0;
-  for (int i = 0; i < 3; ++i) {
-    const double d = a[i] - b[i];
-    r += d * d;
-  }
-  return r;
-}
-
-// k nearest by (distance, index), skipping absent points. worstDist() is inflated slightly so
-// that the tree also hands over points tied with the current k-th, which are then ordered by
-// index here: the result does not depend on the tree's layout.
-class FilteredKnn {
- public:
-  // `rank` (may be null: the index itself) orders points of equal distance. A point `id` is
-  // present when flags[id] != absent; the flags are read with relaxed atomic loads, since the
-  // reduction's refills ahead (RefillAhead) read them while the loop deletes points.
-  FilteredKnn(std::size_t capacity, const char* flags, char absent, const std::uint32_t* slots,
-              const std::uint32_t* rank, std::uint32_t exclude,
-              std::vector<std::pair<double, std::uint64_t>>& items)
-      : capacity_(capacity),
-        flags_(flags),
-        absent_(absent),
-        slots_(slots),
-        rank_(rank),
-        exclude_(exclude),
-        items_(items) {
-    items_.clear();
-  }
-  bool addPoint(double dist, std::uint32_t slot) {
-    offer(dist, slots_ ? slots_[slot] : slot);
-    return true;
-  }
-  void offer(double dist, std::uint32_t id) {
-    if (__atomic_load_n(flags_ + id, __ATOMIC_RELAXED) == absent_ || id == exclude_) return;
-    const std::uint64_t key = (std::uint64_t(rank_ ? rank_[id] : id) << 32) | id;
-    const std::pair<double, std::uint64_t> item{dist, key};
-    if (items_.size() == capacity_) {
-      if (!(item < items_.back())) return;
-      items_.pop_back();
-    }
-    items_.insert(std::upper_bound(items_.begin(), items_.end(), item), item);
-  }
-  double worstDist() const {
-    if (items_.size() < capacity_) return std::numeric_limits<double>::max();
-    // Relative slack well above the rounding of nanoflann's incremental box distances.
-    constexpr double kTieSlack = 1e-9;
-    return items_.back().first * (1 + kTieSlack) + std::numeric_limits<double>::min();
-  }
-  bool full() const { return items_.size() == capacity_; }
-
- private:
-  std::size_t capacity_;
-  const char* flags_;
-  char absent_;
-  const std::uint32_t* slots_;
-  const std::uint32_t* rank_;
-  std::uint32_t exclude_;
-  std::vector<std::pair<double, std::uint64_t>>& items_;
-};
-
-// Orders `ids` along a Morton (Z-order) curve of 21 bits per axis over their bounding box
-// (ties by id), so that points near in space are near in memory.
-void mortonSort(const std::vector<Eigen::Vector3d>& positions, std::vector<std::uint32_t>& ids) {
-  if (ids.size() < 2) return;
-  Eigen::Vector3d lo = positions[ids[0]], hi = lo;
-  for (std::uint32_t id : ids) {
-    lo = lo.cwiseMin(positions[id]);
-    hi = hi.cwiseMax(positions[id]);
-  }
-  const Eigen::Vector3d extent = (hi - lo).cwiseMax(Eigen::Vector3d::Constant(1e-300));
-  auto spread = [](std::uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffull;
-    v = (v | v << 16) & 0x1f0000ff0000ffull;
-    v = (v | v << 8) & 0x100f00f00f00f00full;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
-    v = (v | v << 2) & 0x1249249249249249ull;
-    return v;
-  };
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(ids.size());
-  for (std::size_t s = 0; s < ids.size(); ++s) {
-    const Eigen::Vector3d u = (positions[ids[s]] - lo).cwiseQuotient(extent);
-    std::uint64_t code = 0;
-    for (int a = 0; a < 3; ++a)
-      code |= spread(std::uint64_t(std::clamp(u[a], 0.0, 1.0) * 2097151.0)) << a;
-    keyed[s] = {code, ids[s]};
-  }
-  std::sort(keyed.begin(), keyed.end());
-  for (std::size_t s = 0; s < keyed.size(); ++s) ids[s] = keyed[s].second;
-}
-
-// Runs `task` on a thread of its own when `inBackground` (and a thread can be had), else at
-// once; done() says whether it has finished, wait() (or the destructor) joins it and rethrows
-// what it threw.
-class BackgroundTask {
- public:
-  BackgroundTask(std::function<void()> task, bool inBackground) : task_(std::move(task)) {
-    if (inBackground) {
-      try {
-        thread_ = std::thread([this] { run(); });
-        return;
-      } catch (const std::system_error&) {
-        // no thread: run it here
-      }
-    }
-    run();
-  }
-  ~BackgroundTask() {
-    if (thread_.joinable()) thread_.join();
-  }
-  BackgroundTask(const BackgroundTask&) = delete;
-  BackgroundTask& operator=(const BackgroundTask&) = delete;
-  bool done() const { return done_.load(std::memory_order_acquire); }
-  void wait() {
-    if (thread_.joinable()) thread_.join();
-    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
-  }
-
- private:
-  void run() {
-    try {
-      task_();
-    } catch (...) {
-      error_ = std::current_exception();
-    }
-    done_.store(true, std::memory_order_release);
-  }
-  std::function<void()> task_;
-  std::thread thread_;
-  std::exception_ptr error_;
-  std::atomic<bool> done_{false};
-};
-
-template <typename F>
-void parallelFor(std::size_t n, int threads, F&& body) {
-  auto run = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
-                      });
-  };
-  if (threads > 0) {
-    tbb::task_arena arena(threads);
-    arena.execute(run);
-  } else {
-    run();
-  }
-}
-
-// Closest distance from x to triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
-double pointTriangleDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& a,
-                             const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = x - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return (x - a).norm();
-  const Eigen::Vector3d bp = x - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return (x - b).norm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (x - (a + ab * (d1 / (d1 - d3)))).norm();
-  const Eigen::Vector3d cp = x - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return (x - c).norm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (x - (a + ac * (d2 / (d2 - d6)))).norm();
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return (x - (b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))))).norm();
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0)) return std::min({(x - a).norm(), (x - b).norm(), (x - c).norm()});
-  const double v = vb / denom, w = vc / denom;
-  return (x - (a + ab * v + ac * w)).norm();
-}
-
-}  // namespace
-
-// ---------------------------------------------------------------------------------------------
-// MutableKnn
-
-// One build of the kd-tree: the ids it holds (the points present when it was made), their
-// positions in that order, contiguous, and the tree over them (which refers to the adaptor, so
-// the three live and move together).
-struct TreeBuild {
-  std::vector<std::uint32_t> ids;
-  std::vector<Eigen::Vector3d> points;
-  TreeAdaptor adaptor;
-  std::unique_ptr<Tree> tree;
-
-  // `ids` must be set; sorts them along a Morton curve unless they already are and copies
-  // their positions (after which the build reads nothing but its own members), then builds.
-  void prepare(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
-    if (!mortonOrdered) mortonSort(positions, ids);
-    points.resize(ids.size());
-    for (std::size_t s = 0; s < ids.size(); ++s) points[s] = positions[ids[s]];
-  }
-  void make(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
-    prepare(positions, mortonOrdered);
-    finish();
-  }
-  void finish() {
-    adaptor.points = &points;
-    tree.reset();
-    if (!ids.empty()) {
-      tree = std::make_unique<Tree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-      tree->buildIndex();
-    }
-  }
-};
-
-struct MutableKnn::Impl {
-  const std::vector<Eigen::Vector3d>* positions = nullptr;
-  std::vector<char> present;
-  std::vector<char> inTree;
-  std::vector<std::uint32_t> recent;  // present but not in the tree, searched linearly
-  std::size_t absentInTree = 0;
-  std::size_t count = 0;
-  std::size_t builds = 0;
-  const std::vector<std::uint32_t>* rank = nullptr;  // tie order, null = index
-  MutableKnnOptions options;
-  // Replaced with std::atomic_store, so that nearestConcurrently (another thread) can take
-  // it with std::atomic_load; this thread reads it directly.
-  std::shared_ptr<const TreeBuild> current = std::make_shared<TreeBuild>();
-  // A build on its own thread (options.backgroundRebuild): searches go on in `current`
-  // meanwhile, and the finished build replaces it at the next remove() or add().
-  std::unique_ptr<TreeBuild> pending;
-  std::unique_ptr<BackgroundTask> builder;  // finishing `pending`
-
-  ~Impl() { waitPending(); }
-
-  std::vector<std::uint32_t> presentIds() const {
-    std::vector<std::uint32_t> ids;
-    ids.reserve(count);
-    for (std::size_t i = 0; i < present.size(); ++i)
-      if (present[i]) ids.push_back(std::uint32_t(i));
-    return ids;
-  }
-  // Makes `b` the tree: marks its points, counts those removed since it was started, and
-  // lists the present points it lacks (added since) for the linear scan.
-  void install(std::unique_ptr<TreeBuild> b) {
-    std::atomic_store(&current, std::shared_ptr<const TreeBuild>(std::move(b)));
-    std::fill(inTree.begin(), inTree.end(), 0);
-    absentInTree = 0;
-    for (std::uint32_t id : current->ids) {
-      inTree[id] = 1;
-      if (!present[id]) ++absentInTree;
-    }
-    recent.clear();
-    for (std::size_t i = 0; i < present.size(); ++i)
-      if (present[i] && !inTree[i]) recent.push_back(std::uint32_t(i));
-    ++builds;
-  }
-  void rebuild() {
-    waitPending();
-    auto b = std::make_unique<TreeBuild>();
-    b->ids = presentIds();
-    b->make(*positions, options.mortonOrdered);
-    install(std::move(b));
-  }
-  // Starts a build of the present points on the builder thread. The positions are copied here,
-  // so that the thread reads nothing the caller may change (positions may grow by add).
-  void startRebuild() {
-    pending = std::make_unique<TreeBuild>();
-    pending->ids = presentIds();
-    pending->prepare(*positions, options.mortonOrdered);
-    builder = std::make_unique<BackgroundTask>([b = pending.get()] { b->finish(); }, true);
-  }
-  void waitPending() {
-    if (builder) {
-      builder->wait();
-      builder.reset();
-    }
-    if (pending) install(std::move(pending));
-  }
-  // After a remove or add: install a finished background build, or start one (or build now)
-  // when absent points have become half of the tree or recent ones too many for the scan.
-  void maintain() {
-    if (pending && builder->done()) waitPending();
-    // Absent points cost search time while they stay in the tree: rebuild once they are half.
-    constexpr std::size_t kMinRebuild = 64;
-    // A linear scan of the recent points is cheap while they are few against the tree.
-    constexpr std::size_t kMinRecent = 256;
-    const std::size_t size = current->ids.size();
-    const bool stale = size > kMinRebuild && 2 * absentInTree > size;
-    const bool crowded = recent.size() > std::max(kMinRecent, size / 8);
-    if (!stale && !crowded) return;
-    if (!options.backgroundRebuild || crowded)
-      rebuild();
-    else if (!pending)
-      startRebuild();
-  }
-};
-
-MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
-                       const std::vector<bool>* present, const std::vector<std::uint32_t>* tieRank)
-    : MutableKnn(positions, MutableKnnOptions{present, tieRank}) {}
-
-MutableKnn::MutableKnn(const std::vector<Eigen::Vector3d>& positions,
-                       const MutableKnnOptions& options)
-    : impl_(std::make_unique<Impl>()) {
-  impl_->positions = &positions;
-  impl_->rank = options.tieRank;
-  impl_->options = options;
-  impl_->present.assign(positions.size(), 1);
-  if (options.present)
-    for (std::size_t i = 0; i < positions.size(); ++i)
-      impl_->present[i] = (*options.present)[i] ? 1 : 0;
-  impl_->inTree.assign(positions.size(), 0);
-  impl_->count = std::size_t(std::count(impl_->present.begin(), impl_->present.end(), 1));
-  impl_->rebuild();
-}
-
-MutableKnn::~MutableKnn() = default;
-
-void MutableKnn::remove(std::uint32_t i) {
-  Impl& m = *impl_;
-  if (!m.present[i]) return;
-  m.present[i] = 0;
-  --m.count;
-  if (m.inTree[i]) ++m.absentInTree;
-  m.maintain();
-}
-
-void MutableKnn::add(std::uint32_t i) {
-  Impl& m = *impl_;
-  if (i >= m.present.size()) {
-    m.present.resize(i + 1, 0);
-    m.inTree.resize(i + 1, 0);
-  }
-  if (m.present[i]) return;
-  m.present[i] = 1;
-  ++m.count;
-  if (m.inTree[i])
-    --m.absentInTree;
-  else
-    m.recent.push_back(i);
-  m.maintain();
-}
-
-bool MutableKnn::present(std::uint32_t i) const {
-  return i < impl_->present.size() && impl_->present[i];
-}
-
-std::size_t MutableKnn::presentCount() const {
-  return impl_->count;
-}
-
-std::size_t MutableKnn::rebuilds() const {
-  return impl_->builds;
-}
-
-void MutableKnn::nearest(const Eigen::Vector3d& query, std::size_t k, std::uint32_t exclude,
-                         std::vector<std::uint32_t>& out) const {
-  const Impl& m = *impl_;
-  out.clear();
-  if (k == 0) return;
-  thread_local std::vector<std::pair<double, std::uint64_t>> items;
-  const TreeBuild& t = *m.current;
-  FilteredKnn result(k, m.present.data(), 0, t.ids.data(), m.rank ? m.rank->data() : nullptr,
-                     exclude, items);
-  if (t.tree) t.tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
-  for (std::uint32_t id : m.recent) result.offer(squaredDistance(query, (*m.positions)[id]), id);
-  for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
-}
-
-void MutableKnn::nearestConcurrently(const Eigen::Vector3d& query, std::size_t k,
-                                     std::uint32_t exclude, const char* removed,
-                                     std::vector<std::uint32_t>& out) const {
-  const Impl& m = *impl_;
-  out.clear();
-  if (k == 0) return;
-  thread_local std::vector<std::pair<double, std::uint64_t>> items;
-  const std::shared_ptr<const TreeBuild> t = std::atomic_load(&m.current);
-  FilteredKnn result(k, removed, 1, t->ids.data(), m.rank ? m.rank->data() : nullptr, exclude,
-                     items);
-  if (t->tree) t->tree->findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f));
-  for (const auto& it : items) out.push_back(std::uint32_t(it.second & 0xffffffffu));
-}
-
-// ---------------------------------------------------------------------------------------------
-// Rings
-
-LocalRing sortRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
-                   const std::vector<std::uint32_t>& nearest, double maxAngle,
-                   std::size_t ringMembers) {
-  LocalRing ring;
-  sortRingInto(positions, centre, nearest, maxAngle, ringMembers, ring);
-  return ring;
-}
-
-void sortRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
-                  const std::vector<std::uint32_t>& nearest, double maxAngle,
-                  std::size_t ringMembers, LocalRing& ring) {
-  ring.ids.clear();
-  ring.normal = Eigen::Vector3d::UnitZ();
-  ring.closed = true;
-  const Eigen::Vector3d& p = positions[centre];
-  thread_local std::vector<Eigen::Vector3d> pts;
-  pts.clear();
-  for (std::uint32_t q : nearest) pts.push_back(positions[q]);
-  ring.normal = leastSquaresNormal(p, pts);
-  const std::size_t m = std::min(ringMembers, nearest.size());
-  pts.resize(m);
-  if (m == 0) return;
-  const Eigen::Vector3d& n = ring.normal;
-  // In-plane axes from the nearest neighbour whose projection is not negligible.
-  Eigen::Vector3d e1 = Eigen::Vector3d::Zero();
-  double scale2 = 0;
-  for (const auto& q : pts) scale2 = std::max(scale2, (q - p).squaredNorm());
-  constexpr double kNegligible = 1e-24;
-  for (const auto& q : pts) {
-    const Eigen::Vector3d d = q - p;
-    const Eigen::Vector3d t = d - d.dot(n) * n;
-    if (t.squaredNorm() > kNegligible * scale2 && t.squaredNorm() > 0) {
-      e1 = t.normalized();
-      break;
-    }
-  }
-  if (e1.squaredNorm() == 0) e1 = n.unitOrthogonal();
-  const Eigen::Vector3d e2 = n.cross(e1);
-  thread_local std::vector<std::pair<double, std::uint32_t>> byAngle;
-  byAngle.clear();
-  for (std::size_t j = 0; j < m; ++j) {
-    const Eigen::Vector3d d = pts[j] - p;
-    double a = polarAngle(d.dot(e2), d.dot(e1));
-    if (a < 0) a += 2 * M_PI;
-    byAngle.emplace_back(a, std::uint32_t(j));  // j: nearness rank breaks angle ties
-  }
-  std::sort(byAngle.begin(), byAngle.end());
-  // The largest gap, the closing one (last to first, across 2 pi) included.
-  std::size_t gapAfter = m - 1;
-  double largest = 2 * M_PI - byAngle[m - 1].first + byAngle[0].first;
-  for (std::size_t j = 0; j + 1 < m; ++j) {
-    const double gap = byAngle[j + 1].first - byAngle[j].first;
-    if (gap > largest) {
-      largest = gap;
-      gapAfter = j;
-    }
-  }
-  ring.closed = m >= 3 && largest <= maxAngle;
-  const std::size_t start = ring.closed ? 0 : (gapAfter + 1) % m;
-  ring.ids.reserve(m);
-  for (std::size_t j = 0; j < m; ++j) ring.ids.push_back(nearest[byAngle[(start + j) % m].second]);
-}
-
-// ---------------------------------------------------------------------------------------------
-// Reduction
 
 namespace {
 
@@ -679,17 +208,17 @@ class RefillAhead {
 
 class Reducer {
  public:
-  // The work runs on the points in Morton order (index i here is input point perm_[i]): the
-  // input may come in random order, and the rings, normals and tree are then cache-friendly.
-  // Ties are still broken by input index, so the result is that of the input order.
+  // The work runs on the points in Morton order (pointcloud/morton.h; index i here is input
+  // point perm_[i]): the input may come in random order, and the rings, normals and tree are
+  // then cache-friendly. Ties are still broken by input index, so the result is that of the
+  // input order whatever the internal one (the outputs did not change when this order went
+  // from a Morton sort of its own, per-axis scaled, to mortonOrder's cubic cells).
   Reducer(const PointCloud& cloud, const ReductionOptions& options)
       : cloud_(cloud),
         opt_(options),
         n_(cloud.size()),
         useColour_(cloud.hasColors() && options.weights.colour > 0) {
-    perm_.resize(n_);
-    std::iota(perm_.begin(), perm_.end(), 0u);
-    mortonSort(cloud.positions, perm_);
+    perm_ = mortonOrder(cloud.positions, options.threads);
     pos_.resize(n_);
     for (std::size_t i = 0; i < n_; ++i) pos_[i] = cloud.positions[perm_[i]];
     if (useColour_) {
@@ -702,9 +231,7 @@ class Reducer {
 
  private:
   // Threads for the deletion loop: the caller's count, or what the enclosing task arena allows.
-  int loopThreads() const {
-    return opt_.threads > 0 ? opt_.threads : tbb::this_task_arena::max_concurrency();
-  }
+  int loopThreads() const { return threadCount(opt_.threads); }
   std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, presentCount_ - 1); }
   // The ring of i from its k nearest present points. Each point keeps its candidates_ nearest
   // (in the tree's order: distance, then input index) from its last search; points are only
@@ -739,8 +266,9 @@ class Reducer {
     return {first, first + ringLen_[i]};
   }
   // Every point's first candidates: the sweep of pointcloud/knn.h over an index of the
-  // Morton-ordered points (1.7-2x a kd-tree search per point, knn_bench), then ordered by this
-  // file's distance and rank, so that they are what MutableKnn::nearest returns. The sweep
+  // Morton-ordered points (1.7-2x a kd-tree search per point, knn_bench), then ordered by the
+  // tree's distance (treeSquaredDistance) and rank, so that they are what MutableKnn::nearest
+  // returns. The sweep
   // ranks by Eigen's squaredNorm and breaks ties by slot, so two more are asked for and
   // re-ranked here; where the last of them is not clearly farther than the last one kept (a
   // tie or near-tie across the edge of the list, e.g. on a grid) the point asks the tree:
@@ -767,7 +295,7 @@ class Reducer {
         for (std::size_t j = 0; j < row; ++j) {
           const std::uint32_t q = rows[(s - begin) * row + j].index;
           ranked.push_back(
-              {squaredDistance(pos_[id], pos_[q]), (std::uint64_t(perm_[q]) << 32) | q});
+              {treeSquaredDistance(pos_[id], pos_[q]), (std::uint64_t(perm_[q]) << 32) | q});
         }
         const double last = ranked.empty() ? 0.0 : ranked.back().first;
         std::sort(ranked.begin(), ranked.end());
@@ -780,12 +308,7 @@ class Reducer {
         candidateCount_[id] = std::uint32_t(count);
       }
     };
-    tbb::task_arena arena(opt_.threads > 0 ? opt_.threads : tbb::task_arena::automatic);
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& r) {
-        for (std::size_t b = r.begin(); b != r.end(); ++b) work(b);
-      });
-    });
+    parallelFor(blocks, opt_.threads, work, 1);
     std::vector<std::uint32_t> ids;
     for (const auto& list : askTree) ids.insert(ids.end(), list.begin(), list.end());
     return ids;
@@ -1069,54 +592,6 @@ ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions
     throw InputError("reduce: more than 2^32 - 2 points");
   Reducer reducer(cloud, options);
   return reducer.run();
-}
-
-// ---------------------------------------------------------------------------------------------
-// Distance to fans
-
-FanDistance distanceToFans(const std::vector<Eigen::Vector3d>& points, const PointCloud& cloud,
-                           int k, int searchPoints, int threads) {
-  FanDistance out;
-  if (points.empty() || cloud.empty()) return out;
-  const auto& pos = cloud.positions;
-  MutableKnn knn(pos);
-  const std::size_t ringK = std::min<std::size_t>(std::size_t(std::max(k, 1)), pos.size() - 1);
-  std::vector<LocalRing> rings(pos.size());
-  parallelFor(pos.size(), threads, [&](std::size_t i) {
-    thread_local std::vector<std::uint32_t> scratch;
-    knn.nearest(pos[i], ringK, std::uint32_t(i), scratch);
-    rings[i] = sortRing(pos, std::uint32_t(i), scratch);
-  });
-  std::vector<double> dist(points.size());
-  const std::size_t search =
-      std::min<std::size_t>(std::size_t(std::max(searchPoints, 1)), pos.size());
-  parallelFor(points.size(), threads, [&](std::size_t i) {
-    thread_local std::vector<std::uint32_t> near;
-    const Eigen::Vector3d& x = points[i];
-    knn.nearest(x, search, std::numeric_limits<std::uint32_t>::max(), near);
-    double best = (x - pos[near[0]]).norm();
-    for (std::uint32_t c : near) {
-      const LocalRing& r = rings[c];
-      const std::size_t m = r.ids.size();
-      if (m < 2) continue;
-      const std::size_t tris = r.closed ? m : m - 1;
-      for (std::size_t j = 0; j < tris; ++j)
-        best = std::min(best,
-                        pointTriangleDistance(x, pos[c], pos[r.ids[j]], pos[r.ids[(j + 1) % m]]));
-    }
-    dist[i] = best;
-  });
-  double sum = 0;
-  for (double d : dist) {
-    sum += d;
-    out.max = std::max(out.max, d);
-  }
-  out.mean = sum / double(dist.size());
-  const std::size_t at =
-      std::min(dist.size() - 1, std::size_t(std::ceil(0.95 * double(dist.size()))) - 1);
-  std::nth_element(dist.begin(), dist.begin() + std::ptrdiff_t(at), dist.end());
-  out.p95 = dist[at];
-  return out;
 }
 
 }  // namespace pf::pointcloud

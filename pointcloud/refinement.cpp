@@ -2,6 +2,8 @@
 
 #include "pointcloud/refinement.h"
 
+#include "pointcloud/local_ring.h"
+#include "pointcloud/mutable_knn.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/smoothing.h"
 

@@ -3,6 +3,7 @@
 
 #include "apps/pointfan/cli.h"
 
+#include "pointcloud/fan_distance.h"
 #include "pointcloud/hierarchy.h"
 #include "pointcloud/reduction.h"
 

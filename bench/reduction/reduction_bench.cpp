@@ -2,10 +2,11 @@
 // Samples bunny00.off area-uniformly (fixed seed), reduces it to F with our information
 // content (Linsen 2001, Section 5.1) and with CGAL's hierarchy, grid and WLOP simplification at
 // (about) the same output count, and measures each result by the distance from the original
-// points to its triangle fans (pointcloud/reduction.h distanceToFans). Prints one JSON object.
+// points to its triangle fans (pointcloud/fan_distance.h distanceToFans). Prints one JSON object.
 
 #include "bench/reduction/cgal_peer.h"
 
+#include "pointcloud/fan_distance.h"
 #include "pointcloud/io.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/sampling.h"

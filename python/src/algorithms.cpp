@@ -4,6 +4,7 @@
 
 #include "common.h"
 
+#include "pointcloud/fan_distance.h"
 #include "pointcloud/fans.h"
 #include "pointcloud/hierarchy.h"
 #include "pointcloud/information.h"

@@ -1,7 +1,11 @@
 // pointcloud/reduction.h: reduction by information content (Section 5.1), the detail vectors
-// it records (5.2), the exact mutable kNN, and the paper's Figure 7 claim on the bunny.
+// it records (5.2), and the paper's Figure 7 claim on the bunny.
 
 #include "pointcloud/reduction.h"
+
+#include "pointcloud/fan_distance.h"
+#include "pointcloud/local_ring.h"
+#include "pointcloud/mutable_knn.h"
 
 #include "pointcloud/io.h"
 #include "tests/support/test_data.h"
@@ -86,56 +90,6 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
   }
   return order;
 }
-
-// Both ways of rebuilding the tree: in the caller's thread and on a thread of its own (whose
-// build is put in place whenever it is done, so the checks see either tree).
-class MutableKnnRebuilds : public ::testing::TestWithParam<bool> {};
-
-TEST_P(MutableKnnRebuilds, MatchesBruteForceThroughRemovalsAndAdditions) {
-  PointCloud c = bumpySurface(600, 3);
-  // Exact ties: duplicates and a regular row.
-  for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[i]);
-  for (int i = 0; i < 10; ++i) c.positions.emplace_back(0.5 + 0.01 * i, 0.5, 0.0);
-  std::vector<Eigen::Vector3d> pos = c.positions;
-  pos.reserve(pos.size() + 2000);  // appended below
-  MutableKnnOptions options;
-  options.backgroundRebuild = GetParam();
-  MutableKnn knn(pos, options);
-  std::vector<bool> alive(pos.size(), true);
-  std::mt19937 rng(5);
-  auto check = [&](std::size_t k) {
-    for (std::uint32_t i = 0; i < pos.size(); i += 7) {
-      std::vector<std::pair<double, std::uint32_t>> all;
-      for (std::uint32_t j = 0; j < pos.size(); ++j)
-        if (alive[j] && j != i) all.emplace_back(squared(pos[i], pos[j]), j);
-      std::sort(all.begin(), all.end());
-      std::vector<std::uint32_t> want, got;
-      for (std::size_t j = 0; j < std::min(k, all.size()); ++j) want.push_back(all[j].second);
-      knn.nearest(pos[i], k, i, got);
-      ASSERT_EQ(got, want) << "query " << i;
-    }
-  };
-  check(8);
-  for (int round = 0; round < 5; ++round) {
-    for (int r = 0; r < 100; ++r) {
-      const std::uint32_t i = std::uniform_int_distribution<std::uint32_t>(0, pos.size() - 1)(rng);
-      knn.remove(i);
-      alive[i] = false;
-    }
-    for (int a = 0; a < 150; ++a) {
-      pos.push_back(pos[std::uniform_int_distribution<std::size_t>(0, 600)(rng)] +
-                    Eigen::Vector3d(0.001 * a, 0, 0));
-      alive.push_back(true);
-      knn.add(std::uint32_t(pos.size() - 1));
-    }
-    check(8);
-    check(3);
-  }
-  EXPECT_EQ(knn.presentCount(), std::size_t(std::count(alive.begin(), alive.end(), true)));
-  EXPECT_GT(knn.rebuilds(), 1u);
-}
-
-INSTANTIATE_TEST_SUITE_P(InCallerOrBackground, MutableKnnRebuilds, ::testing::Bool());
 
 // The loop's second thread (refills ahead, background rebuilds) and the first kd-tree built
 // beside the sweep change nothing: one thread and two give the same deletions and details.
@@ -423,17 +377,6 @@ TEST(Reduction, CancelledWhenProgressSaysStop) {
     return !(stage == "reduction" && f > 0);
   };
   EXPECT_THROW(reducePointCloud(c, opt), Cancelled);
-}
-
-TEST(DistanceToFans, ZeroOnTheCloudAndTheHeightAboveAPlane) {
-  PointCloud grid = test::planeGrid(10, 10, 1.0);
-  const auto onIt = distanceToFans(grid.positions, grid);
-  EXPECT_LT(onIt.max, 1e-12);
-  std::vector<Eigen::Vector3d> above;
-  for (int i = 2; i < 7; ++i) above.emplace_back(i + 0.3, 4.6, 0.25);
-  const auto d = distanceToFans(above, grid);
-  EXPECT_NEAR(d.mean, 0.25, 1e-12);
-  EXPECT_NEAR(d.p95, 0.25, 1e-12);
 }
 
 // Linsen (2001), Figure 7: reducing to 42 % by M_d alone loses fine detail that the full M keeps.
