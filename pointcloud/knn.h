@@ -1,5 +1,5 @@
 #pragma once
-// k nearest neighbours of points, behind our own class (the kd-tree library stays in knn.cpp).
+// k nearest neighbours of points, behind our own class (its kd-tree is the core's, kd_tree.h).
 
 #include "pointcloud/progress.h"
 

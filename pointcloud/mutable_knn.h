@@ -38,6 +38,7 @@ class MutableKnn {
   explicit MutableKnn(const std::vector<Eigen::Vector3d>& positions,
                       const std::vector<bool>* present = nullptr,
                       const std::vector<std::uint32_t>* tieRank = nullptr);
+  /// As above, with the options of the tree's builds (MutableKnnOptions).
   MutableKnn(const std::vector<Eigen::Vector3d>& positions, const MutableKnnOptions& options);
   ~MutableKnn();
   MutableKnn(const MutableKnn&) = delete;
@@ -47,8 +48,8 @@ class MutableKnn {
   void remove(std::uint32_t i);
   /// Adds point `i`, which must be positions.size() - 1 (just appended) or a removed point.
   void add(std::uint32_t i);
-  bool present(std::uint32_t i) const;
-  std::size_t presentCount() const;
+  bool present(std::uint32_t i) const;  ///< whether point `i` is in the searchable set
+  std::size_t presentCount() const;     ///< points in the searchable set
 
   /// The `k` nearest present points to `query` other than `exclude`, nearest first (ties by
   /// index); fewer when fewer are present. Not thread-safe against remove/add.
