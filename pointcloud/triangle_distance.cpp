@@ -51,8 +51,10 @@ Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0)
     return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  // Barycentric coordinates by division (one rounding each; a reciprocal multiplied in would
-  // be two). A denominator that still vanishes (area just above the test) gives the edges.
+  // Barycentric coordinates by division, one rounding each, as the reduction's fan distance
+  // always computed them (eval multiplied by a reciprocal, two roundings: its closest points
+  // inside a face may move by an ulp, and a face tied with a neighbour to the last bit may
+  // give way to it). A denominator that still vanishes (area just above the test): the edges.
   const double denom = va + vb + vc;
   if (!(std::abs(denom) > 0)) return closestOnEdges(p, a, b, c);
   return a + ab * (vb / denom) + ac * (vc / denom);
