@@ -1,8 +1,12 @@
 # One test executable per header of pointcloud/ (tests/pointcloud/X_test.cpp tests pointcloud/X.h).
-# Tests being written in parallel are added as soon as their source exists.
-foreach(t point_cloud io ply_io off_io xyz_io pcd_io conf knn angle neighbourhood normals orientation fans sampling range_image atomic_file
-          smoothing information reduction hierarchy refinement editing spectrum csg degenerate)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)
-    pf_add_test(pointcloud_${t}_test SOURCES ${t}_test.cpp LIBS pf::pointcloud TBB::tbb)
-  endif()
+# orientation.h has none of its own: normals_test.cpp tests the normals it orients (the
+# spanning-tree walk, the towards-scanner rule and no orientation at all).
+foreach(t point_cloud atomic_file io ply_io off_io xyz_io pcd_io conf
+          kd_tree knn mutable_knn parallel triangle_distance
+          angle neighbourhood local_ring normals fans fan_distance sampling range_image
+          smoothing
+          information reduction hierarchy refinement
+          editing spectrum csg
+          degenerate)
+  pf_add_test(pointcloud_${t}_test SOURCES ${t}_test.cpp LIBS pf::pointcloud TBB::tbb)
 endforeach()
