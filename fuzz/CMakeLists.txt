@@ -18,6 +18,15 @@ endfunction()
 foreach(format ply off xyz pcd)
   pf_add_fuzzer(fuzz_${format} SOURCES fuzz_${format}.cpp)
 endforeach()
+# The core decompresses PCD's binary_compressed blocks with the shared liblzf, which the
+# sanitizers cannot see into: fuzz_pcd compiles liblzf's decompressor from the source Debian
+# ships with liblzf-dev, instrumented; the executable's definition takes precedence.
+find_file(PF_LZF_DECOMPRESSOR_SOURCE lzf_d.c PATHS /usr/src/liblzf NO_DEFAULT_PATH)
+if(PF_LZF_DECOMPRESSOR_SOURCE)
+  target_sources(fuzz_pcd PRIVATE ${PF_LZF_DECOMPRESSOR_SOURCE})
+else()
+  message(STATUS "fuzz: /usr/src/liblzf/lzf_d.c not found, fuzz_pcd uses the uninstrumented liblzf")
+endif()
 
 # The .pfh hierarchy reader and reinsertion.
 pf_add_fuzzer(fuzz_pfh SOURCES fuzz_pfh.cpp)

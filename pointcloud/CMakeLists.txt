@@ -1,5 +1,6 @@
 # pf::pointcloud — the paper itself (Sections 3-6) and point-cloud I/O. Links Eigen,
-# nanoflann and TBB only; never PCL, CGAL, OpenCV or Embree.
+# nanoflann and TBB, and for the file formats zlib (the CRC-32 of .pfh files) and liblzf (PCD
+# binary_compressed); never PCL, CGAL, OpenCV or Embree.
 #
 # Each algorithm is one header + one .cpp, listed here by name.
 set(PF_POINTCLOUD_SOURCES
@@ -8,7 +9,7 @@ set(PF_POINTCLOUD_SOURCES
 # Algorithms being written in parallel: each is added as soon as its source exists.
 # (Integration replaces this with the plain list above.)
 foreach(src
-    io.cpp ply_io.cpp off_io.cpp xyz_io.cpp pcd_io.cpp atomic_file.cpp
+    io.cpp ply_header.cpp ply_vertices.cpp ply_io.cpp ply_writer.cpp off_io.cpp xyz_io.cpp pcd_io.cpp atomic_file.cpp
     knn.cpp morton.cpp neighbourhood.cpp normals.cpp orientation.cpp fans.cpp sampling.cpp
     range_image.cpp
     smoothing.cpp
@@ -22,6 +23,18 @@ endforeach()
 add_library(pointfan_pointcloud STATIC ${PF_POINTCLOUD_SOURCES})
 add_library(pf::pointcloud ALIAS pointfan_pointcloud)
 target_include_directories(pointfan_pointcloud PUBLIC ${PROJECT_SOURCE_DIR})
+
+# zlib: crc32 for the checksums of .pfh hierarchies (zlib1g-dev).
+find_package(ZLIB REQUIRED)
+# liblzf (liblzf-dev): PCD's binary_compressed blocks. Found by header and library (Debian puts
+# lzf.h in /usr/include/liblzf); its liblzf-config.cmake is Debian's own addition.
+find_path(PF_LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
+find_library(PF_LZF_LIBRARY lzf REQUIRED)
+add_library(pf_lzf UNKNOWN IMPORTED GLOBAL)
+set_target_properties(pf_lzf PROPERTIES IMPORTED_LOCATION ${PF_LZF_LIBRARY}
+                                        INTERFACE_INCLUDE_DIRECTORIES ${PF_LZF_INCLUDE_DIR})
+add_library(pf::lzf ALIAS pf_lzf)
+
 target_link_libraries(pointfan_pointcloud
   PUBLIC Eigen3::Eigen
-  PRIVATE nanoflann::nanoflann TBB::tbb Threads::Threads pointfan_warnings)
+  PRIVATE nanoflann::nanoflann TBB::tbb Threads::Threads ZLIB::ZLIB pf::lzf pointfan_warnings)

@@ -5,11 +5,11 @@
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/progress.h"
 
+#include <zlib.h>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -92,19 +92,10 @@ class SeenIds {
   std::unordered_set<std::uint32_t> set_;
 };
 
-std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0) {
-  static const auto table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
-  return ~crc;
+// zlib's CRC-32 (the same polynomial, 0xEDB88320 reflected, as the table this replaced): .pfh
+// files written before read and compare unchanged.
+std::uint32_t crc32Of(const unsigned char* data, std::size_t size) {
+  return static_cast<std::uint32_t>(::crc32_z(0L, data, size));
 }
 
 // Little-endian encoding, independent of the host's byte order.
@@ -124,7 +115,7 @@ class Writer {
     bytes += s;
   }
   void putCrc() {
-    put<std::uint32_t>(crc32(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()));
+    put<std::uint32_t>(crc32Of(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()));
   }
   static bool littleEndian() {
     const std::uint16_t one = 1;
@@ -157,7 +148,7 @@ class Reader {
   bool checkCrc() {
     if (!has(4)) return false;
     const std::uint32_t expected =
-        crc32(reinterpret_cast<const unsigned char*>(data_.data()) + start_, pos_ - start_);
+        crc32Of(reinterpret_cast<const unsigned char*>(data_.data()) + start_, pos_ - start_);
     const std::uint32_t stored = get<std::uint32_t>();
     start_ = pos_;
     return stored == expected;

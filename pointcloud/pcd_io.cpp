@@ -1,8 +1,11 @@
 #include "pointcloud/pcd_io.h"
 
+#include <lzf.h>
+
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string_view>
 #include <vector>
 
@@ -12,30 +15,16 @@ namespace fs = std::filesystem;
 
 bool lzfDecompress(const unsigned char* in, std::size_t inSize, unsigned char* out,
                    std::size_t outSize) {
-  std::size_t ip = 0, op = 0;
-  while (ip < inSize) {
-    const unsigned ctrl = in[ip++];
-    if (ctrl < 32) {  // a literal run of ctrl + 1 bytes
-      const std::size_t len = ctrl + 1;
-      if (len > inSize - ip || len > outSize - op) return false;
-      std::memcpy(out + op, in + ip, len);
-      ip += len;
-      op += len;
-    } else {  // a back reference: length in the top 3 bits (7 = more in the next byte)
-      std::size_t len = ctrl >> 5;
-      if (len == 7) {
-        if (ip >= inSize) return false;
-        len += in[ip++];
-      }
-      len += 2;
-      if (ip >= inSize) return false;
-      const std::size_t back = ((ctrl & 0x1fu) << 8) + in[ip++] + 1;
-      if (back > op || len > outSize - op) return false;
-      // Byte by byte: the reference may overlap the bytes being written (runs).
-      for (std::size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];
-    }
-  }
-  return op == outSize;
+  // liblzf takes unsigned int sizes (PCD's block sizes are 32-bit fields anyway).
+  if (inSize > std::numeric_limits<unsigned int>::max() ||
+      outSize > std::numeric_limits<unsigned int>::max())
+    return false;
+  // lzf_decompress reads one control byte before it checks the input's end, and gives 0 for an
+  // error as for an empty result: an empty stream is decided here.
+  if (inSize == 0) return outSize == 0;
+  const unsigned int n = ::lzf_decompress(in, static_cast<unsigned int>(inSize), out,
+                                          static_cast<unsigned int>(outSize));
+  return n != 0 && n == outSize;
 }
 
 namespace {

@@ -1,6 +1,7 @@
 #pragma once
 // The PLY format (Turk 1994; the Stanford scans' dialect): reading ascii, binary little and
-// big endian files; writing is `writePly` in io.h.
+// big endian files; writing is `writePly` in io.h (pointcloud/ply_writer.cpp), the header in
+// pointcloud/ply_header.h, byte ranges of the vertices in pointcloud/ply_vertices.h.
 
 #include "pointcloud/io.h"
 

@@ -5,7 +5,7 @@
 # dist-packages (Debian) folder.
 find_package(pybind11 CONFIG REQUIRED)
 
-set(PF_PYTHON_SOURCES src/module.cpp src/cloud.cpp src/algorithms.cpp src/tiles.cpp)
+set(PF_PYTHON_SOURCES src/module.cpp src/cloud.cpp src/algorithms.cpp src/tiles.cpp src/ply.cpp)
 pybind11_add_module(_pointfan ${PF_PYTHON_SOURCES})
 target_include_directories(_pointfan PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(_pointfan PRIVATE pf::pointcloud TBB::tbb pointfan_warnings)

@@ -70,5 +70,6 @@ double radiansFromDegrees(double degrees, const std::string& what);
 void registerCloud(py::module_& m);       // cloud.cpp: Cloud, Mesh, read, write, pickling
 void registerAlgorithms(py::module_& m);  // algorithms.cpp: normals, fans, smooth, reduce, ...
 void registerTiles(py::module_& m);       // tiles.cpp: the per-tile entry points
+void registerPly(py::module_& m);         // ply.cpp: PLY layout, vertex byte ranges, headers
 
 }  // namespace pf::python

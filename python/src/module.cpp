@@ -63,4 +63,5 @@ PYBIND11_MODULE(_pointfan, m) {
   pf::python::registerCloud(m);
   pf::python::registerAlgorithms(m);
   pf::python::registerTiles(m);
+  pf::python::registerPly(m);
 }

@@ -1,15 +1,18 @@
 // Tests of pointcloud/pcd_io.h: PCD files written by hand in the three encodings (the
-// compressed one with a literal-only and with a back-referencing LZF stream), LZF itself, and
-// bad files.
+// compressed one with a literal-only and with a back-referencing LZF stream of our own, and with
+// liblzf's), a compressed file written by Open3D, LZF decompression (liblzf behind
+// lzfDecompress) against streams of both origins, and bad files.
 
 #include "pointcloud/pcd_io.h"
 
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
+#include <liblzf/lzf.h>
 
 #include <cstring>
 #include <fstream>
+#include <random>
 
 namespace pf::pointcloud {
 namespace {
@@ -100,6 +103,49 @@ TEST(Lzf, LiteralAndBackReferenceStreamsDecompressExactly) {
     EXPECT_EQ(back, raw);
   }
   EXPECT_LT(lzfCompress(raw).size(), raw.size() / 2);  // it did use back references
+}
+
+/// liblzf's own compression of `raw` (the compressor PCL and Open3D bundle): its hash-table
+/// matcher gives other streams than lzfCompress above.
+std::string libraryCompress(const std::string& raw) {
+  std::string out(raw.size() + raw.size() / 16 + 64, '\0');  // LZF's worst case: +1 per 32
+  const unsigned n = lzf_compress(raw.data(), static_cast<unsigned>(raw.size()), out.data(),
+                                  static_cast<unsigned>(out.size()));
+  out.resize(n);
+  return out;
+}
+
+TEST(Lzf, StreamsOfTheLibraryDecompressExactly) {
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::string noise, runs, mixed;
+  for (int i = 0; i < 70000; ++i) noise.push_back(static_cast<char>(byte(rng)));
+  for (int i = 0; i < 70000; ++i) runs.push_back(static_cast<char>(i / 1000));
+  for (int i = 0; i < 70000; ++i)
+    mixed.push_back(static_cast<char>(i % 3 == 0 ? byte(rng) : (i * 7) % 13));
+  for (const std::string* raw : {&noise, &runs, &mixed}) {
+    const std::string packed = libraryCompress(*raw);
+    ASSERT_GT(packed.size(), 0u);
+    std::string back(raw->size(), '\0');
+    ASSERT_TRUE(lzfDecompress(reinterpret_cast<const unsigned char*>(packed.data()), packed.size(),
+                              reinterpret_cast<unsigned char*>(back.data()), back.size()));
+    EXPECT_EQ(back, *raw);
+    // One byte too few or too many in the output is refused.
+    EXPECT_FALSE(lzfDecompress(reinterpret_cast<const unsigned char*>(packed.data()), packed.size(),
+                               reinterpret_cast<unsigned char*>(back.data()), back.size() - 1));
+    std::string larger(raw->size() + 1, '\0');
+    EXPECT_FALSE(lzfDecompress(reinterpret_cast<const unsigned char*>(packed.data()), packed.size(),
+                               reinterpret_cast<unsigned char*>(larger.data()), larger.size()));
+  }
+  EXPECT_LT(libraryCompress(runs).size(), runs.size() / 20);
+}
+
+TEST(Lzf, EmptyStreams) {
+  unsigned char in[1] = {0}, out[1];
+  EXPECT_TRUE(lzfDecompress(in, 0, out, 0));
+  EXPECT_FALSE(lzfDecompress(in, 0, out, 1));
+  const unsigned char literal[] = {0x00, 'a'};
+  EXPECT_FALSE(lzfDecompress(literal, sizeof literal, out, 0));
 }
 
 TEST(Lzf, CorruptStreamsAreRefused) {
@@ -202,6 +248,66 @@ TEST(PcdRead, BinaryAsciiAndCompressedWrittenByHand) {
   asciiU.replace(at, 24, "TYPE F F F F F F U I U U");
   writeBytes(dir / "a.pcd", asciiU);
   expectPoints(readPcd(dir / "a.pcd"));
+}
+
+TEST(PcdRead, CompressedWithTheLibraryReadsAsBinary) {
+  TempDir dir;
+  const std::string raw = structureOfArrays();
+  const std::string packed = libraryCompress(raw);
+  std::string f = std::string(kHeader) + "DATA binary_compressed\n";
+  append(f, static_cast<std::uint32_t>(packed.size()));
+  append(f, static_cast<std::uint32_t>(raw.size()));
+  writeBytes(dir / "c.pcd", f + packed);
+  expectPoints(readPcd(dir / "c.pcd"));
+}
+
+/// The compressed block of a PCD file written by Open3D 0.16.1 (WritePointCloud with
+/// Compressed, Debian's libopen3d-dev): 40 points, x = 0.25 i, y = 1.5 - 0.125 (i mod 7),
+/// z = 0.5 (i mod 3), normal (0, 0, 1), colour ((i mod 5) / 4, (i mod 3) / 2, 1).
+const unsigned char kOpen3dBlock[] = {
+    0x13, 0x01, 0x00, 0x00, 0x60, 0x04, 0x00, 0x00, 0x01, 0x00, 0x00, 0x40, 0x00, 0x01, 0x80, 0x3e,
+    0x20, 0x05, 0x03, 0x3f, 0x00, 0x00, 0x40, 0x20, 0x03, 0x00, 0x80, 0x20, 0x03, 0x00, 0xa0, 0x20,
+    0x03, 0x00, 0xc0, 0x20, 0x03, 0x00, 0xe0, 0x20, 0x03, 0x04, 0x00, 0x40, 0x00, 0x00, 0x10, 0x20,
+    0x03, 0x00, 0x20, 0x20, 0x03, 0x00, 0x30, 0x20, 0x03, 0x00, 0x40, 0x20, 0x03, 0x00, 0x50, 0x20,
+    0x03, 0x00, 0x60, 0x20, 0x03, 0x00, 0x70, 0x20, 0x03, 0x00, 0x80, 0x20, 0x03, 0x00, 0x88, 0x20,
+    0x03, 0x00, 0x90, 0x20, 0x03, 0x00, 0x98, 0x20, 0x03, 0x00, 0xa0, 0x20, 0x03, 0x00, 0xa8, 0x20,
+    0x03, 0x00, 0xb0, 0x20, 0x03, 0x00, 0xb8, 0x20, 0x03, 0x00, 0xc0, 0x20, 0x03, 0x00, 0xc8, 0x20,
+    0x03, 0x00, 0xd0, 0x20, 0x03, 0x00, 0xd8, 0x20, 0x03, 0x00, 0xe0, 0x20, 0x03, 0x00, 0xe8, 0x20,
+    0x03, 0x00, 0xf0, 0x20, 0x03, 0x00, 0xf8, 0x20, 0x03, 0x04, 0x00, 0x41, 0x00, 0x00, 0x04, 0x20,
+    0x03, 0x00, 0x08, 0x20, 0x03, 0x00, 0x0c, 0x20, 0x03, 0x00, 0x10, 0x20, 0x03, 0x00, 0x14, 0x20,
+    0x03, 0x00, 0x18, 0x20, 0x03, 0x00, 0x1c, 0x20, 0x03, 0x40, 0x87, 0x00, 0xb0, 0x20, 0x87, 0x40,
+    0x93, 0x00, 0x90, 0x20, 0x07, 0x40, 0x9f, 0x00, 0x60, 0x20, 0x07, 0x40, 0xab, 0xe0, 0x7b, 0x1b,
+    0x60, 0x00, 0x20, 0x8f, 0x40, 0x97, 0x60, 0x00, 0xe0, 0x87, 0x0b, 0xe0, 0xff, 0x00, 0xe0, 0x2e,
+    0x00, 0x41, 0xd7, 0xe0, 0x91, 0x03, 0x00, 0xff, 0x20, 0xd5, 0x00, 0xff, 0x23, 0x82, 0x06, 0xff,
+    0xff, 0x80, 0x00, 0xff, 0x00, 0xbf, 0x20, 0x0b, 0x00, 0xff, 0x20, 0x0b, 0x20, 0x13, 0x23, 0xb6,
+    0x01, 0xff, 0x80, 0x20, 0x13, 0x00, 0xff, 0x20, 0x13, 0x40, 0x01, 0x00, 0x80, 0x20, 0x13, 0x00,
+    0xff, 0x20, 0x13, 0x00, 0x00, 0x20, 0x13, 0x00, 0x80, 0x20, 0x13, 0x20, 0x24, 0x20, 0x26, 0x20,
+    0x0b, 0x20, 0x13, 0x20, 0x1c, 0xe0, 0x4d, 0x3b, 0x01, 0xff, 0x00,
+};
+
+TEST(PcdRead, CompressedFileWrittenByOpen3D) {
+  // Open3D stores colours as 8-bit channels: within one step of the colour it was given.
+  constexpr float kEightBitStep = 1.0f / 255.0f;
+  TempDir dir;
+  const std::string header =
+      "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z normal_x normal_y "
+      "normal_z rgb\nSIZE 4 4 4 4 4 4 4\nTYPE F F F F F F F\nCOUNT 1 1 1 1 1 1 1\nWIDTH 40\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 40\nDATA binary_compressed\n";
+  writeBytes(dir / "o3d.pcd", header + std::string(reinterpret_cast<const char*>(kOpen3dBlock),
+                                                   sizeof kOpen3dBlock));
+  const ReadResult r = readPcd(dir / "o3d.pcd");
+  const PointCloud& c = r.mesh.vertices;
+  ASSERT_EQ(c.size(), 40u);
+  ASSERT_TRUE(c.hasNormals());
+  ASSERT_TRUE(c.hasColors());
+  for (int i = 0; i < 40; ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(c.positions[std::size_t(i)],
+              Eigen::Vector3d(0.25 * i, 1.5 - 0.125 * (i % 7), 0.5 * (i % 3)));
+    EXPECT_EQ(c.normals[std::size_t(i)], Eigen::Vector3f(0, 0, 1));
+    const Eigen::Vector3f colour((i % 5) / 4.0f, (i % 3) / 2.0f, 1.0f);
+    EXPECT_LE((c.colors[std::size_t(i)] - colour).cwiseAbs().maxCoeff(), kEightBitStep);
+  }
 }
 
 TEST(PcdRead, AsciiFloatPackedColourAndOrganisedNaNs) {

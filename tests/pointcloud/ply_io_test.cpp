@@ -1,10 +1,13 @@
-// Tests of pointcloud/ply_io.h and writePly: round trips in every encoding, files written by
-// hand (big endian, odd layouts, extra elements), every kind of bad header and body, and the
-// Stanford scans.
+// Tests of pointcloud/ply_io.h and writePly (ply_writer.h): round trips in every encoding, files
+// written by hand (big endian, odd layouts, extra elements), every kind of bad header and body,
+// the Stanford scans; and of the header, the vertex layout and byte ranges (ply_header.h,
+// ply_vertices.h).
 
 #include "pointcloud/ply_io.h"
 
 #include "pointcloud/io.h"
+#include "pointcloud/ply_header.h"
+#include "pointcloud/ply_vertices.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -530,6 +533,183 @@ TEST(PlyStanford, ZipperedBunnyMesh) {
   // Its confidence and intensity properties are kept as scalars.
   EXPECT_NE(r.mesh.vertices.scalar("confidence"), nullptr);
   EXPECT_NE(r.mesh.vertices.scalar("intensity"), nullptr);
+}
+
+// ---- the header, the vertex layout and byte ranges (pointcloud/ply_header.h, ply_vertices.h)
+
+TEST(PlyHeader, FormatParsesBackToTheSameHeaderAndIsWhatWritePlyWrites) {
+  TempDir dir;
+  const TriangleMesh mesh = fullMesh(true);
+  WriteOptions options;
+  options.comments = {"comment scanned", "obj_info num_cols 3", "hand written"};
+  writePly(dir / "m.ply", mesh, options);
+  const std::string bytes = readBytes(dir / "m.ply");
+  const PlyHeader header = parsePlyHeader("m.ply", bytes.data(), bytes.size());
+  const std::string text = formatPlyHeader(header);
+  // writePly's header is the formatted header, byte for byte, and ends where the body starts.
+  EXPECT_EQ(text, bytes.substr(0, header.bodyOffset));
+  EXPECT_EQ(header.comments,
+            (std::vector<std::string>{"comment scanned", "obj_info num_cols 10",
+                                      "comment hand written", "obj_info num_rows 7"}));
+  const PlyHeader again = parsePlyHeader("again", text.data(), text.size());
+  ASSERT_EQ(again.elements.size(), header.elements.size());
+  for (std::size_t e = 0; e < header.elements.size(); ++e) {
+    const PlyElement &a = header.elements[e], &b = again.elements[e];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.count, b.count);
+    ASSERT_EQ(a.properties.size(), b.properties.size());
+    for (std::size_t k = 0; k < a.properties.size(); ++k) {
+      EXPECT_EQ(a.properties[k].name, b.properties[k].name);
+      EXPECT_EQ(a.properties[k].typeName, b.properties[k].typeName);
+      EXPECT_EQ(a.properties[k].isList, b.properties[k].isList);
+    }
+  }
+  EXPECT_EQ(header.find("face")->count, mesh.faces.size());
+  EXPECT_EQ(header.find("range_grid")->count, 70u);
+  EXPECT_EQ(header.find("nothing"), nullptr);
+  // A property name with a blank or an unknown type is refused, not written.
+  PlyHeader bad = header;
+  bad.elements[0].properties[0].name = "two words";
+  EXPECT_NE(errorOf([&] { formatPlyHeader(bad); }).find("not a PLY type and name"),
+            std::string::npos);
+  bad = header;
+  bad.elements[0].properties[0].typeName = "float16";
+  EXPECT_NE(errorOf([&] { formatPlyHeader(bad); }).find("float16"), std::string::npos);
+}
+
+TEST(PlyHeader, VertexLayoutGivesEveryRecordsByteRange) {
+  TempDir dir;
+  // A fixed-size element before the vertices, big endian, colours as ushort, a scalar.
+  std::string f =
+      "ply\r\nformat binary_big_endian 1.0\r\nelement camera 2\r\nproperty float fov\r\n"
+      "property uchar id\r\nelement vertex 3\r\nproperty float x\r\nproperty double y\r\n"
+      "property short z\r\nproperty ushort red\r\nproperty ushort green\r\nproperty ushort blue\r\n"
+      "property uchar tag\r\nelement face 4\r\nproperty list uchar int vertex_indices\r\n"
+      "end_header\r\n";
+  const std::size_t headerBytes = f.size();
+  for (int c = 0; c < 2; ++c) {
+    appendBigEndian<float>(f, 45.0f);
+    f.push_back(static_cast<char>(c));
+  }
+  for (int i = 0; i < 3; ++i) {
+    appendBigEndian<float>(f, 0.5f * float(i));
+    appendBigEndian<double>(f, -1e6 - i);
+    appendBigEndian<std::int16_t>(f, static_cast<std::int16_t>(-7 * i));
+    for (int k = 0; k < 3; ++k)
+      appendBigEndian<std::uint16_t>(f, std::uint16_t(65535 * (i + k) % 7));
+    f.push_back(static_cast<char>(i));
+  }
+  const std::string vertexBytes = f.substr(headerBytes + 10);
+  writeBytes(dir / "be.ply", f);  // the faces are left out: the layout reads the vertices only
+
+  const auto layout = readPlyVertexLayout(dir / "be.ply");
+  ASSERT_TRUE(layout);
+  EXPECT_EQ(layout->encoding, PlyEncoding::BinaryBigEndian);
+  EXPECT_EQ(layout->count, 3u);
+  EXPECT_EQ(layout->recordBytes, 4u + 8 + 2 + 3 * 2 + 1);
+  EXPECT_EQ(layout->dataOffset, headerBytes + 2 * 5);
+  ASSERT_EQ(layout->fields.size(), 7u);
+  EXPECT_EQ(layout->fields[2].name, "z");
+  EXPECT_EQ(layout->fields[2].type, PlyType::Int16);
+  EXPECT_EQ(layout->fields[2].offset, 12u);
+  EXPECT_EQ(layout->fields[6].offset, 20u);
+  EXPECT_TRUE(layout->hasFaces);
+  EXPECT_EQ(layout->faces, 4u);
+  EXPECT_TRUE(layout->hasColors);
+  EXPECT_FALSE(layout->hasNormals);
+
+  // Any range reads as readPly reads the same vertices (the whole file holds no faces here).
+  std::string whole = f;
+  whole.replace(whole.find("element face 4"), 14, "element face 0");
+  writeBytes(dir / "whole.ply", whole);
+  const PointCloud all = readPly(dir / "whole.ply").mesh.vertices;
+  for (std::uint64_t start = 0; start <= 3; ++start)
+    for (std::uint64_t count = 0; start + count <= 3; ++count) {
+      const PointCloud part = readPlyVertexRange(*layout, start, count);
+      ASSERT_EQ(part.size(), count);
+      EXPECT_TRUE(part.normals.empty());
+      EXPECT_TRUE(part.scalars.empty());  // only positions, normals and colours
+      for (std::size_t i = 0; i < count; ++i) {
+        EXPECT_EQ(part.positions[i], all.positions[start + i]);
+        EXPECT_EQ(part.colors[i], all.colors[start + i]);
+      }
+      const std::vector<char> raw = readPlyVertexRecords(*layout, start, count);
+      EXPECT_EQ(std::string(raw.begin(), raw.end()),
+                vertexBytes.substr(start * layout->recordBytes, count * layout->recordBytes));
+    }
+  EXPECT_NE(errorOf([&] { readPlyVertexRange(*layout, 2, 2); }).find("beyond the 3 vertices"),
+            std::string::npos);
+
+  // The same file cut inside vertex 2: the layout refuses it, a stale layout reads up to it.
+  writeBytes(dir / "be.ply", f.substr(0, headerBytes + 10 + 2 * layout->recordBytes + 5));
+  EXPECT_NE(
+      errorOf([&] { readPlyVertexLayout(dir / "be.ply"); }).find("truncated: 3 vertices need"),
+      std::string::npos);
+  EXPECT_EQ(readPlyVertexRange(*layout, 0, 2).size(), 2u);
+  EXPECT_NE(
+      errorOf([&] { readPlyVertexRange(*layout, 1, 2); }).find("be.ply: truncated at vertex 2"),
+      std::string::npos);
+}
+
+TEST(PlyHeader, NoLayoutWhereTheVerticesAreNotFixedRecords) {
+  TempDir dir;
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  writeBytes(dir / "ascii.ply",
+             "ply\nformat ascii 1.0\nelement vertex 1\n" + xyz + "end_header\n1 2 3\n");
+  writeBytes(dir / "list.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 0\n" + xyz +
+                                   "property list uchar int ring\nend_header\n");
+  writeBytes(dir / "before.ply",
+             "ply\nformat binary_little_endian 1.0\nelement face 0\n"
+             "property list uchar int vertex_indices\nelement vertex 0\n" +
+                 xyz + "end_header\n");
+  writeBytes(dir / "mesh.off", "OFF\n0 0 0\n");
+  for (const char* name : {"ascii.ply", "list.ply", "before.ply", "mesh.off"})
+    EXPECT_FALSE(readPlyVertexLayout(dir / name)) << name;
+  // A face element after the vertices does not matter.
+  writeBytes(dir / "after.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 0\n" + xyz +
+                                    "element face 0\nproperty list uchar int vertex_indices\n"
+                                    "end_header\n");
+  const auto after = readPlyVertexLayout(dir / "after.ply");
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->recordBytes, 12u);
+  EXPECT_TRUE(after->hasFaces);
+  EXPECT_EQ(after->faces, 0u);
+  // Errors as readPly's.
+  writeBytes(dir / "noz.ply",
+             "ply\nformat binary_little_endian 1.0\nelement vertex 0\n"
+             "property float x\nproperty float y\nend_header\n");
+  EXPECT_EQ(errorOf([&] { readPlyVertexLayout(dir / "noz.ply"); }),
+            errorOf([&] { readPly(dir / "noz.ply"); }));
+  writeBytes(dir / "novertex.ply", "ply\nformat binary_little_endian 1.0\nend_header\n");
+  EXPECT_EQ(errorOf([&] { readPlyVertexLayout(dir / "novertex.ply"); }),
+            errorOf([&] { readPly(dir / "novertex.ply"); }));
+  EXPECT_EQ(errorOf([&] { readPlyVertexLayout(dir / "missing.ply"); }),
+            (dir / "missing.ply").string() + ": no such file");
+}
+
+TEST(PlyHeader, RangesOfAWrittenCloudReadAsTheWholeFile) {
+  // The little-endian fast path (float x y z, float normals) and the general one (colours).
+  TempDir dir;
+  for (bool colours : {false, true}) {
+    TriangleMesh mesh = fullMesh(false);
+    mesh.faces.clear();
+    mesh.vertices.rangeGrid.reset();
+    if (!colours) mesh.vertices.colors.clear();
+    writePly(dir / "c.ply", mesh);
+    const PointCloud all = readPly(dir / "c.ply").mesh.vertices;
+    const auto layout = readPlyVertexLayout(dir / "c.ply");
+    ASSERT_TRUE(layout);
+    EXPECT_EQ(layout->hasColors, colours);
+    EXPECT_TRUE(layout->hasNormals);
+    const PointCloud part = readPlyVertexRange(*layout, 7, 30);
+    for (std::size_t i = 0; i < 30; ++i) {
+      EXPECT_EQ(part.positions[i], all.positions[7 + i]);
+      EXPECT_EQ(part.normals[i], all.normals[7 + i]);
+      if (colours) {
+        EXPECT_EQ(part.colors[i], all.colors[7 + i]);
+      }
+    }
+  }
 }
 
 }  // namespace
