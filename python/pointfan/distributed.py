@@ -105,8 +105,7 @@ def _scan_chunk(chunk, layout, queries, k_plus, sample_fraction, seed):
 
     start_time = time.perf_counter()
     start, count = chunk
-    records = tiling.read_records(layout, start, count)
-    positions, _, _ = tiling.columns(records, layout)
+    positions, _, _ = tiling.read_columns(layout, start, count)
     tiling.check_finite(positions, start, layout.path)
     rng = np.random.default_rng([seed, start])
     take = rng.random(count) < sample_fraction
@@ -141,8 +140,7 @@ def _records(layout, ids, owner, positions, normals, colors):
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     start_time = time.perf_counter()
     start, count = chunk
-    records = tiling.read_records(layout, start, count)
-    positions, normals, colors = tiling.columns(records, layout)
+    positions, normals, colors = tiling.read_columns(layout, start, count)
     owner = tiles.owner(positions)
     halos = tiling.halo_members(positions, owner, tiles, halo)
     parts, counts = [], np.zeros((len(tiles), 2), dtype=np.int64)
@@ -183,8 +181,7 @@ def _gather_direct(t, layout, chunk_list, tiles, ext_lo, ext_hi):
     halo wider than the partition's)."""
     parts = []
     for start, count in chunk_list:
-        records = tiling.read_records(layout, start, count)
-        positions, normals, colors = tiling.columns(records, layout)
+        positions, normals, colors = tiling.read_columns(layout, start, count)
         inside = np.flatnonzero(tiling.in_box(positions, ext_lo, ext_hi))
         p = positions[inside]
         parts.append(_records(layout, start + inside, tiles.owner(p), p,
@@ -343,15 +340,12 @@ def _compare_tile(t, folder):
     return info
 
 
-def _write_rows(path, header_len, dtype, first, rows):
-    """rows as vertices first .. first + len(rows) - 1 of the file, through one mapping."""
+def _write_rows(out_layout, first, rows):
+    """rows as vertices first .. first + len(rows) - 1 of the output, in one write of their
+    byte range (out_layout: the layout of the output's header, read back by the core)."""
     if len(rows) == 0:
         return
-    view = np.memmap(path, dtype=dtype, mode="r+", offset=header_len + first * dtype.itemsize,
-                     shape=(len(rows),))
-    view[:] = rows
-    view.flush()
-    del view
+    tiling.write_records(out_layout, first, rows)
 
 
 def _vertex_rows(arrays, flips, op, vertex_dtype):
@@ -375,7 +369,7 @@ def _vertex_rows(arrays, flips, op, vertex_dtype):
     return rows
 
 
-def _write_vertex_range(chunk, tiles, flips, op, folder, tmp_path, header_len, vertex_dtype):
+def _write_vertex_range(chunk, tiles, flips, op, folder, out_layout, vertex_dtype):
     """Vertices first .. first + count - 1 of the output (which keeps the input's order),
     gathered from every tile's slice of that range and written as one contiguous block.
 
@@ -405,12 +399,11 @@ def _write_vertex_range(chunk, tiles, flips, op, folder, tmp_path, header_len, v
     if filled != count:
         raise TilingError(f"vertices {first}..{first + count - 1}: {filled} of {count} found in "
                           "the tiles (a tile's results are missing)")
-    _write_rows(tmp_path, header_len, vertex_dtype, first, rows)
+    _write_rows(out_layout, first, rows)
     return _task_info(start_time)
 
 
-def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, header_len,
-                vertex_dtype, vertex_count):
+def _write_tile(t, vertex_offset, face_offset, flips, op, folder, out_layout, vertex_dtype):
     """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
     (fans); the vertices of the other operators go through _write_vertex_range."""
     start_time = time.perf_counter()
@@ -418,16 +411,17 @@ def _write_tile(t, vertex_offset, face_offset, flips, op, folder, tmp_path, head
     with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
         arrays = {name: f[name] for name in wanted if name in f.files}
     if op == "reduce":
-        _write_rows(tmp_path, header_len, vertex_dtype, vertex_offset,
-                    _vertex_rows(arrays, (), op, vertex_dtype))
+        _write_rows(out_layout, vertex_offset, _vertex_rows(arrays, (), op, vertex_dtype))
     if op == "fans" and len(arrays["triangles"]):
         tri = arrays["triangles"]
         flipped = np.isin(arrays["triangle_labels"], list(flips)) if flips else np.zeros(
             len(tri), dtype=bool)
         tri = np.where(flipped[:, None], tri[:, [0, 2, 1]], tri)
-        faces = np.memmap(tmp_path, dtype=_FACE_DTYPE, mode="r+",
-                          offset=header_len + vertex_count * vertex_dtype.itemsize +
-                          face_offset * _FACE_DTYPE.itemsize, shape=(len(tri),))
+        # The faces follow the vertex records; every face of the output is a triangle record.
+        vertex_end = out_layout.offset + out_layout.count * out_layout.record_size
+        faces = np.memmap(out_layout.path, dtype=_FACE_DTYPE, mode="r+",
+                          offset=vertex_end + face_offset * _FACE_DTYPE.itemsize,
+                          shape=(len(tri),))
         faces["n"] = 3
         faces["v"] = tri
         faces.flush()
@@ -504,15 +498,12 @@ def _vertex_dtype(op, layout):
 
 
 def _ply_header(vertex_dtype, vertices, faces):
+    """The output's header, written by the core (pointcloud/ply_header.h) as pointfan.write
+    writes one: the vertex properties of vertex_dtype and, unless faces is None, a face list."""
     types = {"<f8": "double", "<f4": "float", "|u1": "uchar"}
-    lines = ["ply", "format binary_little_endian 1.0", "comment written by pointfan.distributed",
-             f"element vertex {vertices}"]
-    for name in vertex_dtype.names:
-        lines.append(f"property {types[vertex_dtype[name].str]} {name}")
-    if faces is not None:
-        lines += [f"element face {faces}", "property list uchar int vertex_indices"]
-    lines.append("end_header")
-    return ("\n".join(lines) + "\n").encode("ascii")
+    properties = [(name, types[vertex_dtype[name].str]) for name in vertex_dtype.names]
+    return tiling.ply_header(vertices, properties, faces=faces,
+                             comments=["comment written by pointfan.distributed"])
 
 
 def _wait(client, futures, show):
@@ -612,9 +603,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                 raise TilingError(f"{input_path}: has no points")
             chunk_list = tiling.chunk_ranges(layout.count, chunk_points)
             query_ids = tiling.query_indices(layout.count, HALO_QUERIES)
-            queries, _, _ = tiling.columns(
-                np.concatenate([tiling.read_records(layout, int(i), 1) for i in query_ids]),
-                layout)
+            queries = np.concatenate([tiling.read_columns(layout, int(i), 1)[0]
+                                      for i in query_ids])
             tiling.check_finite(queries, 0, input_path)
             n_tiles = tiling.tile_count(layout.count, tile_points)
 
@@ -708,21 +698,22 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             with open(tmp_output, "wb") as f:
                 f.write(header)
                 f.truncate(size)
+            out_layout = tiling.ply_layout(tmp_output)
+            assert out_layout.record_size == vertex_dtype.itemsize, (out_layout, vertex_dtype)
             futures = []
             if op != "reduce":
                 flip_lists = {t: sorted(v) for t, v in flips.items() if v}
                 futures += client.map(_write_vertex_range, chunk_list, tiles=len(tiles),
                                       flips=flip_lists, op=op, folder=folder,
-                                      tmp_path=tmp_output, header_len=len(header),
-                                      vertex_dtype=vertex_dtype,
+                                      out_layout=out_layout, vertex_dtype=vertex_dtype,
                                       key=[f"write-vertices-{run_key}-{i}"
                                            for i in range(len(chunk_list))])
             if op in ("reduce", "fans"):
                 futures += client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
                                       [int(face_offsets[t]) for t in order],
                                       [sorted(flips.get(t, ())) for t in order], op=op,
-                                      folder=folder, tmp_path=tmp_output, header_len=len(header),
-                                      vertex_dtype=vertex_dtype, vertex_count=vertex_count,
+                                      folder=folder, out_layout=out_layout,
+                                      vertex_dtype=vertex_dtype,
                                       key=[f"write-{run_key}-{t}" for t in order])
             writes = _wait(client, futures, show_progress)
             os.replace(tmp_output, output_path)

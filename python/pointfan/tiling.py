@@ -1,6 +1,7 @@
 """Tiling of large point clouds for :mod:`pointfan.distributed`.
 
-* Binary PLY files are read in byte ranges: the header gives a fixed record size, so chunk
+* Binary PLY files are read in byte ranges: the header (parsed by the C++ core,
+  pointcloud/ply_header.h, the parser ``pointfan.read`` uses) gives a fixed record size, so chunk
   ``[start, start + count)`` of the vertices is at ``offset + start * record_size`` and every
   worker reads its own chunk; the client reads only the header and a few hundred records.
 * Tiles are the leaves of a kd split by point count, made on a uniform sample of the points:
@@ -13,11 +14,14 @@
   checked per tile by the C++ entry points (see python/src/tiles.cpp).
 """
 
+import contextlib
 import math
 import os
 import re
 
 import numpy as np
+
+from . import _pointfan
 
 #: Quantile of the neighbour distances the halo is sized from: nearly every point's
 #: neighbourhood fits; the rest is caught by the per-tile verification and a retry.
@@ -25,7 +29,8 @@ HALO_QUANTILE = 0.99
 #: Safety factor on the measured radius: points near a sparse patch need more.
 HALO_SAFETY = 1.5
 
-_PLY_TYPES = {
+#: NumPy type codes of the PLY types (the record dtype of a layout's raw records).
+_NUMPY_CODES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
     "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
@@ -37,103 +42,38 @@ class TilingError(ValueError):
     """Input the tiling cannot take (the driver prints it and exits with 2)."""
 
 
-class PlyLayout:
-    """Where the vertices of a binary PLY file are: byte offset, record dtype and count."""
-
-    def __init__(self, path, count, dtype, offset, faces):
-        self.path = str(path)
-        self.count = count
-        self.dtype = dtype
-        self.offset = offset
-        self.faces = faces
-
-    @property
-    def has_normals(self):
-        return all(n in self.dtype.names for n in ("nx", "ny", "nz"))
-
-    @property
-    def has_colors(self):
-        return all(n in self.dtype.names for n in ("red", "green", "blue"))
-
-    def __getstate__(self):
-        return {"path": self.path, "count": self.count, "dtype": self.dtype.descr,
-                "offset": self.offset, "faces": self.faces}
-
-    def __setstate__(self, state):
-        self.__init__(state["path"], state["count"], np.dtype(state["dtype"]), state["offset"],
-                      state["faces"])
+@contextlib.contextmanager
+def _as_tiling_error():
+    """The core's InputError (a bad or damaged file) as the TilingError the driver reports."""
+    try:
+        yield
+    except _pointfan.InputError as error:
+        raise TilingError(str(error)) from None
 
 
 def ply_layout(path):
-    """The vertex layout of a binary PLY file whose vertex element has fixed-size properties
-    only (x, y, z required), or None when the file is not such a PLY file (ascii, lists in the
-    vertex element, vertices after a variable-size element). Raises TilingError for a file
-    that does not exist or whose header is damaged."""
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise TilingError(f"{path}: no such file")
-    with open(path, "rb") as f:
-        head = f.read(1 << 16)
-    if not head.startswith(b"ply"):
-        return None
-    end = head.find(b"end_header")
-    if end < 0:
-        raise TilingError(f"{path}: PLY header has no end_header in its first 64 KiB")
-    newline = head.find(b"\n", end)
-    if newline < 0:
-        raise TilingError(f"{path}: PLY header is truncated")
-    offset = newline + 1
-    lines = head[:end].decode("ascii", "replace").splitlines()
-    fmt = None
-    elements = []  # [name, count, [(type, name) or None for lists]]
-    for line in lines:
-        words = line.split()
-        if not words:
-            continue
-        if words[0] == "format":
-            fmt = words[1] if len(words) > 1 else None
-        elif words[0] == "element" and len(words) >= 3:
-            try:
-                elements.append([words[1], int(words[2]), []])
-            except ValueError:
-                raise TilingError(f"{path}: element {words[1]}: count '{words[2]}' is not a "
-                                  "number") from None
-        elif words[0] == "property" and elements:
-            if words[1] == "list":
-                elements[-1][2].append(None)
-            elif words[1] in _PLY_TYPES and len(words) >= 3:
-                elements[-1][2].append((words[1], words[2]))
-            else:
-                raise TilingError(f"{path}: property '{' '.join(words[1:])}' has an unknown type")
-    if fmt not in ("binary_little_endian", "binary_big_endian"):
-        return None
-    order = "<" if fmt == "binary_little_endian" else ">"
-    faces = 0
-    vertex = None
-    for name, count, props in elements:
-        if name == "vertex":
-            if any(p is None for p in props):
-                return None
-            dtype = np.dtype([(pname, order + _PLY_TYPES[ptype]) for ptype, pname in props])
-            if not all(n in dtype.names for n in ("x", "y", "z")):
-                raise TilingError(f"{path}: vertex element has no x, y, z properties")
-            vertex = (count, dtype, offset)
-        elif vertex is None:
-            if any(p is None for p in props):
-                return None
-            size = sum(np.dtype(_PLY_TYPES[p[0]]).itemsize for p in props)
-            offset += size * count
-        if name == "face":
-            faces = count
-    if vertex is None:
-        raise TilingError(f"{path}: PLY file has no vertex element")
-    count, dtype, offset = vertex
-    needed = offset + count * dtype.itemsize
-    size = os.path.getsize(path)
-    if size < needed:
-        raise TilingError(f"{path}: truncated: {count} vertices need {needed} bytes, the file "
-                          f"has {size}")
-    return PlyLayout(path, count, dtype, offset, faces)
+    """The vertex layout (a :class:`pointfan._pointfan.PlyLayout`: ``path``, ``count``,
+    ``record_size``, ``offset``, ``fields``, ``faces``, ``has_normals``, ``has_colors``;
+    picklable) of a binary PLY file whose vertex element has fixed-size properties only (x, y, z
+    required), from the core's header parser (pointcloud/ply_header.h), or None when the file is
+    not such a PLY file (not PLY, ascii, lists in the vertex element, vertices after a
+    variable-size element). Raises TilingError for a file that does not exist or whose header is
+    damaged, and for records that do not fit in the file."""
+    with _as_tiling_error():
+        return _pointfan.ply_layout(os.fspath(path))
+
+
+def record_dtype(layout):
+    """The NumPy dtype of one raw vertex record of ``layout`` (fields at their byte offsets, in
+    the file's byte order)."""
+    order = "<" if layout.format == "binary_little_endian" else ">"
+    names, formats, offsets = [], [], []
+    for name, ply_type, offset in layout.fields:
+        names.append(name)
+        formats.append(order + _NUMPY_CODES[ply_type])
+        offsets.append(offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                     "itemsize": layout.record_size})
 
 
 def chunk_ranges(count, chunk_points):
@@ -142,35 +82,35 @@ def chunk_ranges(count, chunk_points):
 
 
 def read_records(layout, start, count):
-    """Records ``[start, start + count)`` of the vertex element, read from their byte range."""
-    with open(layout.path, "rb") as f:
-        f.seek(layout.offset + start * layout.dtype.itemsize)
-        data = np.fromfile(f, dtype=layout.dtype, count=count)
-    if len(data) != count:
-        raise TilingError(f"{layout.path}: truncated at vertex {start + len(data)}")
-    return data
+    """Records ``[start, start + count)`` of the vertex element as they are in the file (a
+    structured array of :func:`record_dtype`), read from their byte range by the core."""
+    with _as_tiling_error():
+        return layout.read_records(start, count).view(record_dtype(layout))
 
 
-def columns(records, layout):
-    """(positions float64 (n, 3), normals float32 or None, colours float32 in [0, 1] or None)
-    of a block of records."""
-    positions = np.empty((len(records), 3), dtype=np.float64)
-    for a, name in enumerate("xyz"):
-        positions[:, a] = records[name]
-    normals = None
-    if layout.has_normals:
-        normals = np.empty((len(records), 3), dtype=np.float32)
-        for a, name in enumerate(("nx", "ny", "nz")):
-            normals[:, a] = records[name]
-    colors = None
-    if layout.has_colors:
-        colors = np.empty((len(records), 3), dtype=np.float32)
-        for a, name in enumerate(("red", "green", "blue")):
-            kind = records.dtype[name]
-            scale = 255.0 if kind.kind == "u" and kind.itemsize == 1 else (
-                65535.0 if kind.kind == "u" else 1.0)
-            colors[:, a] = records[name] / scale
-    return positions, normals, colors
+def read_columns(layout, start, count):
+    """(positions float64 (n, 3), normals float32 or None, colours float32 in [0, 1] or None) of
+    vertices ``[start, start + count)``, read from their byte range and decoded by the core as
+    ``pointfan.read`` decodes them (integer colours divided by their type's largest value)."""
+    with _as_tiling_error():
+        return layout.read(start, count)
+
+
+def write_records(layout, start, rows):
+    """Writes ``rows`` (whole records of ``layout``, a contiguous structured array) over vertex
+    records ``start, start + 1, ...`` of the existing file of ``layout``, in place."""
+    with _as_tiling_error():
+        layout.write_records(start, np.ascontiguousarray(rows))
+
+
+def ply_header(vertices, properties, faces=None, comments=()):
+    """The header (bytes) of a binary little-endian PLY file of ``vertices`` vertices with
+    ``properties`` [(name, PLY type)] and, unless ``faces`` is None, that many
+    ``list uchar int vertex_indices`` faces, written by the core (pointcloud/ply_header.h);
+    ``comments`` are whole lines."""
+    with _as_tiling_error():
+        return _pointfan.ply_header(vertices, list(properties), faces=faces,
+                                    comments=list(comments))
 
 
 def check_finite(positions, start, path):
