@@ -24,6 +24,8 @@ endforeach()
 find_file(PF_LZF_DECOMPRESSOR_SOURCE lzf_d.c PATHS /usr/src/liblzf NO_DEFAULT_PATH)
 if(PF_LZF_DECOMPRESSOR_SOURCE)
   target_sources(fuzz_pcd PRIVATE ${PF_LZF_DECOMPRESSOR_SOURCE})
+  # Upstream's code, not ours: its -Wexpansion-to-defined warnings are not ours to fix.
+  set_source_files_properties(${PF_LZF_DECOMPRESSOR_SOURCE} PROPERTIES COMPILE_OPTIONS -w)
 else()
   message(STATUS "fuzz: /usr/src/liblzf/lzf_d.c not found, fuzz_pcd uses the uninstrumented liblzf")
 endif()
