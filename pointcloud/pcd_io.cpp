@@ -13,6 +13,13 @@ namespace pf::pointcloud {
 
 namespace fs = std::filesystem;
 
+// liblzf's decoder (Debian's liblzf 3.6, built with CHECK_INPUT: it refuses truncated streams
+// and back references before the output) in place of the 30-line one this file had. Measured on
+// the 32 MB block of a 1,000,000-point, 8-field binary_compressed file (best of 200 alternating
+// runs, quiet machine): 19.5 ms against 18.5 ms for the hand-written loop, about 1.5 % of the
+// 70 ms the whole file takes to read (`pointfan info` over 15 alternating runs: minima 75 ms
+// with liblzf, 66 ms before; medians 87 and 110 ms: within the noise). fuzz_pcd compiles the
+// same decoder instrumented.
 bool lzfDecompress(const unsigned char* in, std::size_t inSize, unsigned char* out,
                    std::size_t outSize) {
   // liblzf takes unsigned int sizes (PCD's block sizes are 32-bit fields anyway).

@@ -19,9 +19,9 @@ namespace pf::pointcloud {
 /// the file does not hold as declared (including non-finite points unless dropInvalid).
 ReadResult readPcd(const std::filesystem::path& path, const ReadOptions& options = {});
 
-/// Decompresses an LZF stream (the format of liblzf, used by PCD's binary_compressed) of
-/// exactly `outSize` bytes. Returns false when the stream is corrupt or does not give exactly
-/// `outSize` bytes (never reads or writes out of bounds).
+/// Decompresses an LZF stream (PCD's binary_compressed) of exactly `outSize` bytes with liblzf.
+/// Returns false when the stream is corrupt, does not give exactly `outSize` bytes, or a size
+/// exceeds liblzf's 32-bit lengths (never reads or writes out of bounds).
 bool lzfDecompress(const unsigned char* in, std::size_t inSize, unsigned char* out,
                    std::size_t outSize);
 
