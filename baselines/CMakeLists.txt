@@ -27,5 +27,5 @@ target_include_directories(pointfan_baselines SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
 target_compile_definitions(pointfan_baselines PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(pointfan_baselines
   PUBLIC pf::pointcloud
-  PRIVATE CGAL::CGAL CGAL::Eigen3_support ${PCL_LIBRARIES} Open3D::Open3D nanoflann::nanoflann
+  PRIVATE CGAL::CGAL CGAL::Eigen3_support ${PCL_LIBRARIES} Open3D::Open3D
           TBB::tbb Threads::Threads pointfan_warnings)

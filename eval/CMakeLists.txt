@@ -18,5 +18,5 @@ add_library(pf::eval ALIAS pointfan_eval)
 target_include_directories(pointfan_eval PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(pointfan_eval
   PUBLIC pf::pointcloud opencv_core
-  PRIVATE embree opencv_imgproc opencv_imgcodecs opencv_quality nanoflann::nanoflann TBB::tbb
+  PRIVATE embree opencv_imgproc opencv_imgcodecs opencv_quality TBB::tbb
           nlohmann_json::nlohmann_json Threads::Threads pointfan_warnings)

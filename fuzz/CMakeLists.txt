@@ -39,19 +39,17 @@ pf_add_fuzzer(fuzz_conf SOURCES fuzz_conf.cpp)
 # The registration module's parsers, compiled here without the module (which links PCL).
 set(PF_REGISTRATION_DIR ${PROJECT_SOURCE_DIR}/registration)
 # depth_image_io.cpp needs OpenCV (the image) and, for depthImageToScan, range_scan.cpp and
-# nearest.cpp (nanoflann); none of them needs PCL.
+# nearest.cpp (the core's kd-tree); none of them needs PCL.
 find_package(OpenCV QUIET COMPONENTS core imgcodecs)
-if(OpenCV_FOUND AND EXISTS ${PF_REGISTRATION_DIR}/depth_image_io.cpp)
+if(OpenCV_FOUND)
   pf_add_fuzzer(fuzz_depth_sidecar
     SOURCES fuzz_depth_sidecar.cpp ${PF_REGISTRATION_DIR}/depth_image_io.cpp
             ${PF_REGISTRATION_DIR}/range_scan.cpp ${PF_REGISTRATION_DIR}/nearest.cpp
-    LIBS ${OpenCV_LIBS} nlohmann_json::nlohmann_json nanoflann::nanoflann TBB::tbb)
+    LIBS ${OpenCV_LIBS} nlohmann_json::nlohmann_json TBB::tbb)
   target_include_directories(fuzz_depth_sidecar SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 else()
   message(STATUS "fuzz: OpenCV not found, fuzz_depth_sidecar left out")
 endif()
 
-# The edit JSON of `pointfan edit` (pointcloud/editing.h parseEdit), once it exists.
-if(EXISTS ${PROJECT_SOURCE_DIR}/pointcloud/editing.h AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_edit.cpp)
-  pf_add_fuzzer(fuzz_edit SOURCES fuzz_edit.cpp)
-endif()
+# The edit JSON of `pointfan edit` (pointcloud/editing.h parseEdit).
+pf_add_fuzzer(fuzz_edit SOURCES fuzz_edit.cpp)

@@ -9,7 +9,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 
 # The .conf reader is pointcloud/conf.h (baselines/ reads .conf files too).
 add_library(pointfan_registration STATIC
-  nearest.cpp         # our kd-tree class (nanoflann, hidden)
+  nearest.cpp         # nearest neighbours on the core's kd-tree
   range_scan.cpp
   icp.cpp
   gicp.cpp            # PCL GeneralizedIterativeClosestPoint (heavy TU)
@@ -23,5 +23,5 @@ target_include_directories(pointfan_registration SYSTEM PRIVATE ${PCL_INCLUDE_DI
 target_compile_definitions(pointfan_registration PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(pointfan_registration
   PUBLIC pf::pointcloud
-  PRIVATE ${PCL_LIBRARIES} ${OpenCV_LIBS} nanoflann::nanoflann nlohmann_json::nlohmann_json TBB::tbb Threads::Threads
+  PRIVATE ${PCL_LIBRARIES} ${OpenCV_LIBS} nlohmann_json::nlohmann_json TBB::tbb Threads::Threads
           pointfan_warnings)

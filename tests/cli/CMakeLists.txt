@@ -31,7 +31,7 @@ foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands redu
       set(available FALSE)
     endif()
   endforeach()
-  if(available AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cpp)
+  if(available)
     pf_add_test(cli_${t}_test SOURCES ${t}_test.cpp run_pointfan.cpp
                 LIBS pf::pointcloud nlohmann_json::nlohmann_json)
     target_compile_definitions(cli_${t}_test PRIVATE PF_POINTFAN="$<TARGET_FILE:pointfan>"
