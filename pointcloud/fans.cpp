@@ -209,6 +209,7 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The
   // cloud is ours: its attributes are permuted and back again at the end, so that no second
   // copy of the positions is held through the computation (peak memory per point).
+  validate(options.normals.neighbourhood);  // before any work, like every entry point
   // Named by the caller's index, before the points are reordered.
   requireFinitePositions(cloud.positions);
   std::vector<Eigen::Vector3f>().swap(cloud.normals);  // replaced by the computed ones

@@ -58,7 +58,8 @@ struct FanResult {
 /// collinear triangles left out.
 /// The cloud is taken by value so that a caller done with it can move it in: its positions then
 /// become the mesh's vertices without a copy (10^6 points are 24 MB). Existing normals are
-/// replaced by the computed ones.
+/// replaced by the computed ones. Throws InputError, before any work, for options that
+/// validate(const NeighbourhoodOptions&) refuses, and as computeOrientedNormals does.
 FanResult computeFans(PointCloud cloud, const FanOptions& options = {});
 
 }  // namespace pf::pointcloud

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -232,22 +233,31 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
   return normal;
 }
 
-void checkNeighbourhoodOptions(const NeighbourhoodOptions& options) {
-  if (options.k < 3)
-    throw InputError("neighbourhoods: k = " + std::to_string(options.k) + ", must be at least 3");
-  if (options.candidates != 0 && options.candidates <= options.k)
-    throw InputError("neighbourhoods: candidates = " + std::to_string(options.candidates) +
-                     ", must exceed k = " + std::to_string(options.k));
-  if (!(options.maxAngle > 0 && options.maxAngle < M_PI))
-    throw InputError("neighbourhoods: max angle = " + std::to_string(options.maxAngle) +
-                     " rad, must lie in (0, pi)");
-}
-
 }  // namespace
+
+void validate(const NeighbourhoodOptions& options) {
+  // The names are the words shared by the command line (--k, --candidates, --max-angle-deg)
+  // and the Python module (k, candidates, max_angle_deg); the angle is shown in degrees, the
+  // unit both take.
+  if (options.k < kMinNeighbours || options.k > kMaxNeighbours)
+    throw InputError("k = " + std::to_string(options.k) + ": must be " +
+                     std::to_string(kMinNeighbours) + " to " + std::to_string(kMaxNeighbours));
+  if (options.candidates != 0 &&
+      (options.candidates <= options.k || options.candidates > kMaxCandidates))
+    throw InputError("candidates = " + std::to_string(options.candidates) +
+                     ": must exceed k = " + std::to_string(options.k) + " and be at most " +
+                     std::to_string(kMaxCandidates) + " (or 0 for 3k)");
+  if (!(options.maxAngle > 0 && options.maxAngle < M_PI)) {
+    std::ostringstream degrees;  // 6 significant digits: 180, not 180.000000 or 179.99999999
+    degrees << options.maxAngle * 180.0 / M_PI;
+    throw InputError("max angle = " + degrees.str() +
+                     " degrees: must lie strictly between 0 and 180");
+  }
+}
 
 Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
                                      const NeighbourhoodOptions& options) {
-  checkNeighbourhoodOptions(options);  // before the index, whose build checks the points
+  validate(options);  // before the index, whose build checks the points
   return computeNeighbourhoods(KnnIndex(positions, options.threads), positions, options);
 }
 
@@ -257,11 +267,11 @@ namespace {
 // caller's index or by slot.
 Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>& positions,
                        const NeighbourhoodOptions& options, bool bySlot) {
-  checkNeighbourhoodOptions(options);
+  validate(options);
   const std::size_t n = positions.size();
   if (index.size() != n)
-    throw InputError("computeNeighbourhoods: the index holds " +
-                                std::to_string(index.size()) + " points, not " + std::to_string(n));
+    throw InputError("computeNeighbourhoods: the index holds " + std::to_string(index.size()) +
+                     " points, not " + std::to_string(n));
   Neighbourhoods result;
   result.offsets.assign(n + 1, 0);
   result.boundary.assign(n, 0);

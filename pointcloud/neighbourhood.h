@@ -23,15 +23,34 @@ struct IndexRange {
   std::uint32_t operator[](std::size_t i) const { return first[i]; }
 };
 
+/// Fewest neighbours per point (NeighbourhoodOptions::k): a ring of fewer than three members
+/// cannot surround a point under the angle criterion.
+inline constexpr int kMinNeighbours = 3;
+/// Most neighbours per point, the command line's limit since its first version: a ring of up
+/// to 255 members fits the one-byte ring sizes of a .pfh hierarchy (hierarchy.h).
+inline constexpr int kMaxNeighbours = 255;
+/// Most candidates k' searched per point (NeighbourhoodOptions::candidates): each thread holds
+/// the kNN rows of a block of 1024 points, k' entries of 24 bytes each (24 MiB at this limit).
+inline constexpr int kMaxCandidates = 1024;
+
 /// Options of computeNeighbourhoods.
 struct NeighbourhoodOptions {
-  int k = 8;           ///< neighbours chosen per point
-  int candidates = 0;  ///< k' nearest points searched (> k); 0 = 3k
+  int k = 8;           ///< neighbours chosen per point, kMinNeighbours .. kMaxNeighbours
+  int candidates = 0;  ///< k' nearest points searched (> k, <= kMaxCandidates); 0 = 3k
   /// Angle criterion: largest gap between successive neighbours, radians, in (0, pi).
   double maxAngle = M_PI / 2.0;
   int threads = 0;  ///< 0 = all cores
   ProgressCallback progress;
 };
+
+/// Throws InputError when `options` lie outside the ranges above, with a message that names
+/// the option as the command line and the Python module both call it and its value, e.g.
+/// "k = 300: must be 3 to 255", "candidates = 5: must exceed k = 8 and be at most 1024 (or 0
+/// for 3k)", "max angle = 180 degrees: must lie strictly between 0 and 180". O(1). Every
+/// entry point that computes neighbourhoods (here, normals.h, fans.h, smoothing.h) calls it
+/// first; the CLI and the Python module call it before they read their input, so that both
+/// refuse the same values with the same words.
+void validate(const NeighbourhoodOptions& options);
 
 /// Every point's neighbourhood, stored flat: the ring of point i is
 /// `indices[offsets[i] .. offsets[i + 1])`, sorted counter-clockwise by angle around
@@ -68,8 +87,8 @@ struct Neighbourhoods {
 /// have no direction and are never ring members; a point without usable candidates has an
 /// empty boundary ring and the plane normal +z. With fewer than k' + 1 points, all other
 /// points are the candidates. Normals and rings do not depend on the thread count.
-/// Throws InputError when k < 3, candidates <= k, maxAngle is not in (0, pi), or a coordinate
-/// is not finite (naming the point).
+/// Throws InputError for options that validate() refuses, or when a coordinate is not finite
+/// (naming the point).
 Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,
                                      const NeighbourhoodOptions& options = {});
 

@@ -55,6 +55,7 @@ void requireScanners(const PointCloud& cloud, const NormalOptions& options) {
 
 NormalResult computeOrientedNormalsInGivenOrder(const PointCloud& cloud,
                                                 const NormalOptions& options) {
+  validate(options.neighbourhood);  // before any work, like every entry point
   requireScanners(cloud, options);
   return computeInGivenOrder(cloud, options);
 }
@@ -63,6 +64,7 @@ NormalResult computeOrientedNormalsInMortonOrder(const PointCloud& cloud,
                                                  const NormalOptions& options,
                                                  std::vector<std::uint32_t>& order,
                                                  std::vector<Eigen::Vector3d>* sortedPositions) {
+  validate(options.neighbourhood);  // before any work, like every entry point
   // Named by the caller's index, before the points are reordered.
   requireFinitePositions(cloud.positions);
   requireScanners(cloud, options);

@@ -41,8 +41,9 @@ struct NormalResult {
 /// With MinimalSpanningTree each connected component is seeded at its point of largest z with
 /// the normal pointing +z (outward on closed surfaces), so normals of closed objects point out.
 /// The work runs on the points in Morton order (computeOrientedNormalsInMortonOrder); the
-/// result refers to the caller's order. Throws InputError for TowardsScanner when the cloud has
-/// no scanner positions.
+/// result refers to the caller's order. Throws InputError, before any work, for neighbourhood
+/// options that validate(const NeighbourhoodOptions&) refuses and for TowardsScanner when the
+/// cloud has no scanner positions.
 NormalResult computeOrientedNormals(const PointCloud& cloud, const NormalOptions& options = {});
 
 /// computeOrientedNormals on the points taken in Morton order (pointcloud/morton.h): entry s of

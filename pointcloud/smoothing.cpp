@@ -110,27 +110,20 @@ void requireFinite(const std::vector<Eigen::Vector3d>& positions) {
   }
 }
 
+// What validate() cannot check without the cloud.
 void checkOptions(const PointCloud& cloud, const SmoothingOptions& options) {
-  if (options.iterations < 0) {
-    throw InputError("smoothing: iterations must be >= 0, got " +
-                     std::to_string(options.iterations));
-  }
-  if (!std::isfinite(options.lambda) || !(options.lambda > 0.0)) {
-    throw InputError("smoothing: lambda must be a finite number > 0, got " +
-                     std::to_string(options.lambda));
-  }
-  if (!std::isfinite(options.mu)) {
-    throw InputError("smoothing: mu must be finite, got " + std::to_string(options.mu));
-  }
-  if (options.rebuildEvery < 0) {
-    throw InputError("smoothing: rebuildEvery must be >= 0, got " +
-                     std::to_string(options.rebuildEvery));
-  }
   if (!options.mask.empty() && options.mask.size() != cloud.size()) {
     throw InputError("smoothing: mask has " + std::to_string(options.mask.size()) +
                      " entries for " + std::to_string(cloud.size()) + " points");
   }
   requireFinite(cloud.positions);
+}
+
+// A factor as a user would write it (6 significant digits: 0.6307, not 0.630700).
+std::string number(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
 }
 
 void checkNeighbourhoods(const PointCloud& cloud, const Neighbourhoods& nb) {
@@ -408,6 +401,21 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
 
 }  // namespace
 
+void validate(const SmoothingOptions& options) {
+  // The names are the words shared by the command line (--iterations, --lambda, --mu,
+  // --rebuild-every) and the Python module (iterations, lambda_, mu, rebuild_every).
+  validate(options.neighbourhood);
+  if (options.iterations < 0)
+    throw InputError("iterations = " + std::to_string(options.iterations) + ": must be >= 0");
+  if (!std::isfinite(options.lambda) || !(options.lambda > 0.0))
+    throw InputError("lambda = " + number(options.lambda) + ": must be a finite number > 0");
+  if (!std::isfinite(options.mu))
+    throw InputError("mu = " + number(options.mu) + ": must be finite");
+  if (options.rebuildEvery < 0)
+    throw InputError("rebuild every = " + std::to_string(options.rebuildEvery) +
+                     ": must be >= 0 (0 = once at the start)");
+}
+
 RingWeights linsenWeights(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring,
                           bool closed) {
   RingWeights weights;
@@ -436,12 +444,14 @@ Eigen::Vector3d linsenPoint(const Eigen::Vector3d& p, const std::vector<Eigen::V
 }
 
 SmoothingResult smoothPointCloud(const PointCloud& cloud, const SmoothingOptions& options) {
+  validate(options);  // first, as the CLI and the Python module do before reading their input
   if (cloud.empty()) throw InputError("smoothing: the cloud has no points");
   return run(cloud, nullptr, options);
 }
 
 SmoothingResult smoothPointCloud(const PointCloud& cloud, const Neighbourhoods& neighbourhoods,
                                  const SmoothingOptions& options) {
+  validate(options);
   return run(cloud, &neighbourhoods, options);
 }
 

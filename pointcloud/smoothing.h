@@ -67,14 +67,20 @@ RingWeights linsenWeights(const Eigen::Vector3d& p, const std::vector<Eigen::Vec
 Eigen::Vector3d linsenPoint(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring,
                             bool closed = true);
 
+/// Taubin's (1995) factor of the smoothing step, the default lambda of every caller (the
+/// command line, the Python module and its tiled driver read it from here).
+inline constexpr double kTaubinLambda = 0.6307;
+/// Taubin's factor of the un-shrinking step (mu < -lambda < 0), the default mu of every caller.
+inline constexpr double kTaubinMu = -0.6732;
+
 /// Options of smoothPointCloud.
 struct SmoothingOptions {
   SmoothingOperator op = SmoothingOperator::Linsen;
   /// Iterations; one iteration of Linsen and Taubin is a lambda step and a mu step, of
   /// Laplace one lambda step.
   int iterations = 10;
-  double lambda = 0.6307;  ///< factor of the smoothing step (> 0, dimensionless)
-  double mu = -0.6732;     ///< factor of the un-shrinking step (Taubin: mu < -lambda < 0)
+  double lambda = kTaubinLambda;  ///< factor of the smoothing step (> 0, dimensionless)
+  double mu = kTaubinMu;          ///< factor of the un-shrinking step (Taubin: mu < -lambda < 0)
   /// Neighbourhoods are recomputed from the current positions before every rebuildEvery-th
   /// iteration; 0 = computed once at the start (or the given ones kept throughout).
   int rebuildEvery = 0;
@@ -117,12 +123,30 @@ struct SmoothingResult {
   double secondsSmoothing = 0;  ///< everything else: the steps, their Morton layout, the copies
 };
 
+/// Throws InputError when `options` are out of range, naming the option as the command line
+/// and the Python module both call it and its value: the neighbourhood options (see
+/// validate(const NeighbourhoodOptions&)), then "iterations = -1: must be >= 0", "lambda = 0:
+/// must be a finite number > 0", "mu = inf: must be finite", "rebuild every = -1: must be >= 0
+/// (0 = once at the start)". The mask's size is checked against the cloud by smoothPointCloud.
+/// O(1); smoothPointCloud calls it first, the CLI and the Python module before they read input.
+void validate(const SmoothingOptions& options);
+
 /// Smooths `cloud` (Linsen 2001, Section 4) with neighbourhoods computed by
 /// computeNeighbourhoods. Each step is a Jacobi update: every point moves from the previous
 /// positions of its ring, in parallel over points, so the result is bit-identical for any
-/// thread count. Throws InputError for an empty cloud or one with fewer than k + 1 points, a
-/// non-finite coordinate (naming the point), iterations < 0, non-finite or non-positive
-/// lambda, non-finite mu, or a mask of the wrong size. Throws Cancelled when progress asks.
+/// thread count. Throws InputError for options that validate() refuses, an empty cloud or one
+/// with fewer than k + 1 points, a non-finite coordinate (naming the point), or a mask of the
+/// wrong size. Throws Cancelled when progress asks.
+///
+/// Degenerate clouds are smoothed, not refused, with these outcomes (smoothing_test.cpp):
+/// - all points equal: every candidate is a copy of the point, so every ring is empty (see
+///   computeNeighbourhoods) and no point moves; the cloud comes back bit-identical, with
+///   displacements 0 and no fallbacks.
+/// - collinear points: no ring can close under the angle criterion, so every point is a
+///   boundary point whose ring is its nearest neighbour on either side along the line (one at
+///   the ends). No rhombus has an area, so Linsen's operator falls back to the uniform weights
+///   (every point with a ring counts as a fallback) and the points move along the line,
+///   never off it; BoundaryPolicy::Fixed leaves them all where they are.
 SmoothingResult smoothPointCloud(const PointCloud& cloud, const SmoothingOptions& options = {});
 
 /// As above, with precomputed neighbourhoods of `cloud` (e.g. computed once for a merge and

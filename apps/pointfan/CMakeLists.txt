@@ -70,7 +70,7 @@ endforeach()
 
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
-add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp ${PF_CORE_COMMAND_SOURCES})
+add_library(pointfan_cli OBJECT cli.cpp subprocess.cpp report.cpp neighbourhood_options.cpp ${PF_CORE_COMMAND_SOURCES})
 # The global operator new of the programs (large blocks on huge pages, kept for reuse; see the
 # file), also linked into the benchmarks that give the issues' figures, so that they measure
 # what the programs do.

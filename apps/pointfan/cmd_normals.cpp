@@ -2,6 +2,7 @@
 // spanning tree, towards the scanner, or not at all (Linsen 2001, Section 3).
 
 #include "apps/pointfan/cli.h"
+#include "apps/pointfan/neighbourhood_options.h"
 
 #include "pointcloud/normals.h"
 
@@ -15,40 +16,6 @@
 namespace pf::cli {
 
 namespace {
-
-// Options shared with cmd_normals.cpp (kept in each file: the command files are the only
-// sources this command may add).
-struct NeighbourhoodArgs {
-  int k = 8;
-  int candidates = 0;
-  double maxAngleDeg = 90.0;
-};
-
-void addNeighbourhoodOptions(CLI::App& cmd, NeighbourhoodArgs& a) {
-  cmd.add_option("--k", a.k, "Neighbours per point")->capture_default_str();
-  cmd.add_option("--candidates", a.candidates, "Nearest points searched per point (> k; 0 = 3k)")
-      ->capture_default_str();
-  cmd.add_option("--max-angle-deg", a.maxAngleDeg,
-                 "Angle criterion: largest angle between successive neighbours, degrees")
-      ->capture_default_str();
-}
-
-pointcloud::NeighbourhoodOptions neighbourhoodOptions(const NeighbourhoodArgs& a, const Cli& cli) {
-  if (a.k < 3 || a.k > 255) throw InputError("--k " + std::to_string(a.k) + ": must be 3 to 255");
-  if (a.candidates != 0 && (a.candidates <= a.k || a.candidates > 1024))
-    throw InputError("--candidates " + std::to_string(a.candidates) +
-                     ": must exceed --k and be at most 1024 (or 0 for 3k)");
-  if (!(a.maxAngleDeg > 0 && a.maxAngleDeg < 180))
-    throw InputError("--max-angle-deg " + std::to_string(a.maxAngleDeg) +
-                     ": must lie strictly between 0 and 180");
-  pointcloud::NeighbourhoodOptions o;
-  o.k = a.k;
-  o.candidates = a.candidates;
-  o.maxAngle = a.maxAngleDeg * M_PI / 180.0;
-  o.threads = cli.threads;
-  o.progress = cli.progress();
-  return o;
-}
 
 // Peak resident memory of this process so far, bytes (Linux reports kilobytes).
 std::size_t peakRssBytes() {
@@ -67,9 +34,9 @@ struct NormalsArgs {
 };
 
 int runNormals(const NormalsArgs& a, Cli& cli) {
-  requireInputAndOutput(a.input, a.out);
   pointcloud::NormalOptions options;
-  options.neighbourhood = neighbourhoodOptions(a.nb, cli);
+  options.neighbourhood = neighbourhoodOptions(a.nb, cli);  // first, as in smooth
+  requireInputAndOutput(a.input, a.out);
   options.orientation = a.orient == "mst"       ? pointcloud::Orientation::MinimalSpanningTree
                         : a.orient == "scanner" ? pointcloud::Orientation::TowardsScanner
                                                 : pointcloud::Orientation::None;

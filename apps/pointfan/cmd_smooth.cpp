@@ -2,6 +2,7 @@
 // lambda|mu steps, the uniform Laplacian with lambda|mu (Taubin), or lambda only (Laplace).
 
 #include "apps/pointfan/cli.h"
+#include "apps/pointfan/neighbourhood_options.h"
 
 #include "pointcloud/smoothing.h"
 
@@ -18,13 +19,11 @@ struct SmoothArgs {
   std::string input;
   std::string out;
   std::string op = "linsen";
-  int iterations = 10;
-  double lambda = 0.6307;
-  double mu = -0.6732;
-  int k = 8;
-  int candidates = 0;
-  double maxAngleDeg = 90.0;
-  int rebuildEvery = 0;
+  int iterations = pointcloud::SmoothingOptions{}.iterations;
+  double lambda = pointcloud::kTaubinLambda;
+  double mu = pointcloud::kTaubinMu;
+  NeighbourhoodArgs nb;
+  int rebuildEvery = pointcloud::SmoothingOptions{}.rebuildEvery;
   std::string boundary = "smooth";
   bool updateWeights = false;
   bool noNormalise = false;
@@ -32,21 +31,8 @@ struct SmoothArgs {
 };
 
 pointcloud::SmoothingOptions smoothingOptions(const SmoothArgs& a, const Cli& cli) {
-  if (a.k < 3 || a.k > 255) throw InputError("--k " + std::to_string(a.k) + ": must be 3 to 255");
-  if (a.candidates != 0 && (a.candidates <= a.k || a.candidates > 1024))
-    throw InputError("--candidates " + std::to_string(a.candidates) +
-                     ": must exceed --k and be at most 1024 (or 0 for 3k)");
-  if (!(a.maxAngleDeg > 0 && a.maxAngleDeg < 180))
-    throw InputError("--max-angle-deg " + std::to_string(a.maxAngleDeg) +
-                     ": must lie strictly between 0 and 180");
-  if (a.iterations < 0)
-    throw InputError("--iterations " + std::to_string(a.iterations) + ": must be >= 0");
-  if (!std::isfinite(a.lambda) || !(a.lambda > 0))
-    throw InputError("--lambda " + std::to_string(a.lambda) + ": must be a number > 0");
-  if (!std::isfinite(a.mu)) throw InputError("--mu " + std::to_string(a.mu) + ": must be finite");
-  if (a.rebuildEvery < 0)
-    throw InputError("--rebuild-every " + std::to_string(a.rebuildEvery) + ": must be >= 0");
   pointcloud::SmoothingOptions o;
+  o.neighbourhood = neighbourhoodOptions(a.nb, cli);
   o.op = a.op == "linsen"   ? pointcloud::SmoothingOperator::Linsen
          : a.op == "taubin" ? pointcloud::SmoothingOperator::Taubin
                             : pointcloud::SmoothingOperator::Laplace;
@@ -60,9 +46,7 @@ pointcloud::SmoothingOptions smoothingOptions(const SmoothArgs& a, const Cli& cl
   o.normaliseSteps = !a.noNormalise;
   o.threads = cli.threads;
   o.progress = cli.progress();
-  o.neighbourhood.k = a.k;
-  o.neighbourhood.candidates = a.candidates;
-  o.neighbourhood.maxAngle = a.maxAngleDeg * M_PI / 180.0;
+  pointcloud::validate(o);  // before the input is read; the core's words, as in Python
   return o;
 }
 
@@ -72,10 +56,10 @@ int runSmooth(const SmoothArgs& a, Cli& cli) {
   cli.declareOutput(a.out);
   pointcloud::TriangleMesh mesh = cli.timed("read", [&] { return cli.read(a.input); }).mesh;
   if (mesh.vertices.empty()) throw InputError(a.input + ": holds no points");
-  const std::size_t needed = std::size_t(a.k) + 1;
+  const std::size_t needed = std::size_t(a.nb.k) + 1;
   if (mesh.vertices.size() < needed)
     throw InputError(a.input + ": " + std::to_string(mesh.vertices.size()) +
-                     " points, smoothing with --k " + std::to_string(a.k) + " needs at least " +
+                     " points, smoothing with --k " + std::to_string(a.nb.k) + " needs at least " +
                      std::to_string(needed));
   pointcloud::SmoothingResult r = pointcloud::smoothPointCloud(mesh.vertices, options);
   cli.time("neighbourhoods", r.secondsNeighbourhoods);
@@ -87,14 +71,14 @@ int runSmooth(const SmoothArgs& a, Cli& cli) {
   w.ascii = a.ascii;
   w.progress = cli.progress();
   w.comments = {"pointfan smooth operator=" + a.op + " iterations=" + std::to_string(a.iterations) +
-                " k=" + std::to_string(a.k)};
+                " k=" + std::to_string(a.nb.k)};
   cli.timed("write", [&] { pointcloud::writeFile(a.out, mesh, w); });
   cli.json["points"] = points;
   cli.json["iterations"] = r.iterations;
   cli.json["mean_displacement"] = r.meanDisplacement;
   cli.json["max_displacement"] = r.maxDisplacement;
   cli.json["operator"] = a.op;
-  cli.json["k"] = a.k;
+  cli.json["k"] = a.nb.k;
   cli.json["lambda"] = a.lambda;
   if (options.op != pointcloud::SmoothingOperator::Laplace) cli.json["mu"] = a.mu;
   if (options.op == pointcloud::SmoothingOperator::Linsen) cli.json["fallbacks"] = r.fallbacks;
@@ -126,12 +110,7 @@ void add_smooth_command(CLI::App& app, Cli& cli) {
       ->capture_default_str();
   cmd->add_option("--mu", a->mu, "Factor of the un-shrinking step (< -lambda)")
       ->capture_default_str();
-  cmd->add_option("--k", a->k, "Neighbours per point")->capture_default_str();
-  cmd->add_option("--candidates", a->candidates, "Nearest points searched per point (> k; 0 = 3k)")
-      ->capture_default_str();
-  cmd->add_option("--max-angle-deg", a->maxAngleDeg,
-                  "Angle criterion: largest angle between successive neighbours, degrees")
-      ->capture_default_str();
+  addNeighbourhoodOptions(*cmd, a->nb);
   cmd->add_option("--rebuild-every", a->rebuildEvery,
                   "Recompute the neighbourhoods every N iterations (0 = once at the start)")
       ->capture_default_str();

@@ -48,12 +48,24 @@ from ._pointfan import (  # noqa: F401  (re-exported)
 
 __all__ = [
     "Cancelled", "Cloud", "Hierarchy", "InputError", "Mesh", "Result",
+    "DEFAULT_ITERATIONS", "DEFAULT_K", "DEFAULT_MAX_ANGLE_DEG", "MAX_CANDIDATES", "MAX_K",
+    "MIN_K", "TAUBIN_LAMBDA", "TAUBIN_MU",
     "distance_to_fans", "fans", "knn", "nearest_distances", "normals", "parse_weights",
     "read", "read_file", "read_hierarchy", "read_mesh", "reduce", "sample", "smooth",
     "write", "write_hierarchy",
 ]
 
 have_baselines = _pointfan.have_baselines
+
+# The core's defaults and limits (pointcloud/smoothing.h, neighbourhood.h), read from the module
+# so that the keywords below, the command line and pointfan.distributed cannot drift apart.
+TAUBIN_LAMBDA = _pointfan.TAUBIN_LAMBDA  #: Taubin's lambda, the default smoothing factor
+TAUBIN_MU = _pointfan.TAUBIN_MU  #: Taubin's mu, the default un-shrinking factor
+DEFAULT_K = _pointfan.DEFAULT_K  #: neighbours per point
+DEFAULT_MAX_ANGLE_DEG = _pointfan.DEFAULT_MAX_ANGLE_DEG  #: angle criterion, degrees
+DEFAULT_ITERATIONS = _pointfan.DEFAULT_ITERATIONS  #: smoothing iterations
+MIN_K, MAX_K = _pointfan.MIN_K, _pointfan.MAX_K  #: the range of k (inclusive)
+MAX_CANDIDATES = _pointfan.MAX_CANDIDATES  #: most candidates k' searched per point
 
 
 class Result(_types.SimpleNamespace):
@@ -66,8 +78,8 @@ class Result(_types.SimpleNamespace):
         return self.__dict__.keys()
 
 
-def normals(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", threads=0,
-            progress=None):
+def normals(cloud, *, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE_DEG,
+            orientation="mst", threads=0, progress=None):
     """Neighbourhoods (Section 3, angle criterion) and oriented normals.
 
     ``orientation``: ``"mst"`` (Hoppe et al. 1992: propagated along a minimal spanning tree,
@@ -82,8 +94,8 @@ def normals(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", 
                                       threads=threads, progress=progress))
 
 
-def fans(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", threads=0,
-         progress=None):
+def fans(cloud, *, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE_DEG,
+         orientation="mst", threads=0, progress=None):
     """Triangle fans over the neighbourhoods, duplicates removed (Section 3; ``pointfan fans``).
 
     Returns a :class:`Result` with ``mesh`` (a :class:`Mesh` whose vertices are the points with
@@ -95,9 +107,10 @@ def fans(cloud, *, k=8, candidates=0, max_angle_deg=90.0, orientation="mst", thr
                                    threads=threads, progress=progress))
 
 
-def smooth(cloud, *, operator="linsen", iterations=10, lambda_=0.6307, mu=-0.6732, k=8,
-           candidates=0, max_angle_deg=90.0, rebuild_every=0, mask=None, boundary="smooth",
-           update_normals=True, threads=0, progress=None):
+def smooth(cloud, *, operator="linsen", iterations=DEFAULT_ITERATIONS, lambda_=TAUBIN_LAMBDA,
+           mu=TAUBIN_MU, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE_DEG,
+           rebuild_every=0, mask=None, boundary="smooth", update_normals=True, threads=0,
+           progress=None):
     """Section 4 smoothing (``pointfan smooth``).
 
     ``operator``: ``"linsen"`` (the paper's geometric operator with Taubin's lambda|mu steps),

@@ -59,6 +59,7 @@ import uuid
 
 import numpy as np
 
+from . import DEFAULT_ITERATIONS, DEFAULT_K, DEFAULT_MAX_ANGLE_DEG, TAUBIN_LAMBDA, TAUBIN_MU
 from . import tiling
 from .tiling import TilingError
 
@@ -550,8 +551,9 @@ class _Stages:
 
 def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         memory_limit="4GiB", tile_points=1_000_000, chunk_points=2_000_000, work_dir=None,
-        keep_work=False, k=8, candidates=0, max_angle_deg=90.0, operator="linsen",
-        iterations=10, lambda_=0.6307, mu=-0.6732, boundary="smooth", keep=0.1, weights=None,
+        keep_work=False, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE_DEG,
+        operator="linsen", iterations=DEFAULT_ITERATIONS, lambda_=TAUBIN_LAMBDA, mu=TAUBIN_MU,
+        boundary="smooth", keep=0.1, weights=None,
         index_path=None, seed=1, show_progress=None, log=None):
     """Runs OP on IN in tiles and writes OUT and the JSON index; returns the index (a dict).
     Uses `client` when given, else connects to `scheduler`, else starts a LocalCluster of
@@ -806,13 +808,13 @@ def main(argv=None):
     parser.add_argument("--work-dir", help="folder for fragments (shared on a cluster)")
     parser.add_argument("--keep-work", action="store_true", help="keep the fragments")
     parser.add_argument("--index", help="JSON index path (default OUT with .json)")
-    parser.add_argument("--k", type=int, default=8)
+    parser.add_argument("--k", type=int, default=DEFAULT_K)
     parser.add_argument("--candidates", type=int, default=0, help="k' (default 3k)")
-    parser.add_argument("--max-angle-deg", type=float, default=90.0)
+    parser.add_argument("--max-angle-deg", type=float, default=DEFAULT_MAX_ANGLE_DEG)
     parser.add_argument("--operator", choices=["linsen", "taubin", "laplace"], default="linsen")
-    parser.add_argument("--iterations", type=int, default=10)
-    parser.add_argument("--lambda", dest="lambda_", type=float, default=0.6307)
-    parser.add_argument("--mu", type=float, default=-0.6732)
+    parser.add_argument("--iterations", type=int, default=DEFAULT_ITERATIONS)
+    parser.add_argument("--lambda", dest="lambda_", type=float, default=TAUBIN_LAMBDA)
+    parser.add_argument("--mu", type=float, default=TAUBIN_MU)
     parser.add_argument("--boundary", choices=["smooth", "fixed"], default="smooth")
     parser.add_argument("--keep", type=float, default=0.1, help="reduce: fraction kept")
     parser.add_argument("--weights", help="reduce: d=1,p=1,c=1,u=1,colour=1")

@@ -44,17 +44,6 @@ BoundaryPolicy parseBoundary(const std::string& name) {
   throw InputError("boundary: '" + name + "' is not one of smooth, fixed");
 }
 
-NeighbourhoodOptions neighbourhoodOptions(int k, int candidates, double maxAngleDeg, int threads,
-                                          const py::object& progress) {
-  NeighbourhoodOptions o;
-  o.k = k;
-  o.candidates = candidates;
-  o.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
-  o.threads = threads;
-  o.progress = makeProgress(progress);
-  return o;
-}
-
 /// "d=1,p=0.5" or {"d": 1, "p": 0.5} or None (the defaults) as InformationWeights.
 InformationWeights weightsFromPython(const py::object& weights) {
   if (weights.is_none()) return {};
@@ -87,13 +76,42 @@ const PointCloud& cloudArgument(const py::object& object, PointCloud& storage) {
 
 }  // namespace
 
+double defaultMaxAngleDeg() {
+  return NeighbourhoodOptions{}.maxAngle * 180.0 / M_PI;
+}
+
+NeighbourhoodOptions neighbourhoodOptions(int k, int candidates, double maxAngleDeg, int threads,
+                                          ProgressCallback progress) {
+  NeighbourhoodOptions o;
+  o.k = k;
+  o.candidates = candidates;
+  // Not radiansFromDegrees: a non-finite angle is refused by validate with the CLI's words.
+  o.maxAngle = maxAngleDeg * M_PI / 180.0;
+  validate(o);
+  o.threads = threads;
+  o.progress = std::move(progress);
+  return o;
+}
+
 void registerAlgorithms(py::module_& m) {
+  // The defaults and limits of the core, for the `pointfan` package's keywords and its tiled
+  // driver (one source: pointcloud/smoothing.h and neighbourhood.h).
+  m.attr("TAUBIN_LAMBDA") = kTaubinLambda;
+  m.attr("TAUBIN_MU") = kTaubinMu;
+  m.attr("DEFAULT_ITERATIONS") = SmoothingOptions{}.iterations;
+  m.attr("DEFAULT_K") = NeighbourhoodOptions{}.k;
+  m.attr("DEFAULT_MAX_ANGLE_DEG") = defaultMaxAngleDeg();
+  m.attr("MIN_K") = kMinNeighbours;
+  m.attr("MAX_K") = kMaxNeighbours;
+  m.attr("MAX_CANDIDATES") = kMaxCandidates;
+
   m.def(
       "normals",
       [](const PointCloud& cloud, int k, int candidates, double maxAngleDeg,
          const std::string& orientation, int threads, py::object progress) {
         NormalOptions options;
-        options.neighbourhood = neighbourhoodOptions(k, candidates, maxAngleDeg, threads, progress);
+        options.neighbourhood =
+            neighbourhoodOptions(k, candidates, maxAngleDeg, threads, makeProgress(progress));
         options.orientation = parseOrientation(orientation);
         NormalResult r;
         {
@@ -115,9 +133,9 @@ void registerAlgorithms(py::module_& m) {
                                       {"orientation", r.secondsOrientation}});
         return out;
       },
-      py::arg("cloud"), py::arg("k") = 8, py::arg("candidates") = 0,
-      py::arg("max_angle_deg") = 90.0, py::arg("orientation") = "mst", py::arg("threads") = 0,
-      py::arg("progress") = py::none(),
+      py::arg("cloud"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("orientation") = "mst",
+      py::arg("threads") = 0, py::arg("progress") = py::none(),
       "Neighbourhoods (Section 3, angle criterion) and oriented normals (MST of Hoppe et al., "
       "towards the scanner, or none). candidates 0 = 3k.");
 
@@ -127,7 +145,7 @@ void registerAlgorithms(py::module_& m) {
          const std::string& orientation, int threads, py::object progress) {
         FanOptions options;
         options.normals.neighbourhood =
-            neighbourhoodOptions(k, candidates, maxAngleDeg, threads, progress);
+            neighbourhoodOptions(k, candidates, maxAngleDeg, threads, makeProgress(progress));
         options.normals.orientation = parseOrientation(orientation);
         FanResult r;
         {
@@ -146,9 +164,9 @@ void registerAlgorithms(py::module_& m) {
                                       {"fans", r.secondsFans}});
         return out;
       },
-      py::arg("cloud"), py::arg("k") = 8, py::arg("candidates") = 0,
-      py::arg("max_angle_deg") = 90.0, py::arg("orientation") = "mst", py::arg("threads") = 0,
-      py::arg("progress") = py::none(),
+      py::arg("cloud"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("orientation") = "mst",
+      py::arg("threads") = 0, py::arg("progress") = py::none(),
       "Neighbourhoods, oriented normals and deduplicated triangle fans (Section 3): a Mesh whose "
       "vertices are the points with their normals.");
 
@@ -158,18 +176,19 @@ void registerAlgorithms(py::module_& m) {
          int k, int candidates, double maxAngleDeg, int rebuildEvery, py::object mask,
          const std::string& boundary, bool updateNormals, int threads, py::object progress) {
         SmoothingOptions options;
+        options.neighbourhood =
+            neighbourhoodOptions(k, candidates, maxAngleDeg, threads, makeProgress(py::none()));
         options.op = parseOperator(op);
         options.iterations = iterations;
         options.lambda = lambda;
         options.mu = mu;
         options.rebuildEvery = rebuildEvery;
+        validate(options);  // the CLI's order: the options, then the mask and the points
         options.mask = maskFromPython(mask, cloud.size(), "mask");
         options.boundary = parseBoundary(boundary);
         options.updateNormals = updateNormals;
         options.threads = threads;
         options.progress = makeProgress(progress);
-        options.neighbourhood =
-            neighbourhoodOptions(k, candidates, maxAngleDeg, threads, py::none());
         SmoothingResult r;
         {
           py::gil_scoped_release release;
@@ -187,9 +206,10 @@ void registerAlgorithms(py::module_& m) {
             {{"neighbourhoods", r.secondsNeighbourhoods}, {"smoothing", r.secondsSmoothing}});
         return out;
       },
-      py::arg("cloud"), py::arg("operator") = "linsen", py::arg("iterations") = 10,
-      py::arg("lambda_") = 0.6307, py::arg("mu") = -0.6732, py::arg("k") = 8,
-      py::arg("candidates") = 0, py::arg("max_angle_deg") = 90.0, py::arg("rebuild_every") = 0,
+      py::arg("cloud"), py::arg("operator") = "linsen",
+      py::arg("iterations") = SmoothingOptions{}.iterations, py::arg("lambda_") = kTaubinLambda,
+      py::arg("mu") = kTaubinMu, py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("rebuild_every") = 0,
       py::arg("mask") = py::none(), py::arg("boundary") = "smooth",
       py::arg("update_normals") = true, py::arg("threads") = 0, py::arg("progress") = py::none(),
       "Section 4 smoothing: operator linsen (the paper's geometric operator with lambda|mu), "

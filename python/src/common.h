@@ -2,6 +2,7 @@
 // What the binding sources of the `_pointfan` extension share: NumPy conversions, the progress
 // callback that turns Ctrl-C into pf::Cancelled, and the registration functions of each source.
 
+#include "pointcloud/neighbourhood.h"
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
 
@@ -65,6 +66,15 @@ ProgressCallback makeProgress(py::object callback);
 
 /// Degrees to radians, refusing non-finite values (InputError naming `what`).
 double radiansFromDegrees(double degrees, const std::string& what);
+
+/// NeighbourhoodOptions' default angle limit in degrees, the unit of the max_angle_deg keywords.
+double defaultMaxAngleDeg();
+
+/// The core's neighbourhood options from the keywords k, candidates, max_angle_deg (degrees)
+/// and threads, checked by pointcloud::validate: out-of-range values raise InputError (a
+/// ValueError) with the command line's words, e.g. "k = 300: must be 3 to 255".
+pointcloud::NeighbourhoodOptions neighbourhoodOptions(int k, int candidates, double maxAngleDeg,
+                                                      int threads, ProgressCallback progress = {});
 
 /// Registration functions of the binding sources (one per source file).
 void registerCloud(py::module_& m);       // cloud.cpp: Cloud, Mesh, read, write, pickling

@@ -230,16 +230,6 @@ std::vector<std::int32_t> componentLabels(const Neighbourhoods& nbh) {
   return label;
 }
 
-NeighbourhoodOptions tileNeighbourhoodOptions(int k, int candidates, double maxAngleDeg,
-                                              int threads) {
-  NeighbourhoodOptions o;
-  o.k = k;
-  o.candidates = candidates;
-  o.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
-  o.threads = threads;
-  return o;
-}
-
 int candidateCount(const NeighbourhoodOptions& o) {
   return o.candidates > 0 ? o.candidates : 3 * o.k;
 }
@@ -297,7 +287,7 @@ void registerTiles(py::module_& m) {
       [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
          int candidates, double maxAngleDeg, int threads) {
         Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
-        const auto nopts = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        const auto nopts = neighbourhoodOptions(k, candidates, maxAngleDeg, threads);
         TileNormals tn;
         std::size_t failures = 0;
         {
@@ -308,8 +298,8 @@ void registerTiles(py::module_& m) {
         return normalsDict(tn, failures);
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
-      py::arg("own_hi"), py::arg("k") = 8, py::arg("candidates") = 0,
-      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      py::arg("own_hi"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("threads") = 1,
       (std::string("Normals of one tile, MST-oriented inside the tile: dict with normals (m, 3), "
                    "exact (m,) uint8, labels (m,) int32 (the tile's connected components, "
                    "oriented separately; the driver flips whole components to agree across "
@@ -322,7 +312,7 @@ void registerTiles(py::module_& m) {
       [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
          int candidates, double maxAngleDeg, int threads) {
         Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
-        const auto nopts = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        const auto nopts = neighbourhoodOptions(k, candidates, maxAngleDeg, threads);
         TileNormals tn;
         std::size_t failures = 0, beforeDedup = 0;
         std::vector<Triangle> kept;
@@ -361,8 +351,8 @@ void registerTiles(py::module_& m) {
         return out;
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
-      py::arg("own_hi"), py::arg("k") = 8, py::arg("candidates") = 0,
-      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      py::arg("own_hi"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("threads") = 1,
       (std::string("Fans of one tile: tile_normals plus triangles (t, 3) uint32 in local "
                    "indices, only those whose smallest corner is an own point (each triangle "
                    "emitted by exactly one tile), counter-clockwise about the tile's normals, "
@@ -393,7 +383,8 @@ void registerTiles(py::module_& m) {
         options.mu = mu;
         options.updateNormals = false;
         options.threads = threads;
-        options.neighbourhood = tileNeighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        options.neighbourhood = neighbourhoodOptions(k, candidates, maxAngleDeg, threads);
+        validate(options);  // before the tile's verification
         const int steps = options.op == SmoothingOperator::Laplace ? iterations : 2 * iterations;
         std::size_t failures = 0;
         SmoothingResult r;
@@ -431,9 +422,10 @@ void registerTiles(py::module_& m) {
         return out;
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
-      py::arg("own_hi"), py::arg("operator") = "linsen", py::arg("iterations") = 10,
-      py::arg("lambda_") = 0.6307, py::arg("mu") = -0.6732, py::arg("k") = 8,
-      py::arg("candidates") = 0, py::arg("max_angle_deg") = 90.0, py::arg("boundary") = "smooth",
+      py::arg("own_hi"), py::arg("operator") = "linsen",
+      py::arg("iterations") = SmoothingOptions{}.iterations, py::arg("lambda_") = kTaubinLambda,
+      py::arg("mu") = kTaubinMu, py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("boundary") = "smooth",
       py::arg("threads") = 1,
       (std::string("Smoothing of one tile with neighbourhoods computed once (rebuild_every 0) "
                    "and without the normal refit: positions (m, 3) after all steps; the own "

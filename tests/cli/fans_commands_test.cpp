@@ -9,6 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace pf::test {
 namespace {
@@ -111,6 +114,46 @@ TEST(FansCommand, BadInputExitsTwoAndLeavesNoOutput) {
     EXPECT_FALSE(fs::exists(out));
   }
   EXPECT_EQ(pointcloud::readPointCloud(in).size(), 25u) << "the input is untouched";
+}
+
+// fans, normals and smooth share one definition of the neighbourhood options: the same
+// values are refused with the core's words (pointcloud::validate), which the Python module
+// shows too (tests/python/test_module.py), before the input is read.
+TEST(FansCommand, NeighbourhoodOptionsAreRefusedWithTheCoresWords) {
+  TempDir dir;
+  pointcloud::writePly(dir / "in.ply", planeGrid(5, 5));
+  const std::string in = (dir / "in.ply").string(), out = (dir / "out.ply").string();
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--k", "300"}, "k = 300: must be 3 to 255"},
+      {{"--k", "2"}, "k = 2: must be 3 to 255"},
+      {{"--candidates", "8"},
+       "candidates = 8: must exceed k = 8 and be at most 1024 (or 0 for 3k)"},
+      {{"--k", "6", "--candidates", "2000"},
+       "candidates = 2000: must exceed k = 6 and be at most 1024 (or 0 for 3k)"},
+      {{"--max-angle-deg", "180"}, "max angle = 180 degrees: must lie strictly between 0 and 180"},
+      {{"--max-angle-deg", "-5"}, "max angle = -5 degrees: must lie strictly between 0 and 180"},
+  };
+  for (const std::string command : {"fans", "normals", "smooth"}) {
+    for (const auto& [options, message] : cases) {
+      std::vector<std::string> args = {command, in, "--out", out};
+      args.insert(args.end(), options.begin(), options.end());
+      const auto r = runPointfan(args);
+      EXPECT_EQ(r.exitCode, 2) << command << " " << options.front() << ": " << r.err;
+      EXPECT_EQ(r.err, "pointfan: error: " + message + "\n") << command;
+      EXPECT_FALSE(fs::exists(out));
+    }
+    // The limits themselves are accepted.
+    const auto r = runPointfan({command, in, "--out", out, "--k", "3", "--candidates", "1024",
+                                "--max-angle-deg", "179", "--quiet"});
+    EXPECT_EQ(r.exitCode, 0) << command << ": " << r.err;
+    fs::remove(out);
+  }
+  // The options are checked first, before the input and output paths, by all three.
+  for (const std::string command : {"fans", "normals", "smooth"}) {
+    const auto r =
+        runPointfan({command, (dir / "missing.ply").string(), "--out", out, "--k", "300"});
+    EXPECT_EQ(r.err, "pointfan: error: k = 300: must be 3 to 255\n") << command;
+  }
 }
 
 TEST(FansCommand, DegenerateInputsGiveDefinedResults) {

@@ -11,6 +11,9 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace pf::test {
 namespace {
@@ -130,6 +133,30 @@ TEST(SmoothCommand, BadInputExitsTwoAndWritesNothing) {
   expectBad({"smooth", in.string(), "--out", (tmp / "no-such-dir" / "x.ply").string()},
             "missing output folder");
   expectBad({"smooth", in.string(), "--out", in.string()}, "output is the input");
+}
+
+// The smoothing options are refused with the core's words (pointcloud::validate), as the
+// Python module refuses them (tests/python/test_module.py); the neighbourhood options are
+// tested for all three commands in fans_commands_test.cpp.
+TEST(SmoothCommand, OptionsAreRefusedWithTheCoresWords) {
+  TempDir tmp;
+  const auto in = tmp / "noisy.ply", out = tmp / "out.ply";
+  pointcloud::writePly(in, noisySphere(300));
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--iterations", "-1"}, "iterations = -1: must be >= 0"},
+      {{"--lambda", "0"}, "lambda = 0: must be a finite number > 0"},
+      {{"--lambda", "-0.25"}, "lambda = -0.25: must be a finite number > 0"},
+      {{"--rebuild-every", "-3"}, "rebuild every = -3: must be >= 0 (0 = once at the start)"},
+      {{"--k", "300"}, "k = 300: must be 3 to 255"},
+  };
+  for (const auto& [options, message] : cases) {
+    std::vector<std::string> args = {"smooth", in.string(), "--out", out.string()};
+    args.insert(args.end(), options.begin(), options.end());
+    const auto r = runPointfan(args);
+    EXPECT_EQ(r.exitCode, 2) << options.front() << ": " << r.err;
+    EXPECT_EQ(r.err, "pointfan: error: " + message + "\n");
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 TEST(SmoothCommand, NonFiniteCoordinatesAreRefusedOrDropped) {

@@ -2,7 +2,9 @@
 
 #include "pointcloud/neighbourhood.h"
 
+#include "pointcloud/fans.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/normals.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -12,6 +14,7 @@
 #include <limits>
 #include <random>
 #include <set>
+#include <string>
 
 namespace pf::pointcloud {
 namespace {
@@ -209,6 +212,81 @@ TEST(Neighbourhoods, BadInputIsRefused) {
   auto bad = p;
   bad[7].x() = std::numeric_limits<double>::infinity();
   EXPECT_THROW(computeNeighbourhoods(bad), InputError);
+}
+
+// The message validate() throws for `o`, or "" when it accepts them.
+std::string refusal(const NeighbourhoodOptions& o) {
+  try {
+    validate(o);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Neighbourhoods, ValidateNamesTheOptionAndItsRangeAtTheLimits) {
+  NeighbourhoodOptions o;
+  EXPECT_EQ(refusal(o), "") << "the defaults are valid";
+  o.k = kMinNeighbours - 1;
+  EXPECT_EQ(refusal(o), "k = 2: must be 3 to 255");
+  o.k = kMinNeighbours;
+  EXPECT_EQ(refusal(o), "");
+  o.k = kMaxNeighbours;
+  EXPECT_EQ(refusal(o), "");
+  o.k = 300;  // accepted by the Python module before the limits moved into the core
+  EXPECT_EQ(refusal(o), "k = 300: must be 3 to 255");
+
+  o = {};
+  o.candidates = o.k;
+  EXPECT_EQ(refusal(o), "candidates = 8: must exceed k = 8 and be at most 1024 (or 0 for 3k)");
+  o.candidates = -1;
+  EXPECT_EQ(refusal(o), "candidates = -1: must exceed k = 8 and be at most 1024 (or 0 for 3k)");
+  o.candidates = o.k + 1;
+  EXPECT_EQ(refusal(o), "");
+  o.candidates = kMaxCandidates;
+  EXPECT_EQ(refusal(o), "");
+  o.candidates = kMaxCandidates + 1;
+  EXPECT_EQ(refusal(o), "candidates = 1025: must exceed k = 8 and be at most 1024 (or 0 for 3k)");
+
+  o = {};
+  o.maxAngle = M_PI;  // shown in degrees, the unit of --max-angle-deg and max_angle_deg
+  EXPECT_EQ(refusal(o), "max angle = 180 degrees: must lie strictly between 0 and 180");
+  o.maxAngle = 0.0;
+  EXPECT_EQ(refusal(o), "max angle = 0 degrees: must lie strictly between 0 and 180");
+  o.maxAngle = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(refusal(o), "max angle = nan degrees: must lie strictly between 0 and 180");
+  o.maxAngle = 200.0 * M_PI / 180.0;
+  EXPECT_EQ(refusal(o), "max angle = 200 degrees: must lie strictly between 0 and 180");
+  o.maxAngle = std::nextafter(M_PI, 0.0);
+  EXPECT_EQ(refusal(o), "");
+}
+
+// The neighbourhoods' own entry points, and normals' and fans', which check before any work.
+TEST(Neighbourhoods, EveryEntryPointRefusesWhatValidateRefuses) {
+  const auto p = test::planeGrid(5, 5).positions;
+  NeighbourhoodOptions o;
+  o.k = 300;
+  const KnnIndex index(p);
+  PointCloud cloud;
+  cloud.positions = p;
+  cloud.positions[3].x() = std::numeric_limits<double>::quiet_NaN();  // the options come first
+  NormalOptions normals;
+  normals.neighbourhood = o;
+  FanOptions fans;
+  fans.normals = normals;
+  for (int entry = 0; entry < 6; ++entry) {
+    try {
+      if (entry == 0) computeNeighbourhoods(p, o);
+      if (entry == 1) computeNeighbourhoods(index, p, o);
+      if (entry == 2) computeNeighbourhoodsBySlot(index, p, o);
+      if (entry == 3) computeOrientedNormals(cloud, normals);
+      if (entry == 4) computeOrientedNormalsInGivenOrder(cloud, normals);
+      if (entry == 5) computeFans(cloud, fans);
+      ADD_FAILURE() << "entry point " << entry << " accepted k = 300";
+    } catch (const InputError& e) {
+      EXPECT_STREQ(e.what(), "k = 300: must be 3 to 255") << "entry point " << entry;
+    }
+  }
 }
 
 TEST(Neighbourhoods, SurveyCoordinatesGiveTheSameResult) {

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -546,40 +547,133 @@ TEST(Smoothing, RefusesBadInput) {
   EXPECT_THROW(smoothPointCloud(grid, options), InputError);
 }
 
-TEST(Smoothing, AllPointsEqualStayPut) {
-  PointCloud same;
-  same.positions.assign(20, Eigen::Vector3d(1, -2, 3));
+// The message validate() throws for `o`, or "" when it accepts them.
+std::string refusal(const SmoothingOptions& o) {
   try {
-    const SmoothingResult r = smoothPointCloud(same);
-    // No rhombus has an area: every moving point falls back to the centroid, which is itself.
-    EXPECT_EQ(r.cloud.positions, same.positions);
-    EXPECT_EQ(r.maxDisplacement, 0.0);
+    validate(o);
   } catch (const InputError& e) {
-    SUCCEED() << "refused with: " << e.what();
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Smoothing, ValidateNamesTheOptionAndItsValue) {
+  SmoothingOptions o;
+  EXPECT_EQ(refusal(o), "") << "the defaults are valid";
+  EXPECT_EQ(o.lambda, kTaubinLambda);
+  EXPECT_EQ(o.mu, kTaubinMu);
+  EXPECT_LT(kTaubinMu, -kTaubinLambda) << "Taubin's condition mu < -lambda < 0";
+  o.neighbourhood.k = 300;
+  EXPECT_EQ(refusal(o), "k = 300: must be 3 to 255") << "the neighbourhood options first";
+  o = {};
+  o.iterations = -1;
+  EXPECT_EQ(refusal(o), "iterations = -1: must be >= 0");
+  o.iterations = 0;
+  EXPECT_EQ(refusal(o), "");
+  o = {};
+  o.lambda = 0.0;
+  EXPECT_EQ(refusal(o), "lambda = 0: must be a finite number > 0");
+  o.lambda = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(refusal(o), "lambda = inf: must be a finite number > 0");
+  o.lambda = -0.5;
+  EXPECT_EQ(refusal(o), "lambda = -0.5: must be a finite number > 0");
+  o = {};
+  o.mu = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(refusal(o), "mu = nan: must be finite");
+  o.mu = 0.25;  // not Taubin's condition, but a user's experiment: only finiteness is required
+  EXPECT_EQ(refusal(o), "");
+  o = {};
+  o.rebuildEvery = -2;
+  EXPECT_EQ(refusal(o), "rebuild every = -2: must be >= 0 (0 = once at the start)");
+}
+
+TEST(Smoothing, BothEntryPointsValidateBeforeLookingAtTheCloud) {
+  SmoothingOptions o;
+  o.neighbourhood.k = 300;
+  const PointCloud empty;
+  try {
+    smoothPointCloud(empty, o);
+    ADD_FAILURE() << "k = 300 accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "k = 300: must be 3 to 255");
+  }
+  const PointCloud grid = test::planeGrid(5, 5);
+  const Neighbourhoods nb = computeNeighbourhoods(grid.positions);
+  o = {};
+  o.iterations = -1;
+  try {
+    smoothPointCloud(grid, nb, o);
+    ADD_FAILURE() << "iterations = -1 accepted with given neighbourhoods";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "iterations = -1: must be >= 0");
   }
 }
 
-TEST(Smoothing, CollinearPointsFallBackAndStayOnTheirLine) {
+// Documented at smoothPointCloud: every candidate is a copy of the point, so every ring is
+// empty and nothing moves.
+TEST(Smoothing, AllPointsEqualComeBackUnchanged) {
+  PointCloud same;
+  same.positions.assign(20, Eigen::Vector3d(1, -2, 3));
+  for (const SmoothingOperator op :
+       {SmoothingOperator::Linsen, SmoothingOperator::Taubin, SmoothingOperator::Laplace}) {
+    SmoothingOptions options;
+    options.op = op;
+    const SmoothingResult r = smoothPointCloud(same, options);
+    EXPECT_EQ(r.cloud.positions, same.positions) << "bit-identical";
+    EXPECT_EQ(r.iterations, options.iterations);
+    EXPECT_EQ(r.meanDisplacement, 0.0);
+    EXPECT_EQ(r.maxDisplacement, 0.0);
+    EXPECT_EQ(r.smoothedPoints, same.size()) << "all were allowed to move";
+    EXPECT_EQ(r.fallbacks, 0u) << "an empty ring has no weights to fall back from";
+  }
+}
+
+// Documented at smoothPointCloud: rings of at most two members (the nearest candidate on each
+// side), all boundary rings; uniform fallback weights move the points along the line only.
+TEST(Smoothing, CollinearPointsMoveAlongTheirLineWithUniformWeights) {
   PointCloud line;
   const Eigen::Vector3d origin(1, 2, 3), direction = Eigen::Vector3d(1, -1, 2).normalized();
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> t(0.0, 10.0);
-  for (int i = 0; i < 60; ++i) line.positions.push_back(origin + t(rng) * direction);
-  Neighbourhoods nb;
-  try {
-    nb = computeNeighbourhoods(line.positions, NeighbourhoodOptions{});
-  } catch (const InputError& e) {
-    GTEST_SKIP() << "neighbourhoods refuse collinear points: " << e.what();
+  std::vector<double> along;
+  for (int i = 0; i < 60; ++i) {
+    along.push_back(t(rng));
+    line.positions.push_back(origin + along.back() * direction);
+  }
+  const Neighbourhoods nb = computeNeighbourhoods(line.positions, NeighbourhoodOptions{});
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    EXPECT_TRUE(nb.isBoundary(i)) << "no ring closes on a line";
+    // The nearest point on each side (one at the ends): 60 points over 10 units leave no gap
+    // near the ~4 units that the 24 candidates (3k) span on one side.
+    std::set<std::uint32_t> expected;
+    std::uint32_t below = 0, above = 0;
+    double gapBelow = std::numeric_limits<double>::infinity(), gapAbove = gapBelow;
+    for (std::uint32_t j = 0; j < line.size(); ++j) {
+      const double d = along[j] - along[i];
+      if (d < 0 && -d < gapBelow) gapBelow = -d, below = j;
+      if (d > 0 && d < gapAbove) gapAbove = d, above = j;
+    }
+    if (std::isfinite(gapBelow)) expected.insert(below);
+    if (std::isfinite(gapAbove)) expected.insert(above);
+    const auto ring = nb.ring(i);
+    EXPECT_EQ(std::set<std::uint32_t>(ring.begin(), ring.end()), expected) << "point " << i;
   }
   const SmoothingResult r = smoothPointCloud(line, nb, SmoothingOptions{});
-  std::size_t withRing = 0;
-  for (std::size_t i = 0; i < line.size(); ++i) withRing += !nb.ring(i).empty();
-  EXPECT_EQ(r.fallbacks, withRing) << "every rhombus on a line is degenerate";
+  EXPECT_EQ(r.fallbacks, line.size()) << "every point has a ring, and no rhombus has an area";
+  EXPECT_GT(r.maxDisplacement, 0.0) << "smoothed, not refused or left alone";
   constexpr double kOffLine = 1e-12;  // coordinates ~10, rounding only
   for (const auto& p : r.cloud.positions) {
     const Eigen::Vector3d d = p - origin;
     EXPECT_LT((d - d.dot(direction) * direction).norm(), kOffLine);
   }
+  EXPECT_EQ(smoothPointCloud(line).cloud.positions, r.cloud.positions)
+      << "the same neighbourhoods computed inside give the same bits";
+
+  SmoothingOptions fixed;
+  fixed.boundary = BoundaryPolicy::Fixed;
+  const SmoothingResult still = smoothPointCloud(line, fixed);
+  EXPECT_EQ(still.cloud.positions, line.positions) << "every point is a boundary point";
+  EXPECT_EQ(still.maxDisplacement, 0.0);
 }
 
 TEST(Smoothing, DuplicatedPointsGiveFiniteResults) {

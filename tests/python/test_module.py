@@ -249,6 +249,112 @@ def test_bad_options_raise_input_error_with_the_cli_message():
         pointfan.reduce(cloud, weights="q=1")
 
 
+#: Values the core refuses (pointcloud::validate) and its words, the same in the CLI and here.
+REFUSED_NEIGHBOURHOODS = [
+    (dict(k=300), "--k 300", "k = 300: must be 3 to 255"),
+    (dict(k=2), "--k 2", "k = 2: must be 3 to 255"),
+    (dict(candidates=8), "--candidates 8",
+     "candidates = 8: must exceed k = 8 and be at most 1024 (or 0 for 3k)"),
+    (dict(max_angle_deg=180.0), "--max-angle-deg 180",
+     "max angle = 180 degrees: must lie strictly between 0 and 180"),
+    (dict(max_angle_deg=float("nan")), "--max-angle-deg nan",
+     "max angle = nan degrees: must lie strictly between 0 and 180"),
+]
+REFUSED_SMOOTHING = [
+    (dict(iterations=-1), "--iterations -1", "iterations = -1: must be >= 0"),
+    (dict(lambda_=0.0), "--lambda 0", "lambda = 0: must be a finite number > 0"),
+    (dict(mu=float("inf")), "--mu inf", "mu = inf: must be finite"),
+    (dict(rebuild_every=-3), "--rebuild-every -3",
+     "rebuild every = -3: must be >= 0 (0 = once at the start)"),
+]
+
+
+@pytest.mark.parametrize("function", ["normals", "fans", "smooth"])
+@pytest.mark.parametrize("keywords,cli_options,message", REFUSED_NEIGHBOURHOODS)
+def test_neighbourhood_options_are_refused_with_the_cores_words(function, keywords, cli_options,
+                                                                message):
+    cloud = pointfan.Cloud(plane_grid(5))
+    with pytest.raises(ValueError) as error:
+        getattr(pointfan, function)(cloud, **keywords)
+    assert str(error.value) == message
+    assert isinstance(error.value, pointfan.InputError)
+
+
+@pytest.mark.parametrize("keywords,cli_options,message", REFUSED_SMOOTHING)
+def test_smoothing_options_are_refused_with_the_cores_words(keywords, cli_options, message):
+    with pytest.raises(pointfan.InputError) as error:
+        pointfan.smooth(pointfan.Cloud(plane_grid(5)), **keywords)
+    assert str(error.value) == message
+
+
+def test_the_tile_entry_points_refuse_what_the_core_refuses():
+    core = pointfan._pointfan
+    points = plane_grid(5)
+    own = np.ones(len(points), dtype=bool)
+    box = dict(ext_lo=[-np.inf] * 3, ext_hi=[np.inf] * 3, own_lo=[-np.inf] * 3,
+               own_hi=[np.inf] * 3)
+    for function in (core.tile_normals, core.tile_fans, core.tile_smooth):
+        with pytest.raises(pointfan.InputError) as error:
+            function(points, own, k=300, **box)
+        assert str(error.value) == "k = 300: must be 3 to 255"
+    with pytest.raises(pointfan.InputError) as error:
+        core.tile_smooth(points, own, lambda_=-1.0, **box)
+    assert str(error.value) == "lambda = -1: must be a finite number > 0"
+
+
+@pytest.mark.parametrize("keywords,cli_options,message",
+                         REFUSED_NEIGHBOURHOODS[:1] + REFUSED_SMOOTHING[:2])
+def test_the_cli_refuses_the_same_values_with_the_same_words(pointfan_binary, tmp_path, keywords,
+                                                             cli_options, message):
+    if not _has_command(pointfan_binary, "smooth"):
+        pytest.skip("the pointfan program with its smooth command is not built")
+    path = str(tmp_path / "in.ply")
+    pointfan.write(path, pointfan.Cloud(plane_grid(5)))
+    with pytest.raises(ValueError) as error:
+        pointfan.smooth(pointfan.read(path), **keywords)
+    run = subprocess.run([pointfan_binary, "smooth", path, "--out", str(tmp_path / "out.ply")]
+                         + cli_options.split(), capture_output=True, text=True)
+    assert run.returncode == 2
+    assert run.stderr == f"pointfan: error: {error.value}\n"
+    assert str(error.value) == message
+
+
+def test_defaults_come_from_the_core():
+    import inspect
+
+    import pointfan.distributed
+
+    core = pointfan._pointfan
+    # Taubin's (1995) pair satisfies his condition mu < -lambda < 0.
+    assert core.TAUBIN_MU < -core.TAUBIN_LAMBDA < 0
+    assert core.MIN_K <= core.DEFAULT_K <= core.MAX_K < core.MAX_CANDIDATES
+    expected = dict(lambda_=core.TAUBIN_LAMBDA, mu=core.TAUBIN_MU, k=core.DEFAULT_K,
+                    max_angle_deg=core.DEFAULT_MAX_ANGLE_DEG, iterations=core.DEFAULT_ITERATIONS)
+    for function in (pointfan.smooth, pointfan.distributed.run):
+        parameters = inspect.signature(function).parameters
+        for name, value in expected.items():
+            assert parameters[name].default == value, (function.__name__, name)
+    for function in (pointfan.normals, pointfan.fans):
+        parameters = inspect.signature(function).parameters
+        assert parameters["k"].default == core.DEFAULT_K
+        assert parameters["max_angle_deg"].default == core.DEFAULT_MAX_ANGLE_DEG
+    # The module's own keyword defaults, as its docstrings show them.
+    assert f"lambda_: float = {core.TAUBIN_LAMBDA}" in core.smooth.__doc__
+    assert f"mu: float = {core.TAUBIN_MU}" in core.smooth.__doc__
+
+
+def test_the_cli_defaults_are_the_cores(pointfan_binary):
+    if not _has_command(pointfan_binary, "smooth"):
+        pytest.skip("the pointfan program with its smooth command is not built")
+    text = subprocess.run([pointfan_binary, "smooth", "--help"], capture_output=True,
+                          text=True).stdout
+    core = pointfan._pointfan
+    for option, value in [("--lambda", core.TAUBIN_LAMBDA), ("--mu", core.TAUBIN_MU),
+                          ("--k", core.DEFAULT_K), ("--iterations", core.DEFAULT_ITERATIONS)]:
+        line = next(line for line in text.splitlines() if line.strip().startswith(option + " "))
+        assert line.split()[1].endswith(f"={value:g}"), line
+
+
 def test_a_progress_callback_returning_false_cancels_as_a_keyboard_interrupt():
     cloud = pointfan.Cloud(fibonacci_sphere(3000))
     stages = []
