@@ -247,12 +247,15 @@ void validate(const NeighbourhoodOptions& options) {
     throw InputError("candidates = " + std::to_string(options.candidates) +
                      ": must exceed k = " + std::to_string(options.k) + " and be at most " +
                      std::to_string(kMaxCandidates) + " (or 0 for 3k)");
-  if (!(options.maxAngle > 0 && options.maxAngle < M_PI)) {
-    std::ostringstream degrees;  // 6 significant digits: 180, not 180.000000 or 179.99999999
-    degrees << options.maxAngle * 180.0 / M_PI;
-    throw InputError("max angle = " + degrees.str() +
-                     " degrees: must lie strictly between 0 and 180");
-  }
+  validateMaxAngle(options.maxAngle);
+}
+
+void validateMaxAngle(double maxAngle) {
+  if (maxAngle > 0 && maxAngle < M_PI) return;
+  std::ostringstream degrees;  // 6 significant digits: 180, not 180.000000 or 179.99999999
+  degrees << maxAngle * 180.0 / M_PI;
+  throw InputError("max angle = " + degrees.str() +
+                   " degrees: must lie strictly between 0 and 180");
 }
 
 Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positions,

@@ -52,6 +52,11 @@ struct NeighbourhoodOptions {
 /// refuse the same values with the same words.
 void validate(const NeighbourhoodOptions& options);
 
+/// The angle criterion's part of validate, shared with the reduction's rings: throws InputError
+/// "max angle = A degrees: must lie strictly between 0 and 180" unless `maxAngle` (radians) lies
+/// in (0, pi).
+void validateMaxAngle(double maxAngle);
+
 /// Every point's neighbourhood, stored flat: the ring of point i is
 /// `indices[offsets[i] .. offsets[i + 1])`, sorted counter-clockwise by angle around
 /// `planeNormals[i]` in the least-squares plane of the point and its candidates. For a

@@ -21,6 +21,7 @@
 #include <functional>
 #include <limits>
 #include <numeric>
+#include <sstream>
 #include <string>
 #include <system_error>
 #include <thread>
@@ -1052,16 +1053,25 @@ ReductionResult Reducer::run() {
 
 }  // namespace
 
+void validate(const ReductionOptions& options) {
+  // The words of the command line (--k, --keep) and the Python module (k, keep, max_angle_deg).
+  if (options.k < 1 || options.k > kMaxReductionNeighbours)
+    throw InputError("k = " + std::to_string(options.k) + ": must be 1 to " +
+                     std::to_string(kMaxReductionNeighbours));
+  if (options.targetPoints == 0 && !(options.keepFraction > 0 && options.keepFraction <= 1)) {
+    std::ostringstream keep;  // 6 significant digits: 1.5, not 1.500000
+    keep << options.keepFraction;
+    throw InputError("keep = " + keep.str() + ": must be in (0, 1]");
+  }
+  validateMaxAngle(options.maxAngle);  // the rule of the Section 3 rings (neighbourhood.h)
+}
+
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options) {
+  validate(options);
   checkConsistent(cloud);
   for (std::size_t i = 0; i < cloud.size(); ++i)
     if (!cloud.positions[i].allFinite())
       throw InputError("reduce: point " + std::to_string(i) + " has a non-finite coordinate");
-  if (options.k < 1)
-    throw InputError("reduce: k = " + std::to_string(options.k) + " (must be >= 1)");
-  if (options.targetPoints == 0 && !(options.keepFraction > 0 && options.keepFraction <= 1))
-    throw InputError("reduce: keep fraction " + std::to_string(options.keepFraction) +
-                     " is not in (0, 1]");
   if (!options.mask.empty() && options.mask.size() != cloud.size())
     throw InputError("reduce: mask has " + std::to_string(options.mask.size()) + " entries for " +
                      std::to_string(cloud.size()) + " points");

@@ -102,10 +102,14 @@ void sortRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t c
                   const std::vector<std::uint32_t>& nearest, double maxAngle,
                   std::size_t ringMembers, LocalRing& ring);
 
+/// Most neighbours per point of the reduction (ReductionOptions::k), the command line's limit
+/// since its first version: a ring's size is one byte in a .pfh hierarchy (hierarchy.h).
+inline constexpr int kMaxReductionNeighbours = 255;
+
 /// Options of reducePointCloud.
 struct ReductionOptions {
   InformationWeights weights;    ///< alpha of M (Section 5.1); M_colour counts only with colours
-  int k = 8;                     ///< neighbours per point (>= 1)
+  int k = 8;                     ///< neighbours per point, 1 .. kMaxReductionNeighbours
   double maxAngle = M_PI / 2.0;  ///< gap limit of the rings (boundary detection), radians
   /// Points to keep; 0 = use keepFraction. Clamped to at least 1 (a non-empty input keeps a
   /// point) and, with a mask, to the points the mask protects.
@@ -122,6 +126,12 @@ struct ReductionOptions {
   int threads = 0;
   ProgressCallback progress;  ///< stages "neighbourhoods", "reduction"
 };
+
+/// Throws InputError when `options` are out of range, naming the option as the command line and
+/// the Python module both call it: "k = 300: must be 1 to 255", "keep = 1.5: must be in (0, 1]"
+/// (checked when targetPoints is 0), "max angle = 180 degrees: must lie strictly between 0 and
+/// 180". O(1); reducePointCloud calls it first, the CLI before it reads its input.
+void validate(const ReductionOptions& options);
 
 /// What reducePointCloud did.
 struct ReductionResult {
@@ -154,7 +164,7 @@ struct ReductionResult {
 /// recordDetails the deleted point's detail vector is stored (Section 5.2): p' from the geometric
 /// operator at lambda = 1 over its ring (linsenWeights of pointcloud/smoothing.h, falling back to
 /// uniform weights where it does), d = F^T (p - p') in the DetailFrame F of the ring. Throws
-/// InputError for a non-finite coordinate (naming the point), k < 1, keepFraction outside (0, 1] or
+/// InputError for options that validate() refuses, a non-finite coordinate (naming the point) or
 /// a mask of the wrong size; Cancelled when progress asks. An empty cloud gives an empty result; a
 /// cloud with at most k points is reduced with all the others as neighbours.
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options = {});

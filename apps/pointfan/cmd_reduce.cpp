@@ -32,7 +32,6 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
     throw InputError("reduce: give exactly one of --keep FRACTION and --points N");
   if (a.keep != 0 && !(a.keep > 0 && a.keep <= 1))
     throw InputError("--keep " + std::to_string(a.keep) + ": must be in (0, 1]");
-  if (a.k < 1 || a.k > 255) throw InputError("--k " + std::to_string(a.k) + ": must be 1 to 255");
   pointcloud::ReductionOptions o;
   o.weights = pointcloud::parseInformationWeights(a.weights);
   o.k = a.k;
@@ -41,6 +40,7 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   o.recordDetails = !a.hierarchy.empty();
   o.threads = cli.threads;
   o.progress = cli.progress();
+  pointcloud::validate(o);  // the core's limits and words (k = 300: must be 1 to 255), as in Python
   requireInputFile(a.input);
   checkOutputPath(a.input, a.out);
   if (!a.hierarchy.empty()) checkOutputPath(a.input, a.hierarchy);

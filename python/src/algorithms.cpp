@@ -85,7 +85,6 @@ NeighbourhoodOptions neighbourhoodOptions(int k, int candidates, double maxAngle
   NeighbourhoodOptions o;
   o.k = k;
   o.candidates = candidates;
-  // Not radiansFromDegrees: a non-finite angle is refused by validate with the CLI's words.
   o.maxAngle = maxAngleDeg * M_PI / 180.0;
   validate(o);
   o.threads = threads;
@@ -268,7 +267,7 @@ void registerAlgorithms(py::module_& m) {
         ReductionOptions options;
         options.weights = weightsFromPython(weights);
         options.k = k;
-        options.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
+        options.maxAngle = maxAngleDeg * M_PI / 180.0;  // checked by the core, as for the rings
         options.targetPoints = points;
         options.keepFraction = keep;
         options.mask = maskFromPython(mask, cloud.size(), "mask");
@@ -301,9 +300,9 @@ void registerAlgorithms(py::module_& m) {
         return out;
       },
       py::arg("cloud"), py::arg("keep") = 0.5, py::arg("points") = 0,
-      py::arg("weights") = py::none(), py::arg("k") = 8, py::arg("max_angle_deg") = 90.0,
-      py::arg("mask") = py::none(), py::arg("record_details") = true, py::arg("threads") = 0,
-      py::arg("progress") = py::none(),
+      py::arg("weights") = py::none(), py::arg("k") = ReductionOptions{}.k,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("mask") = py::none(),
+      py::arg("record_details") = true, py::arg("threads") = 0, py::arg("progress") = py::none(),
       "Section 5.1-5.2 reduction: deletes the point of least information content first until "
       "`points` (or the fraction `keep`) remain; records the hierarchy when record_details.");
 

@@ -64,9 +64,6 @@ std::vector<bool> maskFromPython(const py::handle& object, std::size_t n, const 
 /// optional Python callable `callback(stage, fraction) -> bool | None` (False stops the work).
 ProgressCallback makeProgress(py::object callback);
 
-/// Degrees to radians, refusing non-finite values (InputError naming `what`).
-double radiansFromDegrees(double degrees, const std::string& what);
-
 /// NeighbourhoodOptions' default angle limit in degrees, the unit of the max_angle_deg keywords.
 double defaultMaxAngleDeg();
 

@@ -38,12 +38,6 @@ ProgressCallback makeProgress(py::object callback) {
   };
 }
 
-double radiansFromDegrees(double degrees, const std::string& what) {
-  if (!std::isfinite(degrees))
-    throw InputError(what + ": " + std::to_string(degrees) + " is not a finite angle");
-  return degrees * M_PI / 180.0;
-}
-
 }  // namespace pf::python
 
 PYBIND11_MODULE(_pointfan, m) {

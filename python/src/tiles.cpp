@@ -444,13 +444,13 @@ void registerTiles(py::module_& m) {
         if (!normals.is_none()) t.cloud.normals = rowsFromNumpy<float>(normals, "tile normals");
         if (!colors.is_none()) t.cloud.colors = rowsFromNumpy<float>(colors, "tile colours");
         pointcloud::checkConsistent(t.cloud);
-        if (!(keep > 0.0 && keep <= 1.0))
-          throw InputError("keep: " + std::to_string(keep) + " is not in (0, 1]");
         ReductionOptions options;
         if (!weights.is_none())
           options.weights = parseInformationWeights(weights.cast<std::string>());
         options.k = k;
-        options.maxAngle = radiansFromDegrees(maxAngleDeg, "max_angle_deg");
+        options.maxAngle = maxAngleDeg * M_PI / 180.0;
+        options.keepFraction = keep;  // the fraction of the own points, checked like reduce's
+        validate(options);
         // Every tile point takes part in the deletion, so that the density around the own
         // points thins out as it does on one machine (a halo kept whole makes the own points
         // next to it look redundant and empties a band along every tile border); the output
@@ -491,8 +491,8 @@ void registerTiles(py::module_& m) {
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
       py::arg("own_hi"), py::arg("normals") = py::none(), py::arg("colors") = py::none(),
-      py::arg("keep") = 0.5, py::arg("weights") = py::none(), py::arg("k") = 8,
-      py::arg("max_angle_deg") = 90.0, py::arg("threads") = 1,
+      py::arg("keep") = 0.5, py::arg("weights") = py::none(), py::arg("k") = ReductionOptions{}.k,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("threads") = 1,
       (std::string("Reduction of one tile (Section 5.1): all tile points take part in the "
                    "deletion (the halo thins out like the own points, as on one machine), "
                    "run until round(keep * own) own points are left; kept = local indices of "

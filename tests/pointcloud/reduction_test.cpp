@@ -392,6 +392,41 @@ TEST(Reduction, DegenerateInputsAreDefined) {
     EXPECT_LT((drr.cloud.positions[i] - dup.positions[i]).norm(), kRestoreTolerance);
 }
 
+// The limits the command line and the Python module share, with the words both show.
+TEST(Reduction, ValidateNamesTheOptionAndItsRange) {
+  auto refusal = [](const ReductionOptions& o) -> std::string {
+    try {
+      validate(o);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  ReductionOptions o;
+  EXPECT_EQ(refusal(o), "");
+  o.k = kMaxReductionNeighbours + 45;
+  EXPECT_EQ(refusal(o), "k = 300: must be 1 to 255");
+  o.k = 0;
+  EXPECT_EQ(refusal(o), "k = 0: must be 1 to 255");
+  o.k = 1;
+  EXPECT_EQ(refusal(o), "");
+  o = {};
+  o.keepFraction = 1.5;
+  EXPECT_EQ(refusal(o), "keep = 1.5: must be in (0, 1]");
+  o.targetPoints = 10;
+  EXPECT_EQ(refusal(o), "") << "the fraction is not used when a point count is given";
+  o = {};
+  o.maxAngle = M_PI;
+  EXPECT_EQ(refusal(o), "max angle = 180 degrees: must lie strictly between 0 and 180");
+  o.k = 300;
+  try {
+    reducePointCloud(PointCloud{}, o);
+    ADD_FAILURE() << "k = 300 accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "k = 300: must be 1 to 255") << "checked first, even for no points";
+  }
+}
+
 TEST(Reduction, BadInputIsAnInputError) {
   PointCloud c = bumpySurface(50, 2);
   ReductionOptions opt;

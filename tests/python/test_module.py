@@ -287,6 +287,17 @@ def test_smoothing_options_are_refused_with_the_cores_words(keywords, cli_option
     assert str(error.value) == message
 
 
+@pytest.mark.parametrize("keywords,message", [
+    (dict(k=300), "k = 300: must be 1 to 255"),
+    (dict(keep=1.5), "keep = 1.5: must be in (0, 1]"),
+    (dict(max_angle_deg=200.0), "max angle = 200 degrees: must lie strictly between 0 and 180"),
+])
+def test_reduction_options_are_refused_with_the_cores_words(keywords, message):
+    with pytest.raises(pointfan.InputError) as error:
+        pointfan.reduce(pointfan.Cloud(plane_grid(5)), **keywords)
+    assert str(error.value) == message
+
+
 def test_the_tile_entry_points_refuse_what_the_core_refuses():
     core = pointfan._pointfan
     points = plane_grid(5)
@@ -300,6 +311,12 @@ def test_the_tile_entry_points_refuse_what_the_core_refuses():
     with pytest.raises(pointfan.InputError) as error:
         core.tile_smooth(points, own, lambda_=-1.0, **box)
     assert str(error.value) == "lambda = -1: must be a finite number > 0"
+    with pytest.raises(pointfan.InputError) as error:
+        core.tile_reduce(points, own, k=300, **box)
+    assert str(error.value) == "k = 300: must be 1 to 255"
+    with pytest.raises(pointfan.InputError) as error:
+        core.tile_reduce(points, own, keep=0.0, **box)
+    assert str(error.value) == "keep = 0: must be in (0, 1]"
 
 
 @pytest.mark.parametrize("keywords,cli_options,message",
@@ -317,6 +334,20 @@ def test_the_cli_refuses_the_same_values_with_the_same_words(pointfan_binary, tm
     assert run.returncode == 2
     assert run.stderr == f"pointfan: error: {error.value}\n"
     assert str(error.value) == message
+
+
+def test_the_cli_refuses_a_reduction_k_with_the_same_words(pointfan_binary, tmp_path):
+    if not _has_command(pointfan_binary, "reduce"):
+        pytest.skip("the pointfan program with its reduce command is not built")
+    path = str(tmp_path / "in.ply")
+    pointfan.write(path, pointfan.Cloud(plane_grid(5)))
+    with pytest.raises(ValueError) as error:
+        pointfan.reduce(pointfan.read(path), k=300)
+    run = subprocess.run([pointfan_binary, "reduce", path, "--out", str(tmp_path / "out.ply"),
+                          "--keep", "0.5", "--k", "300"], capture_output=True, text=True)
+    assert run.returncode == 2
+    assert str(error.value) == "k = 300: must be 1 to 255"
+    assert run.stderr == f"pointfan: error: {error.value}\n"
 
 
 def test_defaults_come_from_the_core():
