@@ -26,12 +26,14 @@ struct IndexRange {
 /// Fewest neighbours per point (NeighbourhoodOptions::k): a ring of fewer than three members
 /// cannot surround a point under the angle criterion.
 inline constexpr int kMinNeighbours = 3;
-/// Most neighbours per point, the command line's limit since its first version: a ring of up
-/// to 255 members fits the one-byte ring sizes of a .pfh hierarchy (hierarchy.h).
+/// Most neighbours per point, the command line's limit since its first version; with it the
+/// default 3k candidates stay within kMaxCandidates.
 inline constexpr int kMaxNeighbours = 255;
 /// Most candidates k' searched per point (NeighbourhoodOptions::candidates): each thread holds
 /// the kNN rows of a block of 1024 points, k' entries of 24 bytes each (24 MiB at this limit).
 inline constexpr int kMaxCandidates = 1024;
+static_assert(3 * kMaxNeighbours <= kMaxCandidates,
+              "the default 3k candidates must stay within kMaxCandidates for every k");
 
 /// Options of computeNeighbourhoods.
 struct NeighbourhoodOptions {

@@ -570,20 +570,22 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     out_dir = os.path.dirname(os.path.abspath(output_path))
     if not os.path.isdir(out_dir):
         raise TilingError(f"{output_path}: folder {out_dir} does not exist")
+    # The core's rules and words (pointcloud::validate), as the CLI and pointfan.smooth etc.
+    # show them; the tiles' halo rests on the neighbourhood rules for every operator.
+    pointfan._pointfan.check_neighbourhood_options(k=k, candidates=candidates,
+                                                   max_angle_deg=max_angle_deg)
+    if op == "smooth":
+        pointfan._pointfan.check_smoothing_options(iterations=iterations, lambda_=lambda_, mu=mu,
+                                                   k=k, candidates=candidates,
+                                                   max_angle_deg=max_angle_deg)
+    if op == "reduce":
+        pointfan._pointfan.check_reduction_options(keep=keep, k=k, max_angle_deg=max_angle_deg)
     kc = _candidates(k, candidates)
-    if k < 3:
-        raise TilingError(f"--k {k}: must be at least 3")
-    if kc <= k:
-        raise TilingError(f"--candidates {kc}: must be larger than --k {k}")
     if tile_points < kc + 1:
         raise TilingError(f"--tile-points {tile_points} is smaller than a neighbourhood: a tile "
                           f"must hold at least k' + 1 = {kc + 1} points (k' = {kc} candidates)")
     if chunk_points < 1:
         raise TilingError(f"--chunk-points {chunk_points}: must be positive")
-    if op == "reduce" and not (0.0 < keep <= 1.0):
-        raise TilingError(f"--keep {keep}: must be in (0, 1]")
-    if op == "smooth" and iterations < 0:
-        raise TilingError(f"--iterations {iterations}: must not be negative")
     if weights is not None:
         pointfan.parse_weights(weights)
     if show_progress is None:

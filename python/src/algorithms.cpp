@@ -104,6 +104,44 @@ void registerAlgorithms(py::module_& m) {
   m.attr("MAX_K") = kMaxNeighbours;
   m.attr("MAX_CANDIDATES") = kMaxCandidates;
 
+  // The core's checks on their own, for callers that check before they start work elsewhere
+  // (pointfan.distributed, before it starts a cluster).
+  m.def(
+      "check_neighbourhood_options",
+      [](int k, int candidates, double maxAngleDeg) {
+        neighbourhoodOptions(k, candidates, maxAngleDeg, 0);
+      },
+      py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(),
+      "Raises InputError with the command line's words for neighbourhood options the core "
+      "refuses (pointcloud::validate).");
+  m.def(
+      "check_smoothing_options",
+      [](int iterations, double lambda, double mu, int k, int candidates, double maxAngleDeg) {
+        SmoothingOptions options;
+        options.neighbourhood = neighbourhoodOptions(k, candidates, maxAngleDeg, 0);
+        options.iterations = iterations;
+        options.lambda = lambda;
+        options.mu = mu;
+        validate(options);
+      },
+      py::arg("iterations") = SmoothingOptions{}.iterations, py::arg("lambda_") = kTaubinLambda,
+      py::arg("mu") = kTaubinMu, py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(),
+      "Raises InputError with the command line's words for smoothing options the core refuses.");
+  m.def(
+      "check_reduction_options",
+      [](double keep, int k, double maxAngleDeg) {
+        ReductionOptions options;
+        options.keepFraction = keep;
+        options.k = k;
+        options.maxAngle = maxAngleDeg * M_PI / 180.0;
+        validate(options);
+      },
+      py::arg("keep") = ReductionOptions{}.keepFraction, py::arg("k") = ReductionOptions{}.k,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(),
+      "Raises InputError with the command line's words for reduction options the core refuses.");
+
   m.def(
       "normals",
       [](const PointCloud& cloud, int k, int candidates, double maxAngleDeg,

@@ -350,6 +350,25 @@ def test_the_cli_refuses_a_reduction_k_with_the_same_words(pointfan_binary, tmp_
     assert run.stderr == f"pointfan: error: {error.value}\n"
 
 
+@pytest.mark.parametrize("arguments,message", [
+    (["fans", "--k", "300"], "k = 300: must be 3 to 255"),
+    (["smooth", "--lambda", "0"], "lambda = 0: must be a finite number > 0"),
+    (["reduce", "--keep", "1.5"], "keep = 1.5: must be in (0, 1]"),
+])
+def test_the_tiled_driver_refuses_with_the_same_words_before_starting_a_cluster(
+        tmp_path, capsys, arguments, message):
+    import pointfan.distributed
+
+    path = str(tmp_path / "in.ply")
+    pointfan.write(path, pointfan.Cloud(plane_grid(5)))
+    # No scheduler and no cluster: a refusal before the work starts returns at once.
+    code = pointfan.distributed.main([arguments[0], path, "--out", str(tmp_path / "out.ply"),
+                                      "--quiet"] + arguments[1:])
+    assert code == 2
+    assert capsys.readouterr().err == f"pointfan: error: {message}\n"
+    assert sorted(os.listdir(tmp_path)) == ["in.ply"], "no work folder, no output"
+
+
 def test_defaults_come_from_the_core():
     import inspect
 
