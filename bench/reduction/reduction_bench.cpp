@@ -1,9 +1,11 @@
-// Reduction benchmark: `reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH]`.
+// Reduction benchmark: `reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH]
+// [--weights d=1,p=1,...] [--k 8] [--only-ours]` (`--help` lists them).
 // Samples bunny00.off area-uniformly (fixed seed), reduces it to F with our information
 // content (Linsen 2001, Section 5.1) and with CGAL's hierarchy, grid and WLOP simplification at
 // (about) the same output count, and measures each result by the distance from the original
 // points to its triangle fans (pointcloud/fan_distance.h distanceToFans). Prints one JSON object.
 
+#include "bench/bench_cli.h"
 #include "bench/reduction/cgal_peer.h"
 
 #include "pointcloud/fan_distance.h"
@@ -71,25 +73,25 @@ int main(int argc, char** argv) {
   std::string jsonPath;
   pointcloud::InformationWeights weights;  // the paper's full M by default
   int ringK = 8;                           // our reduction's rings (the measure keeps k = 8)
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--points" && i + 1 < argc)
-      n = std::stoul(argv[++i]);
-    else if (a == "--keep" && i + 1 < argc)
-      keep = std::stod(argv[++i]);
-    else if (a == "--no-wlop")
-      wlop = false;
-    else if (a == "--json" && i + 1 < argc)
-      jsonPath = argv[++i];
-    else if (a == "--k" && i + 1 < argc)
-      ringK = std::stoi(argv[++i]);
-    else if (a == "--weights" && i + 1 < argc)
-      weights = pointcloud::parseInformationWeights(argv[++i]);
-    else if (a == "--only-ours")
-      oursOnly = true;
-    else {
-      std::cerr << "usage: reduction_bench [--points N] [--keep F] [--no-wlop] [--json PATH] "
-                   "[--weights d=1,p=1,...] [--k 8] [--only-ours]\n";
+  std::string weightsText;
+  CLI::App app{
+      "Reduction by information content (Linsen 2001, 5.1) against CGAL's hierarchy, "
+      "grid and WLOP simplification at the same output count, on bunny00.off samples",
+      "reduction_bench"};
+  app.add_option("--points", n, "Points sampled from bunny00.off")->capture_default_str();
+  app.add_option("--keep", keep, "Fraction of the points to keep")->capture_default_str();
+  app.add_flag(
+      "--no-wlop", [&](std::int64_t) { wlop = false; }, "Leave out CGAL's WLOP (slow)");
+  app.add_option("--json", jsonPath, "Also write the JSON object to PATH");
+  app.add_option("--k", ringK, "Neighbours of our reduction's rings")->capture_default_str();
+  app.add_option("--weights", weightsText, "Weights of M, e.g. d=1,p=1,c=1,u=1 (default: all 1)");
+  app.add_flag("--only-ours", oursOnly, "Run our reduction only, no CGAL peer");
+  if (const int code = bench::parseCommandLine(app, argc, argv); code >= 0) return code;
+  if (!weightsText.empty()) {
+    try {
+      weights = pointcloud::parseInformationWeights(weightsText);
+    } catch (const std::exception& e) {
+      std::cerr << "reduction_bench: --weights " << weightsText << ": " << e.what() << "\n";
       return 2;
     }
   }
