@@ -11,6 +11,7 @@ foreach(src
     io.cpp ply_io.cpp off_io.cpp xyz_io.cpp pcd_io.cpp atomic_file.cpp
     knn.cpp morton.cpp neighbourhood.cpp normals.cpp orientation.cpp fans.cpp sampling.cpp
     range_image.cpp
+    triangle_bvh.cpp cell_grid.cpp inside_outside.cpp
     smoothing.cpp
     information.cpp reduction.cpp hierarchy.cpp refinement.cpp
     editing.cpp spectrum.cpp csg.cpp)

@@ -4,7 +4,7 @@
 // triangle fans of the other cloud: a crossing flips inside/outside from p to q. The root of
 // each tree is classified by the parity of ray crossings with the other cloud's fans (several
 // rays, majority vote). The result is simply the points the operation keeps: no cutting and
-// stitching as with meshes.
+// stitching as with meshes. The inside/outside walk itself is pointcloud/inside_outside.h.
 
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
