@@ -13,6 +13,7 @@ foreach(src
     gicp.cpp            # PCL GeneralizedIterativeClosestPoint (heavy TU)
     coarse.cpp          # PCL FPFH + SampleConsensusPrerejective (heavy TU)
     pose_graph.cpp
+    pose_error.cpp      # rotation and translation between poses (the demo's registration errors)
     merge.cpp
     depth_image_io.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
