@@ -17,6 +17,7 @@ set(PF_NEEDS_scan eval)
 set(PF_NEEDS_render eval)
 set(PF_NEEDS_evaluate eval)
 set(PF_NEEDS_demo registration eval)
+set(PF_SOURCES_demo demo_pipeline.cpp demo_report.cpp demo_geometry.cpp)  # beside cmd_demo.cpp
 # table1 needs no module itself (it runs the methods as child processes), but it is a job for
 # the full program: it lists the baselines it times.
 set(PF_NEEDS_table1 baselines)
@@ -61,11 +62,11 @@ pf_write_command_lists(${PF_GENERATED_CORE} "${PF_CORE_COMMANDS}" "${PF_MODULE_C
 
 set(PF_CORE_COMMAND_SOURCES)
 foreach(cmd ${PF_CORE_COMMANDS})
-  list(APPEND PF_CORE_COMMAND_SOURCES cmd_${cmd}.cpp)
+  list(APPEND PF_CORE_COMMAND_SOURCES cmd_${cmd}.cpp ${PF_SOURCES_${cmd}})
 endforeach()
 set(PF_MODULE_COMMAND_SOURCES)
 foreach(cmd ${PF_MODULE_COMMANDS})
-  list(APPEND PF_MODULE_COMMAND_SOURCES cmd_${cmd}.cpp)
+  list(APPEND PF_MODULE_COMMAND_SOURCES cmd_${cmd}.cpp ${PF_SOURCES_${cmd}})
 endforeach()
 
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the

@@ -67,20 +67,27 @@ TEST_F(DemoCommand, RunsEveryStepAndReportsRegistrationErrors) {
 }
 
 // The report shows the paper's Figure 7: the cloud reduced to 42 % by M_d alone and by the
-// full M, both measured against the original points and both shown as fans.
+// full M, both measured against the original points and both shown as fans. The figures hold
+// the claim the page states, as tests/pointcloud/reduction_test.cpp asserts it on the Stanford
+// bunny: the full M's distance to the original points is lower than M_d alone's.
 TEST_F(DemoCommand, ReportShowsFigure7SideBySide) {
   const fs::path steps = demo() / "steps";
-  double mean[2] = {0, 0};
+  double mean[2] = {0, 0}, p95[2] = {0, 0};
   int i = 0;
   for (const char* step : {"figure7-distances", "figure7-information"}) {
     std::ifstream in(steps / (std::string(step) + ".json"));
     ASSERT_TRUE(in) << step;
     const auto j = nlohmann::json::parse(in);
     EXPECT_NEAR(j["points_out"].get<double>(), 0.42 * j["points_in"].get<double>(), 1.0) << step;
-    mean[i++] = j["fan_distance_mean"].get<double>();
+    mean[i] = j["fan_distance_mean"].get<double>();
+    p95[i++] = j["fan_distance_p95"].get<double>();
   }
   EXPECT_GT(mean[0], 0.0);
-  EXPECT_GT(mean[1], 0.0);
+  // The full M must win by a clear margin, not by rounding: the reduction test's margin.
+  constexpr double kMargin = 0.05;
+  EXPECT_LT(mean[1], (1 - kMargin) * mean[0])
+      << "full M mean " << mean[1] << ", M_d alone " << mean[0];
+  EXPECT_LT(p95[1], (1 - kMargin) * p95[0]) << "full M p95 " << p95[1] << ", M_d alone " << p95[0];
   const std::string html = readText(demo() / "report.html");
   EXPECT_NE(html.find("Figure 7"), std::string::npos);
   for (const char* image : {"figure7/images/0-distances-fans-v00-shaded.png",
