@@ -1,8 +1,14 @@
 // Tests of pointcloud/csg.h (Linsen 2001, Section 6.3): union, intersection and difference of two
 // overlapping sampled spheres against the analytic inside/outside; clouds apart and nested;
-// open inputs refused or warned about; empty clouds and bad input.
+// open inputs refused or warned about; empty clouds and bad input. And its building blocks
+// against brute force: the triangle BVH's hits (pointcloud/triangle_bvh.h) and the cell grid's
+// answers (pointcloud/cell_grid.h), kept here rather than in files of their own because they
+// exist for CSG only.
 
 #include "pointcloud/csg.h"
+
+#include "pointcloud/cell_grid.h"
+#include "pointcloud/triangle_bvh.h"
 
 #include "pointcloud/io.h"
 #include "pointcloud/sampling.h"
@@ -11,8 +17,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -274,6 +283,124 @@ TEST(Csg, EmptyTinyAndBadInput) {
   EXPECT_THROW(csg(a, a, CsgOperation::Union, even), InputError);
   EXPECT_EQ(parseCsgOperation("difference"), CsgOperation::Difference);
   EXPECT_THROW(parseCsgOperation("xor"), InputError);
+}
+
+// Brute force for TriangleBvh::hits: Moeller-Trumbore on every triangle grown by kGrow in
+// barycentric terms, as the BVH documents.
+std::vector<double> allHits(const std::vector<Eigen::Vector3d>& v,
+                            const std::vector<Triangle>& tris, const Eigen::Vector3d& o,
+                            const Eigen::Vector3d& d, double tmax) {
+  std::vector<double> hits;
+  for (const Triangle& tri : tris) {
+    const Eigen::Vector3d a = v[tri[0]], e1 = v[tri[1]] - a, e2 = v[tri[2]] - a;
+    const Eigen::Vector3d p = d.cross(e2);
+    const double det = e1.dot(p);
+    if (!(std::abs(det) > 1e-14 * e1.norm() * p.norm())) continue;
+    const Eigen::Vector3d s = o - a, q = s.cross(e1);
+    const double u = s.dot(p) / det, w = d.dot(q) / det, t = e2.dot(q) / det;
+    const double g = TriangleBvh::kGrow;
+    if (u >= -g && w >= -g && u + w <= 1 + g && t >= 0 && t <= tmax) hits.push_back(t);
+  }
+  std::sort(hits.begin(), hits.end());
+  return hits;
+}
+
+TEST(TriangleBvh, HitsAgreeWithEveryTriangleTestedInTurn) {
+  // 3,000 random small triangles in the unit cube (deep enough a tree: leaves of 4), segments
+  // of every length and rays from inside and outside the cube.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0), small(-0.05, 0.05);
+  std::vector<Eigen::Vector3d> v;
+  std::vector<Triangle> tris;
+  for (std::uint32_t i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d c(unit(rng), unit(rng), unit(rng));
+    for (int k = 0; k < 3; ++k)
+      v.push_back(c + Eigen::Vector3d(small(rng), small(rng), small(rng)));
+    tris.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+  }
+  const TriangleBvh bvh(v, tris, 0);
+  ASSERT_FALSE(bvh.empty());
+  // Hit parameters of the BVH and of the brute force come from the same formula on the same
+  // doubles up to the order of operations: equal within rounding.
+  constexpr double kParameterTolerance = 1e-9;
+  std::size_t total = 0;
+  for (int i = 0; i < 400; ++i) {
+    const Eigen::Vector3d o(2 * unit(rng) - 0.5, 2 * unit(rng) - 0.5, 2 * unit(rng) - 0.5);
+    const Eigen::Vector3d d(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    const double tmax = i % 2 ? INFINITY : 4 * unit(rng);
+    std::vector<double> got;
+    bvh.hits(o, d, tmax, got);
+    std::sort(got.begin(), got.end());
+    const std::vector<double> want = allHits(v, tris, o, d, tmax);
+    ASSERT_EQ(got.size(), want.size()) << "line " << i;
+    for (std::size_t k = 0; k < got.size(); ++k) EXPECT_NEAR(got[k], want[k], kParameterTolerance);
+    total += got.size();
+  }
+  EXPECT_GT(total, 100u) << "the lines should meet triangles";
+  // Axis-parallel lines (1 / 0 = inf in the slab test) agree too.
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d o(unit(rng), unit(rng), -1.0), d(0, 0, 1);
+    std::vector<double> got;
+    bvh.hits(o, d, INFINITY, got);
+    EXPECT_EQ(got.size(), allHits(v, tris, o, d, INFINITY).size()) << "vertical line " << i;
+  }
+}
+
+TEST(TriangleBvh, ASegmentThroughASquareMeetsOneTriangleAndAnEmptyTreeNone) {
+  const std::vector<Eigen::Vector3d> v = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  const std::vector<Triangle> tris = {{0, 1, 2}, {0, 2, 3}};
+  const TriangleBvh bvh(v, tris, 1);
+  // (0.2, 0.7) lies in (0, 2, 3) and outside the other triangle even grown (u = -0.5 there).
+  std::vector<double> hits;
+  bvh.hits(Eigen::Vector3d(0.2, 0.7, -1), Eigen::Vector3d(0, 0, 2), 1.0, hits);
+  ASSERT_EQ(hits.size(), 1u);
+  EXPECT_DOUBLE_EQ(hits[0], 0.5);
+  hits.clear();
+  bvh.hits(Eigen::Vector3d(0.2, 0.7, -1), Eigen::Vector3d(0, 0, 2), 0.4, hits);  // stops short
+  EXPECT_TRUE(hits.empty());
+  bvh.hits(Eigen::Vector3d(0.2, 0.7, 1), Eigen::Vector3d(1, 0, 0), INFINITY, hits);  // parallel
+  EXPECT_TRUE(hits.empty());
+  const TriangleBvh none(v, {}, 1);
+  EXPECT_TRUE(none.empty());
+  none.hits(Eigen::Vector3d(0.2, 0.7, -1), Eigen::Vector3d(0, 0, 2), 1.0, hits);
+  EXPECT_TRUE(hits.empty());
+}
+
+TEST(CellGrid, AnswersAgreeWithEveryPointTestedInTurn) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 2000; ++i) points.emplace_back(unit(rng), unit(rng), 0.1 * unit(rng));
+  points.push_back(points[7]);  // a duplicate
+  const double cell = 0.03;
+  const CellGrid grid(points, cell, /*markNear=*/true);
+  auto nearest = [&](const Eigen::Vector3d& q) {
+    double best = INFINITY;
+    for (const auto& p : points) best = std::min(best, (p - q).norm());
+    return best;
+  };
+  int near = 0, far = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d q(1.4 * unit(rng) - 0.2, 1.4 * unit(rng) - 0.2, 0.5 * unit(rng) - 0.2);
+    const double r = cell * unit(rng), d = nearest(q);
+    // anyWithin is exact for radii up to the cell.
+    EXPECT_EQ(grid.anyWithin(q, r), d <= r) << i;
+    // nearCells: a point within one cell is in a neighbouring cell; one in a neighbouring cell
+    // is within the diagonal of two cells a side.
+    const bool n = grid.nearCells(q);
+    if (d <= cell) EXPECT_TRUE(n) << i;
+    if (d > 2 * std::sqrt(3.0) * cell) EXPECT_FALSE(n) << i;
+    near += n, far += !n;
+  }
+  EXPECT_GT(near, 100);
+  EXPECT_GT(far, 100);
+  for (const auto& p : {points[0], points[7]}) EXPECT_TRUE(grid.anyWithin(p, 0.0));
+  // No points, or no usable cell size: an empty grid that answers false.
+  for (const CellGrid& empty :
+       {CellGrid({}, cell, true), CellGrid(points, 0.0, true), CellGrid(points, NAN, true)}) {
+    EXPECT_FALSE(empty.nearCells(points[0]));
+    EXPECT_FALSE(empty.anyWithin(points[0], cell));
+  }
 }
 
 }  // namespace
