@@ -15,8 +15,8 @@ struct PoseError {
 };
 
 /// The error of pose `b` against pose `a` (both rigid, scan → common frame): the angle and the
-/// translation length of a^-1 b, the motion that takes b's frame to a's. Zero for b = a; the
-/// same for any common motion applied to both from the left (g a, g b).
+/// translation length of a^-1 b, the motion that takes b's frame to a's. Zero (to rounding)
+/// for b = a; the same for any common motion applied to both from the left (g a, g b).
 PoseError poseError(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b);
 
 /// Per scan i, the error of `found` against `truth` relative to the first scan:
