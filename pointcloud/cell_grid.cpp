@@ -10,6 +10,51 @@
 
 namespace pf::pointcloud {
 
+// The small helpers are inline (defined first, used only here): as out-of-line calls they
+// cost instructions in every query (callgrind, csg of bunny 100k and sphere 60k).
+
+// Cell coordinates, shifted by one so that the neighbours of every point's cell are >= 0;
+// far outside the box they are clamped to -1 or kSide (outside, no neighbours).
+inline Eigen::Vector3i CellGrid::coordinates(const Eigen::Vector3d& p) const {
+  Eigen::Vector3i c;
+  for (int a = 0; a < 3; ++a) {
+    const double x = std::floor((p[a] - lo_[a]) * inv_) + 1;
+    c[a] = int(std::clamp(x, -2.0, double(kSide) + 1));
+  }
+  return c;
+}
+
+inline bool CellGrid::inside(const Eigen::Vector3i& c) {
+  return (c.array() >= 0).all() && (c.array() < kSide).all();
+}
+
+inline std::uint64_t CellGrid::pack(const Eigen::Vector3i& c) {
+  return std::uint64_t(c[0]) | std::uint64_t(c[1]) << 21 | std::uint64_t(c[2]) << 42;
+}
+
+inline Eigen::Vector3i CellGrid::unpack(std::uint64_t key) {
+  const std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+  return Eigen::Vector3i(int(key & mask), int(key >> 21 & mask), int(key >> 42 & mask));
+}
+
+inline std::size_t CellGrid::hash(std::uint64_t key) {
+  key ^= key >> 33;
+  key *= 0xff51afd7ed558ccdULL;
+  key ^= key >> 33;
+  return std::size_t(key);
+}
+
+// The slot holding `key`, or the empty slot where it would go (linear probing).
+inline const CellGrid::Slot& CellGrid::find(std::uint64_t key) const {
+  const std::size_t mask = slots_.size() - 1;
+  for (std::size_t s = hash(key) & mask;; s = (s + 1) & mask)
+    if (slots_[s].key == key || slots_[s].key == kEmpty) return slots_[s];
+}
+
+inline CellGrid::Slot& CellGrid::find(std::uint64_t key) {
+  return const_cast<Slot&>(static_cast<const CellGrid&>(*this).find(key));
+}
+
 CellGrid::CellGrid(const std::vector<Eigen::Vector3d>& points, double cell, bool markNear) {
   if (points.empty() || !(cell > 0) || !std::isfinite(cell)) return;
   lo_ = hi_ = points[0];
@@ -80,48 +125,6 @@ bool CellGrid::anyWithin(const Eigen::Vector3d& q, double radius) const {
           if ((points_[i] - q).squaredNorm() <= r2) return true;
       }
   return false;
-}
-
-// Cell coordinates, shifted by one so that the neighbours of every point's cell are >= 0;
-// far outside the box they are clamped to -1 or kSide (outside, no neighbours).
-Eigen::Vector3i CellGrid::coordinates(const Eigen::Vector3d& p) const {
-  Eigen::Vector3i c;
-  for (int a = 0; a < 3; ++a) {
-    const double x = std::floor((p[a] - lo_[a]) * inv_) + 1;
-    c[a] = int(std::clamp(x, -2.0, double(kSide) + 1));
-  }
-  return c;
-}
-
-bool CellGrid::inside(const Eigen::Vector3i& c) {
-  return (c.array() >= 0).all() && (c.array() < kSide).all();
-}
-
-std::uint64_t CellGrid::pack(const Eigen::Vector3i& c) {
-  return std::uint64_t(c[0]) | std::uint64_t(c[1]) << 21 | std::uint64_t(c[2]) << 42;
-}
-
-Eigen::Vector3i CellGrid::unpack(std::uint64_t key) {
-  const std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
-  return Eigen::Vector3i(int(key & mask), int(key >> 21 & mask), int(key >> 42 & mask));
-}
-
-std::size_t CellGrid::hash(std::uint64_t key) {
-  key ^= key >> 33;
-  key *= 0xff51afd7ed558ccdULL;
-  key ^= key >> 33;
-  return std::size_t(key);
-}
-
-// The slot holding `key`, or the empty slot where it would go (linear probing).
-const CellGrid::Slot& CellGrid::find(std::uint64_t key) const {
-  const std::size_t mask = slots_.size() - 1;
-  for (std::size_t s = hash(key) & mask;; s = (s + 1) & mask)
-    if (slots_[s].key == key || slots_[s].key == kEmpty) return slots_[s];
-}
-
-CellGrid::Slot& CellGrid::find(std::uint64_t key) {
-  return const_cast<Slot&>(static_cast<const CellGrid&>(*this).find(key));
 }
 
 }  // namespace pf::pointcloud

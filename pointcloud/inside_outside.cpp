@@ -41,6 +41,21 @@ std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t x) {
   return x;
 }
 
+// Number of separate crossings of origin + t dir, t in [0, tmax], with the surface: hits closer
+// than its merge distance along the line count once.
+int crossings(const FanSurface& s, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+              double tmax, std::vector<double>& scratch) {
+  scratch.clear();
+  s.bvh->hits(origin, dir, tmax, scratch);
+  if (scratch.empty()) return 0;
+  std::sort(scratch.begin(), scratch.end());
+  const double gap = s.mergeDistance / dir.norm();  // in units of t
+  int count = 1;
+  for (std::size_t i = 1; i < scratch.size(); ++i)
+    if (scratch[i] - scratch[i - 1] > gap) ++count;
+  return count;
+}
+
 }  // namespace
 
 FanSurface buildFanSurface(const std::vector<Eigen::Vector3d>& positions, const Neighbourhoods& nb,
@@ -72,19 +87,6 @@ FanSurface buildFanSurface(const std::vector<Eigen::Vector3d>& positions, const 
   s.mergeDistance = fans.triangles.empty() ? 0 : sum / double(2 * fans.triangles.size());
   s.bvh = std::make_unique<TriangleBvh>(positions, fans.triangles, threads);
   return s;
-}
-
-int FanSurface::crossings(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double tmax,
-                          std::vector<double>& scratch) const {
-  scratch.clear();
-  bvh->hits(origin, dir, tmax, scratch);
-  if (scratch.empty()) return 0;
-  std::sort(scratch.begin(), scratch.end());
-  const double gap = mergeDistance / dir.norm();  // in units of t
-  int count = 1;
-  for (std::size_t i = 1; i < scratch.size(); ++i)
-    if (scratch[i] - scratch[i - 1] > gap) ++count;
-  return count;
 }
 
 InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
@@ -133,7 +135,7 @@ InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
                       for (std::size_t e = range.begin(); e != range.end(); ++e) {
                         const Eigen::Vector3d& p = points[tree[e].first];
                         const Eigen::Vector3d d = points[tree[e].second] - p;
-                        flips[e] = std::uint8_t(surface.crossings(p, d, 1.0, scratch) & 1);
+                        flips[e] = std::uint8_t(crossings(surface, p, d, 1.0, scratch) & 1);
                       }
                     });
   for (std::uint8_t f : flips) result.crossingEdges += f;
@@ -217,7 +219,7 @@ InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
     const int needed = options.rays / 2 + 1;
     int odd = 0, even = 0;
     for (const auto& d : directions) {
-      (surface.crossings(points[point], d, INFINITY, scratch) & 1 ? odd : even) += 1;
+      (crossings(surface, points[point], d, INFINITY, scratch) & 1 ? odd : even) += 1;
       if (odd >= needed || even >= needed) break;
     }
     if (odd != 0 && even != 0) splitVotes.fetch_add(1, std::memory_order_relaxed);

@@ -29,11 +29,6 @@ struct FanSurface {
   /// The surface's points (those it was built from; they must outlive it).
   const std::vector<Eigen::Vector3d>* vertices = nullptr;
   std::size_t triangles = 0;  ///< fan triangles
-
-  /// Number of separate crossings of origin + t dir, t in [0, tmax], with the surface (hits
-  /// closer than mergeDistance along the line count once). `scratch` is reused between calls.
-  int crossings(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double tmax,
-                std::vector<double>& scratch) const;
 };
 
 /// The surface of the cloud `positions` with rings `nb`: the fans of Section 3 (collinear

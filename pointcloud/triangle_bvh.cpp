@@ -38,6 +38,47 @@ TriangleBvh::TriangleBvh(const std::vector<Eigen::Vector3d>& positions,
   }
 }
 
+// The slab test and the triangle test are inline (defined before hits, used only here): as
+// out-of-line calls they cost 5 % more instructions in csg (callgrind, bunny 100k and sphere 60k).
+inline bool TriangleBvh::overlaps(const Node& n, const Eigen::Vector3d& o,
+                                  const Eigen::Vector3d& inv, double tmax) {
+  double t0 = 0, t1 = tmax;
+  for (int a = 0; a < 3; ++a) {
+    double near = (n.lo[a] - o[a]) * inv[a];
+    double far = (n.hi[a] - o[a]) * inv[a];
+    if (std::isnan(near) || std::isnan(far)) {  // 0 * inf: the ray runs in the slab's plane
+      if (o[a] < n.lo[a] || o[a] > n.hi[a]) return false;
+      continue;
+    }
+    if (near > far) std::swap(near, far);
+    // A relative margin so that a hit exactly on a box face is never culled by rounding.
+    far *= 1 + 4e-16 * 4;
+    t0 = std::max(t0, near);
+    t1 = std::min(t1, far);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+// Moeller-Trumbore on the triangle grown by kGrow (see there).
+inline bool TriangleBvh::intersect(const Tri& tri, const Eigen::Vector3d& o,
+                                   const Eigen::Vector3d& d, double tmax, double& t) {
+  constexpr double kSlack = kGrow;
+  const Eigen::Vector3d p = d.cross(tri.e2);
+  const double det = tri.e1.dot(p);
+  const double scale = tri.e1.norm() * p.norm();
+  if (!(std::abs(det) > 1e-14 * scale)) return false;  // parallel to the triangle
+  const double invDet = 1.0 / det;
+  const Eigen::Vector3d s = o - tri.a;
+  const double u = s.dot(p) * invDet;
+  if (u < -kSlack) return false;
+  const Eigen::Vector3d q = s.cross(tri.e1);
+  const double v = d.dot(q) * invDet;
+  if (v < -kSlack || u + v > 1 + kSlack) return false;
+  t = tri.e2.dot(q) * invDet;
+  return t >= 0 && t <= tmax;
+}
+
 void TriangleBvh::hits(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double tmax,
                        std::vector<double>& hits) const {
   if (nodes_.empty()) return;
@@ -58,45 +99,6 @@ void TriangleBvh::hits(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir
       stack[top++] = node.right;
     }
   }
-}
-
-bool TriangleBvh::overlaps(const Node& n, const Eigen::Vector3d& o, const Eigen::Vector3d& inv,
-                           double tmax) {
-  double t0 = 0, t1 = tmax;
-  for (int a = 0; a < 3; ++a) {
-    double near = (n.lo[a] - o[a]) * inv[a];
-    double far = (n.hi[a] - o[a]) * inv[a];
-    if (std::isnan(near) || std::isnan(far)) {  // 0 * inf: the ray runs in the slab's plane
-      if (o[a] < n.lo[a] || o[a] > n.hi[a]) return false;
-      continue;
-    }
-    if (near > far) std::swap(near, far);
-    // A relative margin so that a hit exactly on a box face is never culled by rounding.
-    far *= 1 + 4e-16 * 4;
-    t0 = std::max(t0, near);
-    t1 = std::min(t1, far);
-    if (t0 > t1) return false;
-  }
-  return true;
-}
-
-// Moeller-Trumbore on the triangle grown by kGrow (see there).
-bool TriangleBvh::intersect(const Tri& tri, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                            double tmax, double& t) {
-  constexpr double kSlack = kGrow;
-  const Eigen::Vector3d p = d.cross(tri.e2);
-  const double det = tri.e1.dot(p);
-  const double scale = tri.e1.norm() * p.norm();
-  if (!(std::abs(det) > 1e-14 * scale)) return false;  // parallel to the triangle
-  const double invDet = 1.0 / det;
-  const Eigen::Vector3d s = o - tri.a;
-  const double u = s.dot(p) * invDet;
-  if (u < -kSlack) return false;
-  const Eigen::Vector3d q = s.cross(tri.e1);
-  const double v = d.dot(q) * invDet;
-  if (v < -kSlack || u + v > 1 + kSlack) return false;
-  t = tri.e2.dot(q) * invDet;
-  return t >= 0 && t <= tmax;
 }
 
 // Nodes of the subtree over `count` triangles (a node splits at count / 2 while it holds
