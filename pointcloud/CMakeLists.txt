@@ -42,6 +42,9 @@ add_library(pointfan_pointcloud STATIC
   # Section 6: editing, spectrum filters, CSG
   editing.cpp
   spectrum.cpp
+  triangle_bvh.cpp
+  cell_grid.cpp
+  inside_outside.cpp
   csg.cpp
 )
 add_library(pf::pointcloud ALIAS pointfan_pointcloud)

@@ -15,6 +15,7 @@ add_library(pointfan_registration STATIC
   gicp.cpp            # PCL GeneralizedIterativeClosestPoint (heavy TU)
   coarse.cpp          # PCL FPFH + SampleConsensusPrerejective (heavy TU)
   pose_graph.cpp
+  pose_error.cpp      # rotation and translation between poses (the demo's registration errors)
   merge.cpp
   depth_image_io.cpp)
 add_library(pf::registration ALIAS pointfan_registration)

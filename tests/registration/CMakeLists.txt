@@ -3,3 +3,4 @@
 foreach(t range_scan icp coarse pose_graph merge depth_image_io nearest)
   pf_add_test(registration_${t}_test SOURCES ${t}_test.cpp LIBS pf::registration TBB::tbb nlohmann_json::nlohmann_json)
 endforeach()
+pf_add_test(registration_pose_error_test SOURCES pose_error_test.cpp LIBS pf::registration)
