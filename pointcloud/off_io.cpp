@@ -204,9 +204,8 @@ void writeOff(const fs::path& path, const TriangleMesh& mesh, const WriteOptions
   for (std::size_t f = 0; f < mesh.faces.size(); ++f)
     for (auto v : mesh.faces[f])
       if (v >= n)
-        throw InputError(path.string() + ": face " + std::to_string(f) +
-                                    ": vertex index " + std::to_string(v) + " out of range (" +
-                                    std::to_string(n) + " vertices)");
+        throw InputError(path.string() + ": face " + std::to_string(f) + ": vertex index " +
+                         std::to_string(v) + " out of range (" + std::to_string(n) + " vertices)");
   AtomicFile out(path);
   std::string text;
   text += c.hasColors() ? "C" : "";

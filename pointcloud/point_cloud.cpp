@@ -42,15 +42,16 @@ std::vector<T> keepOf(const std::vector<T>& values, const std::vector<bool>& kee
 
 PointCloud selectPoints(const PointCloud& cloud, const std::vector<bool>& keep) {
   if (keep.size() != cloud.size())
-    throw InputError("selectPoints: mask has " + std::to_string(keep.size()) +
-                                " entries for " + std::to_string(cloud.size()) + " points");
+    throw InputError("selectPoints: mask has " + std::to_string(keep.size()) + " entries for " +
+                     std::to_string(cloud.size()) + " points");
   PointCloud out;
   out.positions = keepOf(cloud.positions, keep);
   out.normals = keepOf(cloud.normals, keep);
   out.colors = keepOf(cloud.colors, keep);
   out.scanIds = keepOf(cloud.scanIds, keep);
   out.scanners = cloud.scanners;
-  for (const auto& s : cloud.scalars) out.scalars.push_back({s.name, s.plyType, keepOf(s.values, keep)});
+  for (const auto& s : cloud.scalars)
+    out.scalars.push_back({s.name, s.plyType, keepOf(s.values, keep)});
   if (cloud.rangeGrid) {
     std::vector<std::int64_t> newIndex(cloud.size(), -1);
     std::int64_t next = 0;
@@ -68,9 +69,8 @@ void checkConsistent(const PointCloud& cloud) {
   const std::size_t n = cloud.size();
   auto check = [n](std::size_t size, const char* what) {
     if (size != 0 && size != n)
-      throw InputError(std::string("point cloud: ") + what + " has " +
-                                  std::to_string(size) + " entries for " + std::to_string(n) +
-                                  " points");
+      throw InputError(std::string("point cloud: ") + what + " has " + std::to_string(size) +
+                       " entries for " + std::to_string(n) + " points");
   };
   check(cloud.normals.size(), "normals");
   check(cloud.colors.size(), "colors");
@@ -78,18 +78,18 @@ void checkConsistent(const PointCloud& cloud) {
   for (const auto& s : cloud.scalars) check(s.values.size(), ("scalar '" + s.name + "'").c_str());
   if (cloud.rangeGrid) {
     const auto& g = *cloud.rangeGrid;
-    if (g.rows < 0 || g.cols < 0 || static_cast<std::size_t>(g.rows * g.cols) != g.pixelToPoint.size())
+    if (g.rows < 0 || g.cols < 0 ||
+        static_cast<std::size_t>(g.rows * g.cols) != g.pixelToPoint.size())
       throw InputError("point cloud: range grid size does not match rows x cols");
     for (auto p : g.pixelToPoint)
       if (p < -1 || p >= static_cast<std::int64_t>(n))
-        throw InputError("point cloud: range grid pixel refers to point " +
-                                    std::to_string(p) + " of " + std::to_string(n));
+        throw InputError("point cloud: range grid pixel refers to point " + std::to_string(p) +
+                         " of " + std::to_string(n));
   }
   if (!cloud.scanIds.empty())
     for (auto id : cloud.scanIds)
       if (id >= cloud.scanners.size())
-        throw InputError("point cloud: scan id " + std::to_string(id) +
-                                    " has no scanner position");
+        throw InputError("point cloud: scan id " + std::to_string(id) + " has no scanner position");
 }
 
 }  // namespace pf::pointcloud
