@@ -2,6 +2,7 @@
 
 #include "pointcloud/atomic_file.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -291,6 +292,12 @@ void installInterruptHandling(Cli& cli) {
     std::_Exit(interruptedExitCode(signal));
   }).detach();
   (void)cli;
+}
+
+std::size_t peakResidentBytes() {
+  struct rusage usage {};
+  getrusage(RUSAGE_SELF, &usage);
+  return std::size_t(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
 }
 
 void requireInputFile(const fs::path& path) {

@@ -130,6 +130,9 @@ void addGlobalOptions(CLI::App& app, Cli& cli);
 /// within a second of the signal even when the running step does not report progress.
 void installInterruptHandling(Cli& cli);
 
+/// Peak resident memory of this process so far, bytes (for the commands' `peak_rss_bytes`).
+std::size_t peakResidentBytes();
+
 /// Throws InputError "PATH: no such file" unless `path` is an existing regular file.
 void requireInputFile(const std::filesystem::path& path);
 

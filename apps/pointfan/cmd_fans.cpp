@@ -5,8 +5,6 @@
 #include "apps/pointfan/neighbourhood_options.h"
 #include "pointcloud/fans.h"
 
-#include <sys/resource.h>
-
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -14,13 +12,6 @@
 namespace pf::cli {
 
 namespace {
-
-// Peak resident memory of this process so far, bytes (Linux reports kilobytes).
-std::size_t peakRssBytes() {
-  struct rusage usage {};
-  getrusage(RUSAGE_SELF, &usage);
-  return std::size_t(usage.ru_maxrss) * 1024;
-}
 
 struct FansArgs {
   NeighbourhoodArgs nb;
@@ -52,7 +43,7 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.json["triangles_before_dedup"] = r.trianglesBeforeDedup;
   cli.json["boundary_points"] = r.boundaryPoints;
   cli.json["components"] = r.components;
-  cli.json["peak_rss_bytes"] = peakRssBytes();
+  cli.json["peak_rss_bytes"] = peakResidentBytes();
   cli.out() << a.out << ": " << points << " points, " << r.mesh.faces.size() << " triangles ("
             << r.trianglesBeforeDedup << " before removing duplicates), " << r.boundaryPoints
             << " boundary points, " << r.components << " components\n";

@@ -6,8 +6,6 @@
 
 #include "pointcloud/normals.h"
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -16,13 +14,6 @@
 namespace pf::cli {
 
 namespace {
-
-// Peak resident memory of this process so far, bytes (Linux reports kilobytes).
-std::size_t peakRssBytes() {
-  struct rusage usage {};
-  getrusage(RUSAGE_SELF, &usage);
-  return std::size_t(usage.ru_maxrss) * 1024;
-}
 
 struct NormalsArgs {
   NeighbourhoodArgs nb;
@@ -70,7 +61,7 @@ int runNormals(const NormalsArgs& a, Cli& cli) {
   cli.json["boundary_points"] = boundaryPoints;
   if (options.orientation == pointcloud::Orientation::MinimalSpanningTree)
     cli.json["components"] = r.components;
-  cli.json["peak_rss_bytes"] = peakRssBytes();
+  cli.json["peak_rss_bytes"] = peakResidentBytes();
   cli.out() << a.out << ": " << points << " points with normals (" << a.orient << ")\n";
   return kOk;
 }

@@ -5,8 +5,6 @@
 
 #include "pointcloud/sampling.h"
 
-#include <sys/resource.h>
-
 #include <filesystem>
 #include <memory>
 
@@ -46,9 +44,7 @@ int runSample(const SampleArgs& a, Cli& cli) {
   });
   cli.json["points"] = points;
   cli.json["faces_in"] = mesh.faces.size();
-  struct rusage usage {};
-  getrusage(RUSAGE_SELF, &usage);
-  cli.json["peak_rss_bytes"] = std::size_t(usage.ru_maxrss) * 1024;  // Linux reports kB
+  cli.json["peak_rss_bytes"] = peakResidentBytes();
   cli.out() << a.out << ": " << points << " points sampled from " << mesh.faces.size()
             << " faces (seed " << cli.seed << ")\n";
   return kOk;

@@ -40,8 +40,9 @@ int runModulesProgram(const std::string& command, char** argv) {
 }
 
 // A command of pointfan-modules, listed in this program's --help with its description: every
-// argument after the name is left to pointfan-modules (its own --help included).
-CLI::App* addForwardedCommand(CLI::App& app, const std::string& name) {
+// argument after the name is left to pointfan-modules (its own --help included). Unused in
+// pointfan-modules itself, which forwards nothing.
+[[maybe_unused]] CLI::App* addForwardedCommand(CLI::App& app, const std::string& name) {
   CLI::App* cmd = app.add_subcommand(name, std::string(moduleCommandDescription(name)));
   cmd->set_help_flag();
   cmd->fallthrough(false);

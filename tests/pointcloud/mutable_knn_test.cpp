@@ -4,6 +4,7 @@
 #include "pointcloud/mutable_knn.h"
 
 #include "pointcloud/point_cloud.h"
+#include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
 
@@ -16,34 +17,12 @@
 namespace pf::pointcloud {
 namespace {
 
-// The distance the tree computes (left to right), so that brute force agrees bit for bit.
-double squared(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  double r = 0;
-  for (int i = 0; i < 3; ++i) {
-    const double d = a[i] - b[i];
-    r += d * d;
-  }
-  return r;
-}
-
-// A bumpy height field with random sampling: no symmetric ties, real curvature.
-PointCloud bumpySurface(std::size_t n, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  PointCloud c;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = u(rng), y = u(rng);
-    c.positions.emplace_back(x, y, 0.15 * std::sin(6 * x) * std::cos(5 * y));
-  }
-  return c;
-}
-
 // Both ways of rebuilding the tree: in the caller's thread and on a thread of its own (whose
 // build is put in place whenever it is done, so the checks see either tree).
 class MutableKnnRebuilds : public ::testing::TestWithParam<bool> {};
 
 TEST_P(MutableKnnRebuilds, MatchesBruteForceThroughRemovalsAndAdditions) {
-  PointCloud c = bumpySurface(600, 3);
+  PointCloud c = test::bumpySurface(600, 3);
   // Exact ties: duplicates and a regular row.
   for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[i]);
   for (int i = 0; i < 10; ++i) c.positions.emplace_back(0.5 + 0.01 * i, 0.5, 0.0);
@@ -58,7 +37,7 @@ TEST_P(MutableKnnRebuilds, MatchesBruteForceThroughRemovalsAndAdditions) {
     for (std::uint32_t i = 0; i < pos.size(); i += 7) {
       std::vector<std::pair<double, std::uint32_t>> all;
       for (std::uint32_t j = 0; j < pos.size(); ++j)
-        if (alive[j] && j != i) all.emplace_back(squared(pos[i], pos[j]), j);
+        if (alive[j] && j != i) all.emplace_back(test::squaredLeftToRight(pos[i], pos[j]), j);
       std::sort(all.begin(), all.end());
       std::vector<std::uint32_t> want, got;
       for (std::size_t j = 0; j < std::min(k, all.size()); ++j) want.push_back(all[j].second);

@@ -26,27 +26,6 @@ namespace {
 // doubles: the error is a few ulps of the coordinates times the ring size.
 constexpr double kRestoreTolerance = 1e-9;
 
-double squared(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  double r = 0;
-  for (int i = 0; i < 3; ++i) {
-    const double d = a[i] - b[i];
-    r += d * d;
-  }
-  return r;
-}
-
-// A bumpy height field with random sampling: no symmetric ties, real curvature.
-PointCloud bumpySurface(std::size_t n, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  PointCloud c;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = u(rng), y = u(rng);
-    c.positions.emplace_back(x, y, 0.15 * std::sin(6 * x) * std::cos(5 * y));
-  }
-  return c;
-}
-
 // The reference: after every deletion, recompute every ring, normal and M from scratch.
 std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const ReductionOptions& opt,
                                            std::size_t toDelete) {
@@ -63,7 +42,8 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
       if (!alive[i]) continue;
       std::vector<std::pair<double, std::uint32_t>> byDistance;
       for (std::size_t j = 0; j < n; ++j)
-        if (alive[j] && j != i) byDistance.emplace_back(squared(pos[i], pos[j]), std::uint32_t(j));
+        if (alive[j] && j != i)
+          byDistance.emplace_back(test::squaredLeftToRight(pos[i], pos[j]), std::uint32_t(j));
       std::sort(byDistance.begin(), byDistance.end());
       std::vector<std::uint32_t> nearest;
       for (std::size_t j = 0; j < k; ++j) nearest.push_back(byDistance[j].second);
@@ -94,7 +74,7 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
 // The loop's second thread (refills ahead, background rebuilds) and the first kd-tree built
 // beside the sweep change nothing: one thread and two give the same deletions and details.
 TEST(Reduction, OneThreadOrTwoGiveTheSameResult) {
-  const PointCloud c = bumpySurface(20000, 9);
+  const PointCloud c = test::bumpySurface(20000, 9);
   for (int k : {4, 8}) {
     ReductionOptions opt;
     opt.k = k;
@@ -114,7 +94,7 @@ TEST(Reduction, OneThreadOrTwoGiveTheSameResult) {
 }
 
 TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
-  PointCloud c = bumpySurface(160, 1);
+  PointCloud c = test::bumpySurface(160, 1);
   c.positions.push_back(c.positions[10]);  // a duplicate
   for (std::size_t i = 0; i < c.size(); ++i)
     c.colors.emplace_back(float(i % 3 == 0), 0.5f, c.positions[i].x() > 0.5 ? 1.0f : 0.0f);
@@ -382,7 +362,7 @@ TEST(Reduction, ValidateNamesTheOptionAndItsRange) {
 }
 
 TEST(Reduction, BadInputIsAnInputError) {
-  PointCloud c = bumpySurface(50, 2);
+  PointCloud c = test::bumpySurface(50, 2);
   ReductionOptions opt;
   opt.k = 0;
   EXPECT_THROW(reducePointCloud(c, opt), InputError);
@@ -405,7 +385,7 @@ TEST(Reduction, BadInputIsAnInputError) {
 }
 
 TEST(Reduction, CancelledWhenProgressSaysStop) {
-  PointCloud c = bumpySurface(5000, 8);
+  PointCloud c = test::bumpySurface(5000, 8);
   ReductionOptions opt;
   opt.keepFraction = 0.1;
   opt.progress = [](const std::string& stage, double f) {

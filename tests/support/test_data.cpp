@@ -100,4 +100,24 @@ pointcloud::PointCloud torus(std::size_t n, double R, double r, std::uint64_t se
   return c;
 }
 
+pointcloud::PointCloud bumpySurface(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  pointcloud::PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = u(rng), y = u(rng);
+    c.positions.emplace_back(x, y, 0.15 * std::sin(6 * x) * std::cos(5 * y));
+  }
+  return c;
+}
+
+double squaredLeftToRight(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  double r = 0;
+  for (int i = 0; i < 3; ++i) {
+    const double d = a[i] - b[i];
+    r += d * d;
+  }
+  return r;
+}
+
 }  // namespace pf::test

@@ -62,4 +62,12 @@ pointcloud::PointCloud fibonacciSphere(std::size_t n, double radius = 1.0,
 pointcloud::PointCloud torus(std::size_t n, double R, double r, std::uint64_t seed = 1,
                              bool withNormals = false);
 
+/// n points at random on the height field z = 0.15 sin(6x) cos(5y) over the unit square (fixed
+/// by `seed`): no symmetric ties, real curvature.
+pointcloud::PointCloud bumpySurface(std::size_t n, std::uint64_t seed);
+
+/// Squared distance evaluated as dx*dx + dy*dy + dz*dz, left to right: the arithmetic of the
+/// core's kd-tree (pointcloud/kd_tree.h), so that brute force agrees with it bit for bit.
+double squaredLeftToRight(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
 }  // namespace pf::test
