@@ -96,8 +96,9 @@ TEST(Cli, HelpVersionAndUsageNeedNoModulesProgram) {
   EXPECT_EQ(help.exitCode, 0) << help.err;
   EXPECT_EQ(help.out, runPointfan({"--help"}).out);
   EXPECT_NE(help.out.find("fans"), std::string::npos);
-  if (modulesBuilt())
+  if (modulesBuilt()) {
     EXPECT_NE(help.out.find(cli::moduleCommandDescription("merge")), std::string::npos);
+  }
   const auto version = runProgram(copy.program.string(), {"--version"});
   EXPECT_EQ(version.exitCode, 0) << version.err;
   EXPECT_EQ(version.out.rfind("pointfan ", 0), 0u) << version.out;

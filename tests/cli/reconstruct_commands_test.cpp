@@ -55,7 +55,9 @@ TEST(ReconstructCommand, EveryMethodGivesAMeshNearTheSphere) {
     EXPECT_EQ(j["method"].get<std::string>(), method);
     EXPECT_EQ(j["points"].get<std::size_t>(), 3000u);
     EXPECT_TRUE(j["seconds"].contains("total"));
-    if (method == "cgal-delaunay") EXPECT_TRUE(j["seconds"].contains("delaunay"));
+    if (method == "cgal-delaunay") {
+      EXPECT_TRUE(j["seconds"].contains("delaunay"));
+    }
     EXPECT_TRUE(j.contains("parameters"));
     const auto mesh = pointcloud::readMesh(out);
     EXPECT_EQ(mesh.vertices.size(), j["vertices"].get<std::size_t>());

@@ -116,12 +116,18 @@ TEST_F(TwoSpheres, UnionIntersectionDifferenceKeepTheRightParts) {
     }
   }
   for (const auto& p : i.cloud.positions)
-    if (sa_.distance(p) > wa && sb_.distance(p) > wb) EXPECT_TRUE(sa_.inside(p) || sb_.inside(p));
+    if (sa_.distance(p) > wa && sb_.distance(p) > wb) {
+      EXPECT_TRUE(sa_.inside(p) || sb_.inside(p));
+    }
   for (std::size_t k = 0; k < d.cloud.size(); ++k) {
     const Eigen::Vector3d& p = d.cloud.positions[k];
     const bool fromA = k < d.keptA;
-    if (fromA && sb_.distance(p) > wb) EXPECT_FALSE(sb_.inside(p));
-    if (!fromA && sa_.distance(p) > wa) EXPECT_TRUE(sa_.inside(p));
+    if (fromA && sb_.distance(p) > wb) {
+      EXPECT_FALSE(sb_.inside(p));
+    }
+    if (!fromA && sa_.distance(p) > wa) {
+      EXPECT_TRUE(sa_.inside(p));
+    }
     // Normals point out of the result: B's part is the wall of the cavity, facing B's centre.
     if (!fromA)
       EXPECT_LT(d.cloud.normals[k].cast<double>().dot(p - sb_.center), 0.0);
@@ -388,8 +394,12 @@ TEST(CellGrid, AnswersAgreeWithEveryPointTestedInTurn) {
     // nearCells: a point within one cell is in a neighbouring cell; one in a neighbouring cell
     // is within the diagonal of two cells a side.
     const bool n = grid.nearCells(q);
-    if (d <= cell) EXPECT_TRUE(n) << i;
-    if (d > 2 * std::sqrt(3.0) * cell) EXPECT_FALSE(n) << i;
+    if (d <= cell) {
+      EXPECT_TRUE(n) << i;
+    }
+    if (d > 2 * std::sqrt(3.0) * cell) {
+      EXPECT_FALSE(n) << i;
+    }
     near += n, far += !n;
   }
   EXPECT_GT(near, 100);

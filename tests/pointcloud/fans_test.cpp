@@ -84,7 +84,9 @@ TEST(Fans, TriangleCountOnAClosedSurface) {
     const double ratio = double(r.mesh.faces.size()) / double(c.size());
     EXPECT_GE(ratio, kLowRatio) << "k " << k;
     EXPECT_LE(ratio, kHighRatio) << "k " << k;
-    if (k == 6) EXPECT_NEAR(ratio, kPaperRatio, kPaperRatioTolerance);
+    if (k == 6) {
+      EXPECT_NEAR(ratio, kPaperRatio, kPaperRatioTolerance);
+    }
     EXPECT_EQ(r.boundaryPoints, 0u) << "a closed, evenly sampled surface has no boundary";
     EXPECT_LE(r.mesh.faces.size(), r.trianglesBeforeDedup);
   }

@@ -39,7 +39,9 @@ TEST(Refinement, TenfoldOnASphereStaysOnTheSphere) {
   constexpr double kMinSeparation = 0.002;
   for (std::size_t i = 500; i < r.cloud.size(); i += 37)
     for (std::size_t j = 0; j < r.cloud.size(); ++j)
-      if (j != i) EXPECT_GT((r.cloud.positions[i] - r.cloud.positions[j]).norm(), kMinSeparation);
+      if (j != i) {
+        EXPECT_GT((r.cloud.positions[i] - r.cloud.positions[j]).norm(), kMinSeparation);
+      }
   // Inserted normals are the sphere's, outward.
   for (std::size_t i = 500; i < r.cloud.size(); ++i)
     EXPECT_GT(r.cloud.normals[i].cast<double>().dot(r.cloud.positions[i].normalized()), 0.95);
