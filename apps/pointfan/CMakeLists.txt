@@ -11,7 +11,7 @@
 # PCL, VTK and Open3D costs ~0.7 s and ~115 MB at every start, which would otherwise be paid by
 # `pointfan fans` on a 37,706-point cloud that takes 0.1 s (bench/fans/run.py).
 set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
-                reconstruct render evaluate table1 demo)
+                reconstruct render evaluate table1 demo sweep)
 # Commands that need a module beyond the core; left out of builds without it (asan preset).
 set(PF_NEEDS_merge registration)
 set(PF_NEEDS_reconstruct baselines)
@@ -23,6 +23,9 @@ set(PF_SOURCES_demo demo_pipeline.cpp demo_report.cpp demo_geometry.cpp)  # besi
 # table1 needs no module itself (it runs the methods as child processes), but it is a job for
 # the full program: it lists the baselines it times.
 set(PF_NEEDS_table1 baselines)
+# sweep, like table1, runs every step as a child process: scan, merge, the baselines, evaluate.
+set(PF_NEEDS_sweep registration baselines eval)
+set(PF_SOURCES_sweep line_plot.cpp)  # beside cmd_sweep.cpp (and demo_geometry.cpp, built with demo)
 
 set(PF_CORE_COMMANDS)
 set(PF_MODULE_COMMANDS)

@@ -40,7 +40,7 @@ const std::vector<std::string> kKnownMethods = {
 double computeSeconds(const nlohmann::json& j) {
   if (!j.contains("seconds")) return NAN;
   const auto& s = j["seconds"];
-  double t = s.value("total", NAN);
+  double t = s.value("total", double(NAN));  // a double default: NAN is a float
   for (const char* io : {"read", "write"})
     if (s.contains(io) && s[io].is_number()) t -= s[io].get<double>();
   return t;

@@ -39,6 +39,10 @@ inline constexpr CommandSummary kModuleCommands[] = {
      "rendered as splats"},
     {"table1", "The paper's Table 1 (fans against mesh generation) on this machine"},
     {"demo", "The whole workbench on the default data, written up as report.html"},
+    {"sweep",
+     "Robustness sweep: for each scanner artifact (noise, outliers, missing patches, density "
+     "falloff, misregistration) a ladder of levels, at each level scans merged and the fans and "
+     "every baseline evaluated against the reference; sweep.json, one SVG per metric, a page"},
 };
 
 /// The description of module command `name` in kModuleCommands; empty for another name (the

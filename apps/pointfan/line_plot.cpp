@@ -1,0 +1,100 @@
+#include "apps/pointfan/line_plot.h"
+
+#include "apps/pointfan/report.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace pf::cli {
+
+namespace {
+
+std::string tickLabel(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", v);
+  return text;
+}
+
+}  // namespace
+
+std::string linePlotSvg(const LinePlot& plot) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& s : plot.series)
+    for (const auto& v : s.values)
+      if (v && std::isfinite(*v)) lo = std::min(lo, *v), hi = std::max(hi, *v);
+  if (!std::isfinite(lo)) lo = 0, hi = 1;
+  if (lo > 0 && lo < 0.5 * hi) lo = 0;  // near zero anyway: show the zero
+  if (hi - lo < 1e-12 * std::max(1.0, std::abs(hi))) {
+    const double pad = std::max(std::abs(hi) * 0.05, 1e-12);
+    lo -= pad, hi += pad;
+  }
+  const double W = 720, H = 400, left = 80, right = 190, top = 40, bottom = 60;
+  const std::size_t n = plot.xTicks.size();
+  auto px = [&](std::size_t i) {
+    return n <= 1 ? (left + W - right) / 2 : left + double(i) / double(n - 1) * (W - left - right);
+  };
+  auto py = [&](double v) { return H - bottom - (v - lo) / (hi - lo) * (H - top - bottom); };
+  static const std::array<const char*, 10> colours = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                                                      "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                                                      "#bcbd22", "#17becf"};
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
+      << "\" viewBox=\"0 0 " << W << " " << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+      << "<text x=\"" << left << "\" y=\"24\" font-size=\"15\">" << htmlEscape(plot.title)
+      << "</text>\n";
+  for (int k = 0; k <= 4; ++k) {
+    const double v = lo + (hi - lo) * k / 4.0;
+    const double y = py(v);
+    svg << "<line x1=\"" << left << "\" y1=\"" << y << "\" x2=\"" << W - right << "\" y2=\"" << y
+        << "\" stroke=\"#ddd\"/><text x=\"" << left - 6 << "\" y=\"" << y + 4
+        << "\" text-anchor=\"end\">" << tickLabel(v) << "</text>\n";
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    svg << "<line x1=\"" << px(i) << "\" y1=\"" << top << "\" x2=\"" << px(i) << "\" y2=\""
+        << H - bottom << "\" stroke=\"#eee\"/><text x=\"" << px(i) << "\" y=\"" << H - bottom + 18
+        << "\" text-anchor=\"middle\">" << htmlEscape(plot.xTicks[i]) << "</text>\n";
+  }
+  svg << "<text x=\"" << (left + W - right) / 2 << "\" y=\"" << H - 16
+      << "\" text-anchor=\"middle\">" << htmlEscape(plot.xLabel) << "</text>\n"
+      << "<text x=\"18\" y=\"" << (top + H - bottom) / 2 << "\" transform=\"rotate(-90 18 "
+      << (top + H - bottom) / 2 << ")\" text-anchor=\"middle\">" << htmlEscape(plot.yLabel)
+      << "</text>\n";
+  for (std::size_t s = 0; s < plot.series.size(); ++s) {
+    const auto& series = plot.series[s];
+    const char* colour = colours[s % colours.size()];
+    // A polyline per run of consecutive values: a failed level breaks the line.
+    std::ostringstream run;
+    std::size_t inRun = 0;
+    auto flush = [&] {
+      if (inRun >= 2)
+        svg << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"2\" points=\""
+            << run.str() << "\"/>\n";
+      run.str("");
+      inRun = 0;
+    };
+    for (std::size_t i = 0; i < series.values.size() && i < n; ++i) {
+      const auto& v = series.values[i];
+      if (!v || !std::isfinite(*v)) {
+        flush();
+        continue;
+      }
+      run << px(i) << "," << py(*v) << " ";
+      ++inRun;
+      svg << "<circle cx=\"" << px(i) << "\" cy=\"" << py(*v) << "\" r=\"3\" fill=\"" << colour
+          << "\"/>\n";
+    }
+    flush();
+    const double ly = top + 14 + 18 * double(s);
+    svg << "<line x1=\"" << W - right + 16 << "\" y1=\"" << ly - 4 << "\" x2=\"" << W - right + 36
+        << "\" y2=\"" << ly - 4 << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/><text x=\""
+        << W - right + 42 << "\" y=\"" << ly << "\">" << htmlEscape(series.name) << "</text>\n";
+  }
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+}  // namespace pf::cli
