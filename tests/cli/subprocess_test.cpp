@@ -4,8 +4,8 @@
 // cannot be waited for are reported; that a child dies with its killed parent; and where the
 // running program's file is found when /proc/self/exe cannot be read.
 
-#include "apps/pointfan/exit_status.h"
 #include "apps/pointfan/subprocess.h"
+#include "apps/pointfan/exit_status.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -69,7 +69,24 @@ TEST(Subprocess, ExitZeroWithoutJsonIsAFailureWithTheReason) {
   EXPECT_NE(r.describe().find("wrote no JSON"), std::string::npos) << r.describe();
 }
 
+// AddressSanitizer reserves terabytes of address space for its shadow memory at start-up, so a
+// child under an RLIMIT_AS limit cannot start at all in a sanitizer build (of this test and so
+// of its helper): the two tests of the limit run in the Release build.
+#if defined(__SANITIZE_ADDRESS__)
+#define PF_SKIP_UNDER_ADDRESS_SANITIZER() \
+  GTEST_SKIP() << "an address-space limit cannot hold AddressSanitizer's shadow memory"
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PF_SKIP_UNDER_ADDRESS_SANITIZER() \
+  GTEST_SKIP() << "an address-space limit cannot hold AddressSanitizer's shadow memory"
+#endif
+#endif
+#ifndef PF_SKIP_UNDER_ADDRESS_SANITIZER
+#define PF_SKIP_UNDER_ADDRESS_SANITIZER() (void)0
+#endif
+
 TEST(Subprocess, OutOfMemoryTextOnStderrOfASuccessIsNoEvidence) {
+  PF_SKIP_UNDER_ADDRESS_SANITIZER();
   TempDir dir;
   ChildLimits limits;
   limits.addressSpaceBytes = kAddressSpaceBytes;
@@ -79,6 +96,7 @@ TEST(Subprocess, OutOfMemoryTextOnStderrOfASuccessIsNoEvidence) {
 }
 
 TEST(Subprocess, AChildThatRunsOutOfAddressSpaceIsOutOfMemory) {
+  PF_SKIP_UNDER_ADDRESS_SANITIZER();
   TempDir dir;
   ChildLimits limits;
   limits.addressSpaceBytes = kAddressSpaceBytes;
