@@ -80,9 +80,7 @@ std::pair<std::string, std::string> splitCandidate(const std::string& text) {
 
 void add_evaluate_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<EvaluateArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "evaluate",
-      std::string(moduleCommandDescription("evaluate")));
+  CLI::App* cmd = app.add_subcommand("evaluate", std::string(moduleCommandDescription("evaluate")));
   cmd->add_option("--reference", args->reference, "Reference mesh")->required();
   cmd->add_option("--candidate", args->candidates, "Candidate as NAME=FILE (repeat)")->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();

@@ -63,9 +63,7 @@ std::string scanName(const std::vector<RangeScan>& scans, const std::string& rea
 
 void add_merge_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<MergeArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "merge",
-      std::string(moduleCommandDescription("merge")));
+  CLI::App* cmd = app.add_subcommand("merge", std::string(moduleCommandDescription("merge")));
   cmd->add_option("SCAN", args->scans, "Scan files (.ply, ...), the first one fixed");
   cmd->add_option("--conf", args->conf, "Stanford .conf file listing the scans and their poses");
   cmd->add_option("--out", args->out, "Merged cloud (.ply); carries normals, scan_id")->required();

@@ -137,9 +137,8 @@ void add_reconstruct_command(CLI::App& app, Cli& cli) {
   std::ostringstream names;
   for (auto m : baselines::allMethods())
     names << (names.tellp() > 0 ? " | " : "") << baselines::methodName(m);
-  CLI::App* cmd = app.add_subcommand(
-      "reconstruct",
-      std::string(moduleCommandDescription("reconstruct")));
+  CLI::App* cmd =
+      app.add_subcommand("reconstruct", std::string(moduleCommandDescription("reconstruct")));
   cmd->add_option("input", a->input,
                   "Point cloud (.ply, .off, .xyz, .pcd), or .conf for open3d-tsdf")
       ->required();

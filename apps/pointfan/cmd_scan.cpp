@@ -37,9 +37,7 @@ Eigen::Vector3d parseAxis(const std::string& text, const char* option) {
 
 void add_scan_command(CLI::App& app, Cli& cli) {
   auto args = std::make_shared<ScanArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "scan",
-      std::string(moduleCommandDescription("scan")));
+  CLI::App* cmd = app.add_subcommand("scan", std::string(moduleCommandDescription("scan")));
   cmd->add_option("MESH", args->mesh, "Mesh to scan (.ply, .off)")->required();
   cmd->add_option("--out", args->out, "Output folder (created)")->required();
   cmd->add_option("--views", args->options.views, "Viewpoints on a ring around the up axis")

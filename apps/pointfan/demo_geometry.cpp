@@ -1,7 +1,7 @@
 #include "apps/pointfan/demo_geometry.h"
 
-#include "pointcloud/io.h"
 #include "pointcloud/conf.h"
+#include "pointcloud/io.h"
 
 #include <Eigen/Geometry>
 

@@ -6,8 +6,8 @@
 #include "registration/range_scan.h"
 #include "tests/support/test_data.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 namespace pf::registration {
 namespace {
@@ -47,7 +47,8 @@ TEST(Coarse, FindsALargeMotionOfASyntheticSurface) {
 TEST(Coarse, SameSeedSameResultWhateverTheThreadCount) {
   const PointCloud target = bumpyTorus(6000);
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(40 * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  m.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(40 * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
   PointCloud source = target;
   transformCloud(source, m);
   CoarseOptions one, two;

@@ -6,8 +6,8 @@
 #include "registration/range_scan.h"
 #include "tests/support/test_data.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <random>
 
