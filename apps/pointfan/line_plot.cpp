@@ -3,7 +3,6 @@
 #include "apps/pointfan/report.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -37,15 +36,8 @@ std::string linePlotSvg(const LinePlot& plot) {
     return n <= 1 ? (left + W - right) / 2 : left + double(i) / double(n - 1) * (W - left - right);
   };
   auto py = [&](double v) { return H - bottom - (v - lo) / (hi - lo) * (H - top - bottom); };
-  static const std::array<const char*, 10> colours = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
-                                                      "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-                                                      "#bcbd22", "#17becf"};
   std::ostringstream svg;
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
-      << "\" viewBox=\"0 0 " << W << " " << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-      << "<text x=\"" << left << "\" y=\"24\" font-size=\"15\">" << htmlEscape(plot.title)
-      << "</text>\n";
+  svg << svgPlotHeader(W, H, left, plot.title);
   for (int k = 0; k <= 4; ++k) {
     const double v = lo + (hi - lo) * k / 4.0;
     const double y = py(v);
@@ -65,7 +57,7 @@ std::string linePlotSvg(const LinePlot& plot) {
       << "</text>\n";
   for (std::size_t s = 0; s < plot.series.size(); ++s) {
     const auto& series = plot.series[s];
-    const char* colour = colours[s % colours.size()];
+    const char* colour = plotColour(s);
     // A polyline per run of consecutive values: a failed level breaks the line.
     std::ostringstream run;
     std::size_t inRun = 0;

@@ -51,6 +51,24 @@ std::string htmlEscape(const std::string& text) {
   return out;
 }
 
+const char* plotColour(std::size_t i) {
+  static const std::array<const char*, 10> colours = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                                                      "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                                                      "#bcbd22", "#17becf"};
+  return colours[i % colours.size()];
+}
+
+std::string svgPlotHeader(double width, double height, double titleX, const std::string& title) {
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+      << "\" viewBox=\"0 0 " << width << " " << height
+      << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+      << "<text x=\"" << titleX << "\" y=\"24\" font-size=\"15\">" << htmlEscape(title)
+      << "</text>\n";
+  return svg.str();
+}
+
 std::string logLogPlotSvg(const std::vector<TimingSeries>& series, const std::string& title) {
   // Axis ranges: whole decades around the data, so the grid lines are powers of ten.
   double nMin = 1e300, nMax = 0, tMin = 1e300, tMax = 0;
@@ -70,15 +88,8 @@ std::string logLogPlotSvg(const std::vector<TimingSeries>& series, const std::st
   auto py = [&](double t) {
     return H - bottom - (std::log10(t) - y0) / (y1 - y0) * (H - top - bottom);
   };
-  static const std::array<const char*, 10> colours = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
-                                                      "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-                                                      "#bcbd22", "#17becf"};
   std::ostringstream svg;
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
-      << "\" viewBox=\"0 0 " << W << " " << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-      << "<text x=\"" << left << "\" y=\"24\" font-size=\"15\">" << htmlEscape(title)
-      << "</text>\n";
+  svg << svgPlotHeader(W, H, left, title);
   for (double e = x0; e <= x1; ++e) {
     const double x = px(std::pow(10.0, e));
     svg << "<line x1=\"" << x << "\" y1=\"" << top << "\" x2=\"" << x << "\" y2=\"" << H - bottom
@@ -97,7 +108,7 @@ std::string logLogPlotSvg(const std::vector<TimingSeries>& series, const std::st
       << (top + H - bottom) / 2 << ")\" text-anchor=\"middle\">seconds</text>\n";
   for (std::size_t i = 0; i < series.size(); ++i) {
     const auto& s = series[i];
-    const char* colour = colours[i % colours.size()];
+    const char* colour = plotColour(i);
     auto sorted = s.points;
     std::sort(sorted.begin(), sorted.end());
     if (sorted.size() >= 2) {

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstddef>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,6 +24,13 @@ double fittedExponent(const std::vector<std::pair<double, double>>& points);
 /// A self-contained SVG log-log plot of seconds against points, one line per series, with
 /// the fitted exponent in the legend.
 std::string logLogPlotSvg(const std::vector<TimingSeries>& series, const std::string& title);
+
+/// The colour of series `i` in the pages' plots (ten, then again from the first).
+const char* plotColour(std::size_t i);
+
+/// The opening of the pages' SVG plots: the root element of `width` x `height` pixels, a white
+/// background and `title` at (`titleX`, 24).
+std::string svgPlotHeader(double width, double height, double titleX, const std::string& title);
 
 /// `text` with &, <, >, " escaped for HTML.
 std::string htmlEscape(const std::string& text);
