@@ -27,8 +27,10 @@ bool lzfDecompress(const unsigned char* in, std::size_t inSize, unsigned char* o
       outSize > std::numeric_limits<unsigned int>::max())
     return false;
   // lzf_decompress reads one control byte before it checks the input's end, and gives 0 for an
-  // error as for an empty result: an empty stream is decided here.
-  if (inSize == 0) return outSize == 0;
+  // error as for an empty result: an empty stream is decided here. So is an empty output (an
+  // empty vector's data() may be null, and liblzf forms null + 0, which UBSan reports, found by
+  // fuzz_pcd): every non-empty stream decodes to at least one byte.
+  if (inSize == 0 || outSize == 0) return inSize == 0 && outSize == 0;
   const unsigned int n = ::lzf_decompress(in, static_cast<unsigned int>(inSize), out,
                                           static_cast<unsigned int>(outSize));
   return n != 0 && n == outSize;

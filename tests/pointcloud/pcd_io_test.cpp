@@ -341,6 +341,11 @@ TEST(PcdRead, BadFiles) {
       "\x02"
       "abc",
       4);
+  // No points but a non-empty stream: liblzf was once handed a null output (fuzz_pcd).
+  std::string compressedEmpty = head + "POINTS 0\nDATA binary_compressed\n";
+  append(compressedEmpty, std::uint32_t{3});
+  append(compressedEmpty, std::uint32_t{0});
+  compressedEmpty += std::string("\x01" "AB", 3);
   std::string compressedHuge = head + "POINTS 1000000000\nDATA binary_compressed\n";
   append(compressedHuge, std::uint32_t{4});
   append(compressedHuge, std::uint32_t{4000000000u});
@@ -367,6 +372,7 @@ TEST(PcdRead, BadFiles) {
       {"word", head + "POINTS 2\nDATA ascii\n1 2 3\n4 five 6\n", "point 1: 'five' is not a number"},
       {"lie", compressedLie, "the compressed block is corrupt"},
       {"huge", compressedHuge, "holds"},
+      {"emptystream", compressedEmpty, "the compressed block is corrupt"},
       {"garbage", std::string("\x89PNG\r\n\x1a\n", 8), "not a PCD file"},
   };
   TempDir dir;
