@@ -11,7 +11,7 @@
 #include <CGAL/Triangulation_data_structure_3.h>
 
 #include <array>
-#include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -24,10 +24,6 @@ using Cb = CGAL::Advancing_front_surface_reconstruction_cell_base_3<CgalKernel>;
 using Tds = CGAL::Triangulation_data_structure_3<Vb, Cb>;
 using Delaunay = CGAL::Delaunay_triangulation_3<CgalKernel, Tds>;
 using AdvancingFront = CGAL::Advancing_front_surface_reconstruction<Delaunay>;
-
-double secondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 }  // namespace
 
@@ -44,34 +40,43 @@ void runCgalDelaunay(const MethodInput& input, ReconstructionResult& result) {
   // default generator; on degenerate (cospherical) input the triangulation depends on it.
   seedCgalRandom(options.seed);
   reportProgress(options.progress, "delaunay", 0.0);
-  auto start = std::chrono::steady_clock::now();
   // Each vertex carries its index into the cloud (the vertex base's id), as CGAL's own
   // advancing_front_surface_reconstruction() does.
+  auto convert = conversionStep(result);
   const auto points = toCgalIndexed(input.cloud);
-  Delaunay dt(points.begin(), points.end());
-  result.seconds["delaunay"] = secondsSince(start);
-  result.parameters["delaunay_vertices"] = static_cast<double>(dt.number_of_vertices());
-  result.parameters["delaunay_cells"] = static_cast<double>(dt.number_of_finite_cells());
+  convert.stop();
+  auto delaunay = libraryStep(result, "delaunay");
+  auto dt = std::make_unique<Delaunay>(points.begin(), points.end());
+  delaunay.stop();
+  result.parameters["delaunay_vertices"] = static_cast<double>(dt->number_of_vertices());
+  result.parameters["delaunay_cells"] = static_cast<double>(dt->number_of_finite_cells());
   reportProgress(options.progress, "delaunay", 1.0);
-  if (dt.dimension() < 3) {
+  if (dt->dimension() < 3) {
     throw InputError("points: all coplanar (Delaunay triangulation of dimension " +
-                     std::to_string(dt.dimension()) + "), cgal-delaunay needs a 3D point set");
+                     std::to_string(dt->dimension()) + "), cgal-delaunay needs a 3D point set");
   }
 
   reportProgress(options.progress, "advancing front", 0.0);
-  start = std::chrono::steady_clock::now();
-  AdvancingFront front(dt);
-  front.run(options.afsRadiusRatioBound, options.afsBeta);
+  auto advancing = libraryStep(result, "advancing_front");
+  auto front = std::make_unique<AdvancingFront>(*dt);
+  front->run(options.afsRadiusRatioBound, options.afsBeta);
   std::vector<std::array<std::size_t, 3>> facets;
-  CGAL::write_triple_indices(std::back_inserter(facets), front);
-  result.seconds["advancing_front"] = secondsSince(start);
+  CGAL::write_triple_indices(std::back_inserter(facets), *front);
+  advancing.stop();
   reportProgress(options.progress, "advancing front", 1.0);
 
   result.parameters["afs_radius_ratio_bound"] = options.afsRadiusRatioBound;
   result.parameters["afs_beta"] = options.afsBeta;
-  result.parameters["afs_outliers"] = front.number_of_outliers();
-  result.parameters["afs_components"] = front.number_of_connected_components();
+  result.parameters["afs_outliers"] = front->number_of_outliers();
+  result.parameters["afs_components"] = front->number_of_connected_components();
+  // Freeing the triangulation is part of the library's work (CGAL's own function does it
+  // before it returns).
+  auto release = libraryStep(result, "release");
+  front.reset();
+  dt.reset();
+  release.stop();
 
+  const auto convertBack = conversionStep(result);
   result.mesh.vertices.positions = input.cloud.positions;
   result.mesh.faces.reserve(facets.size());
   for (const auto& f : facets) {

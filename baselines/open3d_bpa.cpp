@@ -5,7 +5,6 @@
 #include "baselines/open3d_adapter.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -27,19 +26,22 @@ void runOpen3dBpa(const MethodInput& input, ReconstructionResult& result) {
   std::sort(radii.begin(), radii.end());
 
   reportProgress(options.progress, "ball pivoting", 0.0);
-  const auto start = std::chrono::steady_clock::now();
+  auto convert = conversionStep(result);
   const open3d::geometry::PointCloud cloud = toOpen3d(input.cloud);
+  convert.stop();
   const QuietOpen3d quiet;
-  const auto mesh = open3d::geometry::TriangleMesh::CreateFromPointCloudBallPivoting(cloud, radii);
-  result.seconds["ball_pivoting"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  auto library = libraryStep(result, "ball_pivoting");
+  auto mesh = open3d::geometry::TriangleMesh::CreateFromPointCloudBallPivoting(cloud, radii);
+  library.stop();
   reportProgress(options.progress, "ball pivoting", 1.0);
 
   for (std::size_t i = 0; i < radii.size(); ++i) {
     result.parameters["bpa_radius_" + std::to_string(i)] = radii[i];
   }
   result.parameters["bpa_radius_spacings"] = radii.front() / input.spacing;
+  const auto convertBack = conversionStep(result);
   if (mesh) result.mesh = fromOpen3d(*mesh);
+  mesh.reset();
 }
 
 }  // namespace pf::baselines::detail

@@ -10,7 +10,6 @@
 #include <open3d/pipelines/integration/ScalableTSDFVolume.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -21,9 +20,6 @@ namespace {
 
 // Open3D's volume unit: 16^3 voxels (its default), allocated only near observed depths.
 constexpr int kVolumeUnitResolution = 16;
-// Every pixel is used to decide which volume units to allocate (Open3D's default is every
-// 4th, which can miss units on small images).
-constexpr int kDepthSamplingStride = 1;
 
 // A scanner frame looking along -z (as OpenGL cameras do) is turned into Open3D's +z one by
 // this half turn about x; it is its own inverse.
@@ -89,26 +85,32 @@ void runOpen3dTsdf(const std::vector<RangeScan>& scans, double spacing,
   }
   const double truncation = options.tsdfTruncationVoxels * voxel;
 
+  if (options.tsdfDepthStride < 1)
+    throw InputError("tsdfDepthStride: must be at least 1, got " +
+                     std::to_string(options.tsdfDepthStride));
+
   const QuietOpen3d quiet;
+  auto library = libraryStep(result, "tsdf_integration");
   open3d::pipelines::integration::ScalableTSDFVolume volume(
       voxel, truncation, open3d::pipelines::integration::TSDFVolumeColorType::NoColor,
-      kVolumeUnitResolution, kDepthSamplingStride);
-  auto start = std::chrono::steady_clock::now();
+      kVolumeUnitResolution, options.tsdfDepthStride);
+  library.stop();
   std::size_t outside = 0;
   for (std::size_t s = 0; s < scans.size(); ++s) {
     reportProgress(options.progress, "tsdf integration", double(s) / double(scans.size()));
     const RangeScan& scan = scans[s];
     const pointcloud::PinholeIntrinsics& k = *scan.intrinsics;
+    auto convert = conversionStep(result);
     DepthImage image = depthImage(scan);
     outside += image.outside;
     open3d::geometry::RGBDImage rgbd;
     rgbd.depth_ = std::move(image.depth);
+    convert.stop();
+    auto integrate = libraryStep(result, "tsdf_integration");
     const open3d::camera::PinholeCameraIntrinsic intrinsic(k.width, k.height, k.fx, k.fy, k.cx,
                                                            k.cy);
     volume.Integrate(rgbd, intrinsic, image.cameraToWorld.inverse());
   }
-  result.seconds["tsdf_integration"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   reportProgress(options.progress, "tsdf integration", 1.0);
   if (outside > 0) {
     result.warnings.push_back("open3d-tsdf: " + std::to_string(outside) +
@@ -116,20 +118,21 @@ void runOpen3dTsdf(const std::vector<RangeScan>& scans, double spacing,
   }
 
   reportProgress(options.progress, "marching cubes", 0.0);
-  start = std::chrono::steady_clock::now();
-  const auto mesh = volume.ExtractTriangleMesh();
-  result.seconds["marching_cubes"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  auto extract = libraryStep(result, "marching_cubes");
+  auto mesh = volume.ExtractTriangleMesh();
+  extract.stop();
   reportProgress(options.progress, "marching cubes", 1.0);
 
   result.parameters["tsdf_voxel"] = voxel;
   result.parameters["tsdf_voxel_spacings"] = voxel / spacing;
   result.parameters["tsdf_truncation"] = truncation;
   result.parameters["tsdf_volume_unit_resolution"] = kVolumeUnitResolution;
-  result.parameters["tsdf_depth_sampling_stride"] = kDepthSamplingStride;
+  result.parameters["tsdf_depth_sampling_stride"] = options.tsdfDepthStride;
   result.parameters["tsdf_points_outside_images"] = static_cast<double>(outside);
   result.parameters["weld_tolerance"] = 1e-3 * voxel;
+  const auto convertBack = conversionStep(result);
   if (mesh) result.mesh = fromOpen3d(*mesh);
+  mesh.reset();
 }
 
 }  // namespace pf::baselines::detail

@@ -7,7 +7,6 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/gp3.h>
 
-#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -34,8 +33,10 @@ void runPclGp3(const MethodInput& input, ReconstructionResult& result) {
   const double degree = M_PI / 180.0;
 
   reportProgress(options.progress, "greedy projection", 0.0);
-  const auto start = std::chrono::steady_clock::now();
+  auto convert = conversionStep(result);
   const auto cloud = toPclPointNormals(input.cloud);
+  convert.stop();
+  auto library = libraryStep(result, "greedy_projection");
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree(new pcl::search::KdTree<pcl::PointNormal>);
   tree->setInputCloud(cloud);
   pcl::GreedyProjectionTriangulation<pcl::PointNormal> gp3;
@@ -45,15 +46,16 @@ void runPclGp3(const MethodInput& input, ReconstructionResult& result) {
   gp3.setMaximumSurfaceAngle(options.gp3MaxSurfaceAngleDeg * degree);
   gp3.setMinimumAngle(options.gp3MinAngleDeg * degree);
   gp3.setMaximumAngle(options.gp3MaxAngleDeg * degree);
-  // The normals are oriented consistently already (input or computeOrientedNormals).
-  gp3.setNormalConsistency(true);
-  gp3.setConsistentVertexOrdering(true);
+  // Matched: the normals are oriented consistently already (input or computeOrientedNormals),
+  // so PCL may trust them; PCL's default and its tutorial leave both off.
+  gp3.setNormalConsistency(options.gp3NormalConsistency);
+  gp3.setConsistentVertexOrdering(options.gp3NormalConsistency);
   gp3.setInputCloud(cloud);
   gp3.setSearchMethod(tree);
   std::vector<pcl::Vertices> polygons;
   gp3.reconstruct(polygons);
-  result.seconds["greedy_projection"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  tree.reset();
+  library.stop();
   reportProgress(options.progress, "greedy projection", 1.0);
 
   result.parameters["gp3_search_radius"] = radius;
@@ -63,7 +65,9 @@ void runPclGp3(const MethodInput& input, ReconstructionResult& result) {
   result.parameters["gp3_max_surface_angle_deg"] = options.gp3MaxSurfaceAngleDeg;
   result.parameters["gp3_min_angle_deg"] = options.gp3MinAngleDeg;
   result.parameters["gp3_max_angle_deg"] = options.gp3MaxAngleDeg;
+  result.choices["gp3_normal_consistency"] = options.gp3NormalConsistency ? "on" : "off";
 
+  const auto convertBack = conversionStep(result);
   result.mesh.vertices.positions = input.cloud.positions;
   result.mesh.faces = fromPclPolygons(polygons);
 }

@@ -9,7 +9,6 @@
 #include <pcl/surface/marching_cubes_hoppe.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -41,14 +40,20 @@ void runPclHoppe(const MethodInput& input, ReconstructionResult& result) {
 
   const pointcloud::BoundingBox box = pointcloud::boundingBox(input.cloud.positions);
   const Eigen::Vector3d size = box.diagonal();
-  // PCL extends the box by the same fraction on every axis; take enough for the margin on the
-  // thinnest one.
-  const double extend =
-      std::max(options.hoppeExtendGrid, 2.0 * kMarginVoxels * voxel / size.minCoeff());
-  const Eigen::Vector3d extended = size * (1.0 + extend);
-  Eigen::Vector3i resolution;
-  for (int a = 0; a < 3; ++a)
-    resolution[a] = std::max(3, static_cast<int>(std::ceil(extended[a] / voxel)));
+  if (options.hoppeGrid < 0 || options.hoppeGrid == 1 || options.hoppeGrid == 2)
+    throw InputError("hoppeGrid: must be 0 (from the voxel) or at least 3 nodes, got " +
+                     std::to_string(options.hoppeGrid));
+  // PCL extends the box by the same fraction on every axis; with the margin kept, take enough
+  // for it on the thinnest one.
+  double extend = options.hoppeExtendGrid;
+  Eigen::Vector3i resolution = Eigen::Vector3i::Constant(options.hoppeGrid);
+  if (options.hoppeGrid == 0) {
+    if (options.hoppeKeepMargin)
+      extend = std::max(extend, 2.0 * kMarginVoxels * voxel / size.minCoeff());
+    const Eigen::Vector3d extended = size * (1.0 + extend);
+    for (int a = 0; a < 3; ++a)
+      resolution[a] = std::max(3, static_cast<int>(std::ceil(extended[a] / voxel)));
+  }
   const double nodes = double(resolution[0]) * resolution[1] * resolution[2];
   if (nodes > kMaxGridNodes) {
     throw InputError("hoppeVoxel: " + std::to_string(voxel) + " gives a grid of " +
@@ -57,8 +62,10 @@ void runPclHoppe(const MethodInput& input, ReconstructionResult& result) {
   }
 
   reportProgress(options.progress, "hoppe", 0.0);
-  const auto start = std::chrono::steady_clock::now();
+  auto convert = conversionStep(result);
   const auto cloud = toPclPointNormals(input.cloud);
+  convert.stop();
+  auto library = libraryStep(result, "hoppe");
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree(new pcl::search::KdTree<pcl::PointNormal>);
   tree->setInputCloud(cloud);
   pcl::MarchingCubesHoppe<pcl::PointNormal> hoppe;
@@ -66,7 +73,8 @@ void runPclHoppe(const MethodInput& input, ReconstructionResult& result) {
   hoppe.setGridResolution(resolution[0], resolution[1], resolution[2]);
   hoppe.setPercentageExtendGrid(static_cast<float>(extend));
   // PCL compares this with the squared distance to the nearest point; far nodes stay NaN and
-  // their cells are not contoured, so no surface appears away from the data.
+  // their cells are not contoured, so no surface appears away from the data. PCL's default,
+  // -1, evaluates every node.
   const double ignore = options.hoppeIgnoreVoxels * voxel;
   hoppe.setDistanceIgnore(ignore > 0 ? static_cast<float>(ignore * ignore) : -1.0f);
   hoppe.setInputCloud(cloud);
@@ -74,12 +82,14 @@ void runPclHoppe(const MethodInput& input, ReconstructionResult& result) {
   pcl::PointCloud<pcl::PointNormal> vertices;
   std::vector<pcl::Vertices> polygons;
   hoppe.reconstruct(vertices, polygons);
-  result.seconds["hoppe"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  tree.reset();
+  library.stop();
   reportProgress(options.progress, "hoppe", 1.0);
 
-  result.parameters["hoppe_voxel"] = voxel;
-  result.parameters["hoppe_voxel_spacings"] = voxel / input.spacing;
+  if (options.hoppeGrid == 0) {
+    result.parameters["hoppe_voxel"] = voxel;
+    result.parameters["hoppe_voxel_spacings"] = voxel / input.spacing;
+  }
   result.parameters["hoppe_grid_x"] = resolution[0];
   result.parameters["hoppe_grid_y"] = resolution[1];
   result.parameters["hoppe_grid_z"] = resolution[2];
@@ -87,8 +97,10 @@ void runPclHoppe(const MethodInput& input, ReconstructionResult& result) {
   result.parameters["hoppe_ignore_distance"] = ignore;
   // Marching cubes gives every triangle its own three vertices; the copies of one vertex differ
   // by rounding only (the shared edge is interpolated from either end).
-  result.parameters["weld_tolerance"] = 1e-3 * voxel;
+  const double cell = (size * (1.0 + extend)).cwiseQuotient(resolution.cast<double>()).minCoeff();
+  result.parameters["weld_tolerance"] = 1e-3 * cell;
 
+  const auto convertBack = conversionStep(result);
   auto& positions = result.mesh.vertices.positions;
   positions.reserve(vertices.size());
   for (const auto& p : vertices) positions.emplace_back(p.x, p.y, p.z);

@@ -178,6 +178,41 @@ double derivedLength(double given, double spacings, double spacing, const char* 
 
 }  // namespace detail
 
+std::string settingsName(Settings settings) {
+  return settings == Settings::Defaults ? "defaults" : "matched";
+}
+
+Settings parseSettings(const std::string& name) {
+  if (name == "defaults") return Settings::Defaults;
+  if (name == "matched") return Settings::Matched;
+  throw InputError("--settings: unknown settings '" + name + "' (defaults or matched)");
+}
+
+ReconstructionOptions optionsFor(Settings settings) {
+  ReconstructionOptions o;  // the matched settings
+  o.settings = settings;
+  if (settings == Settings::Matched) return o;
+  // cgal-delaunay: advancing_front_surface_reconstruction's defaults are the struct's already.
+  o.alphaRule = AlphaRule::OptimalOneComponent;
+  // poisson_surface_reconstruction_delaunay(): sm_angle 20, sm_radius 30, sm_distance 0.375,
+  // in the spacing its documentation and examples compute (compute_average_spacing, 6).
+  o.poissonAngleDeg = 20.0;
+  o.poissonRadiusSpacings = 30.0;
+  o.poissonDistanceSpacings = 0.375;
+  o.poissonCgalSpacing = true;
+  // GreedyProjectionTriangulation as in PCL's tutorial (mu 2.5, 100 neighbours, 45 / 10 / 120
+  // degrees: the struct's values), with PCL's default of not trusting the normals' orientation.
+  o.gp3NormalConsistency = false;
+  // MarchingCubesHoppe as constructed: a 32^3 grid, no extension, every node evaluated.
+  o.hoppeGrid = 32;
+  o.hoppeExtendGrid = 0.0;
+  o.hoppeIgnoreVoxels = 0.0;
+  o.hoppeKeepMargin = false;
+  // ScalableTSDFVolume's default depth sampling stride.
+  o.tsdfDepthStride = 4;
+  return o;
+}
+
 const std::vector<Method>& allMethods() {
   static const std::vector<Method> methods = [] {
     std::vector<Method> m;
@@ -252,6 +287,7 @@ ReconstructionResult reconstruct(const PointCloud& input, Method method,
   result.parameters["spacing"] = spacing;
   result.choices["spacing"] = options.spacing > 0 ? "given" : "median nearest-neighbour distance";
   result.parameters["seed"] = static_cast<double>(options.seed);
+  result.choices["settings"] = settingsName(options.settings);
   result.parameters["duplicates_removed"] = static_cast<double>(result.duplicatesRemoved);
   reportProgress(options.progress, "preparing", 1.0);
 
@@ -356,8 +392,11 @@ ReconstructionResult reconstructFromRangeImages(const std::vector<RangeScan>& sc
     requireFinite(scan.cloud.positions, name);
     if (!scan.pose.allFinite()) throw InputError(name + ": the pose is not finite");
     result.points += scan.cloud.size();
-    if (options.spacing <= 0 && scan.cloud.size() >= 2)
+    if (options.spacing <= 0 && scan.cloud.size() >= 2) {
+      const auto start = std::chrono::steady_clock::now();
       spacings.push_back(medianSpacing(scan.cloud.positions));
+      result.seconds["spacing"] += secondsSince(start);
+    }
   }
   if (result.points < kMinimumPoints) {
     throw InputError("open3d-tsdf: needs at least " + std::to_string(kMinimumPoints) +
@@ -375,6 +414,7 @@ ReconstructionResult reconstructFromRangeImages(const std::vector<RangeScan>& sc
     throw InputError("open3d-tsdf: the scans' point spacing is 0 (all points coincide)");
   result.parameters["spacing"] = spacing;
   result.parameters["scans"] = static_cast<double>(scans.size());
+  result.choices["settings"] = settingsName(options.settings);
   detail::runOpen3dTsdf(scans, spacing, options, result);
   finish(result, nullptr, options.tsdfLargestComponentOnly, false);
   result.choices["tsdf_pieces"] = options.tsdfLargestComponentOnly ? "largest only" : "all";

@@ -49,10 +49,37 @@ Method parseMethod(const std::string& name);
 /// Whether the method needs oriented normals (taken from the input, else computed).
 bool methodNeedsNormals(Method method);
 
+/// The two settings every method is measured at (optionsFor fills the fields they decide).
+enum class Settings {
+  /// The library's documented defaults: what a user gets by calling it plainly. Where a
+  /// parameter has no default (a length the user must give: pcl-gp3's search radius,
+  /// open3d-bpa's radii, open3d-tsdf's voxel), the matched value is used and the result says so.
+  Defaults,
+  /// Output resolution comparable to the input's spacing s: every length tied to s.
+  Matched,
+};
+
+/// "defaults" or "matched".
+std::string settingsName(Settings settings);
+
+/// The settings called `name`; throws InputError naming the valid ones.
+Settings parseSettings(const std::string& name);
+
+/// How cgal-alpha chooses alpha when no radius is given.
+enum class AlphaRule {
+  /// CGAL's automatic choice, `find_optimal_alpha(1)`: the smallest alpha whose shape has
+  /// every point on its boundary or inside and one solid component (a filled solid on scans).
+  OptimalOneComponent,
+  /// The smallest whole multiple of s whose shape covers the points (see cgal_alpha.cpp).
+  CoveringMultiple,
+};
+
 /// Options of reconstruct and reconstructFromRangeImages. Every length is in model units; a
 /// length left at 0 is derived from the point spacing s (median nearest-neighbour distance)
-/// and the value used is recorded in ReconstructionResult::parameters.
+/// and the value used is recorded in ReconstructionResult::parameters. The defaults here are
+/// the matched settings; optionsFor(Settings::Defaults) gives the libraries' own.
 struct ReconstructionOptions {
+  Settings settings = Settings::Matched;  ///< recorded in the result; optionsFor sets the rest
   double spacing =
       0;  ///< s, model units; 0 = median distance of each point to its nearest neighbour
 
@@ -66,8 +93,9 @@ struct ReconstructionOptions {
   double afsBeta = 0.52;  ///< half the wedge angle, radians
 
   // cgal-alpha.
-  double alphaRadius = 0;  ///< alpha-ball radius, model units; 0 = alphaRadiusSpacings * s
-  double alphaRadiusSpacings = 2.0;  ///< alpha-ball radius in spacings (CGAL's alpha is its square)
+  double alphaRadius = 0;          ///< alpha-ball radius, model units; 0 = alphaRadiusSpacings * s
+  double alphaRadiusSpacings = 0;  ///< alpha-ball radius in spacings; 0 = chosen by alphaRule
+  AlphaRule alphaRule = AlphaRule::CoveringMultiple;  ///< when neither length is given
 
   // cgal-poisson (criteria of make_surface_mesh, CGAL's names).
   double poissonAngleDeg = 20.0;  ///< smallest facet angle, degrees
@@ -75,6 +103,9 @@ struct ReconstructionOptions {
       1.0;  ///< largest Delaunay-ball radius in spacings (CGAL default 30: coarse)
   double poissonDistanceSpacings =
       0.25;  ///< largest surface distance in spacings (CGAL default 0.375)
+  /// The spacing the criteria are measured in: CGAL's recipe, compute_average_spacing over 6
+  /// neighbours (true), or s (false).
+  bool poissonCgalSpacing = false;
 
   // pcl-gp3.
   double gp3SearchRadius = 0;           ///< longest edge, model units; 0 = gp3RadiusSpacings * s
@@ -84,13 +115,20 @@ struct ReconstructionOptions {
   double gp3MaxSurfaceAngleDeg = 45.0;  ///< normals deviating more are not connected, degrees
   double gp3MinAngleDeg = 10.0;         ///< smallest triangle angle, degrees
   double gp3MaxAngleDeg = 120.0;        ///< largest triangle angle, degrees
+  /// PCL's setNormalConsistency and setConsistentVertexOrdering: trust the normals' orientation
+  /// (they are consistent: input or computeOrientedNormals); PCL's default and tutorial: false.
+  bool gp3NormalConsistency = true;
 
   // pcl-hoppe.
-  double hoppeVoxel = 0;            ///< voxel edge, model units; 0 = hoppeVoxelSpacings * s
+  int hoppeGrid = 0;      ///< grid nodes per axis (PCL's default 32); 0 = from the voxel edge
+  double hoppeVoxel = 0;  ///< voxel edge, model units; 0 = hoppeVoxelSpacings * s
   double hoppeVoxelSpacings = 1.5;  ///< see hoppeVoxel
   double hoppeIgnoreVoxels =
       3.0;  ///< grid values farther than this many voxels from every point are left out (0 = none)
   double hoppeExtendGrid = 0.05;  ///< grid margin around the bounding box, fraction of its size
+  /// Widen the margin so that no point lies in the outermost grid layer, which PCL's marching
+  /// cubes never contours (PCL's default: no margin).
+  bool hoppeKeepMargin = true;
 
   // open3d-bpa.
   std::vector<double>
@@ -102,6 +140,9 @@ struct ReconstructionOptions {
       0;  ///< voxel edge, model units; 0 = tsdfVoxelSpacings * s (s: median over the scans)
   double tsdfVoxelSpacings = 1.0;     ///< see tsdfVoxel
   double tsdfTruncationVoxels = 4.0;  ///< signed-distance truncation, voxels
+  /// Every how many pixels a depth image is read to allocate volume units (Open3D's default 4
+  /// can miss units on small images).
+  int tsdfDepthStride = 1;
   bool tsdfLargestComponentOnly =
       true;  ///< drop the small pieces TSDF leaves behind the observed surface
 
@@ -109,6 +150,15 @@ struct ReconstructionOptions {
   int threads = 0;         ///< 0 = all cores (used where the library takes a thread count)
   ProgressCallback progress;
 };
+
+/// The options of `settings`: Matched gives the struct's own defaults; Defaults the libraries'
+/// (cgal-delaunay: radius ratio 5, beta 0.52, as at Matched; cgal-alpha: find_optimal_alpha(1);
+/// cgal-poisson: sm_radius 30, sm_distance 0.375 in CGAL's average spacing over 6 neighbours;
+/// pcl-gp3: the tutorial's parameters, normal consistency off; pcl-hoppe: PCL's 32^3 grid, no
+/// margin, every node evaluated; open3d-tsdf: depth sampling stride 4). The lengths without a
+/// library default (pcl-gp3's radius, open3d-bpa's radii, open3d-tsdf's voxel and truncation)
+/// keep their matched values at both.
+ReconstructionOptions optionsFor(Settings settings);
 
 /// What a reconstruction produced and how.
 struct ReconstructionResult {
@@ -123,7 +173,10 @@ struct ReconstructionResult {
   std::map<std::string, double> parameters;
   /// Every non-numeric choice ("normals": "input" | "computed", ...).
   std::map<std::string, std::string> choices;
-  /// Seconds per step ("normals", "delaunay", "advancing_front", "poisson", ...).
+  /// Seconds per step ("normals", "delaunay", "advancing_front", "poisson", ...), and the
+  /// accounts a comparison needs: "library" (the library's own calls, the sum of the method's
+  /// steps), "conversion" (to and from the library's types), "spacing", "normals" (ours, when
+  /// computed), "cleanup" (mesh_repair and orientation).
   std::map<std::string, double> seconds;
   std::vector<std::string> warnings;
 };

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -21,12 +22,14 @@ struct ReconstructArgs {
   std::string input;
   std::string out;
   std::string method;
+  std::string settings = "matched";
+  std::set<std::string> given;  // the per-method options given on the command line
   double spacing = 0;
   bool recomputeNormals = false;
   int normalK = 12;
   double alphaRadius = 0;
-  double poissonRadiusSpacings = 1.0;
-  double poissonDistanceSpacings = 0.25;
+  double poissonRadiusSpacings = 0;
+  double poissonDistanceSpacings = 0;
   double gp3Radius = 0;
   double hoppeVoxel = 0;
   std::vector<double> bpaRadii;
@@ -53,6 +56,8 @@ int runReconstruct(const ReconstructArgs& a, Cli& cli) {
   checkOutput(a.input, a.out);
   for (auto [v, name] : {std::pair{a.spacing, "--spacing"},
                          {a.alphaRadius, "--alpha-radius"},
+                         {a.poissonRadiusSpacings, "--poisson-radius-spacings"},
+                         {a.poissonDistanceSpacings, "--poisson-distance-spacings"},
                          {a.gp3Radius, "--gp3-radius"},
                          {a.hoppeVoxel, "--hoppe-voxel"},
                          {a.tsdfVoxel, "--tsdf-voxel"}})
@@ -64,17 +69,23 @@ int runReconstruct(const ReconstructArgs& a, Cli& cli) {
     throw InputError("--normal-k " + std::to_string(a.normalK) + ": must be 3 to 255");
   cli.declareOutput(a.out);
 
-  baselines::ReconstructionOptions o;
+  // The settings decide every parameter not given here; a given one overrides them and is
+  // listed in the JSON's "overrides".
+  baselines::ReconstructionOptions o = baselines::optionsFor(baselines::parseSettings(a.settings));
   o.spacing = a.spacing;
   o.recomputeNormals = a.recomputeNormals;
   o.normalK = a.normalK;
-  o.alphaRadius = a.alphaRadius;
-  o.poissonRadiusSpacings = a.poissonRadiusSpacings;
-  o.poissonDistanceSpacings = a.poissonDistanceSpacings;
-  o.gp3SearchRadius = a.gp3Radius;
-  o.hoppeVoxel = a.hoppeVoxel;
-  o.bpaRadii = a.bpaRadii;
-  o.tsdfVoxel = a.tsdfVoxel;
+  const auto given = [&](const char* name) { return a.given.count(name) > 0; };
+  if (given("--alpha-radius")) o.alphaRadius = a.alphaRadius;
+  if (given("--poisson-radius-spacings")) o.poissonRadiusSpacings = a.poissonRadiusSpacings;
+  if (given("--poisson-distance-spacings")) o.poissonDistanceSpacings = a.poissonDistanceSpacings;
+  if (given("--gp3-radius")) o.gp3SearchRadius = a.gp3Radius;
+  if (given("--hoppe-voxel")) {
+    o.hoppeVoxel = a.hoppeVoxel;
+    o.hoppeGrid = 0;  // a voxel edge sizes the grid
+  }
+  if (given("--bpa-radii")) o.bpaRadii = a.bpaRadii;
+  if (given("--tsdf-voxel")) o.tsdfVoxel = a.tsdfVoxel;
   o.seed = cli.seed;
   o.threads = cli.threads;
   o.progress = cli.progress();
@@ -116,6 +127,8 @@ int runReconstruct(const ReconstructArgs& a, Cli& cli) {
   cli.timed("write", [&] { pointcloud::writeFile(a.out, r.mesh, w); });
 
   cli.json["method"] = a.method;
+  cli.json["settings"] = a.settings;
+  cli.json["overrides"] = a.given;
   cli.json["points"] = points;
   cli.json["points_used"] = r.points;
   cli.json["duplicates_removed"] = r.duplicatesRemoved;
@@ -151,24 +164,43 @@ void add_reconstruct_command(CLI::App& app, Cli& cli) {
                 "Compute normals even when the input has them");
   cmd->add_option("--normal-k", a->normalK, "Neighbours for computed normals")
       ->capture_default_str();
-  cmd->add_option("--alpha-radius", a->alphaRadius, "cgal-alpha: alpha-ball radius (0 = 2 s)")
+  cmd->add_option("--settings", a->settings,
+                  "defaults: the library's documented defaults (what calling it plainly gives); "
+                  "matched: output resolution matched to the input's spacing s")
+      ->check(CLI::IsMember({"defaults", "matched"}))
       ->capture_default_str();
-  cmd->add_option("--poisson-radius-spacings", a->poissonRadiusSpacings,
-                  "cgal-poisson: largest Delaunay-ball radius, in spacings")
-      ->capture_default_str();
-  cmd->add_option("--poisson-distance-spacings", a->poissonDistanceSpacings,
-                  "cgal-poisson: largest surface distance, in spacings")
-      ->capture_default_str();
-  cmd->add_option("--gp3-radius", a->gp3Radius, "pcl-gp3: longest edge (0 = 4 s)")
-      ->capture_default_str();
-  cmd->add_option("--hoppe-voxel", a->hoppeVoxel, "pcl-hoppe: voxel edge (0 = 1.5 s)")
-      ->capture_default_str();
-  cmd->add_option("--bpa-radii", a->bpaRadii, "open3d-bpa: ball radii (default 1.5 s x {1,2,4})")
-      ->delimiter(',');
-  cmd->add_option("--tsdf-voxel", a->tsdfVoxel, "open3d-tsdf: voxel edge (0 = s)")
-      ->capture_default_str();
+  const std::vector<std::pair<CLI::Option*, const char*>> perMethod = {
+      {cmd->add_option("--alpha-radius", a->alphaRadius,
+                       "cgal-alpha: alpha-ball radius (default: defaults = CGAL's "
+                       "find_optimal_alpha(1); matched = the smallest multiple of s covering the "
+                       "points)"),
+       "--alpha-radius"},
+      {cmd->add_option("--poisson-radius-spacings", a->poissonRadiusSpacings,
+                       "cgal-poisson: largest Delaunay-ball radius, in spacings (defaults 30 "
+                       "average spacings, matched 1 s)"),
+       "--poisson-radius-spacings"},
+      {cmd->add_option("--poisson-distance-spacings", a->poissonDistanceSpacings,
+                       "cgal-poisson: largest surface distance, in spacings (defaults 0.375 "
+                       "average spacings, matched 0.25 s)"),
+       "--poisson-distance-spacings"},
+      {cmd->add_option("--gp3-radius", a->gp3Radius, "pcl-gp3: longest edge (default 4 s)"),
+       "--gp3-radius"},
+      {cmd->add_option("--hoppe-voxel", a->hoppeVoxel,
+                       "pcl-hoppe: voxel edge (defaults: PCL's 32^3 grid; matched 1.5 s)"),
+       "--hoppe-voxel"},
+      {cmd->add_option("--bpa-radii", a->bpaRadii,
+                       "open3d-bpa: ball radii (default 1.5 s x {1,2,4})")
+           ->delimiter(','),
+       "--bpa-radii"},
+      {cmd->add_option("--tsdf-voxel", a->tsdfVoxel, "open3d-tsdf: voxel edge (default s)"),
+       "--tsdf-voxel"},
+  };
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
-  cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runReconstruct(*a, cli); }); });
+  cmd->callback([a, perMethod, &cli] {
+    for (const auto& [option, name] : perMethod)
+      if (option->count() > 0) a->given.insert(name);
+    cli.setAction([a, &cli] { return runReconstruct(*a, cli); });
+  });
 }
 
 }  // namespace pf::cli
