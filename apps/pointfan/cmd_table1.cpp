@@ -8,11 +8,13 @@
 
 #include "pointcloud/atomic_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
 #include <map>
 #include <sstream>
+#include <thread>
 
 namespace pf::cli {
 
@@ -26,6 +28,7 @@ struct Table1Args {
                                     47109, 48921, 100001, 160940, 1000000};
   std::vector<std::string> methods = {"fans",    "cgal-delaunay", "cgal-alpha", "cgal-poisson",
                                       "pcl-gp3", "pcl-hoppe",     "open3d-bpa"};
+  std::vector<std::string> settings = {"defaults", "matched"};
   std::string source;
   double timeLimit = 300;
   double addressSpaceLimitGb = 16;  // RLIMIT_AS of each run, GiB (virtual memory, not resident)
@@ -57,6 +60,139 @@ std::string formatSeconds(double s) {
   return text;
 }
 
+// One line of the table: fans, or a baseline at one of its settings.
+struct Line {
+  std::string method;
+  std::string settings;  // empty for fans
+  std::string key() const { return settings.empty() ? method : method + " (" + settings + ")"; }
+};
+
+// The method's time at one size: a baseline's library calls alone (seconds.library: not its
+// input's conversion, the spacing, our normals or the clean-up), fans' whole computation.
+double methodSeconds(const nlohmann::json& child) {
+  if (child.contains("seconds") && child["seconds"].contains("library") &&
+      child["seconds"]["library"].is_number())
+    return child["seconds"]["library"].get<double>();
+  return computeSeconds(child);
+}
+
+// The paper's rows in the table's layout: one per method and computer, its times at the sizes
+// shown ("" where it gave none); rows with no time at any shown size are left out.
+std::vector<std::pair<std::string, std::map<std::size_t, std::string>>> paperRows(
+    const std::vector<std::size_t>& sizes) {
+  std::vector<std::pair<std::string, std::map<std::size_t, std::string>>> rows;
+  for (const auto& r : paperTable1()) {
+    const std::string name =
+        r["method"].get<std::string>() + ", " + r["computer"].get<std::string>();
+    const std::size_t n = r["points"].get<std::size_t>();
+    if (std::find(sizes.begin(), sizes.end(), n) == sizes.end()) continue;
+    auto it =
+        std::find_if(rows.begin(), rows.end(), [&](const auto& x) { return x.first == name; });
+    if (it == rows.end()) {
+      rows.emplace_back(name, std::map<std::size_t, std::string>{});
+      it = std::prev(rows.end());
+    }
+    it->second[n] = r["time"].get<std::string>();
+  }
+  return rows;
+}
+
+// A short list of a run's parameters ("k=v, k=v"), for the parameters table.
+std::string parameterList(const nlohmann::json& parameters) {
+  std::string out;
+  for (const auto& [key, value] : parameters.items()) {
+    if (key == "seed" || key == "duplicates_removed") continue;
+    char text[32];
+    std::snprintf(text, sizeof text, "%.4g", value.get<double>());
+    out += (out.empty() ? "" : ", ") + key + "=" + text;
+  }
+  return out;
+}
+
+// table1.md: methods down and the sizes across, the paper's rows above ours, then the speed-up
+// of fans over each line at each size, then the parameters every baseline ran with.
+std::string table1Markdown(const Table1Args& a, const std::vector<Line>& lines,
+                           std::map<std::string, std::map<std::size_t, nlohmann::json>>& cells,
+                           const nlohmann::json& exponents, const nlohmann::json& machine,
+                           const fs::path& source, std::uint64_t seed) {
+  std::ostringstream md;
+  md << "# Table 1 of Linsen (2001), remeasured\n\n"
+     << machine.value("cpu", std::string()) << ", " << machine["cores"] << " cores, "
+     << machine.value("os", std::string()) << ", " << machine.value("compiler", std::string())
+     << ". Clouds sampled area-uniformly from `" << source.filename().string() << "` (seed " << seed
+     << "), each method in its own process limited to " << a.timeLimit << " s and "
+     << a.addressSpaceLimitGb << " GiB of address space, one run each. Seconds: a baseline's "
+     << "library calls alone (`seconds.library`: without converting its input, estimating the "
+     << "spacing or cleaning its mesh); `fans` = neighbourhoods + normals + orientation + fans + "
+     << "duplicate removal (reading and writing excluded). The paper's rows (in italics) are "
+     << "its 2001 machines, as printed.\n\n| method | settings |";
+  for (auto n : a.sizes) md << " " << n << " |";
+  md << " exponent |\n|---|---|";
+  for (std::size_t i = 0; i <= a.sizes.size(); ++i) md << "---:|";
+  md << "\n";
+  for (const auto& [name, times] : paperRows(a.sizes)) {
+    md << "| *" << name << "* | paper |";
+    for (auto n : a.sizes) md << " " << (times.count(n) ? "*" + times.at(n) + "*" : "") << " |";
+    md << " |\n";
+  }
+  for (const auto& line : lines) {
+    md << "| " << line.method << " | " << line.settings << " |";
+    for (auto n : a.sizes) {
+      const auto& row = cells[line.key()][n];
+      if (row.contains("seconds") && row["seconds"].is_number())
+        md << " " << formatSeconds(row["seconds"].get<double>()) << " |";
+      else
+        md << " " << row.value("status", std::string("-")) << " |";
+    }
+    if (exponents.contains(line.key())) {
+      char text[16];
+      std::snprintf(text, sizeof text, "%.2f", exponents[line.key()].get<double>());
+      md << " " << text << " |\n";
+    } else {
+      md << " |\n";
+    }
+  }
+  md << "\nSpeed-up of `fans` over each method (the method's time / fans' time; below 1 the "
+        "method is faster):\n\n| method | settings |";
+  for (auto n : a.sizes) md << " " << n << " |";
+  md << "\n|---|---|";
+  for (std::size_t i = 0; i < a.sizes.size(); ++i) md << "---:|";
+  md << "\n";
+  for (const auto& line : lines) {
+    if (line.method == "fans") continue;
+    md << "| " << line.method << " | " << line.settings << " |";
+    for (auto n : a.sizes) {
+      const auto& f = cells["fans"][n];
+      const auto& m = cells[line.key()][n];
+      if (f.contains("seconds") && m.contains("seconds") && f["seconds"].get<double>() > 0) {
+        const double ratio = m["seconds"].get<double>() / f["seconds"].get<double>();
+        char text[40];
+        std::snprintf(text, sizeof text, ratio < 1 ? "%.2fx (fans slower)" : "%.1fx", ratio);
+        md << " " << text << " |";
+      } else {
+        md << " - |";
+      }
+    }
+    md << "\n";
+  }
+  md << "\nParameters of each baseline (at the largest size it ran):\n\n| method | settings | "
+        "parameters |\n|---|---|---|\n";
+  for (const auto& line : lines) {
+    if (line.method == "fans") continue;
+    std::string list = "-";
+    for (auto it = a.sizes.rbegin(); it != a.sizes.rend(); ++it) {
+      const auto& row = cells[line.key()][*it];
+      if (row.contains("parameters")) {
+        list = parameterList(row["parameters"]) + " (" + std::to_string(*it) + " points)";
+        break;
+      }
+    }
+    md << "| " << line.method << " | " << line.settings << " | " << list << " |\n";
+  }
+  md << "\n![time against points](table1.svg)\n";
+  return md.str();
+}
+
 }  // namespace
 
 void add_table1_command(CLI::App& app, Cli& cli) {
@@ -70,6 +206,12 @@ void add_table1_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--methods", args->methods, "fans and reconstruction methods")
       ->delimiter(',')
       ->check(CLI::IsMember(kKnownMethods))
+      ->capture_default_str();
+  cmd->add_option("--settings", args->settings,
+                  "The baselines' settings to time: defaults (the libraries' documented "
+                  "defaults), matched (output resolution matched to the input's spacing)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"defaults", "matched"}))
       ->capture_default_str();
   cmd->add_option("--source", args->source,
                   "Mesh the clouds are sampled from (default: the set-up's meshes/bunny00.off)");
@@ -102,11 +244,19 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       const std::string threads = std::to_string(cli.threads);
       const std::string seed = std::to_string(cli.seed);
 
+      std::vector<Line> lines;
+      for (const auto& method : a.methods) {
+        if (method == "fans") {
+          lines.push_back({method, ""});
+          continue;
+        }
+        for (const auto& settings : a.settings) lines.push_back({method, settings});
+      }
       nlohmann::json rows = nlohmann::json::array();
       std::map<std::string, std::map<std::size_t, nlohmann::json>> cells;
-      std::map<std::string, bool> givenUp;  // a method that ran out at a size skips larger ones
+      std::map<std::string, bool> givenUp;  // a line that ran out at a size skips larger ones
       std::size_t done = 0;
-      const std::size_t total = a.sizes.size() * (a.methods.size() + 1);
+      const std::size_t total = a.sizes.size() * (lines.size() + 1);
       for (std::size_t n : a.sizes) {
         const fs::path sample = dir / "runs" / ("bunny-" + std::to_string(n) + ".ply");
         // Sampling is not a measured method: it runs with the time limit only.
@@ -119,27 +269,32 @@ void add_table1_command(CLI::App& app, Cli& cli) {
         if (!s.ok())
           throw JobFailed("sampling " + source.string() + " failed: " + s.describe() + " " +
                           s.stderrTail);
-        for (const auto& method : a.methods) {
-          nlohmann::json row = {{"method", method}, {"points", n}};
-          const fs::path out = dir / "runs" / (method + "-" + std::to_string(n) + ".ply");
-          if (givenUp[method]) {
+        for (const auto& line : lines) {
+          nlohmann::json row = {{"method", line.method}, {"points", n}};
+          if (!line.settings.empty()) row["settings"] = line.settings;
+          const std::string stem = line.method + (line.settings.empty() ? "" : "-" + line.settings);
+          const fs::path out = dir / "runs" / (stem + "-" + std::to_string(n) + ".ply");
+          if (givenUp[line.key()]) {
             row["status"] = "skipped (ran out at a smaller size)";
           } else {
             std::vector<std::string> command =
-                method == "fans"
+                line.method == "fans"
                     ? std::vector<std::string>{"fans", sample.string(), "--out", out.string()}
                     : std::vector<std::string>{"reconstruct", sample.string(), "--method",
-                                               method,        "--out",         out.string()};
+                                               line.method,   "--settings",    line.settings,
+                                               "--out",       out.string()};
             command.insert(command.end(), {"--threads", threads, "--seed", seed});
-            auto r = runChild(command, limits, dir / "runs" / (method + ".json"));
+            auto r = runChild(command, limits, dir / "runs" / (stem + ".json"));
             row["status"] = r.describe();
             row["wall_seconds"] = r.wallSeconds;
             row["peak_rss_bytes"] = r.peakRssBytes;
             if (r.ok()) {
-              row["seconds"] = computeSeconds(r.json);
+              row["seconds"] = methodSeconds(r.json);
+              // Everything the process computed (the wrapper's steps too), without the files.
+              row["seconds_computing"] = computeSeconds(r.json);
               row["seconds_with_io"] = r.json["seconds"].value("total", r.wallSeconds);
               if (r.json.contains("seconds")) row["steps"] = r.json["seconds"];
-              for (const char* key : {"faces", "triangles", "vertices"})
+              for (const char* key : {"faces", "triangles", "vertices", "parameters", "choices"})
                 if (r.json.contains(key)) row[key] = r.json[key];
             } else {
               // Why: the child's last lines, or the reason when it said nothing (a run that
@@ -147,97 +302,40 @@ void add_table1_command(CLI::App& app, Cli& cli) {
               row["error"] = r.stderrTail.empty() ? r.reason : r.stderrTail;
               if (r.status == ChildResult::Status::TimedOut ||
                   r.status == ChildResult::Status::OutOfMemory)
-                givenUp[method] = true;
+                givenUp[line.key()] = true;
             }
             if (!a.keepOutputs) fs::remove(out, ec);
           }
-          cells[method][n] = row;
+          cells[line.key()][n] = row;
           rows.push_back(row);
           reportProgress(cli.progress(), "table1", double(++done) / total);
         }
         fs::remove(sample, ec);
       }
 
-      // The plot and the fitted exponents.
+      // The plot and the fitted exponents, with the paper's own timings of the fans.
       std::vector<TimingSeries> series;
       nlohmann::json exponents = nlohmann::json::object();
-      for (const auto& method : a.methods) {
-        TimingSeries s{method, {}};
-        for (const auto& [n, row] : cells[method])
+      for (const auto& line : lines) {
+        TimingSeries s{line.key(), {}};
+        for (const auto& [n, row] : cells[line.key()])
           if (row.contains("seconds") && row["seconds"].is_number())
             s.points.emplace_back(double(n), row["seconds"].get<double>());
         const double e = fittedExponent(s.points);
-        if (std::isfinite(e)) exponents[method] = e;
+        if (std::isfinite(e)) exponents[line.key()] = e;
         series.push_back(std::move(s));
       }
+      TimingSeries paper{"paper: point clouds visualization, Athlon 800 MHz", {}};
+      for (const auto& r : paperTable1())
+        if (r["computer"] == "PC with Athlon K7 800MHz")
+          paper.points.emplace_back(r["points"].get<double>(), r["seconds"].get<double>());
+      series.push_back(paper);
       const nlohmann::json machine = machineDescription();
       pointcloud::writeTextFileAtomically(
           dir / "table1.svg",
           logLogPlotSvg(series, "Time against points on " +
                                     machine.value("cpu", std::string("this machine"))));
-
-      std::ostringstream md;
-      md << "# Table 1 of Linsen (2001), remeasured\n\n## As printed in the paper\n\n"
-         << "| method | points | computer | time |\n|---|---:|---|---:|\n";
-      for (const auto& r : paperTable1())
-        md << "| " << r["method"].get<std::string>() << " | " << r["points"] << " | "
-           << r["computer"].get<std::string>() << " | " << r["time"].get<std::string>() << " |\n";
-      md << "\n## On this machine\n\n"
-         << machine.value("cpu", std::string()) << ", " << machine["cores"] << " cores, "
-         << machine.value("os", std::string()) << ", " << machine.value("compiler", std::string())
-         << ". Clouds sampled area-uniformly from `" << source.filename().string() << "` (seed "
-         << cli.seed
-         << "). Seconds of computing (reading and writing files excluded), one run each, "
-         << "each method in its own process limited to " << a.timeLimit << " s and "
-         << a.addressSpaceLimitGb
-         << " GiB of address space. `fans` = neighbourhoods + normals + orientation + fans + "
-         << "duplicate removal.\n\n| method |";
-      for (auto n : a.sizes) md << " " << n << " |";
-      md << " exponent |\n|---|";
-      for (std::size_t i = 0; i <= a.sizes.size(); ++i) md << "---:|";
-      md << "\n";
-      for (const auto& method : a.methods) {
-        md << "| " << method << " |";
-        for (auto n : a.sizes) {
-          const auto& row = cells[method][n];
-          if (row.contains("seconds") && row["seconds"].is_number())
-            md << " " << formatSeconds(row["seconds"].get<double>()) << " |";
-          else
-            md << " " << row.value("status", std::string("-")) << " |";
-        }
-        if (exponents.contains(method)) {
-          char text[16];
-          std::snprintf(text, sizeof text, "%.2f", exponents[method].get<double>());
-          md << " " << text << " |\n";
-        } else {
-          md << " |\n";
-        }
-      }
-      // Speed-up of fans at each size where both ran.
-      md << "\nSpeed-up of `fans` over each method (time of the method / time of fans):\n\n| "
-            "method |";
-      for (auto n : a.sizes) md << " " << n << " |";
-      md << "\n|---|";
-      for (std::size_t i = 0; i < a.sizes.size(); ++i) md << "---:|";
-      md << "\n";
-      for (const auto& method : a.methods) {
-        if (method == "fans") continue;
-        md << "| " << method << " |";
-        for (auto n : a.sizes) {
-          const auto& f = cells["fans"][n];
-          const auto& m = cells[method][n];
-          if (f.contains("seconds") && m.contains("seconds") && f["seconds"].get<double>() > 0) {
-            char text[16];
-            std::snprintf(text, sizeof text, "%.1fx",
-                          m["seconds"].get<double>() / f["seconds"].get<double>());
-            md << " " << text << " |";
-          } else {
-            md << " - |";
-          }
-        }
-        md << "\n";
-      }
-      md << "\n![time against points](table1.svg)\n";
+      const std::string md = table1Markdown(a, lines, cells, exponents, machine, source, cli.seed);
 
       nlohmann::json table;
       table["machine"] = machine;
@@ -245,16 +343,20 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       table["rows"] = rows;
       table["exponents"] = exponents;
       table["paper"] = paperTable1();
+      table["settings"] = a.settings;
+      table["sizes"] = a.sizes;
+      table["seed"] = cli.seed;
+      table["threads"] = cli.threads > 0 ? cli.threads : int(std::thread::hardware_concurrency());
       table["time_limit_seconds"] = a.timeLimit;
       table["memory_limit_gb"] = a.addressSpaceLimitGb;  // the key scripts read: RLIMIT_AS
-      pointcloud::writeTextFileAtomically(dir / "table1.md", md.str());
+      pointcloud::writeTextFileAtomically(dir / "table1.md", md);
       pointcloud::writeTextFileAtomically(dir / "table1.json", table.dump(2) + "\n");
       if (!a.keepOutputs) fs::remove(dir / "runs", ec);
 
       cli.json["machine"] = machine;
       cli.json["rows"] = rows;
       cli.json["exponents"] = exponents;
-      cli.out() << md.str();
+      cli.out() << md;
       return kOk;
     });
   });

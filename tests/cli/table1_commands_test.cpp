@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
+#include <sstream>
 
 namespace pf::test {
 namespace {
@@ -42,14 +44,64 @@ TEST(Table1Command, WritesTheTableThePlotAndTheMachine) {
   EXPECT_GE(table["paper"].size(), 19u);
 }
 
+// A baseline is timed by its library calls alone, at both settings: the wrapper's own steps
+// (converting the input, estimating the spacing, cleaning the mesh) are left out of its time.
+TEST(Table1Command, EveryBaselineAtBothSettingsTimedByItsLibraryCallsAlone) {
+  PF_REQUIRE_DATA(mesh, defaultData("meshes/bunny00.off"));
+  TempDir dir;
+  const auto r = runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "1248",
+                              "--methods", "fans,cgal-delaunay,pcl-gp3", "--source", mesh.string(),
+                              "--json", (dir / "t.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto table = readJson(dir / "t" / "table1.json");
+  std::set<std::string> lines;
+  for (const auto& row : table["rows"]) {
+    ASSERT_EQ(row["status"], "ok") << row.dump();
+    const std::string method = row["method"];
+    if (method == "fans") {
+      EXPECT_FALSE(row.contains("settings"));
+      lines.insert(method);
+      continue;
+    }
+    const std::string settings = row["settings"];
+    lines.insert(method + " " + settings);
+    const auto& steps = row["steps"];
+    EXPECT_EQ(row["seconds"].get<double>(), steps["library"].get<double>()) << method;
+    double wrapper = 0;
+    for (const char* own : {"conversion", "spacing", "cleanup"}) {
+      ASSERT_TRUE(steps.contains(own)) << method << " " << own;
+      wrapper += steps[own].get<double>();
+    }
+    EXPECT_GT(wrapper, 0.0);
+    // The process computed the library's calls and the wrapper's steps (and reading the
+    // options): never less than their sum.
+    EXPECT_LE(row["seconds"].get<double>() + wrapper, row["seconds_computing"].get<double>() + 1e-6)
+        << method;
+    EXPECT_TRUE(row.contains("parameters")) << method;
+  }
+  EXPECT_EQ(lines, (std::set<std::string>{"fans", "cgal-delaunay defaults", "cgal-delaunay matched",
+                                          "pcl-gp3 defaults", "pcl-gp3 matched"}));
+  // The paper's layout: its row at 1248 points above ours, and the speed-ups.
+  std::ifstream in(dir / "t" / "table1.md");
+  std::stringstream md;
+  md << in.rdbuf();
+  EXPECT_NE(
+      md.str().find("| *Delaunay tetrahedrization [19], SGI Indigo2 Extreme* | paper | *45 s*"),
+      std::string::npos)
+      << md.str();
+  EXPECT_NE(md.str().find("| pcl-gp3 | defaults |"), std::string::npos);
+  EXPECT_NE(md.str().find("Speed-up of `fans`"), std::string::npos);
+}
+
 TEST(Table1Command, AMethodThatRunsOutIsMarkedAndTheTableCompletes) {
   PF_REQUIRE_DATA(mesh, defaultData("meshes/bunny00.off"));
   TempDir dir;
   // 64 MiB of address space is too little for pointfan-modules (PCL, VTK, Open3D, CGAL) to
   // start; the lean program running fans would fit.
-  const auto r = runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "400",
-                              "--methods", "cgal-poisson", "--source", mesh.string(),
-                              "--memory-limit-gb", "0.0625", "--json", (dir / "t.json").string()});
+  const auto r =
+      runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "400", "--methods",
+                   "cgal-poisson", "--settings", "matched", "--source", mesh.string(),
+                   "--memory-limit-gb", "0.0625", "--json", (dir / "t.json").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = readJson(dir / "t.json");
   ASSERT_EQ(j["rows"].size(), 1u);
