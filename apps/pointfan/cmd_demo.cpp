@@ -62,7 +62,7 @@ struct Demo {
 
 // The steps the progress bar counts to (every step of this run, when all of them succeed).
 std::size_t plannedSteps(const Demo& d) {
-  return (d.virtualScans ? 1 : 0) + 1 + 4 + d.args.methods.size() + 5 + 5 +
+  return (d.virtualScans ? 1 : 0) + 1 + 4 + 2 * d.args.methods.size() + 5 + 5 +
          (d.reference.empty() ? 0 : 1) + (d.args.noTable ? 0 : 1);
 }
 
@@ -112,11 +112,16 @@ void smoothReduceAndShow(Demo& d) {
 std::vector<std::pair<std::string, std::string>> baselines(Demo& d) {
   std::vector<std::pair<std::string, std::string>> candidates = {{"fans", d.file("fans.ply")},
                                                                  {"splats", d.file("splats.ply")}};
+  // Each at the library's defaults and at the matched resolution: NAME-defaults, NAME-matched.
   for (const auto& method : d.args.methods) {
     const std::string in =
         method == "open3d-tsdf" ? d.file("registered.conf") : d.file("reduced.ply");
-    if (d.runOk(method, {"reconstruct", in, "--method", method, "--out", d.file(method + ".ply")}))
-      candidates.emplace_back(method, d.file(method + ".ply"));
+    for (const char* settings : {"defaults", "matched"}) {
+      const std::string name = method + "-" + settings;
+      if (d.runOk(name, {"reconstruct", in, "--method", method, "--settings", settings, "--out",
+                         d.file(name + ".ply")}))
+        candidates.emplace_back(name, d.file(name + ".ply"));
+    }
   }
   return candidates;
 }
@@ -217,7 +222,7 @@ StepId timingTable(Demo& d) {
   if (d.virtualScans) command.insert(command.end(), {"--source", d.mesh.string()});
   StepOptions o;
   o.inherit = false;
-  o.seconds = d.args.timeLimit * double(d.args.methods.size() + 2) * 3;
+  o.seconds = d.args.timeLimit * double(2 * d.args.methods.size() + 2) * 3;
   return d.steps->run("table1", command, o);
 }
 
@@ -248,7 +253,6 @@ int runDemo(DemoArgs a, Cli& cli) {
   if (a.quick) {
     a.views = std::min(a.views, 4);
     a.points = std::min<std::size_t>(a.points, 4000);
-    a.methods = {"cgal-delaunay", "pcl-gp3", "open3d-bpa"};
   }
   Demo d;
   d.virtualScans = a.scans.empty();

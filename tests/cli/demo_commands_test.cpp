@@ -8,7 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <regex>
@@ -64,6 +66,43 @@ TEST_F(DemoCommand, RunsEveryStepAndReportsRegistrationErrors) {
   for (const auto& e : j["registration_errors"])
     EXPECT_LE(e["rotation_deg"].get<double>(), e["start_rotation_deg"].get<double>() + 1e-9)
         << e.dump();
+}
+
+// Every baseline runs at both settings, and the fans are at least as good as the median
+// baseline on every image and geometric metric (not merely better than the worst).
+TEST_F(DemoCommand, FansAreAtLeastAsGoodAsTheMedianBaselineAtBothSettings) {
+  std::ifstream in(dir_->path() / "demo.json");
+  const auto j = nlohmann::json::parse(in);
+  nlohmann::json candidates;
+  for (const auto& s : j["steps"])
+    if (s["step"] == "evaluate") candidates = s["figures"]["candidates"];
+  ASSERT_TRUE(candidates.contains("fans"));
+  std::set<std::string> methods;
+  for (const auto& [name, figures] : candidates.items()) {
+    for (const char* settings : {"-defaults", "-matched"}) {
+      const std::size_t at = name.rfind(settings);
+      if (at != std::string::npos && at + std::strlen(settings) == name.size())
+        methods.insert(name.substr(0, at));
+    }
+  }
+  // Every point-cloud baseline and the range-image one, each at both settings.
+  EXPECT_EQ(methods.size(), 7u);
+  for (const auto& m : methods) {
+    EXPECT_TRUE(candidates.contains(m + "-defaults")) << m;
+    EXPECT_TRUE(candidates.contains(m + "-matched")) << m;
+  }
+  for (const char* key : {"psnr", "ssim", "coverage", "fscore"}) {
+    std::vector<double> values;
+    for (const auto& m : methods)
+      for (const char* settings : {"-defaults", "-matched"})
+        if (candidates.contains(m + settings))
+          values.push_back(candidates[m + settings].at(key).get<double>());
+    ASSERT_FALSE(values.empty());
+    std::sort(values.begin(), values.end());
+    const std::size_t h = values.size() / 2;
+    const double median = values.size() % 2 ? values[h] : (values[h - 1] + values[h]) / 2;
+    EXPECT_GE(candidates["fans"].at(key).get<double>(), median) << key;
+  }
 }
 
 // The report shows the paper's Figure 7: the cloud reduced to 42 % by M_d alone and by the
