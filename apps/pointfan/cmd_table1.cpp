@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <iomanip>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -31,6 +32,7 @@ struct Table1Args {
   std::vector<std::string> settings = {"defaults", "matched"};
   std::string source;
   double timeLimit = 300;
+  int repeat = 1;                   // rounds; a published time is the median of at least 3
   double addressSpaceLimitGb = 16;  // RLIMIT_AS of each run, GiB (virtual memory, not resident)
   bool keepOutputs = false;
 };
@@ -58,6 +60,27 @@ std::string formatSeconds(double s) {
   else
     std::snprintf(text, sizeof text, "%.0f", s);
   return text;
+}
+
+// The row's figures from its runs: each the median over the rounds (the run nearest the
+// median, for an even count the lower one, gives the steps).
+void summariseRuns(nlohmann::json& row) {
+  std::vector<nlohmann::json> runs(row["runs"].begin(), row["runs"].end());
+  std::sort(runs.begin(), runs.end(), [](const nlohmann::json& x, const nlohmann::json& y) {
+    return x["seconds"].get<double>() < y["seconds"].get<double>();
+  });
+  const nlohmann::json& middle = runs[(runs.size() - 1) / 2];
+  auto median = [&](const char* key) {
+    std::vector<double> v;
+    for (const auto& r : runs) v.push_back(r[key].get<double>());
+    std::sort(v.begin(), v.end());
+    const std::size_t h = v.size() / 2;
+    return v.size() % 2 ? v[h] : (v[h - 1] + v[h]) / 2;
+  };
+  for (const char* key : {"seconds", "seconds_computing", "seconds_with_io", "wall_seconds"})
+    row[key] = median(key);
+  row["peak_rss_bytes"] = middle["peak_rss_bytes"];
+  if (middle.contains("steps")) row["steps"] = middle["steps"];
 }
 
 // One line of the table: fans, or a baseline at one of its settings.
@@ -217,6 +240,10 @@ void add_table1_command(CLI::App& app, Cli& cli) {
                   "Mesh the clouds are sampled from (default: the set-up's meshes/bunny00.off)");
   cmd->add_option("--time-limit", args->timeLimit, "Seconds one run may take")
       ->capture_default_str();
+  cmd->add_option("--repeat", args->repeat,
+                  "Rounds of every line, alternating; each time is the median of the rounds")
+      ->check(CLI::Range(1, 99))
+      ->capture_default_str();
   cmd->add_option("--address-space-limit-gb,--memory-limit-gb", args->addressSpaceLimitGb,
                   "Address space (virtual memory, RLIMIT_AS) one run may map, GiB; an "
                   "allocation beyond it fails and the run counts as out of memory")
@@ -256,7 +283,7 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       std::map<std::string, std::map<std::size_t, nlohmann::json>> cells;
       std::map<std::string, bool> givenUp;  // a line that ran out at a size skips larger ones
       std::size_t done = 0;
-      const std::size_t total = a.sizes.size() * (lines.size() + 1);
+      const std::size_t total = a.sizes.size() * (a.repeat * lines.size() + 1);
       for (std::size_t n : a.sizes) {
         const fs::path sample = dir / "runs" / ("bunny-" + std::to_string(n) + ".ply");
         // Sampling is not a measured method: it runs with the time limit only.
@@ -272,11 +299,23 @@ void add_table1_command(CLI::App& app, Cli& cli) {
         for (const auto& line : lines) {
           nlohmann::json row = {{"method", line.method}, {"points", n}};
           if (!line.settings.empty()) row["settings"] = line.settings;
-          const std::string stem = line.method + (line.settings.empty() ? "" : "-" + line.settings);
-          const fs::path out = dir / "runs" / (stem + "-" + std::to_string(n) + ".ply");
-          if (givenUp[line.key()]) {
-            row["status"] = "skipped (ran out at a smaller size)";
-          } else {
+          row["runs"] = nlohmann::json::array();
+          cells[line.key()][n] = row;
+        }
+        // The lines alternate within each round, so that a slow minute of the machine falls on
+        // all of them alike; a line's time is the median of its rounds.
+        std::set<std::string> failed;  // lines that failed a round at this size
+        for (int round = 0; round < a.repeat; ++round) {
+          for (const auto& line : lines) {
+            nlohmann::json& row = cells[line.key()][n];
+            const std::string stem =
+                line.method + (line.settings.empty() ? "" : "-" + line.settings);
+            const fs::path out = dir / "runs" / (stem + "-" + std::to_string(n) + ".ply");
+            if (givenUp[line.key()] || failed.count(line.key())) {
+              if (!row.contains("status")) row["status"] = "skipped (ran out at a smaller size)";
+              reportProgress(cli.progress(), "table1", double(++done) / total);
+              continue;
+            }
             std::vector<std::string> command =
                 line.method == "fans"
                     ? std::vector<std::string>{"fans", sample.string(), "--out", out.string()}
@@ -286,29 +325,38 @@ void add_table1_command(CLI::App& app, Cli& cli) {
             command.insert(command.end(), {"--threads", threads, "--seed", seed});
             auto r = runChild(command, limits, dir / "runs" / (stem + ".json"));
             row["status"] = r.describe();
-            row["wall_seconds"] = r.wallSeconds;
-            row["peak_rss_bytes"] = r.peakRssBytes;
             if (r.ok()) {
-              row["seconds"] = methodSeconds(r.json);
-              // Everything the process computed (the wrapper's steps too), without the files.
-              row["seconds_computing"] = computeSeconds(r.json);
-              row["seconds_with_io"] = r.json["seconds"].value("total", r.wallSeconds);
-              if (r.json.contains("seconds")) row["steps"] = r.json["seconds"];
+              nlohmann::json run = {
+                  {"seconds", methodSeconds(r.json)},
+                  // All the process computed (the wrapper's steps too).
+                  {"seconds_computing", computeSeconds(r.json)},
+                  {"seconds_with_io", r.json["seconds"].value("total", r.wallSeconds)},
+                  {"wall_seconds", r.wallSeconds},
+                  {"peak_rss_bytes", r.peakRssBytes}};
+              if (r.json.contains("seconds")) run["steps"] = r.json["seconds"];
+              row["runs"].push_back(run);
               for (const char* key : {"faces", "triangles", "vertices", "parameters", "choices"})
                 if (r.json.contains(key)) row[key] = r.json[key];
             } else {
               // Why: the child's last lines, or the reason when it said nothing (a run that
-              // exited 0 without readable figures).
+              // exited 0 without readable figures). One failed round fails the cell.
               row["error"] = r.stderrTail.empty() ? r.reason : r.stderrTail;
-              if (r.status == ChildResult::Status::TimedOut ||
-                  r.status == ChildResult::Status::OutOfMemory)
-                givenUp[line.key()] = true;
+              row["wall_seconds"] = r.wallSeconds;
+              row["peak_rss_bytes"] = r.peakRssBytes;
+              givenUp[line.key()] = r.status == ChildResult::Status::TimedOut ||
+                                    r.status == ChildResult::Status::OutOfMemory;
+              row["runs"] = nlohmann::json::array();
+              failed.insert(line.key());
             }
             if (!a.keepOutputs) fs::remove(out, ec);
+            reportProgress(cli.progress(), "table1", double(++done) / total);
           }
-          cells[line.key()][n] = row;
+        }
+        for (const auto& line : lines) {
+          nlohmann::json& row = cells[line.key()][n];
+          if (row.value("status", std::string()) == "ok" && !row["runs"].empty())
+            summariseRuns(row);
           rows.push_back(row);
-          reportProgress(cli.progress(), "table1", double(++done) / total);
         }
         fs::remove(sample, ec);
       }
@@ -346,6 +394,7 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       table["settings"] = a.settings;
       table["sizes"] = a.sizes;
       table["seed"] = cli.seed;
+      table["repeat"] = a.repeat;
       table["threads"] = cli.threads > 0 ? cli.threads : int(std::thread::hardware_concurrency());
       table["time_limit_seconds"] = a.timeLimit;
       table["memory_limit_gb"] = a.addressSpaceLimitGb;  // the key scripts read: RLIMIT_AS

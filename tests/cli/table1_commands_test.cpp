@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -44,20 +45,27 @@ TEST(Table1Command, WritesTheTableThePlotAndTheMachine) {
   EXPECT_GE(table["paper"].size(), 19u);
 }
 
-// A baseline is timed by its library calls alone, at both settings: the wrapper's own steps
+// A baseline is timed by its library calls alone, at both settings, as the median of three
+// alternating rounds: the wrapper's own steps
 // (converting the input, estimating the spacing, cleaning the mesh) are left out of its time.
 TEST(Table1Command, EveryBaselineAtBothSettingsTimedByItsLibraryCallsAlone) {
   PF_REQUIRE_DATA(mesh, defaultData("meshes/bunny00.off"));
   TempDir dir;
   const auto r = runPointfan({"table1", "--out", (dir / "t").string(), "--sizes", "1248",
-                              "--methods", "fans,cgal-delaunay,pcl-gp3", "--source", mesh.string(),
-                              "--json", (dir / "t.json").string()});
+                              "--methods", "fans,cgal-delaunay,pcl-gp3", "--repeat", "3",
+                              "--source", mesh.string(), "--json", (dir / "t.json").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto table = readJson(dir / "t" / "table1.json");
   std::set<std::string> lines;
   for (const auto& row : table["rows"]) {
     ASSERT_EQ(row["status"], "ok") << row.dump();
     const std::string method = row["method"];
+    // Three alternating rounds; the time is their median.
+    ASSERT_EQ(row["runs"].size(), 3u) << method;
+    std::vector<double> runs;
+    for (const auto& run : row["runs"]) runs.push_back(run["seconds"].get<double>());
+    std::sort(runs.begin(), runs.end());
+    EXPECT_EQ(row["seconds"].get<double>(), runs[1]) << method;
     if (method == "fans") {
       EXPECT_FALSE(row.contains("settings"));
       lines.insert(method);
