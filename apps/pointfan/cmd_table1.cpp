@@ -402,9 +402,8 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       pointcloud::writeTextFileAtomically(dir / "table1.json", table.dump(2) + "\n");
       if (!a.keepOutputs) fs::remove(dir / "runs", ec);
 
-      cli.json["machine"] = machine;
-      cli.json["rows"] = rows;
-      cli.json["exponents"] = exponents;
+      // The same figures as table1.json (machine, rows, exponents, the paper's rows, settings).
+      for (const auto& [key, value] : table.items()) cli.json[key] = value;
       cli.out() << md;
       return kOk;
     });
