@@ -69,6 +69,44 @@ TEST(ReconstructCommand, EveryMethodGivesAMeshNearTheSphere) {
   }
 }
 
+// --settings picks the library's defaults or the matched resolution; an option given beside it
+// overrides that one parameter and is listed; the JSON keeps the accounts of the seconds apart.
+TEST(ReconstructCommand, SettingsAreNamedOverridableAndTheSecondsAccountedApart) {
+  TempDir tmp;
+  const auto in = tmp / "sphere.ply";
+  pointcloud::writePly(in, fibonacciSphere(3000));
+  auto run = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"reconstruct", in.string(), "--method",
+                                     "pcl-hoppe",   "--out",     (tmp / "hoppe.ply").string(),
+                                     "--json",      "-",         "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return runPointfan(args);
+  };
+  const auto defaults = run({"--settings", "defaults"});
+  ASSERT_EQ(defaults.exitCode, 0) << defaults.err;
+  const auto d = parse(defaults);
+  EXPECT_EQ(d["settings"], "defaults");
+  EXPECT_EQ(d["parameters"]["hoppe_grid_x"], 32.0);  // PCL's MarchingCubes default
+  for (const char* key : {"library", "conversion", "spacing", "cleanup", "total"})
+    EXPECT_TRUE(d["seconds"].contains(key)) << key;
+  EXPECT_LT(d["seconds"]["library"].get<double>(), d["seconds"]["total"].get<double>());
+
+  const auto matched = run({});
+  ASSERT_EQ(matched.exitCode, 0) << matched.err;
+  const auto m = parse(matched);
+  EXPECT_EQ(m["settings"], "matched");
+  EXPECT_NEAR(m["parameters"]["hoppe_voxel_spacings"].get<double>(), 1.5, 1e-9);
+
+  const auto overridden = run({"--settings", "defaults", "--hoppe-voxel", "0.1"});
+  ASSERT_EQ(overridden.exitCode, 0) << overridden.err;
+  const auto o = parse(overridden);
+  EXPECT_EQ(o["overrides"], nlohmann::json::array({"--hoppe-voxel"}));
+  EXPECT_EQ(o["parameters"]["hoppe_voxel"], 0.1);
+
+  const auto bad = run({"--settings", "default"});
+  EXPECT_EQ(bad.exitCode, 2);
+}
+
 TEST(ReconstructCommand, BadInputExitsTwoAndWritesNothing) {
   TempDir tmp;
   const auto in = tmp / "sphere.ply";
