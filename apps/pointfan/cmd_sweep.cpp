@@ -94,6 +94,7 @@ struct SweepArgs {
   std::size_t evalSamples = 100000;
   double timeLimit = 300;
   double addressSpaceLimitGb = 16;
+  std::string settings = "defaults";  // the baselines' (reconstruct --settings)
 };
 
 // A whole number written as one, or nullopt.
@@ -222,6 +223,7 @@ class Sweep {
                                      {"evaluation_views", a_.evalViews},
                                      {"evaluation_size", a_.evalSize},
                                      {"evaluation_samples", a_.evalSamples},
+                                     {"baseline_settings", a_.settings},
                                      {"seed", cli_.seed}};
     if (fs::exists(dir_ / "sweep.json")) {
       sweep_ = readJsonFile(dir_ / "sweep.json");
@@ -230,7 +232,8 @@ class Sweep {
         same = same && sweep_["settings"].value(key, nlohmann::json()) == value;
       if (!same)
         throw InputError((dir_ / "sweep.json").string() +
-                         ": made with other settings (reference, points, views or seed); "
+                         ": made with other settings (reference, points, views, baseline "
+                         "settings or seed); "
                          "choose another --out to start a new sweep");
     } else {
       sweep_ = {{"settings", settings}, {"artifacts", nlohmann::json::object()}};
@@ -371,14 +374,17 @@ class Sweep {
           : method == "open3d-tsdf"
               ? std::vector<std::string>{"reconstruct", (run / "scans" / "scans.conf").string(),
                                          "--method",    method,
+                                         "--settings",  a_.settings,
                                          "--out",       mesh.string()}
-              : std::vector<std::string>{"reconstruct", merged.string(), "--method",
-                                         method,        "--out",         mesh.string()};
+              : std::vector<std::string>{"reconstruct", merged.string(), "--method", method,
+                                         "--settings",  a_.settings,     "--out",    mesh.string()};
       const auto r = child(command, run / (method + ".json"));
       nlohmann::json entry = {{"status", r.describe()}, {"wall_seconds", r.wallSeconds}};
       if (r.ok()) {
         if (r.json.contains("seconds") && r.json["seconds"].contains("total"))
           entry["seconds"] = r.json["seconds"]["total"];
+        if (r.json.contains("seconds") && r.json["seconds"].contains("library"))
+          entry["seconds_library"] = r.json["seconds"]["library"];
         entry["faces"] = r.json.value("faces", r.json.value("triangles", 0));
         candidates.push_back(method + "=" + mesh.string());
       } else {
@@ -441,7 +447,9 @@ class Sweep {
          << a_.points << " points from " << a_.views << " virtual scans of " << width_ << " x "
          << height_ << " pixels, merged at the scans' poses without overlap processing; every "
          << "method in its own process (" << a_.timeLimit << " s, " << a_.addressSpaceLimitGb
-         << " GiB of address space). Metrics by <code>pointfan evaluate</code> against the "
+         << " GiB of address space), the baselines at their <i>" << htmlEscape(a_.settings)
+         << "</i> settings (<code>pointfan reconstruct --settings</code>). Metrics by "
+            "<code>pointfan evaluate</code> against the "
             "reference ("
          << a_.evalViews << " views of " << a_.evalSize << " pixels).</p>\n";
     for (const auto& [artifact, values] : plan) {
@@ -543,6 +551,12 @@ void add_sweep_command(CLI::App& app, Cli& cli) {
       ->capture_default_str();
   cmd->add_option("--address-space-limit-gb,--memory-limit-gb", args->addressSpaceLimitGb,
                   "Address space (virtual memory, RLIMIT_AS) one run may map, GiB")
+      ->capture_default_str();
+  cmd->add_option("--settings", args->settings,
+                  "The baselines' settings: defaults (the libraries' documented defaults, what a "
+                  "user gets) or matched (resolution tied to the spacing; cgal-poisson and "
+                  "pcl-hoppe then take minutes per level)")
+      ->check(CLI::IsMember({"defaults", "matched"}))
       ->capture_default_str();
   cmd->callback([args, &cli] {
     cli.setAction([args, &cli] {
