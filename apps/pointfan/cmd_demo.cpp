@@ -31,6 +31,7 @@ struct DemoArgs {
   std::string mesh;       // scanned virtually; also the reference
   std::string scans;      // a .conf of real scans instead of virtual ones
   std::string reference;  // reference mesh for the metrics (default: the scanned mesh)
+  std::string sweep;      // a robustness sweep's folder to link (default: OUT/sweep if there)
   std::vector<std::string> methods = {"cgal-delaunay", "cgal-alpha", "cgal-poisson", "pcl-gp3",
                                       "pcl-hoppe",     "open3d-bpa", "open3d-tsdf"};
   int views = 8;
@@ -263,6 +264,9 @@ int runDemo(DemoArgs a, Cli& cli) {
     requireInputFile(a.scans);
   d.reference = !a.reference.empty() ? fs::path(a.reference) : d.virtualScans ? d.mesh : fs::path();
   if (!d.reference.empty()) requireInputFile(d.reference);
+  if (!a.sweep.empty() && !fs::exists(fs::path(a.sweep) / "sweep.json"))
+    throw InputError(a.sweep +
+                     ": not a sweep folder (no sweep.json; make one with pointfan sweep)");
   d.dir = a.out;
   d.args = std::move(a);
 
@@ -293,6 +297,9 @@ int runDemo(DemoArgs a, Cli& cli) {
   if (!d.reference.empty()) report.evaluation = evaluation(d, report.candidates);
   if (!d.args.noTable) report.table = timingTable(d);
   if (d.virtualScans) report.registration = registrationErrors(d.dir);
+  report.sweep = !d.args.sweep.empty()                        ? fs::path(d.args.sweep)
+                 : fs::exists(d.dir / "sweep" / "sweep.json") ? d.dir / "sweep"
+                                                              : fs::path();
 
   pointcloud::writeTextFileAtomically(d.dir / "report.html", demoReportHtml(steps, report));
   reportProgress(cli.progress(), "demo", 1.0);
@@ -323,6 +330,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
                   "A Stanford .conf of real range scans, instead of virtual scans");
   cmd->add_option("--reference", args->reference,
                   "Reference mesh for the metrics (default: the scanned mesh)");
+  cmd->add_option("--sweep", args->sweep,
+                  "A robustness sweep's folder (pointfan sweep --out) for the report to link and "
+                  "show (default: OUT/sweep when there)");
   cmd->add_option("--methods", args->methods, "Baselines to run")
       ->delimiter(',')
       ->capture_default_str();

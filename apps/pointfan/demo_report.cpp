@@ -2,6 +2,7 @@
 
 #include "apps/pointfan/report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -247,6 +248,28 @@ void writeTiming(std::ostream& html, const fs::path& dir) {
   html << "</table>\n";
 }
 
+// The robustness sweep (pointfan sweep): a link to its page and its F-score plots, one per
+// artifact.
+void writeSweep(std::ostream& html, const fs::path& dir, const fs::path& sweep) {
+  std::error_code ec;
+  fs::path rel = fs::relative(sweep, dir, ec);
+  if (ec || rel.empty()) rel = fs::absolute(sweep);
+  html << "<h2>Robustness: how each method degrades</h2>\n<p>One scanner artifact at a time on a "
+          "ladder of levels (<code>pointfan sweep</code>); the whole sweep with every metric: "
+          "<a href=\""
+       << htmlEscape((rel / "index.html").generic_string()) << "\">" << htmlEscape(rel.string())
+       << "/index.html</a>. F-score against the reference per artifact:</p>\n<div>";
+  std::vector<fs::path> plots;
+  for (const auto& entry : fs::directory_iterator(sweep / "plots", ec))
+    if (entry.path().filename().string().find("-fscore.svg") != std::string::npos)
+      plots.push_back(entry.path());
+  std::sort(plots.begin(), plots.end());
+  for (const auto& p : plots)
+    html << "<img src=\"" << htmlEscape((rel / "plots" / p.filename()).generic_string())
+         << "\" alt=\"" << htmlEscape(p.stem().string()) << "\" width=\"520\">";
+  html << "</div>\n";
+}
+
 }  // namespace
 
 std::string formatNumber(double v, const char* format) {
@@ -270,6 +293,8 @@ std::string demoReportHtml(const Pipeline& pipeline, const DemoReport& report) {
                  pipeline.result(*report.figure7Information).json);
   if (report.table && pipeline.ok(*report.table) && fs::exists(dir / "table1" / "table1.json"))
     writeTiming(html, dir);
+  if (!report.sweep.empty() && fs::exists(report.sweep / "index.html"))
+    writeSweep(html, dir, report.sweep);
   html << "<h2>Data</h2>\n<p>Stanford Bunny: Stanford Computer Graphics Laboratory, Stanford "
           "3D Scanning Repository "
           "(range scans and the zippered reference mesh). <code>bunny00.off</code> is the "

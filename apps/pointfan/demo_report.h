@@ -34,6 +34,9 @@ struct DemoReport {
   /// Per scan: scan, start_rotation_deg, start_translation, rotation_deg, translation (empty
   /// without virtual scans, whose true poses are known).
   nlohmann::json registration = nlohmann::json::array();
+  /// A robustness sweep's folder (`pointfan sweep --out`, holding sweep.json, index.html and
+  /// plots/) to link and show; empty = none.
+  std::filesystem::path sweep;
 };
 
 /// The HTML page of `report`, the steps of `pipeline` listed with their command lines, status

@@ -96,6 +96,23 @@ TEST(SweepCommand, RunsTheLadderWritesPlotsAndResumes) {
   const RunResult mixed = runPointfan(other);
   EXPECT_EQ(mixed.exitCode, 2);
   EXPECT_NE(mixed.err.find("other settings"), std::string::npos) << mixed.err;
+
+  // The demo report links the sweep's page and shows its F-score plot.
+  const fs::path demo = dir / "demo";
+  const RunResult report =
+      runPointfan({"demo", "--quick", "--no-table", "--methods", "cgal-delaunay", "--out",
+                   demo.string(), "--sweep", out.string(), "--quiet"});
+  ASSERT_EQ(report.exitCode, 0) << report.err;
+  std::ifstream demoPage(demo / "report.html");
+  std::stringstream demoHtml;
+  demoHtml << demoPage.rdbuf();
+  EXPECT_NE(demoHtml.str().find("href=\"../sweep/index.html\""), std::string::npos);
+  EXPECT_NE(demoHtml.str().find("src=\"../sweep/plots/noise-fscore.svg\""), std::string::npos);
+  // A folder without sweep.json is no sweep.
+  const RunResult notASweep = runPointfan({"demo", "--quick", "--out", (dir / "d2").string(),
+                                           "--sweep", dir.path().string(), "--quiet"});
+  EXPECT_EQ(notASweep.exitCode, 2);
+  EXPECT_NE(notASweep.err.find("not a sweep folder"), std::string::npos) << notASweep.err;
 }
 
 TEST(SweepCommand, BadArtifactsAndLevelsAreRefused) {
