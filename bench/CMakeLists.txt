@@ -13,13 +13,15 @@ endif()
 foreach(area io knn fans smoothing reduction registration eval modelling)
   add_subdirectory(${area})
 endforeach()
+# bench/baselines: each baseline's library called directly, against `pointfan reconstruct`.
+add_subdirectory(baselines)
 
 # `cmake --build --preset release --target benchmarks` builds every benchmark program. A program
 # whose peer library (PCL, CGAL, Open3D) or measured module was not found is not defined, and is
 # left out here.
 add_custom_target(benchmarks)
 foreach(t ply_read_bench knn_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
-          bench_eval_render modelling_bench)
+          bench_eval_render modelling_bench baseline_peer)
   if(TARGET ${t})
     add_dependencies(benchmarks ${t})
   endif()
