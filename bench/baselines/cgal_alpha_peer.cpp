@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <iterator>
+#include <memory>
 #include <stdexcept>
 #include <vector>
 
@@ -47,28 +48,39 @@ PeerResult runCgalAlpha(const pointcloud::PointCloud& cloud, unsigned seed) {
   result.seconds["conversion"] = secondsSince(start);
 
   start = std::chrono::steady_clock::now();
-  AlphaShape shape(points.begin(), points.end(), 0, AlphaShape::REGULARIZED);
-  if (shape.dimension() < 3)
+  auto shape =
+      std::make_unique<AlphaShape>(points.begin(), points.end(), 0, AlphaShape::REGULARIZED);
+  if (shape->dimension() < 3)
     throw InputError("points: all coplanar, cgal-alpha needs a 3D point set");
-  const AlphaShape::Alpha_iterator optimal = shape.find_optimal_alpha(1);
-  if (optimal == shape.alpha_end())
+  const AlphaShape::Alpha_iterator optimal = shape->find_optimal_alpha(1);
+  if (optimal == shape->alpha_end())
     throw std::runtime_error("cgal-alpha: find_optimal_alpha(1) found no alpha");
-  shape.set_alpha(*optimal);
+  shape->set_alpha(*optimal);
   std::vector<AlphaShape::Facet> facets;
-  shape.get_alpha_shape_facets(std::back_inserter(facets), AlphaShape::REGULAR);
+  shape->get_alpha_shape_facets(std::back_inserter(facets), AlphaShape::REGULAR);
   result.seconds["library"] = secondsSince(start);
 
   result.faces = facets.size();
   result.vertices = cloud.size();
-  const double alpha = CGAL::to_double(shape.get_alpha());
+  const double alpha = CGAL::to_double(shape->get_alpha());
   result.parameters["alpha"] = alpha;
   result.parameters["alpha_radius"] = std::sqrt(alpha);
+  // A walk over the cells, not part of the example's work: untimed.
   result.parameters["alpha_solid_components"] =
-      static_cast<double>(shape.number_of_solid_components());
+      static_cast<double>(shape->number_of_solid_components());
   result.parameters["seed"] = seed;
   result.choices["alpha_source"] = "find_optimal_alpha(1)";
   result.choices["alpha_mode"] = "REGULARIZED";
   result.choices["alpha_facets"] = "REGULAR";
+
+  // Freeing the shape and its triangulation is the library's work too (a user's program pays
+  // it at the end of the scope), as pointfan counts it.
+  start = std::chrono::steady_clock::now();
+  facets.clear();
+  facets.shrink_to_fit();
+  shape.reset();
+  result.seconds["release"] = secondsSince(start);
+  result.seconds["library"] += result.seconds["release"];
   return result;
 }
 

@@ -73,7 +73,7 @@ PeerResult runCgalPoisson(const pointcloud::PointCloud& cloud, unsigned seed) {
 
   result.faces = mesh.number_of_faces();
   result.vertices = mesh.number_of_vertices();
-  result.parameters["spacing"] = spacing;
+  result.parameters["poisson_average_spacing"] = spacing;
   result.parameters["spacing_neighbours"] = kSpacingNeighbours;
   result.parameters["poisson_angle_deg"] = kAngleDeg;
   result.parameters["poisson_radius_spacings"] = kRadiusSpacings;
@@ -81,7 +81,7 @@ PeerResult runCgalPoisson(const pointcloud::PointCloud& cloud, unsigned seed) {
   result.parameters["poisson_distance_spacings"] = kDistanceSpacings;
   result.parameters["poisson_distance"] = kDistanceSpacings * spacing;
   result.parameters["seed"] = seed;
-  result.choices["spacing"] = "CGAL compute_average_spacing, 6 neighbours";
+  result.choices["poisson_spacing"] = "CGAL compute_average_spacing, 6 neighbours";
   return result;
 }
 

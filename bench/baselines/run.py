@@ -17,7 +17,8 @@ both with --threads N and OMP_NUM_THREADS=N (PCL and Open3D parallelise with Ope
 linking pointfan's huge-page allocator. Each side's time is its `seconds.library`: the library's
 own calls only, measured inside the process (reading, conversion, spacing and clean-up are
 timed apart by both). The row gives the medians, ours / peer, whether that is at most 1.3, and
-the face counts of both (pointfan's after its clean-up). JSON on --out (rewritten after every
+the face counts of both (pointfan's after its clean-up) and the parameters both name but set
+differently (a sign that the two do not run the same call). JSON on --out (rewritten after every
 row, so that an interrupted run keeps what it measured), a table on stdout. Exit 1 when a
 command failed or a method is over 1.3x.
 """
@@ -93,6 +94,20 @@ def side(runs):
     for key in ("settings", "choices", "points", "threads"):
         if key in last:
             out[key] = last[key]
+    return out
+
+
+def differing(ours, peer):
+    """Parameters named alike on both sides whose values differ (relative 1e-6: both print
+    doubles, ours may derive a length in another order of operations), as {name: [ours, peer]}."""
+    out = {}
+    for key in sorted(set(ours) & set(peer)):
+        a, b = ours[key], peer[key]
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+            if abs(a - b) > 1e-6 * max(abs(a), abs(b)):
+                out[key] = [a, b]
+        elif a != b:
+            out[key] = [a, b]
     return out
 
 
@@ -181,7 +196,12 @@ def main():
                     ratio = row["ours"]["seconds_library"] / row["peer"]["seconds_library"]
                     row["ratio"] = ratio
                     row["within_1_3x"] = ratio <= TOLERANCE
-                    row["faces_ratio"] = row["ours"]["faces"] / row["peer"]["faces"] if row["peer"]["faces"] else None
+                    peer_faces = row["peer"]["faces"]
+                    row["faces_ratio"] = row["ours"]["faces"] / peer_faces if peer_faces else None
+                    # Same call, same points: a parameter both name and set differently is a
+                    # sign that the two sides do not run the same thing.
+                    row["parameters_differing"] = differing(row["ours"]["parameters"],
+                                                            row["peer"]["parameters"])
                     failed = failed or not row["within_1_3x"]
                     print(f"{m:14s} {n:>8d} points  ours {row['ours']['seconds_library']:8.3f} s "
                           f"{row['ours']['faces']:>8d} faces   peer {row['peer']['seconds_library']:8.3f} s "
