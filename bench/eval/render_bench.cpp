@@ -5,8 +5,15 @@
 //   bench_eval_render [--points N] [--size S] [benchmark flags]
 //
 // The figure of merit is Mrays/s of BM_Render over Mrays/s of BM_PrimaryRays (target >= 0.8).
+// Runs for a published figure (scripts/bench): each benchmark 3 times, ours and the peer's
+// repetitions interleaved (Google Benchmark shuffles every (benchmark, repetition) run), each
+// repetition and the median reported:
+//   --benchmark_repetitions=3 --benchmark_enable_random_interleaving=true
+//   --benchmark_report_aggregates_only=false --benchmark_out=FILE --benchmark_out_format=json
+// The JSON's `context` carries `commit`, `machine_*` and `threads_*` (bench/bench_report.h).
 
 #include "bench/bench_cli.h"
+#include "bench/bench_report.h"
 #include "eval/camera.h"
 #include "eval/geometric_metrics.h"
 #include "eval/renderer.h"
@@ -20,6 +27,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -123,6 +131,12 @@ int main(int argc, char** argv) {
   std::vector<char*> rest = {argv[0]};
   for (std::string& arg : extras) rest.push_back(arg.data());
   int count = int(rest.size());
+  for (const auto& [key, value] : pf::bench::benchmarkContext())
+    benchmark::AddCustomContext(key, value);
+  // Both trace with the renderer's default threads (RendererOptions::threads = 0: all cores).
+  const std::string threads = std::to_string(std::thread::hardware_concurrency());
+  benchmark::AddCustomContext("threads_pointfan", threads);
+  benchmark::AddCustomContext("threads_embree", threads);
   benchmark::Initialize(&count, rest.data());
   if (benchmark::ReportUnrecognizedArguments(count, rest.data())) return 2;
   scene();  // build outside the timed loops

@@ -8,3 +8,6 @@ add_executable(ply_read_bench ply_read_bench.cpp)
 target_include_directories(ply_read_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(ply_read_bench PRIVATE pf::pointcloud benchmark::benchmark ${PCL_LIBRARIES}
                                              pointfan_warnings)
+# commit and machine in the JSON context (bench/bench_report.h)
+target_compile_definitions(ply_read_bench PRIVATE PF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(ply_read_bench PRIVATE nlohmann_json::nlohmann_json)

@@ -1,7 +1,15 @@
 // Reading a 1,000,000-point PLY (x y z nx ny nz, float; binary little endian and ascii):
 // pointfan's readFile against PCL's PLYReader into pcl::PointCloud<pcl::PointNormal>, same run.
-// Counters: MB/s of file read and points/s.
+// Counters: MB/s of file read and points/s. Both readers run on one thread, in this process
+// (one allocator).
+// Runs for a published figure (scripts/bench): each benchmark 3 times, ours and the peer's
+// repetitions interleaved (Google Benchmark shuffles every (benchmark, repetition) run), each
+// repetition and the median reported:
+//   --benchmark_repetitions=3 --benchmark_enable_random_interleaving=true
+//   --benchmark_report_aggregates_only=false --benchmark_out=FILE --benchmark_out_format=json
+// The JSON's `context` carries `commit`, `machine_*` and `threads_*` (bench/bench_report.h).
 
+#include "bench/bench_report.h"
 #include "pointcloud/io.h"
 
 #include <benchmark/benchmark.h>
@@ -104,4 +112,14 @@ BENCHMARK(BM_PclReadPlyAscii)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  for (const auto& [key, value] : pf::bench::benchmarkContext())
+    benchmark::AddCustomContext(key, value);
+  benchmark::AddCustomContext("threads_pointfan", "1");
+  benchmark::AddCustomContext("threads_pcl", "1");
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -8,7 +8,14 @@
 // share of queries the sweep answered through the tree.
 //
 //   knn_bench [--benchmark_filter=...]   (Google Benchmark flags)
+// Runs for a published figure (scripts/bench): each benchmark 3 times, ours and the peer's
+// repetitions interleaved (Google Benchmark shuffles every (benchmark, repetition) run), each
+// repetition and the median reported:
+//   --benchmark_repetitions=3 --benchmark_enable_random_interleaving=true
+//   --benchmark_report_aggregates_only=false --benchmark_out=FILE --benchmark_out_format=json
+// The JSON's `context` carries `commit`, `machine_*` and `threads_*` (bench/bench_report.h).
 
+#include "bench/bench_report.h"
 #include "pointcloud/io.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
@@ -16,6 +23,7 @@
 
 #include <benchmark/benchmark.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <filesystem>
 #include <map>
@@ -103,6 +111,12 @@ void registerAll() {
 
 int main(int argc, char** argv) {
   registerAll();
+  for (const auto& [key, value] : pf::bench::benchmarkContext())
+    benchmark::AddCustomContext(key, value);
+  // Both searches run in tbb::parallel_for on TBB's default arena: all cores.
+  const std::string threads = std::to_string(tbb::this_task_arena::max_concurrency());
+  benchmark::AddCustomContext("threads_sweep", threads);
+  benchmark::AddCustomContext("threads_nanoflann", threads);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -1,12 +1,16 @@
 // Modelling benchmark: `modelling_bench [--points N] [--csg-points M] [--hierarchy H.pfh]
-// [--threads T] [--json PATH] [--random-csg]` (--help lists them with their defaults).
+// [--threads T] [--json PATH] [--random-csg] [--repeat 3]` (--help lists them with their defaults).
 // Times (Linsen 2001, Section 6) a multiresolution edit (a rotation of a capped region with a
 // falloff, applied to the coarse level, every detail reinserted) and a low-pass filter on a
 // hierarchy of N = 1,000,000 points (a bumpy sphere, reduced to 5 %), and CSG (union) of two
 // overlapping spheres of M = 500,000 points each. The hierarchy is built once (not timed) and,
-// with --hierarchy, kept in that .pfh file for later runs. Prints one JSON object.
+// with --hierarchy, kept in that .pfh file for later runs. Prints one JSON object, with the
+// machine, the commit and the threads (bench/bench_report.h). No peer: each timed step (edit,
+// filter, CSG) runs --repeat times in turn (edit, filter, CSG, again); `seconds` is the
+// median, `seconds_runs` every run, and the counts are of the first run.
 
 #include "bench/bench_cli.h"
+#include "bench/bench_report.h"
 #include "pointcloud/csg.h"
 #include "pointcloud/editing.h"
 #include "pointcloud/hierarchy.h"
@@ -82,12 +86,19 @@ int main(int argc, char** argv) {
   app.add_option("--json", jsonPath, "Write the JSON to this file instead of stdout (- = stdout)");
   app.add_flag("--random-csg", randomCsg,
                "CSG of uniformly random sphere samples (default: Fibonacci, near-uniform)");
+  int repeat = 3;
+  app.add_option("--repeat", repeat, "Runs of every timed step")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0)
     limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                   threads);
-  nlohmann::json out;
+  nlohmann::json out = pf::bench::reportHeader(repeat);
+  out["order"] = "edit, filter, CSG, repeated (no peer)";
+  out["threads"] = {{"pointfan", tbb::global_control::active_value(
+                                     tbb::global_control::max_allowed_parallelism)}};
   out["points"] = n;
   out["csg_points"] = m;
 
@@ -117,20 +128,7 @@ int main(int argc, char** argv) {
   e.region.center = Eigen::Vector3d(0, 0, 1);
   e.region.radius = 0.5;
   e.region.falloff = 0.3;
-  start = std::chrono::steady_clock::now();
-  const pointcloud::EditResult edited = pointcloud::editHierarchy(h, 0.0, {e}, threads);
-  out["edit"] = {{"seconds", seconds(start)},
-                 {"points_out", edited.cloud.size()},
-                 {"moved_points", edited.movedPoints},
-                 {"seconds_reinsertion", edited.secondsReinsertion}};
-
-  // Filter: low pass at the 25 % level.
-  start = std::chrono::steady_clock::now();
-  const pointcloud::LevelCloud filtered =
-      pointcloud::filteredCloud(h, pointcloud::lowPassFilter(0.25));
-  out["filter"] = {{"seconds", seconds(start)}, {"points_out", filtered.cloud.size()}};
-
-  // CSG: union of two overlapping unit spheres.
+  // Filter: low pass at the 25 % level. CSG: union of two overlapping unit spheres.
   // Near-uniform (Fibonacci) samples, or with --random-csg uniformly random ones.
   const pointcloud::PointCloud a = randomCsg ? randomSphere(m, 1.0, Eigen::Vector3d::Zero(), 1)
                                              : sphere(m, 1.0, Eigen::Vector3d::Zero(), 0.0);
@@ -140,17 +138,44 @@ int main(int argc, char** argv) {
   out["csg_sampling"] = randomCsg ? "uniformly random" : "Fibonacci (near-uniform)";
   pointcloud::CsgOptions co;
   co.threads = threads;
-  start = std::chrono::steady_clock::now();
-  const pointcloud::CsgResult u = pointcloud::csg(a, b, pointcloud::CsgOperation::Union, co);
-  out["csg"] = {{"seconds", seconds(start)},
-                {"points_out", u.cloud.size()},
-                {"seconds_neighbourhoods", u.secondsNeighbourhoods},
-                {"seconds_fans", u.secondsFans},
-                {"seconds_classification", u.secondsClassification},
+  std::vector<double> editRuns, reinsertionRuns, filterRuns, csgRuns, csgNeighbourhoodRuns,
+      csgFanRuns, csgClassificationRuns;
+  pointcloud::CsgResult u;
+  for (int run = 0; run < repeat; ++run) {
+    start = std::chrono::steady_clock::now();
+    const pointcloud::EditResult edited = pointcloud::editHierarchy(h, 0.0, {e}, threads);
+    editRuns.push_back(seconds(start));
+    reinsertionRuns.push_back(edited.secondsReinsertion);
+    if (run == 0)
+      out["edit"] = {{"points_out", edited.cloud.size()}, {"moved_points", edited.movedPoints}};
+
+    start = std::chrono::steady_clock::now();
+    const pointcloud::LevelCloud filtered =
+        pointcloud::filteredCloud(h, pointcloud::lowPassFilter(0.25));
+    filterRuns.push_back(seconds(start));
+    if (run == 0) out["filter"] = {{"points_out", filtered.cloud.size()}};
+
+    start = std::chrono::steady_clock::now();
+    pointcloud::CsgResult r = pointcloud::csg(a, b, pointcloud::CsgOperation::Union, co);
+    csgRuns.push_back(seconds(start));
+    csgNeighbourhoodRuns.push_back(r.secondsNeighbourhoods);
+    csgFanRuns.push_back(r.secondsFans);
+    csgClassificationRuns.push_back(r.secondsClassification);
+    if (run == 0) u = std::move(r);
+  }
+  pf::bench::putTime(out["edit"], "seconds", editRuns);
+  pf::bench::putTime(out["edit"], "seconds_reinsertion", reinsertionRuns);
+  pf::bench::putTime(out["filter"], "seconds", filterRuns);
+
+  out["csg"] = {{"points_out", u.cloud.size()},
                 {"voted_pieces", u.componentsA + u.componentsB},
                 {"band_votes", u.bandVotes},
                 {"split_votes", u.splitVotes},
                 {"crossing_edges", u.crossingsA + u.crossingsB}};
+  pf::bench::putTime(out["csg"], "seconds", csgRuns);
+  pf::bench::putTime(out["csg"], "seconds_neighbourhoods", csgNeighbourhoodRuns);
+  pf::bench::putTime(out["csg"], "seconds_fans", csgFanRuns);
+  pf::bench::putTime(out["csg"], "seconds_classification", csgClassificationRuns);
   // Against the analytic spheres: points farther than two spacings from the other sphere must
   // be classified exactly; nearer ones may follow the fans' chords instead of the sphere.
   const Eigen::Vector3d cb(1.0, 0.3, -0.2);

@@ -14,7 +14,8 @@ if(CGAL_FOUND)
   add_executable(reduction_bench reduction_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
   target_link_libraries(reduction_bench PRIVATE pf::pointcloud pf_bench_reduction_cgal TBB::tbb
                         nlohmann_json::nlohmann_json CLI11::CLI11 pointfan_warnings)
-  target_compile_definitions(reduction_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
+  target_compile_definitions(reduction_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}"
+                                                       PF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 else()
   message(STATUS "bench/reduction: CGAL not found, reduction_bench not built")
 endif()

@@ -18,7 +18,8 @@ if(CGAL_FOUND)
   add_executable(smoothing_bench smoothing_bench.cpp $<TARGET_OBJECTS:pointfan_huge_pages>)
   target_link_libraries(smoothing_bench PRIVATE pf::pointcloud pf_bench_smoothing_cgal TBB::tbb
                         nlohmann_json::nlohmann_json CLI11::CLI11 pointfan_warnings)
-  target_compile_definitions(smoothing_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}")
+  target_compile_definitions(smoothing_bench PRIVATE PF_DEFAULT_DATA_DIR="${PF_DEFAULT_DATA_DIR}"
+                                                       PF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 else()
   message(STATUS "bench/smoothing: CGAL not found, smoothing_bench not built")
 endif()

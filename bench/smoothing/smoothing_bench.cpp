@@ -6,12 +6,17 @@
 //   smoothing_bench [--sizes 170000,1000000] [--iterations 10] [--cgal-iterations 3]
 //                   [--threads 2] [--k 8] [--mesh PATH] [--noise 0.0025]
 //                   [--lambda 0.6307] [--mu -0.6732] [--normalise 1] [--update-weights 0]
-//                   [--rebuild-every 0] [--candidates 0 (= 3k)]
+//                   [--rebuild-every 0] [--candidates 0 (= 3k)] [--repeat 3]
 // (--cgal-iterations 0 leaves the CGAL peers out; --help lists every option with its default.)
 //
-// JSON on stdout, a table on stderr.
+// JSON on stdout (machine, commit, threads: bench/bench_report.h), a table on stderr. Every
+// time is the median of --repeat runs, ours and CGAL's alternating (Linsen, Taubin, CGAL jet,
+// CGAL bilateral, again), each run's figure kept beside it (KEY_runs); the distances are
+// those of the first run (every run computes the same points). Ours and CGAL run in this
+// process on the same TBB thread limit (--threads) and the same operator new.
 
 #include "bench/bench_cli.h"
+#include "bench/bench_report.h"
 #include "bench/smoothing/cgal_peer.h"
 #include "pointcloud/io.h"
 #include "pointcloud/point_cloud.h"
@@ -26,6 +31,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -39,6 +45,7 @@ struct Args {
   int iterations = 10;
   int cgalIterations = 3;
   int threads = 2;
+  int repeat = 3;
   int cgalK = 16;
   int k = 8;                              // our neighbourhood size
   double noise = 0.0025;                  // Gaussian sigma per axis, fraction of the bbox diagonal
@@ -81,7 +88,12 @@ int main(int argc, char** argv) {
   app.add_option("--cgal-iterations", args.cgalIterations,
                  "Passes of each CGAL smoother (0 leaves the CGAL peers out)")
       ->capture_default_str();
-  app.add_option("--threads", args.threads, "Threads")->capture_default_str();
+  app.add_option("--threads", args.threads, "Threads of ours and of CGAL (one TBB limit)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--repeat", args.repeat, "Runs of every method, ours and CGAL's alternating")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--k", args.k, "Our neighbourhood size")->capture_default_str();
   app.add_option("--mesh", args.mesh, "Mesh sampled (its surface is the truth)")
       ->capture_default_str();
@@ -108,9 +120,11 @@ int main(int argc, char** argv) {
   const pf::bench::MeshDistance distance(mesh.vertices.positions, faces);
   const double diagonal = pf::pointcloud::boundingBox(mesh.vertices.positions).diagonal().norm();
 
-  nlohmann::json out;
+  nlohmann::json out = pf::bench::reportHeader(args.repeat);
   out["mesh"] = args.mesh;
-  out["threads"] = args.threads;
+  const int threadsUsed =
+      int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  out["threads"] = {{"ours", threadsUsed}, {"cgal", threadsUsed}};
   out["iterations"] = args.iterations;
   out["k"] = args.k;
   out["cgal_iterations"] = args.cgalIterations;
@@ -144,57 +158,68 @@ int main(int argc, char** argv) {
     run["distance_before"] = toJson(before);
     row("noisy input", n, 0, 0, before);
 
-    for (auto [name, op] : {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
-                            std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
-      pf::pointcloud::SmoothingOptions o = args.ours;
-      o.op = op;
-      o.iterations = args.iterations;
-      o.threads = args.threads;
-      o.neighbourhood.k = args.k;
-      const auto r = pf::pointcloud::smoothPointCloud(noisy, o);
-      const Distance after = summarise(distance.distances(r.cloud.positions));
-      const double total = r.secondsNeighbourhoods + r.secondsSmoothing;
-      run[name] = {{"seconds_neighbourhoods", r.secondsNeighbourhoods},
-                   {"seconds_smoothing", r.secondsSmoothing},
-                   {"seconds_per_iteration", total / args.iterations},
-                   {"seconds_per_iteration_smoothing_only", r.secondsSmoothing / args.iterations},
-                   {"fallbacks", r.fallbacks},
-                   {"distance_after", toJson(after)}};
-      row(std::string("pointfan ") + name + " k=" + std::to_string(args.k), n,
-          total / args.iterations, total, after);
-    }
+    // Times per method, one entry per run; distances from the first run.
+    std::map<std::string, std::map<std::string, std::vector<double>>> times;
+    for (int rep = 0; rep < args.repeat; ++rep) {
+      const bool first = rep == 0;
+      for (auto [name, op] : {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
+                              std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
+        pf::pointcloud::SmoothingOptions o = args.ours;
+        o.op = op;
+        o.iterations = args.iterations;
+        o.threads = args.threads;
+        o.neighbourhood.k = args.k;
+        const auto r = pf::pointcloud::smoothPointCloud(noisy, o);
+        const double total = r.secondsNeighbourhoods + r.secondsSmoothing;
+        auto& t = times[name];
+        t["seconds_neighbourhoods"].push_back(r.secondsNeighbourhoods);
+        t["seconds_smoothing"].push_back(r.secondsSmoothing);
+        t["seconds_per_iteration"].push_back(total / args.iterations);
+        t["seconds_per_iteration_smoothing_only"].push_back(r.secondsSmoothing / args.iterations);
+        if (!first) continue;
+        const Distance after = summarise(distance.distances(r.cloud.positions));
+        run[name] = {{"fallbacks", r.fallbacks}, {"distance_after", toJson(after)}};
+        row(std::string("pointfan ") + name + " k=" + std::to_string(args.k), n,
+            total / args.iterations, total, after);
+      }
 
-    if (args.cgalIterations > 0) {
-      std::vector<Eigen::Vector3d> pts = noisy.positions;
-      double total = 0;
-      nlohmann::json passes = nlohmann::json::array();
-      for (int it = 0; it < args.cgalIterations; ++it) {
-        total += pf::bench::cgalJetSmooth(pts, args.cgalK);
-        const Distance d = summarise(distance.distances(pts));
-        passes.push_back(toJson(d));
-        row("cgal jet k=16 pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+      if (args.cgalIterations > 0) {
+        std::vector<Eigen::Vector3d> pts = noisy.positions;
+        double total = 0;
+        nlohmann::json passes = nlohmann::json::array();
+        for (int it = 0; it < args.cgalIterations; ++it) {
+          total += pf::bench::cgalJetSmooth(pts, args.cgalK);
+          if (!first) continue;
+          const Distance d = summarise(distance.distances(pts));
+          passes.push_back(toJson(d));
+          row("cgal jet k=16 pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+        }
+        times["cgal_jet"]["seconds_per_iteration"].push_back(total / args.cgalIterations);
+        times["cgal_jet"]["seconds_total"].push_back(total);
+        if (first) run["cgal_jet"] = {{"distance_after_pass", passes}};
       }
-      run["cgal_jet"] = {{"seconds_per_iteration", total / args.cgalIterations},
-                         {"seconds_total", total},
-                         {"distance_after_pass", passes}};
-    }
-    if (args.cgalIterations > 0) {
-      std::vector<Eigen::Vector3d> pts = noisy.positions, normals;
-      const double normalSeconds =
-          pf::bench::cgalJetNormals(pts, clean.normals, args.cgalK, normals);
-      double total = 0;
-      nlohmann::json passes = nlohmann::json::array();
-      for (int it = 0; it < args.cgalIterations; ++it) {
-        total += pf::bench::cgalBilateralSmooth(pts, normals, args.cgalK);
-        const Distance d = summarise(distance.distances(pts));
-        passes.push_back(toJson(d));
-        row("cgal bilateral pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+      if (args.cgalIterations > 0) {
+        std::vector<Eigen::Vector3d> pts = noisy.positions, normals;
+        const double normalSeconds =
+            pf::bench::cgalJetNormals(pts, clean.normals, args.cgalK, normals);
+        double total = 0;
+        nlohmann::json passes = nlohmann::json::array();
+        for (int it = 0; it < args.cgalIterations; ++it) {
+          total += pf::bench::cgalBilateralSmooth(pts, normals, args.cgalK);
+          if (!first) continue;
+          const Distance d = summarise(distance.distances(pts));
+          passes.push_back(toJson(d));
+          row("cgal bilateral pass " + std::to_string(it + 1), n, total / (it + 1), total, d);
+        }
+        auto& t = times["cgal_bilateral"];
+        t["seconds_normals"].push_back(normalSeconds);
+        t["seconds_per_iteration"].push_back(total / args.cgalIterations);
+        t["seconds_total"].push_back(total);
+        if (first) run["cgal_bilateral"] = {{"distance_after_pass", passes}};
       }
-      run["cgal_bilateral"] = {{"seconds_normals", normalSeconds},
-                               {"seconds_per_iteration", total / args.cgalIterations},
-                               {"seconds_total", total},
-                               {"distance_after_pass", passes}};
     }
+    for (const auto& [method, keys] : times)
+      for (const auto& [key, runs] : keys) pf::bench::putTime(run[method], key, runs);
     out["runs"].push_back(run);
   }
   std::cout << out.dump(2) << "\n";
