@@ -1,10 +1,17 @@
 #include "bench/registration/peers.h"
 
+#include <omp.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/pipelines/registration/GlobalOptimization.h>
 #include <open3d/pipelines/registration/PoseGraph.h>
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
+#include <open3d/utility/Logging.h>
+
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <utility>
 
 namespace pf::bench {
 
@@ -22,24 +29,70 @@ open3d::geometry::PointCloud toOpen3d(const PeerCloud& c, double voxel) {
   return *down;
 }
 
-Eigen::Matrix4d icp(const open3d::geometry::PointCloud& source,
-                    const open3d::geometry::PointCloud& target, const Eigen::Matrix4d& initial,
-                    const Schedule& schedule, double* fitness = nullptr) {
-  Eigen::Matrix4d t = initial;
+// RegistrationICP returns no iteration count; it logs one debug line per iteration ("ICP
+// Iteration #i: ...", before each update), so the iterations are those lines, counted while
+// the ICP runs with the logger at debug level and printing into the counter.
+class IterationCounter {
+ public:
+  IterationCounter()
+      : level_(open3d::utility::Logger::GetInstance().GetVerbosityLevel()),
+        print_(open3d::utility::Logger::GetInstance().GetPrintFunction()) {
+    auto& logger = open3d::utility::Logger::GetInstance();
+    logger.SetPrintFunction([this](const std::string& line) {
+      if (line.find("ICP Iteration #") != std::string::npos) ++count_;
+    });
+    logger.SetVerbosityLevel(open3d::utility::VerbosityLevel::Debug);
+  }
+  ~IterationCounter() {
+    auto& logger = open3d::utility::Logger::GetInstance();
+    logger.SetVerbosityLevel(level_);
+    logger.SetPrintFunction(print_);
+  }
+  IterationCounter(const IterationCounter&) = delete;
+  IterationCounter& operator=(const IterationCounter&) = delete;
+  int take() { return std::exchange(count_, 0); }
+
+ private:
+  open3d::utility::VerbosityLevel level_;
+  std::function<void(const std::string&)> print_;
+  int count_ = 0;
+};
+
+PeerIcpResult icp(const open3d::geometry::PointCloud& source,
+                  const open3d::geometry::PointCloud& target, const Eigen::Matrix4d& initial,
+                  const Schedule& schedule, double* fitness = nullptr) {
+  PeerIcpResult result;
+  result.transform = initial;
+  IterationCounter counter;
   for (double d : schedule.distances) {
-    const auto r =
-        reg::RegistrationICP(source, target, d, t, reg::TransformationEstimationPointToPlane(),
-                             reg::ICPConvergenceCriteria(1e-6, 1e-6, schedule.iterations));
-    t = r.transformation_;
+    // Open3D's rule is the one Schedule describes (its defaults 1e-6, 1e-6, 30).
+    const reg::ICPConvergenceCriteria criteria(schedule.fitnessChange, schedule.rmseChange,
+                                               schedule.iterations);
+    const auto r = reg::RegistrationICP(source, target, d, result.transform,
+                                        reg::TransformationEstimationPointToPlane(), criteria);
+    result.transform = r.transformation_;
+    const int n = counter.take();
+    result.iterations.push_back(n);
+    result.stopped.push_back(n < schedule.iterations ? "converged" : "iterations");
     if (fitness) *fitness = r.fitness_;
   }
-  return t;
+  return result;
 }
 
 }  // namespace
 
-Eigen::Matrix4d open3dPointToPlane(const PeerCloud& source, const PeerCloud& target,
-                                   const Eigen::Matrix4d& initial, const Schedule& schedule) {
+void sendOpen3dLogToStderr() {
+  open3d::utility::Logger::GetInstance().SetPrintFunction(
+      [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); });
+}
+
+int setOpen3dThreads(int threads) {
+  if (threads > 0) omp_set_num_threads(threads);
+  return omp_get_max_threads();
+}
+
+PeerIcpResult open3dPointToPlane(const PeerCloud& source, const PeerCloud& target,
+                                 const Eigen::Matrix4d& initial, const Schedule& schedule) {
   return icp(toOpen3d(source, schedule.voxel), toOpen3d(target, schedule.voxel), initial, schedule);
 }
 
@@ -55,7 +108,7 @@ std::vector<Eigen::Matrix4d> open3dMultiway(const std::vector<PeerCloud>& scans,
   for (const auto& [s, t] : pairs) {
     const Eigen::Matrix4d init = initial[t].inverse() * initial[s];
     double fitness = 0;
-    const Eigen::Matrix4d rel = icp(clouds[s], clouds[t], init, schedule, &fitness);
+    const Eigen::Matrix4d rel = icp(clouds[s], clouds[t], init, schedule, &fitness).transform;
     if (fitness < options.minFitness) continue;
     const Eigen::Matrix6d info =
         reg::GetInformationMatrixFromPointClouds(clouds[s], clouds[t], finalDistance, rel);
