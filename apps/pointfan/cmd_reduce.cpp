@@ -112,8 +112,8 @@ void add_reduce_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--hierarchy", a->hierarchy,
                   "Also write the multiresolution hierarchy (coarse level + detail vectors), .pfh");
   cmd->add_option("--k", a->k,
-                  "Neighbours per point; 4 reduces faster and leaves a more even cloud (10^6 "
-                  "points to 10 %: 7-10 s against 20 s), 8 gives hierarchies whose details "
+                  "Neighbours per point; 4 reduces faster (fewer neighbours to rank and update "
+                  "per removal) and leaves a more even cloud, 8 gives hierarchies whose details "
                   "filter and edit with less sag")
       ->capture_default_str();
   cmd->add_flag("--measure", a->measure,
