@@ -78,9 +78,10 @@ endforeach()
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
 add_library(pointfan_cli OBJECT cli.cpp exit_status.cpp subprocess.cpp report.cpp
                                neighbourhood_options.cpp ${PF_CORE_COMMAND_SOURCES})
-# The global operator new of the programs (large blocks on huge pages, kept for reuse; see the
-# file), also linked into the benchmarks that give the issues' figures, so that they measure
-# what the programs do.
+# The global operator new of the programs (large blocks on huge pages; POINTFAN_ALLOCATOR=system
+# turns that off; see the file), also linked into the benchmarks and their in-project peer
+# programs, so that they measure what the programs do and every process of a comparison has the
+# same allocator.
 add_library(pointfan_huge_pages OBJECT huge_pages.cpp)
 target_link_libraries(pointfan_huge_pages PRIVATE pointfan_warnings)
 set_target_properties(pointfan_cli PROPERTIES POSITION_INDEPENDENT_CODE OFF)

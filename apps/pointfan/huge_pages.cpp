@@ -13,6 +13,14 @@
 // reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
 // clear_page_erms in `pointfan csg` on two 500,000-point clouds but not the wall time, within
 // the +-10 % of this machine, so it was left out.)
+//
+// POINTFAN_ALLOCATOR=system in the environment turns this off for the process: every block,
+// large or small, is then plain malloc (no 2 MiB alignment, no huge-page hint), as in a program
+// without this file. Comparisons with an external program that cannot link this file
+// (CloudCompare in bench/fans/run.py) run ours so, to give both processes the same allocator.
+// Unset, or any other value, keeps the huge pages (the default). The variable is read at every
+// block of 4 MiB or more (a getenv beside a 4 MiB allocation costs nothing measurable), so a
+// program may also set it for itself.
 
 // GCC names its sanitizers by macros, clang by __has_feature.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
@@ -32,6 +40,7 @@
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
 #include <cstdlib>
+#include <cstring>
 #include <new>
 
 namespace {
@@ -39,8 +48,13 @@ namespace {
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kLarge = std::size_t(4) << 20;
 
+bool systemAllocator() {
+  const char* value = std::getenv("POINTFAN_ALLOCATOR");
+  return value != nullptr && std::strcmp(value, "system") == 0;
+}
+
 void* allocate(std::size_t size) {
-  if (size < kLarge) return std::malloc(size == 0 ? 1 : size);
+  if (size < kLarge || systemAllocator()) return std::malloc(size == 0 ? 1 : size);
   const std::size_t rounded = (size + kHugePage - 1) / kHugePage * kHugePage;
   void* p = std::aligned_alloc(kHugePage, rounded);
   if (p != nullptr) madvise(p, rounded, MADV_HUGEPAGE);  // a hint: failure changes nothing

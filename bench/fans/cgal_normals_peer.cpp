@@ -1,11 +1,13 @@
 // CGAL peer of `pointfan fans` / `pointfan normals`: jet_estimate_normals + mst_orient_normals
 // (k neighbours, CGAL::Parallel_if_available_tag), reading and writing PLY itself.
 //
-//   cgal_normals_peer IN.ply OUT.ply [K]     (K = 8 unless given; --help)
+//   cgal_normals_peer IN.ply OUT.ply [K] [--threads N]   (K = 8 unless given; --help)
 //
 // Writes the points in their input order with the oriented normals (CGAL's orientation
 // reorders them; the order is restored so that outputs can be compared point by point), and
-// prints one JSON line with the step times (seconds) to stdout.
+// prints one JSON line with the step times (seconds) and the threads to stdout. Linked with
+// the programs' operator new (apps/pointfan/huge_pages.cpp), as `pointfan` is, so that both
+// processes of the comparison allocate alike (POINTFAN_ALLOCATOR=system switches both off).
 
 #include "bench/bench_cli.h"
 
@@ -15,6 +17,11 @@
 #include <CGAL/jet_estimate_normals.h>
 #include <CGAL/mst_orient_normals.h>
 #include <CGAL/property_map.h>
+
+#ifdef CGAL_LINKED_WITH_TBB
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/task_arena.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -49,7 +56,21 @@ int main(int argc, char** argv) {
   app.add_option("IN", inPath, "Input PLY")->required();
   app.add_option("OUT", outPath, "Output PLY (points with the oriented normals)")->required();
   app.add_option("K", k, "Neighbours per point (at least 1)")->capture_default_str();
+  unsigned threads = 0;
+  app.add_option("--threads", threads,
+                 "Threads of jet_estimate_normals (TBB; 0 = all cores); the orientation is "
+                 "sequential")
+      ->capture_default_str();
   if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
+#ifdef CGAL_LINKED_WITH_TBB
+  const std::size_t parallelism =
+      threads > 0 ? threads : std::size_t(tbb::this_task_arena::max_concurrency());
+  tbb::global_control control(tbb::global_control::max_allowed_parallelism, parallelism);
+  const unsigned threadsUsed =
+      unsigned(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+#else
+  const unsigned threadsUsed = 1;  // CGAL without TBB: Parallel_if_available_tag is sequential
+#endif
   if (k < 1) {
     std::cerr << "cgal_normals_peer: error: K must be at least 1, got " << k << "\n";
     return 2;
@@ -93,8 +114,8 @@ int main(int argc, char** argv) {
   }
   const double write = since(t);
   std::printf(
-      "{\"points\": %zu, \"unoriented\": %zu, \"seconds\": {\"read\": %.4f, \"normals\": %.4f, "
-      "\"orientation\": %.4f, \"write\": %.4f}}\n",
-      points.size(), notOriented, read, normals, orientation, write);
+      "{\"points\": %zu, \"unoriented\": %zu, \"threads\": %u, \"seconds\": {\"read\": %.4f, "
+      "\"normals\": %.4f, \"orientation\": %.4f, \"write\": %.4f}}\n",
+      points.size(), notOriented, threadsUsed, read, normals, orientation, write);
   return 0;
 }

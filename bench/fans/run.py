@@ -2,7 +2,7 @@
 """The fan pipeline against its peers, whole processes with reading and writing, one run.
 
     bench/fans/run.py BUILD_DIR [--sizes 37706,170000,1000000] [--out out/bench/fans.json]
-                      [--repeat 3] [--no-cloudcompare]
+                      [--repeat 3] [--threads N] [--no-cloudcompare]
 
 For each size, bunny00.off (CGAL's demo data, unpacked by scripts/setup) is sampled
 area-uniformly with a fixed seed by `pointfan sample`, which also writes each sample's true
@@ -11,8 +11,16 @@ normal (that of the face it lies on). Then, on the same file:
   - CGAL jet_estimate_normals + mst_orient_normals (k = 8): bench/fans/cgal_normals_peer;
   - CloudCompare -OCTREE_NORMALS R -ORIENT_NORMS_MST 8, R the radius holding about 8
     neighbours (sqrt(8 / (pi * density)), density = points / mesh area).
-Each is timed as a whole process (median of --repeat runs) with its peak resident memory
-(wait4). Orientation is scored as the share of points whose normal has a positive dot product
+Each is timed as a whole process with its peak resident memory, --repeat times, the methods
+alternating (pointfan, CGAL, CloudCompare, pointfan, ...); every run and the median are kept.
+
+Same conditions: every process gets --threads threads (default: all cores) where it has a
+setting (`pointfan --threads`, the CGAL peer's --threads); CloudCompare 2.11 has none and uses
+all cores (QThread::idealThreadCount). `pointfan` and the CGAL peer both link the programs'
+operator new (huge pages for large blocks, apps/pointfan/huge_pages.cpp); CloudCompare, an
+external program, allocates with plain malloc, so `pointfan fans` is run a second time under
+POINTFAN_ALLOCATOR=system (plain malloc too) and CloudCompare is compared with that row. Every
+row says its process's allocator and threads. Orientation is scored as the share of points whose normal has a positive dot product
 with the true normal (all three keep the input order). The fitted exponent of time against
 points (log-log least squares over the sizes) shows the growth. JSON on --out, a table on
 stdout.
@@ -22,6 +30,7 @@ import argparse
 import json
 import math
 import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -29,6 +38,8 @@ import tempfile
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+HUGE = "huge-pages"  # the allocator names in the JSON
+SYSTEM = "system"
 
 
 def run(command, env=None):
@@ -52,12 +63,41 @@ def run(command, env=None):
     return wall, rss, out.decode()
 
 
+def machine_description():
+    """The keys `pointfan table1` writes for its machine (apps/pointfan/report.cpp)."""
+    def first(path, key):
+        try:
+            with open(path) as f:
+                for line in f:
+                    if line.startswith(key):
+                        return line[len(key):].lstrip(" \t:=\"").rstrip().rstrip('"').rstrip()
+        except OSError:
+            pass
+        return ""
+    mem = first("/proc/meminfo", "MemTotal").split()
+    return {"cpu": first("/proc/cpuinfo", "model name"), "cores": os.cpu_count(),
+            "memory_bytes": int(mem[0]) * 1024 if mem else 0,
+            "os": first("/etc/os-release", "PRETTY_NAME"),
+            "python": platform.python_version()}
+
+
+def source_commit():
+    """git rev-parse HEAD of this tree; "unknown" when it is not a git checkout."""
+    try:
+        out = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+        return out if len(out) == 40 else "unknown"
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def fitted_exponent(sizes, seconds):
     xs = [math.log(n) for n in sizes]
     ys = [math.log(s) for s in seconds]
     mx, my = statistics.fmean(xs), statistics.fmean(ys)
     sxx = sum((x - mx) ** 2 for x in xs)
-    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else float("nan")
+    # One size has no slope: None (JSON null; NaN is not JSON).
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else None
 
 
 def mesh_area(pf, mesh):
@@ -85,8 +125,13 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "bench", "fans.json"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--mesh", default=os.path.join(ROOT, "data", "meshes", "bunny00.off"))
+    ap.add_argument("--threads", type=int, default=0,
+                    help="threads of pointfan and the CGAL peer (0 = all cores)")
     ap.add_argument("--no-cloudcompare", action="store_true")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error("--repeat must be at least 1")
+    threads = args.threads if args.threads > 0 else os.cpu_count()
 
     build = os.path.abspath(args.build)
     sys.path.insert(0, os.path.join(build, "python"))
@@ -109,27 +154,41 @@ def main():
                  "--quiet"])
             truth = pf.read(sample)
             radius = math.sqrt(8.0 / (math.pi * n / area))
+            fans = [pointfan, "fans", sample, "--out", os.path.join(tmp, "fans.ply"), "--k", "8",
+                    "--quiet", "--threads", str(threads)]
+            # name: (command, output, environment, allocator, threads, compared with)
             methods = {
-                "pointfan fans": ([pointfan, "fans", sample, "--out", os.path.join(tmp, "fans.ply"),
-                                   "--k", "8", "--quiet"], os.path.join(tmp, "fans.ply")),
-                "CGAL jet normals + MST": ([cgal, sample, os.path.join(tmp, "cgal.ply"), "8"],
-                                           os.path.join(tmp, "cgal.ply")),
+                "pointfan fans": (fans, os.path.join(tmp, "fans.ply"), env, HUGE, threads, None),
+                "CGAL jet normals + MST": (
+                    [cgal, sample, os.path.join(tmp, "cgal.ply"), "8", "--threads", str(threads)],
+                    os.path.join(tmp, "cgal.ply"), env, HUGE, threads, "pointfan fans"),
             }
             if cloudcompare:
                 cc_out = os.path.join(tmp, "cc.ply")
+                methods["pointfan fans (system allocator)"] = (
+                    fans, os.path.join(tmp, "fans.ply"), dict(env, POINTFAN_ALLOCATOR="system"),
+                    SYSTEM, threads, None)
                 methods["CloudCompare normals + MST"] = (
                     [cloudcompare, "-SILENT", "-AUTO_SAVE", "OFF", "-O", sample, "-OCTREE_NORMALS",
                      f"{radius:.6g}", "-ORIENT_NORMS_MST", "8", "-C_EXPORT_FMT", "PLY",
-                     "-SAVE_CLOUDS", "FILE", cc_out], cc_out)
-            for name, (command, output) in methods.items():
-                walls, rss = [], 0
-                for _ in range(args.repeat):
-                    wall, peak, _ = run(command, env=env)
-                    walls.append(wall)
-                    rss = max(rss, peak)
-                row = {"method": name, "points": n, "seconds": statistics.median(walls),
-                       "seconds_all": walls, "peak_rss_bytes": rss,
-                       "bytes_per_point": rss / n, "correctly_oriented": correct_share(pf, output, truth)}
+                     "-SAVE_CLOUDS", "FILE", cc_out], cc_out, env, SYSTEM, os.cpu_count(),
+                    "pointfan fans (system allocator)")
+            # Alternating: every method once, then again, --repeat times.
+            walls = {name: [] for name in methods}
+            rss = {name: 0 for name in methods}
+            shares = {}
+            for _ in range(args.repeat):
+                for name, (command, output, environment, _, _, _) in methods.items():
+                    wall, peak, _ = run(command, env=environment)
+                    walls[name].append(wall)
+                    rss[name] = max(rss[name], peak)
+                    if name not in shares:
+                        shares[name] = correct_share(pf, output, truth)
+            for name, (command, output, environment, allocator, nthreads, versus) in methods.items():
+                row = {"method": name, "points": n, "seconds": statistics.median(walls[name]),
+                       "seconds_runs": walls[name], "peak_rss_bytes": rss[name],
+                       "bytes_per_point": rss[name] / n, "correctly_oriented": shares[name],
+                       "allocator": allocator, "threads": nthreads, "compared_with": versus}
                 # An MST orientation is right up to one global sign when its seed was not
                 # oriented outward (CloudCompare's): consistency is the larger of the two shares.
                 share = row["correctly_oriented"]
@@ -137,8 +196,8 @@ def main():
                 if name.startswith("CloudCompare"):
                     row["radius"] = radius
                 rows.append(row)
-                print(f"{name:28s} {n:>9d} points  {row['seconds']:8.3f} s  "
-                      f"{rss / 2**20:8.1f} MiB ({row['bytes_per_point']:.0f} B/pt)  "
+                print(f"{name:34s} {n:>9d} points  {row['seconds']:8.3f} s  "
+                      f"{rss[name] / 2**20:8.1f} MiB ({row['bytes_per_point']:.0f} B/pt)  "
                       f"outward: {row['correctly_oriented']}  consistent: {row['consistently_oriented']}", flush=True)
     summary = {}
     for name in dict.fromkeys(r["method"] for r in rows):
@@ -146,18 +205,29 @@ def main():
         summary[name] = {"fitted_exponent": fitted_exponent([r["points"] for r in mine],
                                                             [r["seconds"] for r in mine])}
     for r in rows:
-        if r["method"] != "pointfan fans":
-            ours = next(o for o in rows if o["method"] == "pointfan fans" and o["points"] == r["points"])
+        if r["compared_with"]:
+            ours = next(o for o in rows
+                        if o["method"] == r["compared_with"] and o["points"] == r["points"])
             r["speedup_of_pointfan"] = r["seconds"] / ours["seconds"]
     for name, s in summary.items():
-        print(f"{name:28s} time ~ n^{s['fitted_exponent']:.3f}")
+        if s["fitted_exponent"] is not None:
+            print(f"{name:34s} time ~ n^{s['fitted_exponent']:.3f}")
     for r in rows:
         if "speedup_of_pointfan" in r:
-            print(f"pointfan fans is {r['speedup_of_pointfan']:.2f}x faster than {r['method']} at {r['points']}")
+            print(f"{r['compared_with']} is {r['speedup_of_pointfan']:.2f}x faster than "
+                  f"{r['method']} at {r['points']}")
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    report = {"machine": machine_description(), "commit": source_commit(), "mesh": args.mesh,
+              "repeat": args.repeat,
+              "order": "alternating: every method once per round, --repeat rounds",
+              "threads": {name: t for name, (_, _, _, _, t, _) in methods.items()},
+              "allocators": {HUGE: "the programs' operator new (apps/pointfan/huge_pages.cpp): "
+                                   "blocks of 4 MiB or more 2 MiB-aligned with MADV_HUGEPAGE",
+                             SYSTEM: "glibc malloc (POINTFAN_ALLOCATOR=system for pointfan; "
+                                     "CloudCompare's own)"},
+              "rows": rows, "summary": summary}
     with open(args.out, "w") as f:
-        json.dump({"mesh": args.mesh, "threads": os.cpu_count(), "rows": rows, "summary": summary},
-                  f, indent=2)
+        json.dump(report, f, indent=2)
 
 
 if __name__ == "__main__":

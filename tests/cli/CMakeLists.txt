@@ -23,6 +23,10 @@ target_include_directories(cli_subprocess_test PRIVATE ${PF_CLI_GENERATED})
 target_compile_definitions(cli_subprocess_test PRIVATE PF_CHILD_HELPER="$<TARGET_FILE:pf_child_helper>")
 add_dependencies(cli_subprocess_test pf_child_helper)
 
+# The programs' operator new (apps/pointfan/huge_pages.cpp), linked as they link it.
+pf_add_test(cli_huge_pages_test SOURCES huge_pages_test.cpp $<TARGET_OBJECTS:pointfan_huge_pages>
+            LIBS pf::pointcloud)
+
 foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
           reconstruct_commands eval_commands merge_commands table1_commands demo_commands
           modelling_commands sweep_commands)
