@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -64,14 +65,13 @@ inline std::string sourceCommit() {
 #ifdef PF_SOURCE_DIR
   const std::string command =
       std::string("git -C '") + PF_SOURCE_DIR + "' rev-parse HEAD 2>/dev/null";
-  std::string out;
+  char buffer[128] = {};  // one line: the hash
+  bool read = false;
   if (FILE* pipe = popen(command.c_str(), "r")) {
-    char buffer[128];
-    while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-    if (pclose(pipe) != 0) out.clear();
+    read = std::fgets(buffer, sizeof buffer, pipe) != nullptr;
+    read = pclose(pipe) == 0 && read;
   }
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  if (out.size() == 40) return out;
+  if (read && std::strcspn(buffer, "\n ") == 40) return std::string(buffer, 40);
 #endif
   return "unknown";
 }
@@ -90,14 +90,24 @@ inline void putTime(nlohmann::json& j, const std::string& key, const std::vector
   j[key + "_runs"] = runs;
 }
 
+/// The operator new of a program linked with apps/pointfan/huge_pages.cpp (as every caller of
+/// reportHeader is): "system" under POINTFAN_ALLOCATOR=system, else "huge-pages". Ours and the
+/// in-process peers share it.
+inline std::string allocatorName() {
+  const char* value = std::getenv("POINTFAN_ALLOCATOR");
+  return value != nullptr && std::strcmp(value, "system") == 0 ? "system" : "huge-pages";
+}
+
 /// The keys every benchmark's JSON starts with: `machine`, `commit`, `repeat` (runs of each
-/// published time) and `order` (how ours and the peers' runs were interleaved).
+/// published time), `order` (how ours and the peers' runs were interleaved) and `allocator`
+/// (allocatorName: of this process, so of ours and of every peer run in it).
 inline nlohmann::json reportHeader(int repeat) {
   nlohmann::json j;
   j["machine"] = machineDescription();
   j["commit"] = sourceCommit();
   j["repeat"] = repeat;
   j["order"] = "alternating: ours, then each peer, repeated";
+  j["allocator"] = allocatorName();
   return j;
 }
 

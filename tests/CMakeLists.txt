@@ -34,6 +34,9 @@ target_precompile_headers(pf_test_support PRIVATE <gtest/gtest.h> <Eigen/Core> <
                           <nlohmann/json.hpp> <filesystem> <random> <string> <vector>)
 
 pf_add_test(support_test_data_test SOURCES support/test_data_test.cpp LIBS pf::pointcloud)
+# The keys every benchmark's JSON carries (bench/bench_report.h, header-only).
+pf_add_test(bench_report_test SOURCES bench/bench_report_test.cpp
+            LIBS pf::pointcloud nlohmann_json::nlohmann_json)
 
 add_subdirectory(pointcloud)
 add_subdirectory(cli)

@@ -315,6 +315,12 @@ int main(int argc, char** argv) {
       "ours: TBB global_control; open3d: omp_set_num_threads; pcl: its ICP is single-threaded "
       "(no parallel correspondence search); cloudcompare: a separate process on its default "
       "(QThread::idealThreadCount, the cores), which its command line does not set";
+  // Ours, PCL and Open3D run in this process (one operator new: `allocator`); CloudCompare is
+  // a program of its own, on glibc malloc.
+  report["allocators"] = {{"ours", report["allocator"]},
+                          {"open3d", report["allocator"]},
+                          {"pcl", report["allocator"]},
+                          {"cloudcompare", "system"}};
   report["scans"] = scans.size();
   report["seed"] = seed;
   report["points"] = points;
