@@ -20,8 +20,8 @@
 //          [--median-factor F] [--keep-boundary] [--stages N] [--min-fitness F] [--seed N]
 //   peers: [--peer-voxel M | --peer-voxel-spacings S] [--peer-coarse V] [--peer-stages V,V,..]
 //          [--multiway-tutorial] [--multiway-min-fitness F] [--multiway-our-pairs]
-// (--no-pcl leaves PCL out of the pairwise comparison, which takes it minutes; --ours-only
-// times our registration and merge alone.)
+// (--no-pcl leaves PCL out of the pairwise comparison; --ours-only times our registration and
+// merge alone.)
 
 #include "bench/bench_cli.h"
 #include "bench/bench_report.h"
@@ -190,7 +190,7 @@ int main(int argc, char** argv) {
   app.add_option("DATA_DIR", dataDir, "Folder holding bun.conf and the scans")
       ->capture_default_str();
   app.add_flag("!--no-cloudcompare", cloudCompare, "Leave CloudCompare's ICP out");
-  app.add_flag("!--no-pcl", pcl, "Leave PCL out of the pairwise comparison (it takes minutes)");
+  app.add_flag("!--no-pcl", pcl, "Leave PCL out of the pairwise comparison");
   app.add_flag("--ours-only", oursOnly, "Time our registration and merge alone");
   int repeat = 3;
   app.add_option("--repeat", repeat, "Runs of every timed step, ours and the peers' alternating")
