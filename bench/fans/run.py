@@ -63,8 +63,23 @@ def run(command, env=None):
     return wall, rss, out.decode()
 
 
-def machine_description():
-    """The keys `pointfan table1` writes for its machine (apps/pointfan/report.cpp)."""
+def build_compiler(build):
+    """The C++ compiler of BUILD_DIR (its CMakeCache.txt), as `--version` names it."""
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as f:
+            for line in f:
+                if line.startswith("CMAKE_CXX_COMPILER:"):
+                    compiler = line.split("=", 1)[1].strip()
+                    out = subprocess.run([compiler, "--version"], capture_output=True, text=True)
+                    return out.stdout.splitlines()[0] if out.stdout else compiler
+    except OSError:
+        pass
+    return "unknown"
+
+
+def machine_description(build):
+    """The keys `pointfan table1` writes for its machine (apps/pointfan/report.cpp); the
+    compiler is that of the build measured."""
     def first(path, key):
         try:
             with open(path) as f:
@@ -77,7 +92,7 @@ def machine_description():
     mem = first("/proc/meminfo", "MemTotal").split()
     return {"cpu": first("/proc/cpuinfo", "model name"), "cores": os.cpu_count(),
             "memory_bytes": int(mem[0]) * 1024 if mem else 0,
-            "os": first("/etc/os-release", "PRETTY_NAME"),
+            "os": first("/etc/os-release", "PRETTY_NAME"), "compiler": build_compiler(build),
             "python": platform.python_version()}
 
 
@@ -217,7 +232,7 @@ def main():
             print(f"{r['compared_with']} is {r['speedup_of_pointfan']:.2f}x faster than "
                   f"{r['method']} at {r['points']}")
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    report = {"machine": machine_description(), "commit": source_commit(), "mesh": args.mesh,
+    report = {"machine": machine_description(build), "commit": source_commit(), "mesh": args.mesh,
               "repeat": args.repeat,
               "order": "alternating: every method once per round, --repeat rounds",
               "threads": {name: t for name, (_, _, _, _, t, _) in methods.items()},
