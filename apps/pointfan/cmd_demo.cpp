@@ -344,8 +344,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
       ->capture_default_str();
   cmd->add_option("--time-limit", args->timeLimit, "Seconds one step may take")
       ->capture_default_str();
-  cmd->add_flag("--quick", args->quick,
-                "A small run (a few seconds): fewer, smaller scans, fast baselines only");
+  cmd->add_flag(
+      "--quick", args->quick,
+      "A small run: 4 views, smaller scans, 4,000 points, Table 1 at 1,248 and 2,600 points");
   cmd->add_flag("--no-table", args->noTable, "Skip the timing table");
   cmd->callback([args, &cli] { cli.setAction([args, &cli] { return runDemo(*args, cli); }); });
 }
