@@ -51,6 +51,7 @@ import math
 import os
 import resource
 import shutil
+import signal
 import socket
 import sys
 import tempfile
@@ -71,8 +72,23 @@ SAMPLE_FLOOR = 20000
 #: Times a tile whose verification failed is run again, each with twice the halo.
 MAX_RETRIES = 3
 
+#: Seconds to wait for the scheduler to answer (--scheduler), for a first worker to join, and
+#: for a worker to come back when none is left during a run.
+CONNECT_TIMEOUT = 20
+WORKER_WAIT = 60
+#: Seconds between two looks at the cluster while a stage runs (is any worker left?).
+WATCH_SECONDS = 1
+#: Seconds to wait for the dashboard page to answer before saying there is none.
+DASHBOARD_TIMEOUT = 2
+
 #: A tile's vertex columns saved as .npy files beside its .npz (ids first).
 _VERTEX_COLUMNS = ("ids", "positions", "normals", "labels", "colors")
+
+
+class ClusterError(RuntimeError):
+    """The cluster cannot run the job: the scheduler does not answer, no worker joins, a worker
+    cannot import the pointfan module or does not see the input or the work folder (the CLI:
+    one line, exit 1)."""
 
 
 def _column_path(folder, t, name):
@@ -508,13 +524,161 @@ def _ply_header(vertex_dtype, vertices, faces):
 
 
 def _wait(client, futures, show):
-    from distributed import progress
+    """The results of a stage's futures. The tasks of a worker that dies are run again on the
+    others (Dask's default); when none is left for WORKER_WAIT seconds (a worker that cannot
+    import pointfan closes as it receives its first task; others run out of memory) the run
+    stops with a ClusterError instead of waiting forever. When a task fails, the others are
+    cancelled: a shared cluster does not go on with a job that has failed."""
+    import threading
 
-    if show:
-        with contextlib.redirect_stdout(sys.stderr):
-            progress(futures)
-            print(file=sys.stderr)
-    return client.gather(futures)
+    from distributed import progress, wait
+
+    bar = None
+    try:
+        with contextlib.redirect_stdout(sys.stderr) if show else contextlib.nullcontext():
+            if show:
+                bar = threading.Thread(target=progress, args=(futures,), daemon=True)
+                bar.start()
+            alone_since = None
+            while True:
+                try:
+                    wait(futures, timeout=WATCH_SECONDS)
+                    break
+                except TimeoutError:
+                    pass
+                if client.scheduler_info().get("workers"):
+                    alone_since = None
+                    continue
+                alone_since = alone_since or time.monotonic()
+                if time.monotonic() - alone_since > WORKER_WAIT:
+                    raise ClusterError(
+                        f"no worker left in the cluster for {WORKER_WAIT} s: see the workers' "
+                        "logs (a worker that cannot import pointfan closes when it receives its "
+                        f"first task: {_MODULE_HINT})")
+            if bar is not None:
+                bar.join(WATCH_SECONDS)
+                print(file=sys.stderr)
+        return client.gather(futures)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            client.cancel(futures)
+        raise
+
+
+# ---------------------------------------------------------------------------------------------
+# The cluster: connecting, checking the workers, the dashboard, cleaning up.
+
+
+def _package_folder():
+    """The folder holding this pointfan package: what a worker's PYTHONPATH must hold."""
+    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+#: What a ClusterError about the module or the folders tells the user to do (docs/cluster.md).
+_MODULE_HINT = ("start every dask-worker with PYTHONPATH set to the folder holding the built "
+                f"pointfan/ package (here {_package_folder()}) on every machine")
+_SHARED_HINT = ("the input, the output's folder and --work-dir must be on a file system that "
+                "every machine mounts at the same path")
+
+
+def _connect(scheduler):
+    """A Client of the scheduler at `scheduler` once at least one worker has joined."""
+    from distributed import Client
+
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as error:
+        raise ClusterError(f"{scheduler}: no Dask scheduler answers within {CONNECT_TIMEOUT} s "
+                           f"({error})") from None
+    try:
+        client.wait_for_workers(1, timeout=WORKER_WAIT)
+    except TimeoutError:
+        client.close()
+        raise ClusterError(f"{scheduler}: no worker joined within {WORKER_WAIT} s (start "
+                           f"dask-worker {scheduler} on the machines)") from None
+    return client
+
+
+def _worker_probe():
+    """The function Client.run sends to every worker to say what it lacks for this job:
+    ``probe([(kind, path), ...])`` with kind "file" (must be readable) or "folder" (must be
+    writable) returns {"host", "problems": [(what, text)]}, what being "module" or "path".
+    Defined inside this function so that it is pickled by value and runs on a worker that
+    cannot import pointfan (module-level functions travel by their module's name)."""
+
+    def probe(paths):
+        import os
+        import socket
+
+        problems = []
+        try:
+            import pointfan._pointfan  # noqa: F401
+        except ImportError as error:
+            where = os.environ.get("PYTHONPATH")
+            problems.append(("module", f"cannot import {error.name or 'pointfan'} ({error}; "
+                                       + (f"PYTHONPATH={where}" if where else "PYTHONPATH unset")
+                                       + " there)"))
+        for kind, path in paths:
+            if kind == "file" and not os.access(path, os.R_OK):
+                problems.append(("path", f"cannot read {path}"))
+            if kind == "folder" and not (os.path.isdir(path) and os.access(path, os.W_OK)):
+                problems.append(("path", f"cannot write in {path}"))
+        return {"host": socket.gethostname(), "problems": problems}
+
+    return probe
+
+
+def _check_workers(client, paths):
+    """Raises ClusterError naming every worker that cannot import pointfan or does not see
+    `paths` ([(kind, path)] as for _worker_probe), with what to do."""
+    answers = client.run(_worker_probe(), paths, on_error="return")
+    problems, kinds = [], set()
+    for address, answer in sorted(answers.items()):
+        if isinstance(answer, BaseException):
+            problems.append(f"worker {address}: the check failed ({type(answer).__name__}: "
+                            f"{answer})")
+            continue
+        for what, text in answer["problems"]:
+            kinds.add(what)
+            problems.append(f"worker {address} on {answer['host']} {text}")
+    if problems:
+        hints = [hint for what, hint in (("module", _MODULE_HINT), ("path", _SHARED_HINT))
+                 if what in kinds]
+        raise ClusterError("; ".join(problems) + "".join(f": {h}" for h in hints))
+
+
+def _dashboard(client):
+    """(link, None) when the scheduler serves its dashboard page at link, else (None, why)."""
+    import urllib.request
+
+    try:
+        link = client.dashboard_link
+    except (AttributeError, KeyError):
+        link = None
+    if not link:
+        return None, "the scheduler runs no dashboard"
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    try:
+        with opener.open(link, timeout=DASHBOARD_TIMEOUT) as response:
+            page = response.read(4096).decode("utf-8", "replace")
+    except (OSError, ValueError):
+        return None, f"nothing answers at {link}"
+    # Without bokeh the scheduler's web server answers with this one sentence instead.
+    if "needs bokeh" in page:
+        return None, (f"{link} says the bokeh package is missing where the scheduler runs")
+    return link, None
+
+
+def _remove_folder(folder):
+    """Removes the work folder. Renamed first: a task still running on a worker after a
+    failure or an interrupt then finds no folder to write into, instead of creating files in
+    it while it is being removed."""
+    doomed = f"{folder}.removing"
+    try:
+        os.rename(folder, doomed)
+    except OSError:
+        doomed = folder
+    shutil.rmtree(doomed, ignore_errors=True)
 
 
 class _Stages:
@@ -555,6 +719,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     total_start = time.perf_counter()
     if op not in ("normals", "fans", "smooth", "reduce"):
         raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
+    # Workers on other machines (and dask-worker processes started in other folders) read and
+    # write by absolute paths.
     input_path, output_path = os.fspath(input_path), os.fspath(output_path)
     if not output_path.endswith(".ply"):
         raise TilingError(f"{output_path}: the output must be a .ply file")
@@ -583,9 +749,9 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         show_progress = sys.stderr.isatty()
     log = log or (lambda text: None)
 
-    base = work_dir or out_dir
     if work_dir and not os.path.isdir(work_dir):
         raise TilingError(f"--work-dir {work_dir}: no such folder")
+    base = os.path.abspath(work_dir) if work_dir else out_dir
     folder = tempfile.mkdtemp(prefix="pointfan-work-", dir=base)
     tmp_output = os.path.join(out_dir, f".{os.path.basename(output_path)}.{uuid.uuid4().hex}.tmp")
     cluster = None
@@ -593,7 +759,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     stages = _Stages()
     try:
         with stages.stage("prepare"):
-            layout = tiling.ply_layout(input_path)
+            layout = tiling.ply_layout(os.path.abspath(input_path))
             converted = False
             if layout is None:
                 # Not a binary PLY with fixed-size vertices: read here once (ascii PLY, OFF,
@@ -616,15 +782,15 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             from distributed import Client, LocalCluster
 
             if scheduler:
-                client = Client(scheduler)
+                client = _connect(scheduler)
             else:
                 cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
                                        memory_limit=memory_limit, dashboard_address=None
                                        if not _have_bokeh() else ":0")
                 client = Client(cluster)
-            link = getattr(client, "dashboard_link", None)
-            if link and _have_bokeh():
-                log(f"dashboard: {link}")
+            link, why = _dashboard(client)
+            log(f"dashboard: {link}" if link else f"dashboard: none ({why})")
+        _check_workers(client, [("file", layout.path), ("folder", folder), ("folder", out_dir)])
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         run_key = uuid.uuid4().hex[:8]
 
@@ -770,7 +936,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         with contextlib.suppress(FileNotFoundError):
             os.remove(tmp_output)
         if not keep_work:
-            shutil.rmtree(folder, ignore_errors=True)
+            _remove_folder(folder)
         if own_client and client is not None:
             client.close()
         if cluster is not None:
@@ -781,6 +947,22 @@ def _have_bokeh():
     import importlib.util
 
     return importlib.util.find_spec("bokeh") is not None
+
+
+class _Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived (a BaseException, as KeyboardInterrupt: no handler of
+    Exception swallows it)."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_terminated(signum, frame):
+    # Further signals would interrupt the clean-up: ignored from now on.
+    for other in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(other, signal.SIG_IGN)
+    raise _Terminated(signum)
 
 
 def main(argv=None):
@@ -819,6 +1001,10 @@ def main(argv=None):
         if not args.quiet:
             print(text, file=sys.stderr)
 
+    # A batch system's SIGTERM (or a closed terminal's SIGHUP) stops the run as Ctrl-C does:
+    # the finally blocks remove the temporary output and the work folder.
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, _raise_terminated)
     try:
         import pointfan
 
@@ -838,9 +1024,15 @@ def main(argv=None):
     except (TilingError, ValueError) as error:
         print(f"pointfan: error: {error}", file=sys.stderr)
         return 2
+    except ClusterError as error:
+        print(f"pointfan: error: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("pointfan: interrupted", file=sys.stderr)
         return 130
+    except _Terminated as stop:
+        print(f"pointfan: {signal.Signals(stop.signum).name}: stopped", file=sys.stderr)
+        return 128 + stop.signum
     log(f"{args.op}: {index['points']} points in {len(index['tiles'])} tiles "
         f"(halo {index['halo']:.4g}) -> {args.out}, {index['seconds']['total']:.2f} s")
     return 0
