@@ -42,6 +42,14 @@ and tiles stay independent. Its output lists the kept points tile by tile.
 
 Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
 counts, halo sizes and the seconds per stage.
+
+On a cluster (``--scheduler``, docs/cluster.md) every worker is checked before the first task:
+one that cannot import pointfan, or does not see the input, the work folder or the output's
+folder, stops the run with a ClusterError naming it (the CLI: one line, exit 1). Paths are made
+absolute for the workers. The tasks of a worker that dies are run again on the others (every
+task writes under a temporary name and renames); a run left without workers for WORKER_WAIT
+seconds stops. SIGTERM and SIGHUP stop the CLI as Ctrl-C does (exit 143, 129); a failure or a
+stop leaves neither the output nor the work folder behind.
 """
 
 import argparse
@@ -546,6 +554,8 @@ def _wait(client, futures, show):
                     break
                 except TimeoutError:
                     pass
+                if any(f.status == "error" for f in futures):
+                    break  # gather raises it now, not once every other task is done
                 if client.scheduler_info().get("workers"):
                     alone_since = None
                     continue
@@ -559,9 +569,16 @@ def _wait(client, futures, show):
                 bar.join(WATCH_SECONDS)
                 print(file=sys.stderr)
         return client.gather(futures)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(Exception):
             client.cancel(futures)
+        if type(error).__name__ == "KilledWorker" and hasattr(error, "allowed_failures"):
+            last = getattr(error.last_worker, "address", error.last_worker)
+            raise ClusterError(
+                f"task {error.task}: the workers running it died {error.allowed_failures + 1} "
+                f"times (the last one {last}), and Dask gives up on a task then "
+                f"(distributed.scheduler.allowed-failures = {error.allowed_failures}): see the "
+                "workers' logs (a worker over its --memory-limit is killed)") from None
         raise
 
 

@@ -1,9 +1,9 @@
 """The driver on a real multi-process Dask cluster: `dask-scheduler` and `dask-worker`
 processes on 127.0.0.1 (Debian's python3-distributed), the CLI run with ``--scheduler``.
 
-Four schedulers are started at once for the module: one with two workers that import the built
+Five schedulers are started at once for the module: one with two workers that import the built
 module (a worker is killed mid-run there), two with a worker whose PYTHONPATH lacks it, one
-with no worker. The driver runs from a folder other than the workers' with relative paths, as
+with no worker, one that gives up on a task when its worker dies. The driver runs from a folder other than the workers' with relative paths, as
 it would on a cluster's login node. Every process is started in its own session and stopped at
 the end of the module; the fixture then checks that no process of any of them is left.
 
@@ -130,7 +130,8 @@ def _read_scheduler_file(path):
 
 
 class Cluster:
-    def __init__(self, name, procs, folder, workers, worker_env, dashboard=False):
+    def __init__(self, name, procs, folder, workers, worker_env, dashboard=False,
+                 scheduler_env=None):
         self.name = name
         self.folder = folder
         self.scheduler_file = os.path.join(folder, f"{name}-scheduler.json")
@@ -139,7 +140,7 @@ class Cluster:
                             "--idle-timeout", "600"]
         if not dashboard:
             args.append("--no-dashboard")
-        self.scheduler = procs.start(f"{name}-scheduler", args)
+        self.scheduler = procs.start(f"{name}-scheduler", args, env=scheduler_env)
         self.info = None
         self.workers = []
         self._pending = (procs, workers, worker_env)
@@ -175,8 +176,9 @@ class Cluster:
 @pytest.fixture(scope="module")
 def clusters(tmp_path_factory):
     """{"good": two workers with the module, "bare" and "doomed": one worker without it each
-    (the doomed one is made to take a task, and closes), "empty": no worker}, started together;
-    every process stopped at the end, and checked gone."""
+    (the doomed one is made to take a task, and closes), "empty": no worker, "fragile": one
+    worker, a task given up after one death}, started together; every process stopped at the
+    end, and checked gone."""
     folder = str(tmp_path_factory.mktemp("cluster"))
     procs = Processes(folder)
     bare_env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -186,6 +188,10 @@ def clusters(tmp_path_factory):
             "bare": Cluster("bare", procs, folder, 1, bare_env),
             "doomed": Cluster("doomed", procs, folder, 1, bare_env),
             "empty": Cluster("empty", procs, folder, 0, None),
+            # Gives up on a task as soon as one worker dies running it (Dask's default: 3).
+            "fragile": Cluster("fragile", procs, folder, 1, dict(os.environ),
+                               scheduler_env=dict(
+                                   os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0")),
         }
         for cluster in found.values():
             cluster.start_workers()
@@ -379,3 +385,25 @@ def test_a_scheduler_without_workers_or_without_answer_is_a_cluster_error(
     with pytest.raises(distributed.ClusterError, match=f"{nobody}: no Dask scheduler answers"):
         distributed.run("fans", bunny_ply, str(tmp_path / "b.ply"), scheduler=nobody)
     assert _listing(str(tmp_path)) == []
+
+
+def test_a_task_whose_workers_died_is_one_line_and_leaves_no_files(clusters, bunny_ply,
+                                                                   tmp_path):
+    procs, fragile = clusters["procs"], clusters["fragile"]
+    client = fragile.client()
+    try:
+        run_dir = _run_folder(tmp_path, bunny_ply)
+        driver = _driver(procs, run_dir, "fragile-driver", fragile.address, "--quiet")
+        worker = fragile.workers[0]
+        _wait_for("a tile running", lambda: driver.poll() is not None or any(
+            str(key).startswith("tile-") for keys in client.processing().values()
+            for key in keys), timeout=RUN_TIMEOUT)
+        os.kill(worker.pid, signal.SIGKILL)
+        output = _finish(driver)
+    finally:
+        client.close()
+    assert driver.returncode == 1, output
+    assert output.count("\n") == 1 and output.startswith("pointfan: error: task tile-"), output
+    assert "the workers running it died 1 times" in output
+    assert "distributed.scheduler.allowed-failures = 0" in output
+    assert _listing(run_dir) == ["in.ply", "work"]
