@@ -63,6 +63,7 @@ import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 import uuid
 
@@ -736,8 +737,6 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     total_start = time.perf_counter()
     if op not in ("normals", "fans", "smooth", "reduce"):
         raise TilingError(f"operator '{op}' is not one of normals, fans, smooth, reduce")
-    # Workers on other machines (and dask-worker processes started in other folders) read and
-    # write by absolute paths.
     input_path, output_path = os.fspath(input_path), os.fspath(output_path)
     if not output_path.endswith(".ply"):
         raise TilingError(f"{output_path}: the output must be a .ply file")
@@ -776,6 +775,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     stages = _Stages()
     try:
         with stages.stage("prepare"):
+            # Workers on other machines (and dask-worker processes started in other folders)
+            # read and write by absolute paths.
             layout = tiling.ply_layout(os.path.abspath(input_path))
             converted = False
             if layout is None:
@@ -1019,9 +1020,20 @@ def main(argv=None):
             print(text, file=sys.stderr)
 
     # A batch system's SIGTERM (or a closed terminal's SIGHUP) stops the run as Ctrl-C does:
-    # the finally blocks remove the temporary output and the work folder.
-    for signum in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(signum, _raise_terminated)
+    # the finally blocks remove the temporary output and the work folder. The caller's handlers
+    # come back at the end (main may be called from a program, in its main thread only).
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {signum: signal.signal(signum, _raise_terminated)
+                    for signum in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        return _main(args, log)
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+
+
+def _main(args, log):
     try:
         import pointfan
 
