@@ -37,6 +37,8 @@ pf_add_test(support_test_data_test SOURCES support/test_data_test.cpp LIBS pf::p
 
 add_subdirectory(pointcloud)
 add_subdirectory(cli)
+# Python tests of scripts/figures and scripts/bench_envelope.py (no C++ target).
+add_subdirectory(figures)
 if(PF_WITH_REGISTRATION)
   add_subdirectory(registration)
 endif()
