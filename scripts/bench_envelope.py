@@ -12,6 +12,7 @@ RAW.json (the bench program's own JSON) and writes, atomically, OUT:
     {"name": NAME, "date": start time (UTC, ISO 8601), "wall_seconds": the command's wall time,
      "commit": `git rev-parse HEAD`, "dirty": whether `git status --porcelain` lists anything,
      "machine": {"cpu", "cores", "memory_gib", "os", "kernel", "compiler"},
+     "load_average_before": the 1, 5 and 15 minute load averages when it started,
      "command": the exact command line (environment and redirection included),
      "result": RAW.json's contents}
 
@@ -142,6 +143,7 @@ def main():
 
     commit = git("rev-parse", "HEAD").strip()
     dirty = bool(git("status", "--porcelain").strip())
+    load_before = [round(x, 2) for x in os.getloadavg()]
     started = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
     print(f"scripts/bench: {line}", file=sys.stderr, flush=True)
     start = time.perf_counter()
@@ -169,6 +171,8 @@ def main():
         "commit": commit,
         "dirty": dirty,
         "machine": machine(args.build),
+        # Other work on the machine when the run started (1, 5 and 15 minute load averages).
+        "load_average_before": load_before,
         "command": line,
         "result": result,
     }

@@ -282,6 +282,7 @@ def test_the_envelope_records_where_the_figures_come_from(tmp_path):
     for key in ("cpu", "cores", "memory_gib", "os", "compiler"):
         assert key in env["machine"]
     assert env["machine"]["cores"] == os.cpu_count()
+    assert len(env["load_average_before"]) == 3
     # A failing command writes nothing and passes its exit code on.
     out.unlink()
     failing = subprocess.run([PYTHON, ENVELOPE, "x", "--out", str(out), "--result", str(raw), "--",
