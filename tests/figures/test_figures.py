@@ -170,6 +170,15 @@ def test_medians_are_preferred_where_runs_were_recorded():
     assert "result.timed.median" in src.keys and "result.plain" in src.keys
 
 
+def test_the_text_says_how_many_runs_a_time_is_the_median_of(tmp_path):
+    env = fixture("reduction")
+    one = figures.render_reduction(figures.Source("reduction", env, "x"))
+    assert "times from one run" in one
+    env["result"]["pointfan"]["seconds"] = {"runs": [3.0, 1.0, 2.0], "median": 2.0}
+    three = figures.render_reduction(figures.Source("reduction", env, "x"))
+    assert "times from the median of 3 runs" in three and "**2.00 s**" in three
+
+
 def test_google_benchmark_median_aggregate_or_median_of_runs():
     entries = [{"run_name": "BM_A/real_time", "run_type": "iteration", "real_time": t, "time_unit": "ms"}
                for t in (10.0, 30.0, 20.0)]
