@@ -40,6 +40,8 @@ pf_add_test(bench_report_test SOURCES bench/bench_report_test.cpp
 
 add_subdirectory(pointcloud)
 add_subdirectory(cli)
+# Python tests of scripts/figures and scripts/bench_envelope.py (no C++ target).
+add_subdirectory(figures)
 if(PF_WITH_REGISTRATION)
   add_subdirectory(registration)
 endif()
