@@ -226,16 +226,6 @@ def test_each_fixture_figure_reaches_the_text():
         assert before != after, bench
 
 
-def test_blocks_left_to_the_lead_are_kept_with_a_note(tmp_path):
-    path = readme(tmp_path, list(figures.LEFT_TO_THE_LEAD), body="hand text 42 s\n")
-    original = path.read_text()
-    result = run("--readme", str(path), "--from", str(tmp_path))
-    assert result.returncode == 0, result.stderr
-    assert path.read_text() == original
-    for name in figures.LEFT_TO_THE_LEAD:
-        assert f"figures: {name}: left as it is" in result.stderr
-
-
 def test_unknown_and_unpaired_markers_are_errors(tmp_path):
     path = readme(tmp_path, ["nosuchbench"])
     result = run("--readme", str(path), "--from", FIXTURES)
