@@ -213,7 +213,9 @@ def test_each_fixture_figure_reaches_the_text():
     cases = {"modelling": ("edit", "seconds"), "smoothing": ("runs", 0, "taubin", "seconds_smoothing"),
              "reduction": ("pointfan", "fan_distance_mean"), "large": ("rows", 0, "wall_seconds"),
              "fans": ("rows", 0, "seconds"), "registration": ("ours", "seconds", "registration"),
-             "distributed": (0, "total_s")}
+             "distributed": (0, "total_s"), "table1": ("rows", 0, "seconds"),
+             "baselines": ("rows", 0, "ours", "seconds_library"),
+             "sweep": ("artifacts", "noise", "levels", 0, "methods", "fans", "fscore")}
     for bench, path in cases.items():
         env = fixture(bench)
         before = figures.RENDERERS[bench](figures.Source(bench, env, "x"))
