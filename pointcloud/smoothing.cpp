@@ -31,6 +31,9 @@ double secondsSince(Clock::time_point start) {
 // its distance from p: the plane of the triangle (and with it the flattening) is undefined
 // there, and the near-zero area would only inject rounding noise.
 constexpr double kCollinearSine = 1e-9;
+// A ring polygon whose vector area is below this fraction of its squared size has no normal
+// (collinear or coincident members): the same relative scale as kCollinearSine.
+constexpr double kFlatPolygon = 1e-9;
 // The least-squares problem is singular when sum_e c_{e,j}^2 (units: length^4) is this small
 // relative to the fourth power of the ring's size; then the uniform weights are used.
 constexpr double kSingularRelative = 1e-20;
@@ -155,11 +158,39 @@ NeighbourhoodOptions neighbourhoodOptions(const SmoothingOptions& options) {
   return nbOptions;
 }
 
+// The unit normal of a ring for the geometric operator: the vector area of the ring polygon,
+// sum_x (q_x - p) x (q_{x+1} - p) cyclically, whose value does not depend on p (the cross terms
+// with p cancel around a closed polygon) but which is evaluated relative to p for precision far
+// from the origin. An open ring is closed by its chord across the gap: on a plane the polygon
+// still lies in the plane. Every input is a ring member, so the support stays within the ring.
+// False when the polygon has no area relative to its size (collinear or coincident members).
+bool ringNormal(const std::vector<Eigen::Vector3d>& in, const IndexRange& ring,
+                const Eigen::Vector3d& p, Eigen::Vector3d& normal) {
+  const std::size_t k = ring.size();
+  if (k < 3) return false;
+  Eigen::Vector3d area = Eigen::Vector3d::Zero();
+  double scale2 = 0.0;
+  Eigen::Vector3d previous = in[ring[k - 1]] - p;
+  for (std::size_t x = 0; x < k; ++x) {
+    const Eigen::Vector3d current = in[ring[x]] - p;
+    area += previous.cross(current);
+    scale2 = std::max(scale2, current.squaredNorm());
+    previous = current;
+  }
+  const double length = area.norm();
+  if (!std::isfinite(length) || !(length > kFlatPolygon * scale2)) return false;
+  normal = area / length;
+  return true;
+}
+
 // The per-point weights of one operator, flat like the rings (gamma[offsets[i] + x] belongs to
 // ring member x of point i), and the step scale of each point.
 struct StepWeights {
   std::vector<double> gamma;
   std::vector<double> scale;  // 0 = the point does not move
+  // Geometric: the normal of each boundary point's ring at the positions where its rings were
+  // built (zero when it has none), fixed until they are rebuilt (see stepGeometric).
+  std::vector<Eigen::Vector3d> boundaryNormal;
 };
 
 // Computes the weights of every point the mask lets move from `positions`. Each point reads
@@ -169,10 +200,16 @@ void computeWeights(const std::vector<Eigen::Vector3d>& positions, const Neighbo
                     const SmoothingOptions& options, StepWeights& weights,
                     std::vector<std::uint8_t>& fellBack) {
   const std::size_t n = positions.size();
-  const bool geometric = options.op == SmoothingOperator::Linsen;
+  const bool geometric =
+      options.op == SmoothingOperator::Linsen || options.op == SmoothingOperator::Geometric;
   const bool fixBoundary = options.boundary == BoundaryPolicy::Fixed;
   weights.gamma.resize(nb.indices.size());
   weights.scale.resize(n);
+  // The boundary normals only when the rings are new (run() clears them then), not at every
+  // update of the weights (updateWeights), which would let them feed back again.
+  const bool normals =
+      options.op == SmoothingOperator::Geometric && weights.boundaryNormal.size() != n;
+  if (normals) weights.boundaryNormal.assign(n, Eigen::Vector3d::Zero());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
                     [&](const tbb::blocked_range<std::size_t>& range) {
                       std::vector<Eigen::Vector3d> rel;
@@ -184,6 +221,11 @@ void computeWeights(const std::vector<Eigen::Vector3d>& positions, const Neighbo
                                            !(fixBoundary && nb.isBoundary(i));
                         weights.scale[i] = moves ? 1.0 : 0.0;
                         if (!moves) continue;
+                        if (normals && nb.isBoundary(i)) {
+                          Eigen::Vector3d normal;
+                          if (ringNormal(positions, ring, positions[i], normal))
+                            weights.boundaryNormal[i] = normal;
+                        }
                         if (geometric) {
                           rel.resize(k);
                           for (int x = 0; x < k; ++x) rel[x] = positions[ring[x]] - positions[i];
@@ -232,6 +274,55 @@ void step(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& 
                           delta += gamma[x] * (in[ring[x]] - p);
                         }
                         out[i] = p + (factor * weights.scale[i]) * delta;
+                      }
+                      counter.add(range.size());
+                    });
+}
+
+// One Jacobi step of the geometric operator: out[i] = in[i] + factor * delta with
+// delta = n n^T u + scale_i (I - n n^T) g, u = mean_x (q_x - p) the uniform Laplacian and
+// g = sum_x gamma_x (q_x - p) the paper's operator. The normal comes from `in`, so the step
+// reads only `in`, like step(). Rings without a normal take step()'s step with the paper's
+// operator alone (which itself falls back to the uniform weights on rings without area).
+// Boundary points use the normal of their ring where the rings were built, not the current one:
+// there the centroid lies half a spacing inside, so n.(c - p) multiplies any tilt of n by that
+// lever arm, and the normal of a thin open ring tilts with every rounding error of its
+// members; recomputed each step this fed back and grew 10x per iteration on a tilted irregular
+// plane (1e-15 to 4e-4 in 10 iterations). Fixed, it cannot feed back. A closed ring surrounds
+// p (small lever arm) and its polygon is well conditioned, so it follows the current shape.
+void stepGeometric(const std::vector<Eigen::Vector3d>& in, std::vector<Eigen::Vector3d>& out,
+                   const Neighbourhoods& nb, const StepWeights& weights, double factor,
+                   ProgressCounter& counter) {
+  const std::size_t n = in.size();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (weights.scale[i] == 0.0) {
+                          out[i] = in[i];
+                          continue;
+                        }
+                        const IndexRange ring = nb.ring(i);
+                        const double* gamma = weights.gamma.data() + nb.offsets[i];
+                        const Eigen::Vector3d p = in[i];
+                        Eigen::Vector3d uniform = Eigen::Vector3d::Zero();
+                        Eigen::Vector3d paper = Eigen::Vector3d::Zero();
+                        for (std::size_t x = 0; x < ring.size(); ++x) {
+                          const Eigen::Vector3d d = in[ring[x]] - p;
+                          uniform += d;
+                          paper += gamma[x] * d;
+                        }
+                        uniform /= double(ring.size());
+                        Eigen::Vector3d normal = weights.boundaryNormal[i];
+                        const bool hasNormal = nb.isBoundary(i) ? normal.squaredNorm() > 0.0
+                                                                : ringNormal(in, ring, p, normal);
+                        if (!hasNormal) {
+                          out[i] = p + (factor * weights.scale[i]) * paper;
+                          continue;
+                        }
+                        const Eigen::Vector3d tangential = paper - normal.dot(paper) * normal;
+                        const Eigen::Vector3d delta =
+                            normal.dot(uniform) * normal + weights.scale[i] * tangential;
+                        out[i] = p + factor * delta;
                       }
                       counter.add(range.size());
                     });
@@ -336,6 +427,7 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
   std::vector<std::uint8_t> fellBack(n, 0);  // by slot
   StepWeights weights;
   const bool twoSteps = options.op != SmoothingOperator::Laplace;
+  const auto stepWith = options.op == SmoothingOperator::Geometric ? stepGeometric : step;
   const std::size_t steps = std::size_t(options.iterations) * (twoSteps ? 2 : 1);
   {
     ProgressCounter counter(options.progress, "smoothing", steps * n);
@@ -347,13 +439,14 @@ SmoothingResult run(const PointCloud& cloud, const Neighbourhoods* given,
         own = {};
       }
       arena.execute([&] {
+        if (rebuilt) weights.boundaryNormal.clear();
         if (rebuilt || options.updateWeights)
           computeWeights(current, rings, slotOptions, weights, fellBack);
-        step(current, next, rings, weights, options.lambda, counter);
+        stepWith(current, next, rings, weights, options.lambda, counter);
         current.swap(next);
         if (twoSteps) {
           if (options.updateWeights) computeWeights(current, rings, slotOptions, weights, fellBack);
-          step(current, next, rings, weights, options.mu, counter);
+          stepWith(current, next, rings, weights, options.mu, counter);
           current.swap(next);
         }
       });

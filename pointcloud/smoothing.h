@@ -20,6 +20,15 @@ enum class SmoothingOperator {
   Linsen,   ///< the paper's geometric operator p* = sum gamma_i q_i, with Taubin's lambda|mu steps
   Taubin,   ///< uniform Laplacian (centroid of the ring), lambda|mu steps (Taubin 1995)
   Laplace,  ///< uniform Laplacian, lambda steps only (shrinks)
+  /// Geometry-aware and noise-removing, with Taubin's lambda|mu steps: along the ring's normal
+  /// n (the vector area of the ring polygon, from the current positions) the uniform Laplacian,
+  /// across it the paper's operator: p* - p = n n^T (c - p) + (I - n n^T) (p_linsen - p), with
+  /// c the ring's centroid. On any planar ring both parts vanish (the normal part because c
+  /// lies in the plane, the tangential one because the paper's operator reproduces planes), so
+  /// irregular planes stay fixed and points do not slide within the surface; off the plane the
+  /// uniform part removes the noise as Taubin's operator does, and lambda|mu keeps the volume.
+  /// Boundary points (open rings) take the paper's operator alone (see smoothing.cpp).
+  Geometric,
 };
 
 /// What happens to a boundary point (its ring does not close, Neighbourhoods::isBoundary).
@@ -88,12 +97,13 @@ struct SmoothingOptions {
   /// positions (and normals) bit-identical but still serve as neighbours of the others.
   std::vector<bool> mask;
   BoundaryPolicy boundary = BoundaryPolicy::Smooth;
-  /// Linsen: recompute the geometric weights from the current positions before every step
-  /// (true), or only when the neighbourhoods are built (false: Guskov et al.'s choice, weights
+  /// Linsen, Geometric: recompute the geometric weights from the current positions before every
+  /// step (true), or only when the neighbourhoods are built (false: Guskov et al.'s choice, weights
   /// of the input geometry; the operator is then linear between rebuilds).
   bool updateWeights = false;
   /// Linsen: scale each point's step by 2 / (1 + sum_i |gamma_i|) where that is below 1, so
   /// that Taubin's lambda|mu steps stay stable with weights of both signs (see smoothing.cpp).
+  /// Geometric: the same scale on the tangential part only (the normal part has convex weights).
   bool normaliseSteps = true;
   /// When the input has normals: refit them on the smoothed positions (plane normals of
   /// fresh neighbourhoods, each flipped to agree with the point's input normal). When false,
@@ -116,7 +126,8 @@ struct SmoothingResult {
   double meanDisplacement = 0;     ///< mean |p_out - p_in| over the masked points, model units
   double maxDisplacement = 0;      ///< max |p_out - p_in| over the masked points, model units
   std::size_t smoothedPoints = 0;  ///< points the mask let move
-  /// Points whose geometric weights fell back to uniform 1/k in at least one step (Linsen).
+  /// Points whose geometric weights fell back to uniform 1/k in at least one step (Linsen,
+  /// Geometric).
   std::size_t fallbacks = 0;
   std::size_t neighbourhoodBuilds = 0;  ///< computeNeighbourhoods calls (incl. normals refit)
   double secondsNeighbourhoods = 0;     ///< computing neighbourhoods, incl. the normals refit

@@ -1,5 +1,6 @@
 // pointfan smooth: Section 4 of Linsen (2001) — the paper's geometric operator with Taubin's
-// lambda|mu steps, the uniform Laplacian with lambda|mu (Taubin), or lambda only (Laplace).
+// lambda|mu steps, the uniform Laplacian with lambda|mu (Taubin), or lambda only (Laplace), and
+// the geometric operator (uniform Laplacian along the normal, the paper's across it).
 
 #include "apps/pointfan/cli.h"
 #include "apps/pointfan/neighbourhood_options.h"
@@ -33,9 +34,10 @@ struct SmoothArgs {
 pointcloud::SmoothingOptions smoothingOptions(const SmoothArgs& a, const Cli& cli) {
   pointcloud::SmoothingOptions o;
   o.neighbourhood = neighbourhoodOptions(a.nb, cli);
-  o.op = a.op == "linsen"   ? pointcloud::SmoothingOperator::Linsen
-         : a.op == "taubin" ? pointcloud::SmoothingOperator::Taubin
-                            : pointcloud::SmoothingOperator::Laplace;
+  o.op = a.op == "linsen"      ? pointcloud::SmoothingOperator::Linsen
+         : a.op == "taubin"    ? pointcloud::SmoothingOperator::Taubin
+         : a.op == "geometric" ? pointcloud::SmoothingOperator::Geometric
+                               : pointcloud::SmoothingOperator::Laplace;
   o.iterations = a.iterations;
   o.lambda = a.lambda;
   o.mu = a.mu;
@@ -81,7 +83,9 @@ int runSmooth(const SmoothArgs& a, Cli& cli) {
   cli.json["k"] = a.nb.k;
   cli.json["lambda"] = a.lambda;
   if (options.op != pointcloud::SmoothingOperator::Laplace) cli.json["mu"] = a.mu;
-  if (options.op == pointcloud::SmoothingOperator::Linsen) cli.json["fallbacks"] = r.fallbacks;
+  if (options.op == pointcloud::SmoothingOperator::Linsen ||
+      options.op == pointcloud::SmoothingOperator::Geometric)
+    cli.json["fallbacks"] = r.fallbacks;
   cli.json["neighbourhood_builds"] = r.neighbourhoodBuilds;
   cli.out() << a.out << ": " << points << " points smoothed (" << a.op << ", " << r.iterations
             << " iterations), mean displacement " << r.meanDisplacement << "\n";
@@ -96,13 +100,15 @@ void add_smooth_command(CLI::App& app, Cli& cli) {
       "smooth",
       "Smooth a point cloud over its neighbourhoods (Linsen 2001, Section 4): linsen = the "
       "paper's geometric operator with Taubin's lambda|mu steps, taubin = uniform Laplacian "
-      "with lambda|mu, laplace = uniform Laplacian, lambda only");
+      "with lambda|mu, laplace = uniform Laplacian, lambda only, geometric = the uniform "
+      "Laplacian along the ring's normal and the paper's operator across it, lambda|mu "
+      "(removes noise like taubin, keeps irregular planes fixed like linsen)");
   cmd->add_option("input", a->input, "Point cloud (.ply, .off, .xyz, .pcd; a mesh's vertices)")
       ->required();
   cmd->add_option("--out", a->out, "Output (.ply, .off, .xyz); a mesh keeps its faces")->required();
-  cmd->add_option("--operator", a->op, "linsen | taubin | laplace")
+  cmd->add_option("--operator", a->op, "linsen | taubin | laplace | geometric")
       ->capture_default_str()
-      ->check(CLI::IsMember({"linsen", "taubin", "laplace"}));
+      ->check(CLI::IsMember({"linsen", "taubin", "laplace", "geometric"}));
   cmd->add_option("--iterations", a->iterations,
                   "Iterations (one lambda step and one mu step each; laplace: lambda only)")
       ->capture_default_str();
@@ -119,10 +125,10 @@ void add_smooth_command(CLI::App& app, Cli& cli) {
       ->capture_default_str()
       ->check(CLI::IsMember({"smooth", "fixed"}));
   cmd->add_flag("--update-weights", a->updateWeights,
-                "linsen: recompute the weights before every step (default: once per "
+                "linsen, geometric: recompute the weights before every step (default: once per "
                 "neighbourhood build)");
   cmd->add_flag("--no-normalise", a->noNormalise,
-                "linsen: do not scale steps by 2 / (1 + sum |gamma|) (may diverge)");
+                "linsen, geometric: do not scale steps by 2 / (1 + sum |gamma|) (may diverge)");
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
   cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runSmooth(*a, cli); }); });
 }

@@ -36,7 +36,8 @@ SmoothingOperator parseOperator(const std::string& name) {
   if (name == "linsen") return SmoothingOperator::Linsen;
   if (name == "taubin") return SmoothingOperator::Taubin;
   if (name == "laplace") return SmoothingOperator::Laplace;
-  throw InputError("operator: '" + name + "' is not one of linsen, taubin, laplace");
+  if (name == "geometric") return SmoothingOperator::Geometric;
+  throw InputError("operator: '" + name + "' is not one of linsen, taubin, laplace, geometric");
 }
 
 BoundaryPolicy parseBoundary(const std::string& name) {

@@ -373,8 +373,11 @@ void registerTiles(py::module_& m) {
           options.op = SmoothingOperator::Taubin;
         else if (op == "laplace")
           options.op = SmoothingOperator::Laplace;
+        else if (op == "geometric")
+          options.op = SmoothingOperator::Geometric;
         else
-          throw InputError("operator: '" + op + "' is not one of linsen, taubin, laplace");
+          throw InputError("operator: '" + op +
+                           "' is not one of linsen, taubin, laplace, geometric");
         if (boundary != "smooth" && boundary != "fixed")
           throw InputError("boundary: '" + boundary + "' is not one of smooth, fixed");
         options.boundary = boundary == "fixed" ? BoundaryPolicy::Fixed : BoundaryPolicy::Smooth;

@@ -50,7 +50,7 @@ TEST(SmoothCommand, WritesTheSmoothedCloudAndTheJsonKeys) {
   const auto in = tmp / "noisy.ply";
   const auto cloud = noisySphere(4000);
   pointcloud::writePly(in, cloud);
-  for (const std::string op : {"linsen", "taubin", "laplace"}) {
+  for (const std::string op : {"linsen", "taubin", "laplace", "geometric"}) {
     const auto out = tmp / (op + ".ply");
     const auto r = runPointfan({"smooth", in.string(), "--out", out.string(), "--operator", op,
                                 "--iterations", "5", "--json", "-", "--quiet"});
@@ -62,7 +62,7 @@ TEST(SmoothCommand, WritesTheSmoothedCloudAndTheJsonKeys) {
     EXPECT_EQ(j["operator"].get<std::string>(), op);
     for (const char* key : {"total", "read", "neighbourhoods", "smoothing", "write"})
       EXPECT_TRUE(j["seconds"].contains(key)) << key;
-    EXPECT_EQ(j.contains("fallbacks"), op == "linsen");
+    EXPECT_EQ(j.contains("fallbacks"), op == "linsen" || op == "geometric");
     const auto smoothed = pointcloud::readPointCloud(out);
     ASSERT_EQ(smoothed.size(), cloud.size());
     EXPECT_TRUE(smoothed.hasColors()) << "attributes are kept";

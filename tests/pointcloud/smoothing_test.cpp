@@ -7,6 +7,7 @@
 #include "pointcloud/io.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood.h"
+#include "pointcloud/sampling.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -337,6 +338,108 @@ TEST(Smoothing, TaubinKeepsTheSphereWhereLaplaceShrinksIt) {
   EXPECT_GT(1.0 - laplace, 3.0 * std::abs(1.0 - taubin));
 }
 
+// ---------------------------------------------------------------------------------------------
+// The geometric operator: the uniform Laplacian along the ring's normal, the paper's across it.
+
+// The bar for noise removal: within 1.2x of Taubin's RMS after the same iterations.
+constexpr double kWithinTaubin = 1.2;
+
+PointCloud radiallyNoisySphere(std::size_t n, double sigma, std::uint64_t seed) {
+  PointCloud c = test::sphere(n, 1.0, Eigen::Vector3d::Zero(), seed);
+  std::mt19937_64 rng(seed + 2000);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (auto& p : c.positions) p *= 1.0 + g(rng);
+  return c;
+}
+
+TEST(GeometricSmoothing, RemovesNoiseOnASphereLikeTaubinWithoutShrinking) {
+  constexpr double kSigma = 0.01;  // radial noise, 1 % of the radius (0.4 point spacings)
+  const PointCloud noisy = radiallyNoisySphere(20000, kSigma, 33);
+  SmoothingOptions options;
+  options.iterations = 10;
+  options.op = SmoothingOperator::Taubin;
+  const SmoothingResult taubin = smoothPointCloud(noisy, options);
+  options.op = SmoothingOperator::Geometric;
+  const SmoothingResult geometric = smoothPointCloud(noisy, options);
+  options.op = SmoothingOperator::Linsen;
+  const SmoothingResult linsen = smoothPointCloud(noisy, options);
+  const double before = rmsToUnitSphere(noisy);
+  const double rmsTaubin = rmsToUnitSphere(taubin.cloud);
+  const double rmsGeometric = rmsToUnitSphere(geometric.cloud);
+  const double rmsLinsen = rmsToUnitSphere(linsen.cloud);
+  EXPECT_LE(rmsGeometric, kWithinTaubin * rmsTaubin)
+      << "before " << before << ", taubin " << rmsTaubin << ", linsen " << rmsLinsen;
+  // Clearly more than the paper's operator alone, which removes about a third of the noise.
+  EXPECT_LT(rmsGeometric, 0.6 * before) << "linsen " << rmsLinsen;
+  // Non-shrinking: the mean radius stays within 0.5 % (the tolerance of the sphere tests
+  // above) over 10 iterations, as Taubin's lambda|mu steps keep it.
+  constexpr double kShrinkTolerance = 0.005;
+  EXPECT_NEAR(meanRadius(geometric.cloud), meanRadius(noisy), kShrinkTolerance);
+  EXPECT_EQ(geometric.iterations, 10);
+}
+
+TEST(GeometricSmoothing, IrregularPlanesStayFixedInAnyPose) {
+  // No noise, irregular sampling: both parts vanish on every planar ring, so no point moves
+  // along the plane (no tangential sliding, unlike Taubin's operator) nor off it.
+  const PointCloud flat = jitteredPlane(40, 40, 0.35, 23);
+  // Coordinates up to ~60 and 20 steps, each rounded at 1e-16 relative: 1e-9 of the extent
+  // is rounding, not motion (the brief's bound).
+  constexpr double kRelative = 1e-9;
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+  const Eigen::Vector3d shift(5.0, -3.0, 11.0);
+  for (bool tilted : {false, true}) {
+    PointCloud plane = flat;
+    if (tilted)
+      for (auto& p : plane.positions) p = rotation * p + shift;
+    const Eigen::Vector3d normal =
+        tilted ? Eigen::Vector3d(rotation.col(2)) : Eigen::Vector3d::UnitZ();
+    double extent = 0.0;
+    for (const auto& p : plane.positions) extent = std::max(extent, p.norm());
+    for (bool update : {false, true}) {
+      SmoothingOptions options;
+      options.op = SmoothingOperator::Geometric;
+      options.iterations = 10;
+      options.updateWeights = update;
+      const SmoothingResult r = smoothPointCloud(plane, options);
+      double tangential = 0.0, normalMotion = 0.0;
+      for (std::size_t i = 0; i < plane.size(); ++i) {
+        const Eigen::Vector3d d = r.cloud.positions[i] - plane.positions[i];
+        normalMotion = std::max(normalMotion, std::abs(d.dot(normal)));
+        tangential = std::max(tangential, (d - d.dot(normal) * normal).norm());
+      }
+      EXPECT_LT(tangential, kRelative * extent) << "tilted " << tilted << ", update " << update;
+      EXPECT_LT(normalMotion, kRelative * extent) << "tilted " << tilted << ", update " << update;
+    }
+  }
+  // Taubin's operator on the same plane slides the points (pins that the test can fail).
+  SmoothingOptions options;
+  options.op = SmoothingOperator::Taubin;
+  EXPECT_GT(smoothPointCloud(flat, options).maxDisplacement, 0.05);
+}
+
+TEST(GeometricSmoothing, LiftedPointOfAPlaneReturnsAlongTheNormal) {
+  // One point of an irregular plane lifted off it by half a spacing: the normal part pulls it
+  // back, while it hardly slides along the plane.
+  PointCloud plane = jitteredPlane(21, 21, 0.3, 29);
+  const std::size_t lifted = 10 * 21 + 10;
+  plane.positions[lifted].z() = 0.5;
+  SmoothingOptions options;
+  options.op = SmoothingOperator::Geometric;
+  options.iterations = 10;
+  const SmoothingResult r = smoothPointCloud(plane, options);
+  EXPECT_LT(std::abs(r.cloud.positions[lifted].z()), 0.25);
+  const Eigen::Vector2d slide = (r.cloud.positions[lifted] - plane.positions[lifted]).head<2>();
+  // The lift tilts the rings around it, so the tangential part is not exactly zero there; it
+  // stays a small fraction of the lift and well below Taubin's slide of the same point.
+  options.op = SmoothingOperator::Taubin;
+  const SmoothingResult taubin = smoothPointCloud(plane, options);
+  const Eigen::Vector2d taubinSlide =
+      (taubin.cloud.positions[lifted] - plane.positions[lifted]).head<2>();
+  EXPECT_LT(slide.norm(), 0.2 * 0.5) << "taubin " << taubinSlide.norm();
+  EXPECT_LT(slide.norm(), taubinSlide.norm());
+}
+
 TEST(Smoothing, MaskLeavesUnmaskedPointsBitIdentical) {
   PointCloud noisy = noisySphere(3000, 0.01, 51);
   noisy.normals.clear();
@@ -367,8 +470,8 @@ TEST(Smoothing, MaskLeavesUnmaskedPointsBitIdentical) {
 
 TEST(Smoothing, SameBitsForOneAndTwoThreads) {
   const PointCloud noisy = noisySphere(20000, 0.01, 61);
-  for (SmoothingOperator op :
-       {SmoothingOperator::Linsen, SmoothingOperator::Taubin, SmoothingOperator::Laplace}) {
+  for (SmoothingOperator op : {SmoothingOperator::Linsen, SmoothingOperator::Taubin,
+                               SmoothingOperator::Laplace, SmoothingOperator::Geometric}) {
     SmoothingOptions options;
     options.op = op;
     options.iterations = 3;
@@ -399,8 +502,8 @@ TEST(Smoothing, PointOrderDoesNotMatter) {
     shuffled.positions[i] = noisy.positions[perm[i]];
     if (noisy.hasNormals()) shuffled.normals[i] = noisy.normals[perm[i]];
   }
-  for (SmoothingOperator op :
-       {SmoothingOperator::Linsen, SmoothingOperator::Taubin, SmoothingOperator::Laplace}) {
+  for (SmoothingOperator op : {SmoothingOperator::Linsen, SmoothingOperator::Taubin,
+                               SmoothingOperator::Laplace, SmoothingOperator::Geometric}) {
     SmoothingOptions options;
     options.op = op;
     options.iterations = 4;
@@ -614,8 +717,8 @@ TEST(Smoothing, BothEntryPointsValidateBeforeLookingAtTheCloud) {
 TEST(Smoothing, AllPointsEqualComeBackUnchanged) {
   PointCloud same;
   same.positions.assign(20, Eigen::Vector3d(1, -2, 3));
-  for (const SmoothingOperator op :
-       {SmoothingOperator::Linsen, SmoothingOperator::Taubin, SmoothingOperator::Laplace}) {
+  for (const SmoothingOperator op : {SmoothingOperator::Linsen, SmoothingOperator::Taubin,
+                                     SmoothingOperator::Laplace, SmoothingOperator::Geometric}) {
     SmoothingOptions options;
     options.op = op;
     const SmoothingResult r = smoothPointCloud(same, options);
@@ -668,6 +771,13 @@ TEST(Smoothing, CollinearPointsMoveAlongTheirLineWithUniformWeights) {
   }
   EXPECT_EQ(smoothPointCloud(line).cloud.positions, r.cloud.positions)
       << "the same neighbourhoods computed inside give the same bits";
+  // The geometric operator: rings of two members have no normal, so it takes the paper's
+  // operator alone (uniform here), the same bits as linsen.
+  SmoothingOptions geometricOptions;
+  geometricOptions.op = SmoothingOperator::Geometric;
+  const SmoothingResult g = smoothPointCloud(line, nb, geometricOptions);
+  EXPECT_EQ(g.cloud.positions, r.cloud.positions);
+  EXPECT_EQ(g.fallbacks, line.size());
 
   SmoothingOptions fixed;
   fixed.boundary = BoundaryPolicy::Fixed;
@@ -818,6 +928,43 @@ TEST(SmoothingRealData, WeightsSumToOneOnABunnyScan) {
     geometric += !w.fallback;
   }
   EXPECT_GT(geometric, cloud.size() * 9 / 10);
+}
+
+// The geometric operator on a noisy sampling of CGAL's bunny (the default data): the RMS
+// distance to the true surface after 10 iterations within 1.2x of Taubin's.
+TEST(GeometricSmoothing, RemovesNoiseOnABunnySamplingLikeTaubin) {
+  PF_REQUIRE_DATA(file, test::defaultData("meshes/bunny00.off"));
+  const TriangleMesh mesh = readFile(file).mesh;
+  PointCloud noisy = sampleSurface(mesh, 20000, 35);
+  // Noise along the surface normal, a third of the mean point spacing sqrt(area / n).
+  double area = 0.0;
+  const auto& v = mesh.vertices.positions;
+  for (const auto& f : mesh.faces)
+    area += 0.5 * (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]).norm();
+  const double sigma = std::sqrt(area / double(noisy.size())) / 3.0;
+  std::mt19937_64 rng(36);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (std::size_t i = 0; i < noisy.size(); ++i)
+    noisy.positions[i] += g(rng) * noisy.normals[i].cast<double>();
+  noisy.normals.clear();
+  const MeshDistance distance(mesh);
+  auto rms = [&](const PointCloud& c) {
+    double s = 0.0;
+    for (const auto& p : c.positions) s += distance(p) * distance(p);
+    return std::sqrt(s / double(c.size()));
+  };
+  SmoothingOptions options;
+  options.iterations = 10;
+  options.op = SmoothingOperator::Taubin;
+  const double taubin = rms(smoothPointCloud(noisy, options).cloud);
+  options.op = SmoothingOperator::Geometric;
+  const double geometric = rms(smoothPointCloud(noisy, options).cloud);
+  options.op = SmoothingOperator::Linsen;
+  const double linsen = rms(smoothPointCloud(noisy, options).cloud);
+  const double before = rms(noisy);
+  EXPECT_LE(geometric, kWithinTaubin * taubin)
+      << "before " << before << ", taubin " << taubin << ", linsen " << linsen;
+  EXPECT_LT(geometric, before);
 }
 
 }  // namespace
