@@ -4,7 +4,9 @@
 
 #include "pointcloud/progress.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace pf::pointcloud {
@@ -83,8 +85,64 @@ MultiresolutionHierarchy filterSpectrum(const MultiresolutionHierarchy& h,
 }
 
 LevelCloud filteredCloud(const MultiresolutionHierarchy& h, const SpectrumFilter& f) {
-  const MultiresolutionHierarchy filtered = filterSpectrum(h, f);
-  return reinsert(filtered, filtered.coarse.size() + filtered.records());
+  const std::vector<double> gains = spectrumGains(h, f);
+  // The original positions first: every record with its own detail.
+  LevelCloud out = reinsert(h, h.coarse.size() + h.records());
+  const std::vector<Eigen::Vector3d> original = out.cloud.positions;
+  std::vector<Eigen::Vector3d>& pos = out.cloud.positions;  // filtered, in reinsertion order
+  auto slotOf = [&](std::uint32_t id) {
+    return std::size_t(std::lower_bound(out.ids.begin(), out.ids.end(), id) - out.ids.begin());
+  };
+  // The largest detail the filter removes: no removed point moves farther than it.
+  double largestRemoved = 0.0;
+  for (std::size_t r = 0; r < h.records(); ++r)
+    if (gains[r] == 0.0) largestRemoved = std::max(largestRemoved, h.details[r].norm());
+  std::vector<Eigen::Vector3d> ringOriginal, ringFiltered;
+  for (std::size_t step = 0; step < h.records(); ++step) {
+    const std::size_t r = h.records() - 1 - step;
+    ringOriginal.clear();
+    ringFiltered.clear();
+    bool moved = false;
+    for (std::uint64_t j = h.ringOffsets[r]; j < h.ringOffsets[r + 1]; ++j) {
+      const std::size_t s = slotOf(h.ringIds[j]);
+      ringOriginal.push_back(original[s]);
+      ringFiltered.push_back(pos[s]);
+      moved = moved || pos[s] != original[s];
+    }
+    if (gains[r] == 1.0 && !moved) continue;  // exactly where it was
+    const std::size_t s = slotOf(h.recordIds[r]);
+    const float* gamma = h.gammas.data() + h.ringOffsets[r];
+    const std::size_t m = ringOriginal.size();
+    if (gains[r] != 0.0) {  // the paper's reinsertion: p' of the filtered ring plus F_f (gain d)
+      const DetailFrame frame = detailFrame(ringFiltered);
+      pos[s] = detailBasePoint(frame, ringFiltered, gamma) + frame.axes * (gains[r] * h.details[r]);
+      continue;
+    }
+    // A removed detail: the original base point p'_o = p_o - F_o d, moved with its ring by the
+    // convex weights max(gamma, 0) (normalised; uniform where none is positive), not at
+    // sum gamma_i q_i of the filtered ring. The weights of the geometric operator take both
+    // signs and reach |gamma| ~ 10-1000 on irregular coarse rings, so that sum multiplies every
+    // displacement of the ring; a detail-less point placed on detail-less points compounded it
+    // from level to level (a bumpy sphere of 60,000 points low-passed at 1 % had points 0.58
+    // off the radius). A convex combination is never longer than the longest displacement.
+    double positive = 0.0;
+    for (std::size_t i = 0; i < m; ++i) positive += std::max(0.0, double(gamma[i]));
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < m; ++i) {
+      const double w =
+          positive > 0.0 ? std::max(0.0, double(gamma[i])) / positive : 1.0 / double(m);
+      shift += w * (ringFiltered[i] - ringOriginal[i]);
+    }
+    Eigen::Vector3d displacement = shift - detailFrame(ringOriginal).axes * h.details[r];
+    // What is left to add up: on a convex surface every removed detail points outwards, so the
+    // ring's inward displacement and the point's own add (on the bumpy sphere at 1 % the
+    // farthest point moved 1.07 times the largest removed detail). The displacement is limited
+    // to that detail, keeping its direction: a point loses at most what the filter removes.
+    const double length = displacement.norm();
+    if (length > largestRemoved) displacement *= largestRemoved / length;
+    pos[s] = original[s] + displacement;
+  }
+  return out;
 }
 
 }  // namespace pf::pointcloud

@@ -53,8 +53,18 @@ std::vector<double> spectrumGains(const MultiresolutionHierarchy& hierarchy,
 MultiresolutionHierarchy filterSpectrum(const MultiresolutionHierarchy& hierarchy,
                                         const SpectrumFilter& filter);
 
-/// The filtered cloud (Linsen 2001, Section 6.2, Figure 13): filterSpectrum, then every record
-/// reinserted. Points in original order (ids 0 .. totalPoints - 1).
+/// The filtered cloud (Linsen 2001, Section 6.2, Figure 13): every record reinserted with its
+/// detail multiplied by its gain (spectrumGains), last-deleted first. Points in original order
+/// (ids 0 .. totalPoints - 1), with every attribute.
+///
+/// Stable reinsertion (spectrum.cpp): a record whose detail the filter removes (gain 0) is
+/// placed at its original base point p'_o = p_o - F_o d, moved with its ring by the convex
+/// combination (weights max(gamma_i, 0), normalised) of the ring members' displacements, not at
+/// sum gamma_i q_i of the filtered ring, whose weights of both signs amplify those displacements
+/// level after level; its displacement from p_o is limited to the largest detail the filter
+/// removes. Records with a gain other than 0 are reinserted as the paper does (p' of the
+/// filtered ring plus F_f (gain d)); a record whose gain is 1 and whose ring did not move stays
+/// exactly at its original position. Tested on a bumpy sphere at 1, 2, 5 and 10 %.
 LevelCloud filteredCloud(const MultiresolutionHierarchy& hierarchy, const SpectrumFilter& filter);
 
 }  // namespace pf::pointcloud
