@@ -114,8 +114,9 @@ def smooth(cloud, *, operator="linsen", iterations=DEFAULT_ITERATIONS, lambda_=T
     """Section 4 smoothing (``pointfan smooth``).
 
     ``operator``: ``"linsen"`` (the paper's geometric operator with Taubin's lambda|mu steps),
-    ``"taubin"`` (uniform Laplacian, lambda|mu) or ``"laplace"`` (uniform Laplacian, lambda
-    only). ``mask``: which points may move (None = all). ``boundary``: ``"smooth"`` or
+    ``"taubin"`` (uniform Laplacian, lambda|mu), ``"laplace"`` (uniform Laplacian, lambda
+    only) or ``"geometric"`` (uniform Laplacian along the ring's normal, the paper's operator
+    across it, lambda|mu). ``mask``: which points may move (None = all). ``boundary``: ``"smooth"`` or
     ``"fixed"``. Returns a :class:`Result` with ``cloud``, ``iterations``,
     ``mean_displacement``, ``max_displacement`` (model units), ``smoothed_points``,
     ``fallbacks`` and ``seconds``.

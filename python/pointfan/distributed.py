@@ -804,7 +804,8 @@ def main(argv=None):
     parser.add_argument("--k", type=int, default=DEFAULT_K)
     parser.add_argument("--candidates", type=int, default=0, help="k' (default 3k)")
     parser.add_argument("--max-angle-deg", type=float, default=DEFAULT_MAX_ANGLE_DEG)
-    parser.add_argument("--operator", choices=["linsen", "taubin", "laplace"], default="linsen")
+    parser.add_argument("--operator", choices=["linsen", "taubin", "laplace", "geometric"],
+                        default="linsen")
     parser.add_argument("--iterations", type=int, default=DEFAULT_ITERATIONS)
     parser.add_argument("--lambda", dest="lambda_", type=float, default=TAUBIN_LAMBDA)
     parser.add_argument("--mu", type=float, default=TAUBIN_MU)

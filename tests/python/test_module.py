@@ -185,7 +185,7 @@ def test_fans_of_a_sphere_agree_with_the_outward_normals():
     assert len(np.unique(np.sort(faces, axis=1), axis=0)) == len(faces)
 
 
-@pytest.mark.parametrize("operator", ["linsen", "taubin", "laplace"])
+@pytest.mark.parametrize("operator", ["linsen", "taubin", "laplace", "geometric"])
 def test_smoothing_leaves_the_inside_of_a_plane_in_the_plane(operator):
     cloud = pointfan.Cloud(plane_grid(15, z=0.25))
     result = pointfan.smooth(cloud, operator=operator, iterations=3, boundary="fixed")
