@@ -328,7 +328,15 @@ class Reducer {
     const InformationTerms t =
         informationTermsOf(pos_[i], normals_[i], ring(i), pos_, normals_,
                            useColour_ ? &colors_[i] : nullptr, useColour_ ? &colors_ : nullptr);
-    return t.total(opt_.weights);
+    const double m = t.total(opt_.weights);
+    if (opt_.redundancyRadius > 0) {
+      // Not redundant (no ring member within the radius): never deleted, sorted last.
+      const double r2 = opt_.redundancyRadius * opt_.redundancyRadius;
+      bool close = false;
+      for (std::uint32_t q : ring(i)) close = close || (pos_[q] - pos_[i]).squaredNorm() <= r2;
+      if (!close) return std::numeric_limits<double>::infinity();
+    }
+    return m;
   }
   void recordDetail(std::uint32_t id, MultiresolutionHierarchy& h);
 
@@ -490,7 +498,11 @@ ReductionResult Reducer::run() {
   constexpr std::uint32_t kAskAhead = 2;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
+  // With a redundancy radius the keys are kept in `info` too: the loop ends at the first point
+  // that is not redundant (key +inf), since every point after it in the queue is not either.
+  const bool redundancyLimit = opt_.redundancyRadius > 0;
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
+    if (redundancyLimit && std::isinf(info[queue.top()])) break;
     const std::uint32_t del = queue.pop();
     if (ahead) ahead->drain(install);
     if (opt_.recordDetails) recordDetail(del, h);
@@ -549,6 +561,8 @@ ReductionResult Reducer::run() {
     }
     for (HeapEntry<double>& e : fresh) e.key = information(e.point);
     for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
+    if (redundancyLimit)
+      for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;
     result.informationUpdates += fresh.size();
     affected.clear();
     if (result.deletionOrder.size() % kProgressEvery == 0)

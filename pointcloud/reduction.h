@@ -34,6 +34,12 @@ struct ReductionOptions {
   /// never deleted but serve as neighbours of every point (registration reduces the overlap of
   /// merged scans this way).
   std::vector<bool> mask;
+  /// Deletable only while redundant: with redundancyRadius > 0, a point may be deleted only
+  /// while a point of its ring lies within this distance (model units; Section 5.1: "if two
+  /// points are very close, one of them is supposed to be redundant"), and the reduction stops
+  /// early when no deletable point has so close a neighbour. Among those, least M first as
+  /// always. 0 = no such limit (the default; the result is then the plain Section 5.1 one).
+  double redundancyRadius = 0.0;
   bool recordDetails = true;  ///< build the hierarchy (detail vectors, Section 5.2)
   /// Threads, 0 = all cores (of the enclosing task arena): the initial neighbourhoods use them
   /// all; with two or more the deletion loop also keeps a second thread busy (the kd-tree's

@@ -1,11 +1,12 @@
 #include "registration/merge.h"
 
+#include "pointcloud/knn.h"
 #include "pointcloud/reduction.h"
 #include "registration/nearest.h"
 
-#include <Eigen/LU>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/LU>
 
 #include <algorithm>
 #include <chrono>
@@ -109,6 +110,96 @@ std::vector<std::size_t> indicesOf(const std::vector<bool>& mask) {
   for (std::size_t i = 0; i < mask.size(); ++i)
     if (mask[i]) out.push_back(i);
   return out;
+}
+
+// Median, over the points i with which[i] && present[i], of the distance to the nearest other
+// present point (sameScan: the nearest present point of the same scan). 0 when there is none.
+double medianNearest(const PointCloud& cloud, const std::vector<bool>& which,
+                     const std::vector<bool>& present, bool sameScan, int threads) {
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> groups;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (present[i])
+      groups[sameScan && cloud.hasScanIds() ? cloud.scanIds[i] : 0].push_back(std::uint32_t(i));
+  std::vector<double> distances;
+  tbb::task_arena arena(arenaThreads(threads));
+  for (const auto& [id, members] : groups) {
+    (void)id;
+    if (members.size() < 2) continue;
+    std::vector<Eigen::Vector3d> pts(members.size());
+    std::vector<std::uint32_t> queries;
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      pts[k] = cloud.positions[members[k]];
+      if (which[members[k]]) queries.push_back(std::uint32_t(k));
+    }
+    const pointcloud::KnnIndex index(pts, threads);
+    std::vector<double> d(queries.size());
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t(0), queries.size(), [&](std::size_t q) {
+        thread_local std::vector<pointcloud::Neighbour> nn;
+        thread_local pointcloud::KnnScratch scratch;
+        index.nearestOfPoint(queries[q], 1, nn, scratch);
+        d[q] = std::sqrt(nn[0].squaredDistance);
+      });
+    });
+    distances.insert(distances.end(), d.begin(), d.end());
+  }
+  if (distances.empty()) return 0.0;
+  const auto mid = distances.begin() + std::ptrdiff_t(distances.size() / 2);
+  std::nth_element(distances.begin(), mid, distances.end());
+  return *mid;
+}
+
+// OverlapReduction::Information on the band sub-cloud `sub` (overlap: its overlap points):
+// reductions in grades of redundancy radius, each continuing from the last one's points,
+// until the overlap spacing reaches `target`; then the shortest prefix of their joint
+// deletion order that reaches it (a reduction stopped after m deletions deletes exactly the
+// first m of a longer run: the loop is the same until it stops). Returns the keep mask of
+// `sub`.
+std::vector<bool> reduceByInformation(const PointCloud& sub, const std::vector<bool>& overlap,
+                                      double target, const MergeOptions& options) {
+  std::vector<bool> present(sub.size(), true);
+  std::vector<std::uint32_t> order;  // sub indices, in the order deleted
+  auto spacingAfter = [&](std::size_t m) {
+    std::vector<bool> kept(sub.size(), true);
+    for (std::size_t j = 0; j < m; ++j) kept[order[j]] = false;
+    return medianNearest(sub, overlap, kept, false, options.threads);
+  };
+  for (double grade : kRedundancyGrades) {
+    std::vector<std::uint32_t> ids;  // the present sub points, ascending
+    for (std::size_t i = 0; i < sub.size(); ++i)
+      if (present[i]) ids.push_back(std::uint32_t(i));
+    std::vector<bool> mask(ids.size());
+    for (std::size_t k = 0; k < ids.size(); ++k) mask[k] = overlap[ids[k]];
+    pointcloud::ReductionOptions reduction;
+    reduction.mask = std::move(mask);
+    reduction.targetPoints = 1;  // clamped to the protected points: the radius stops it
+    reduction.redundancyRadius = grade * target;
+    reduction.recordDetails = false;
+    reduction.threads = options.threads;
+    reduction.progress = options.progress;
+    const pointcloud::PointCloud current = pointcloud::selectPoints(sub, present);
+    const pointcloud::ReductionResult r = pointcloud::reducePointCloud(current, reduction);
+    for (std::uint32_t k : r.deletionOrder) {
+      order.push_back(ids[k]);
+      present[ids[k]] = false;
+    }
+    if (medianNearest(sub, overlap, present, false, options.threads) >= target) break;
+  }
+  // The spacing grows with the deletions (nearest distances only grow; the deleted points are
+  // the closest ones): bisect for the first prefix that reaches the target.
+  std::size_t lo = 0, hi = order.size();
+  if (spacingAfter(hi) >= target) {
+    while (lo < hi) {
+      const std::size_t mid = lo + (hi - lo) / 2;
+      if (spacingAfter(mid) >= target)
+        hi = mid;
+      else
+        lo = mid + 1;
+    }
+  }
+  std::vector<bool> keep(sub.size(), true);
+  for (std::size_t j = 0; j < hi; ++j) keep[order[j]] = false;
+  return keep;
 }
 
 }  // namespace
@@ -238,7 +329,8 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
     const Eigen::Matrix4d toFirst = firstInverse * scans[s].pose;
     transformCloud(part, toFirst);
     merged.positions.insert(merged.positions.end(), part.positions.begin(), part.positions.end());
-    if (normals) merged.normals.insert(merged.normals.end(), part.normals.begin(), part.normals.end());
+    if (normals)
+      merged.normals.insert(merged.normals.end(), part.normals.begin(), part.normals.end());
     if (colors) merged.colors.insert(merged.colors.end(), part.colors.begin(), part.colors.end());
     for (auto& field : merged.scalars) {
       const auto& values = part.scalar(field.name)->values;
@@ -248,7 +340,8 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
     merged.scanners.push_back(toFirst.topRightCorner<3, 1>());
   }
   result.pointsIn = merged.size();
-  std::vector<bool> overlap = overlapMask(merged, options.overlapDistance * spacing, options.threads);
+  std::vector<bool> overlap =
+      overlapMask(merged, options.overlapDistance * spacing, options.threads);
   result.overlapPoints = std::size_t(std::count(overlap.begin(), overlap.end(), true));
   result.secondsMerge = secondsSince(startMerge);
   reportProgress(options.progress, "merge", 1.0);
@@ -281,38 +374,41 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
     result.secondsSmoothing = secondsSince(start);
   }
 
-  if (options.reduceOverlap && result.overlapPoints > 0) {
+  if (result.overlapPoints > 0) {
+    // The spacings are measured on the band: the nearest neighbour of an overlap point lies
+    // within it unless it is more than `reach` away.
     const auto start = std::chrono::steady_clock::now();
-    std::vector<bool> keep;
-    if (options.reduction == OverlapReduction::Thinning) {
-      keep = thinPoints(merged.positions, overlap, options.thinningRadius * spacing);
-    } else {
-      const std::vector<bool> band = bandAround(merged, overlap, reach);
-      const auto bandIdx = indicesOf(band);
-      PointCloud sub = pointcloud::selectPoints(merged, band);
-      pointcloud::ReductionOptions reduction;
-      reduction.mask.resize(bandIdx.size());
-      std::size_t protectedPoints = 0;
-      for (std::size_t k = 0; k < bandIdx.size(); ++k) {
-        reduction.mask[k] = overlap[bandIdx[k]];
-        if (!reduction.mask[k]) ++protectedPoints;
+    const std::vector<bool> band = bandAround(merged, overlap, reach);
+    const auto bandIdx = indicesOf(band);
+    PointCloud sub = pointcloud::selectPoints(merged, band);
+    std::vector<bool> subOverlap(bandIdx.size());
+    for (std::size_t k = 0; k < bandIdx.size(); ++k) subOverlap[k] = overlap[bandIdx[k]];
+    const std::vector<bool> all(sub.size(), true);
+    result.singleScanSpacing = medianNearest(sub, subOverlap, all, true, options.threads);
+    result.overlapSpacingBefore = medianNearest(sub, subOverlap, all, false, options.threads);
+    result.overlapSpacingAfter = result.overlapSpacingBefore;
+    result.singleScanPoints =
+        singleScanEquivalent(merged, overlap, options.overlapDistance * spacing, options.threads);
+    if (options.reduceOverlap) {
+      std::vector<bool> keep;
+      if (options.reduction == OverlapReduction::Thinning) {
+        keep = thinPoints(merged.positions, overlap, options.thinningRadius * spacing);
+      } else {
+        const std::vector<bool> subKeep =
+            reduceByInformation(sub, subOverlap, result.singleScanSpacing, options);
+        keep.assign(merged.size(), true);
+        for (std::size_t k = 0; k < bandIdx.size(); ++k) keep[bandIdx[k]] = subKeep[k];
       }
-      const double equivalent =
-          singleScanEquivalent(merged, overlap, options.overlapDistance * spacing, options.threads);
-      reduction.targetPoints = protectedPoints + std::max<std::size_t>(1, std::size_t(std::lround(equivalent)));
-      reduction.recordDetails = false;
-      reduction.threads = options.threads;
-      reduction.progress = options.progress;
-      const pointcloud::ReductionResult reduced = pointcloud::reducePointCloud(sub, reduction);
-      keep.assign(merged.size(), true);
-      for (std::size_t k : bandIdx) keep[k] = false;
-      for (std::uint32_t k : reduced.keptIds) keep[bandIdx[k]] = true;
+      std::vector<bool> subKeep(bandIdx.size());
+      for (std::size_t k = 0; k < bandIdx.size(); ++k) subKeep[k] = keep[bandIdx[k]];
+      result.overlapSpacingAfter = medianNearest(sub, subOverlap, subKeep, false, options.threads);
+      merged = pointcloud::selectPoints(merged, keep);
+      std::vector<bool> kept;
+      for (std::size_t i = 0; i < keep.size(); ++i)
+        if (keep[i]) kept.push_back(overlap[i]);
+      overlap.swap(kept);
     }
-    merged = pointcloud::selectPoints(merged, keep);
-    std::vector<bool> kept;
-    for (std::size_t i = 0; i < keep.size(); ++i)
-      if (keep[i]) kept.push_back(overlap[i]);
-    overlap.swap(kept);
+    result.overlapPointsAfter = std::size_t(std::count(overlap.begin(), overlap.end(), true));
     result.secondsReduction = secondsSince(start);
   }
   result.pointsOut = merged.size();

@@ -29,7 +29,7 @@ struct MergeArgs {
   std::string outConf;
   std::string poses;  // empty = refine with --conf, coarse with a list of scans
   std::string icp = "point-to-plane";
-  std::string reduction = "thinning";
+  std::string reduction = "information";
   bool noSmoothing = false;
   bool noReduction = false;
   int smoothingIterations = 2;
@@ -77,7 +77,9 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       ->capture_default_str()
       ->check(CLI::IsMember({"point-to-plane", "generalized"}));
   cmd->add_option("--overlap-reduction", args->reduction,
-                  "thinning (spacing-based) or information (Section 5.1, least information first)")
+                  "information (Section 5.1: least information first among the redundant overlap "
+                  "points, until the overlap has the single scans' spacing) or thinning "
+                  "(spacing-based, greedy)")
       ->capture_default_str()
       ->check(CLI::IsMember({"thinning", "information"}));
   cmd->add_option("--smoothing-iterations", args->smoothingIterations,
@@ -216,6 +218,12 @@ void add_merge_command(CLI::App& app, Cli& cli) {
       cli.json["points_out"] = merged.pointsOut;
       cli.json["overlap_points"] = merged.overlapPoints;
       cli.json["spacing"] = merged.spacing;
+      if (merge.reduceOverlap) cli.json["overlap_reduction"] = args->reduction;
+      cli.json["overlap_spacing_before"] = merged.overlapSpacingBefore;
+      cli.json["overlap_spacing_after"] = merged.overlapSpacingAfter;
+      cli.json["single_scan_spacing"] = merged.singleScanSpacing;
+      cli.json["overlap_points_after"] = merged.overlapPointsAfter;
+      cli.json["overlap_single_scan_points"] = merged.singleScanPoints;
       cli.out() << "merged " << scans.size() << " scans (" << mode << " poses): " << merged.pointsIn
                 << " points in, " << merged.overlapPoints << " in the overlap, " << merged.pointsOut
                 << " out -> " << args->out << "\n";

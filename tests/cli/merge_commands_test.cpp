@@ -5,8 +5,8 @@
 #include "tests/cli/run_pointfan.h"
 #include "tests/support/test_data.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include <fstream>
@@ -54,7 +54,8 @@ TEST(MergeCommand, RefinesPerturbedBunnyScans) {
   EXPECT_TRUE(j["converged"].get<bool>());
   EXPECT_GT(j["overlap_points"].get<std::size_t>(), 0u);
   EXPECT_LT(j["points_out"].get<std::size_t>(), points);
-  for (const char* key : {"registration", "merge", "overlap_smoothing", "overlap_reduction", "total"})
+  for (const char* key :
+       {"registration", "merge", "overlap_smoothing", "overlap_reduction", "total"})
     EXPECT_TRUE(j["seconds"].contains(key)) << key;
   // The first pose is fixed; the others went back to bun.conf's within a degree and 1 mm
   // (bun045: t = (-0.0520211, -0.000383981, -0.0109223)).
@@ -101,20 +102,57 @@ TEST(MergeCommand, GivenPosesWithoutOverlapProcessingConcatenates) {
   EXPECT_FALSE(j["seconds"].contains("overlap_reduction"));
   EXPECT_FALSE(j.contains("converged"));  // nothing was registered
   EXPECT_NEAR(j["scans"][1]["pose"][3].get<double>(), -0.0520211, 1e-12);
+  // Nothing reduced: no reduction named, the overlap's spacing unchanged.
+  EXPECT_FALSE(j.contains("overlap_reduction"));
+  EXPECT_EQ(j["overlap_spacing_after"], j["overlap_spacing_before"]);
+}
+
+// The overlap reduction: the paper's information content by default, thinning on request;
+// --json names it and reports the overlap's spacing before and after against the single
+// scans'. The default reaches the single scans' spacing within 10 % (the bound).
+TEST(MergeCommand, OverlapReductionIsNamedAndReportsTheSpacing) {
+  PF_REQUIRE_DATA(dir, sharedData("stanford-bunny/data"));
+  TempDir tmp;
+  std::ofstream(tmp / "two.conf") << "bmesh " << (dir / "bun000.ply").string() << " 0 0 0 0 0 0 1\n"
+                                  << "bmesh " << (dir / "bun045.ply").string()
+                                  << " -0.0520211 -0.000383981 -0.0109223 0.00548449 -0.294635 "
+                                     "-0.0038555 0.955586\n";
+  for (const std::string reduction : {"", "information", "thinning"}) {
+    std::vector<std::string> args = {"merge", "--conf", (tmp / "two.conf").string(), "--poses",
+                                     "given", "--out",  (tmp / "m.ply").string(),    "--json",
+                                     "-",     "--quiet"};
+    if (!reduction.empty()) args.insert(args.end(), {"--overlap-reduction", reduction});
+    const auto r = runPointfan(args);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const auto j = parse(r);
+    EXPECT_EQ(j["overlap_reduction"], reduction.empty() ? "information" : reduction);
+    const double single = j["single_scan_spacing"].get<double>();
+    const double before = j["overlap_spacing_before"].get<double>();
+    const double after = j["overlap_spacing_after"].get<double>();
+    EXPECT_GT(single, 0.0);
+    EXPECT_LT(before, 0.8 * single);  // two scans: denser than one
+    EXPECT_GT(after, before);
+    constexpr double kSpacingTolerance = 0.10;  // the bound
+    if (reduction != "thinning") EXPECT_NEAR(after / single, 1.0, kSpacingTolerance);
+    EXPECT_LT(j["overlap_points_after"].get<std::size_t>(), j["overlap_points"].get<std::size_t>());
+    EXPECT_GT(j["overlap_single_scan_points"].get<double>(), 0.0);
+  }
 }
 
 TEST(MergeCommand, UsageErrors) {
   TempDir tmp;
-  const auto both = runPointfan({"merge", "--conf", "a.conf", "b.ply", "--out", (tmp / "o.ply").string()});
+  const auto both =
+      runPointfan({"merge", "--conf", "a.conf", "b.ply", "--out", (tmp / "o.ply").string()});
   EXPECT_EQ(both.exitCode, 2);
   EXPECT_EQ(both.err.rfind("pointfan: error: ", 0), 0u) << both.err;
   const auto none = runPointfan({"merge", "--out", (tmp / "o.ply").string()});
   EXPECT_EQ(none.exitCode, 2);
-  const auto missing = runPointfan({"merge", "--conf", (tmp / "absent.conf").string(), "--out",
-                                    (tmp / "o.ply").string()});
+  const auto missing = runPointfan(
+      {"merge", "--conf", (tmp / "absent.conf").string(), "--out", (tmp / "o.ply").string()});
   EXPECT_EQ(missing.exitCode, 2);
   EXPECT_NE(missing.err.find("absent.conf"), std::string::npos) << missing.err;
-  const auto badMode = runPointfan({"merge", "x.ply", "--poses", "magic", "--out", (tmp / "o.ply").string()});
+  const auto badMode =
+      runPointfan({"merge", "x.ply", "--poses", "magic", "--out", (tmp / "o.ply").string()});
   EXPECT_EQ(badMode.exitCode, 2);
   EXPECT_FALSE(fs::exists(tmp / "o.ply"));
 }

@@ -3,8 +3,10 @@
 
 #include "registration/merge.h"
 
+#include "pointcloud/information.h"
 #include "pointcloud/io.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/reduction.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -183,7 +185,71 @@ TEST(Merge, PlainConcatenationWithoutSmoothingOrReduction) {
   EXPECT_EQ(std::size_t(std::count(r.overlap.begin(), r.overlap.end(), true)), r.overlapPoints);
 }
 
+// The single scans' spacing in the overlap, independently of merge.cpp: median over the merged
+// cloud's overlap points of the distance to the nearest point of the same scan, computed on
+// the plain concatenation (no smoothing: the planes' points do not move, the bunny's move by
+// less than a tenth of a spacing).
+double ownScanSpacing(const MergeResult& plain) {
+  const std::vector<Eigen::Vector3d>& p = plain.cloud.positions;
+  std::vector<double> d;
+  std::uint32_t scans = 0;
+  for (std::uint32_t id : plain.cloud.scanIds) scans = std::max(scans, id + 1);
+  for (std::uint32_t s = 0; s < scans; ++s) {
+    std::vector<Eigen::Vector3d> own;
+    std::vector<std::size_t> at;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (plain.cloud.scanIds[i] == s) own.push_back(p[i]), at.push_back(i);
+    const pointcloud::KnnIndex index(own);
+    std::vector<pointcloud::Neighbour> nn;
+    pointcloud::KnnScratch scratch;
+    for (std::size_t k = 0; k < own.size(); ++k) {
+      if (!plain.overlap[at[k]]) continue;
+      index.nearestOfPoint(std::uint32_t(k), 1, nn, scratch);
+      d.push_back(std::sqrt(nn[0].squaredDistance));
+    }
+  }
+  std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+// The issue's bound: the overlap's median nearest-neighbour distance within 10 % of the
+// single scans'.
+constexpr double kSpacingTolerance = 0.10;
+
+// Checks an Information merge against the plain concatenation of the same scans: spacing
+// before below, after within kSpacingTolerance of the single scans' (both measured here), the
+// reported figures equal to the measured ones, and the overlap's count near the single-scan
+// equivalent.
+void expectSingleScanSpacing(const MergeResult& plain, const MergeResult& r,
+                             double countTolerance) {
+  const double single = ownScanSpacing(plain);
+  const double before = medianNn(plain.cloud, plain.overlap);
+  const double after = medianNn(r.cloud, r.overlap);
+  EXPECT_LT(before, 0.8 * single);  // the overlap starts denser than one scan
+  EXPECT_NEAR(after / single, 1.0, kSpacingTolerance) << after << " vs " << single;
+  // The merge measures after its overlap smoothing, which moves points by a fraction of a
+  // spacing (not at all on the planes): the own-scan spacing barely changes, the twins'
+  // distances may shrink.
+  constexpr double kSmoothingShift = 0.05;
+  EXPECT_NEAR(r.singleScanSpacing / single, 1.0, kSmoothingShift);
+  EXPECT_LT(r.overlapSpacingBefore, 0.8 * r.singleScanSpacing);
+  EXPECT_DOUBLE_EQ(r.overlapSpacingAfter, after);
+  EXPECT_EQ(r.overlapPointsAfter,
+            std::size_t(std::count(r.overlap.begin(), r.overlap.end(), true)));
+  // The count too: about as many overlap points as one scan would have put there.
+  EXPECT_NEAR(double(r.overlapPointsAfter) / r.singleScanPoints, 1.0, countTolerance)
+      << r.overlapPointsAfter << " vs " << r.singleScanPoints;
+}
+
+TEST(Merge, InformationIsTheDefault) {
+  EXPECT_EQ(MergeOptions{}.reduction, OverlapReduction::Information);
+}
+
 TEST(Merge, ReductionBringsTheOverlapToTheSingleScanSpacing) {
+  MergeOptions plainOptions;
+  plainOptions.smoothOverlap = false;
+  plainOptions.reduceOverlap = false;
+  const MergeResult plain = mergeScans(twoPatches(), plainOptions);
   for (OverlapReduction reduction : {OverlapReduction::Thinning, OverlapReduction::Information}) {
     MergeOptions o;
     o.reduction = reduction;
@@ -192,17 +258,69 @@ TEST(Merge, ReductionBringsTheOverlapToTheSingleScanSpacing) {
     std::vector<bool> single(r.overlap.size());
     for (std::size_t i = 0; i < single.size(); ++i) single[i] = !r.overlap[i];
     const double ratio = medianNn(r.cloud, r.overlap) / medianNn(r.cloud, single);
-    constexpr double kMaxDensityRatio = 1.5;  // the acceptance bound
+    constexpr double kMaxDensityRatio = 1.5;  // the acceptance bound of both reductions
     EXPECT_LT(ratio, kMaxDensityRatio) << int(reduction);
-    // The spacing bound holds for Thinning (the default). Information reduction deletes by
-    // M (Section 5.1), which does not single out the close cross-scan pairs of an interleaved
-    // overlap: it reaches the point count but leaves the overlap at ~0.36x the single-scan
-    // spacing here (a known shortfall, reported in issue 6), so only the count is checked.
-    if (reduction == OverlapReduction::Thinning)
-      EXPECT_GT(ratio, 1.0 / kMaxDensityRatio) << int(reduction);
+    EXPECT_GT(ratio, 1.0 / kMaxDensityRatio) << int(reduction);
+    // The paper's reduction meets the issue's bound; the count within 15 %: the overlap's
+    // border (within 1.5 spacings of the other scan's edge) is denser than one scan but less
+    // than two, and the equivalent counts it as such.
+    constexpr double kCountTolerance = 0.15;
+    if (reduction == OverlapReduction::Information)
+      expectSingleScanSpacing(plain, r, kCountTolerance);
     // A plane stays a plane: the overlap smoothing moves nothing off z = 0.
     for (const auto& p : r.cloud.positions) EXPECT_NEAR(p.z(), 0.0, 1e-9);
   }
+}
+
+// Why the paper's M alone leaves twins (registration/merge.h, OverlapReduction::Information):
+// on a square lattice of spacing s, M_d over k = 8 neighbours is 4 s^2 + 4 (2 s^2) = 12 s^2;
+// on a lattice of the same density made of coincident pairs (spacing sqrt(2) s), a point has
+// its twin at 0 and seven of the neighbouring pairs' eight points at sqrt(2) s: 14 s^2. The
+// paired configuration looks more informative, so least-M-first does not break pairs up.
+TEST(Merge, MdDoesNotSingleOutTwins) {
+  const double s = 1.0;
+  std::vector<Eigen::Vector3d> single, paired;
+  for (int x = -1; x <= 1; ++x)
+    for (int y = -1; y <= 1; ++y)
+      if (x != 0 || y != 0) single.emplace_back(x * s, y * s, 0.0);
+  paired.emplace_back(0, 0, 0);  // the twin
+  const double r = std::sqrt(2.0) * s;
+  for (int a = 0; a < 4; ++a) {
+    const Eigen::Vector3d q(r * std::cos(a * M_PI / 2), r * std::sin(a * M_PI / 2), 0.0);
+    paired.push_back(q);
+    if (a < 3) paired.push_back(q);  // seven of the eight
+  }
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  const auto mSingle = pointcloud::informationTerms(Eigen::Vector3d::Zero(), n, single,
+                                                    std::vector<Eigen::Vector3d>(8, n));
+  const auto mPaired = pointcloud::informationTerms(Eigen::Vector3d::Zero(), n, paired,
+                                                    std::vector<Eigen::Vector3d>(8, n));
+  constexpr double kRounding = 1e-12;
+  EXPECT_NEAR(mSingle.total({}), 12.0 * s * s, kRounding);
+  EXPECT_NEAR(mPaired.total({}), 14.0 * s * s, kRounding);
+}
+
+// The reducer's redundancy radius (the hook Information merging uses): on a lattice with a
+// twin beside some points, exactly one point of each twin pair is deleted - the rest have no
+// ring member that close - and the run stops there, whatever the target.
+TEST(Merge, RedundancyRadiusDeletesOnePointOfEachTwinPair) {
+  PointCloud c = test::planeGrid(20, 20, 0.1);
+  const std::size_t lattice = c.size();
+  std::vector<std::size_t> twinned;
+  for (std::size_t i = 0; i < lattice; i += 7) {
+    c.positions.push_back(c.positions[i] + Eigen::Vector3d(0.01, 0.005, 0.0));
+    twinned.push_back(i);
+  }
+  pointcloud::ReductionOptions o;
+  o.targetPoints = 1;
+  o.redundancyRadius = 0.05;  // half the lattice spacing
+  o.recordDetails = false;
+  const auto r = pointcloud::reducePointCloud(c, o);
+  ASSERT_EQ(r.deletionOrder.size(), twinned.size());
+  std::vector<bool> kept(c.size(), false);
+  for (std::uint32_t k : r.keptIds) kept[k] = true;
+  for (std::size_t t = 0; t < twinned.size(); ++t)
+    EXPECT_NE(kept[twinned[t]], kept[lattice + t]) << twinned[t];
 }
 
 TEST(Merge, BadInput) {
@@ -263,6 +381,26 @@ double meanDistanceToMesh(const std::vector<Eigen::Vector3d>& pts,
     sum += best;
   }
   return sum / double(pts.size());
+}
+
+// Two overlapping Stanford scans (bun000, bun045) at their bun.conf poses: the default
+// (Information) reduction brings the overlap to the single scans' spacing within 10 %.
+TEST(Merge, TwoBunnyScansReachTheSingleScanSpacing) {
+  PF_REQUIRE_DATA(conf, test::sharedData("stanford-bunny/data/bun.conf"));
+  auto scans = loadConfScans(conf);
+  ASSERT_GE(scans.size(), 2u);
+  scans.resize(2);
+  ASSERT_EQ(scans[1].file.filename(), "bun045.ply");
+  MergeOptions plainOptions;
+  plainOptions.smoothOverlap = false;
+  plainOptions.reduceOverlap = false;
+  const MergeResult plain = mergeScans(scans, plainOptions);
+  const MergeResult r = mergeScans(scans);
+  EXPECT_GT(r.overlapPoints, r.pointsIn / 10);
+  // Real scans: a looser count (the registration leaves the two layers up to a spacing apart,
+  // so the equivalent's radius count sees less than the full second scan there).
+  constexpr double kCountTolerance = 0.25;
+  expectSingleScanSpacing(plain, r, kCountTolerance);
 }
 
 // The acceptance case on real data: the ten bunny scans at their bun.conf poses. After the
