@@ -349,7 +349,8 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
   // The neighbourhoods of the overlap points reach a few spacings beyond it.
   const double reach = 4.0 * spacing;
   constexpr std::size_t kSmallestSmoothable = 16;  // smoothing needs more points than k = 8
-  if (options.smoothOverlap && result.overlapPoints > 0) {
+  // The Section 4 operator, masked to the overlap (the rest stays bit-identical).
+  auto smoothTheOverlap = [&] {
     const auto start = std::chrono::steady_clock::now();
     const std::vector<bool> band = bandAround(merged, overlap, reach);
     const auto bandIdx = indicesOf(band);
@@ -371,8 +372,9 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
           merged.normals[bandIdx[k]] = smoothed.cloud.normals[k];
       }
     }
-    result.secondsSmoothing = secondsSince(start);
-  }
+    result.secondsSmoothing += secondsSince(start);
+  };
+  if (options.smoothOverlap && result.overlapPoints > 0) smoothTheOverlap();
 
   if (result.overlapPoints > 0) {
     // The spacings are measured on the band: the nearest neighbour of an overlap point lies
@@ -399,9 +401,6 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
         keep.assign(merged.size(), true);
         for (std::size_t k = 0; k < bandIdx.size(); ++k) keep[bandIdx[k]] = subKeep[k];
       }
-      std::vector<bool> subKeep(bandIdx.size());
-      for (std::size_t k = 0; k < bandIdx.size(); ++k) subKeep[k] = keep[bandIdx[k]];
-      result.overlapSpacingAfter = medianNearest(sub, subOverlap, subKeep, false, options.threads);
       merged = pointcloud::selectPoints(merged, keep);
       std::vector<bool> kept;
       for (std::size_t i = 0; i < keep.size(); ++i)
@@ -410,6 +409,19 @@ MergeResult mergeScans(const std::vector<RangeScan>& scans, const MergeOptions& 
     }
     result.overlapPointsAfter = std::size_t(std::count(overlap.begin(), overlap.end(), true));
     result.secondsReduction = secondsSince(start);
+    // The information reduction keeps, of each redundant pair, the point of more information,
+    // which in an overlap whose layers a calibration error keeps apart is the one farther from
+    // its neighbours' plane (M_p, M_u): the overlap is smoothed once more on what is left
+    // (Section 7: the smoothing is there for the calibration errors). Measured on the ten bunny
+    // scans: the median distance to the zipper mesh 7.07e-5 without it, 6.12e-5 with it
+    // (concatenation 6.43e-5).
+    if (options.reduceOverlap) {
+      if (options.smoothOverlap && options.reduction == OverlapReduction::Information &&
+          result.overlapPointsAfter > 0)
+        smoothTheOverlap();
+      result.overlapSpacingAfter = medianNearest(
+          merged, overlap, std::vector<bool>(merged.size(), true), false, options.threads);
+    }
   }
   result.pointsOut = merged.size();
   result.overlap = std::move(overlap);

@@ -26,7 +26,8 @@ enum class OverlapReduction {
   /// of all k ring members, so a twin at distance ~0 lowers it by one k-th at most, and a
   /// lattice of intact pairs has a larger M_d than a single lattice of the same density (k = 8:
   /// 14 s^2 against 12 s^2, pinned by a test): least-M-first alone evens out ring sizes, not
-  /// nearest distances, and left the overlap at 0.36x the single-scan spacing.
+  /// nearest distances, and left the overlap at 0.36x the single-scan spacing. With
+  /// smoothOverlap the overlap is smoothed once more after this reduction (merge.cpp: why).
   Information,
   /// Greedy spacing-based thinning: overlap points, in scan order, are kept when no kept
   /// overlap point lies within thinningRadius spacings.
