@@ -40,6 +40,19 @@ bool markedForHugePages(const void* p, bool& found) {
   return false;
 }
 
+// huge_pages.cpp leaves the sanitizers' allocators in place (it compiles to nothing there).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
 bool thpAvailable() {
   std::ifstream in("/sys/kernel/mm/transparent_hugepage/enabled");
   std::string modes;
@@ -53,6 +66,7 @@ class HugePages : public ::testing::Test {
 };
 
 TEST_F(HugePages, LargeBlocksAreAlignedAndMarkedByDefault) {
+  if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   if (!thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
   unsetenv("POINTFAN_ALLOCATOR");
   const std::unique_ptr<char[]> block(new char[kBlock]);
@@ -64,6 +78,7 @@ TEST_F(HugePages, LargeBlocksAreAlignedAndMarkedByDefault) {
 }
 
 TEST_F(HugePages, SystemAllocatorLeavesLargeBlocksUnmarked) {
+  if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   setenv("POINTFAN_ALLOCATOR", "system", 1);
   const std::unique_ptr<char[]> block(new char[kBlock]);
   std::memset(block.get(), 1, kBlock);
@@ -75,6 +90,7 @@ TEST_F(HugePages, SystemAllocatorLeavesLargeBlocksUnmarked) {
 }
 
 TEST_F(HugePages, OtherValuesKeepTheDefault) {
+  if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   if (!thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
   setenv("POINTFAN_ALLOCATOR", "System", 1);  // the switch is exactly "system"
   const std::unique_ptr<char[]> block(new char[kBlock]);
