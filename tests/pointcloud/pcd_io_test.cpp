@@ -345,7 +345,10 @@ TEST(PcdRead, BadFiles) {
   std::string compressedEmpty = head + "POINTS 0\nDATA binary_compressed\n";
   append(compressedEmpty, std::uint32_t{3});
   append(compressedEmpty, std::uint32_t{0});
-  compressedEmpty += std::string("\x01" "AB", 3);
+  compressedEmpty += std::string(
+      "\x01"
+      "AB",
+      3);
   std::string compressedHuge = head + "POINTS 1000000000\nDATA binary_compressed\n";
   append(compressedHuge, std::uint32_t{4});
   append(compressedHuge, std::uint32_t{4000000000u});

@@ -11,6 +11,7 @@ import glob
 import os
 import sys
 
+import numpy as np
 import pytest
 
 # An interpreter other than Debian's (e.g. a pyenv python3 first on PATH) lacks Debian's numpy
@@ -59,6 +60,18 @@ BUNNY_POINTS = 200_000
 BUNNY_TILES = 8
 #: Fixed seed of the sampling: every run sees the same cloud.
 BUNNY_SEED = 1
+
+
+def sorted_rows(faces):
+    """The triangles as rows of sorted vertex indices, the rows in lexicographic order."""
+    rows = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
+    return rows[np.lexsort(rows.T[::-1])]
+
+
+def common_rows(a, b):
+    """Rows (sorted triples) present in both sorted arrays of unique rows of bunny indices."""
+    key = lambda r: (r[:, 0] * BUNNY_POINTS + r[:, 1]) * BUNNY_POINTS + r[:, 2]
+    return len(np.intersect1d(key(a), key(b), assume_unique=True))
 
 
 @pytest.fixture(scope="session")

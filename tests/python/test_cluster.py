@@ -26,7 +26,7 @@ import pytest
 
 import pointfan
 from pointfan import distributed
-from conftest import BUNNY_POINTS
+from conftest import BUNNY_POINTS, common_rows, sorted_rows
 
 #: 16 tiles of the 200,000-point bunny: a tile stage of several seconds on two workers, long
 #: enough to kill one while it runs a tile.
@@ -237,15 +237,6 @@ def _listing(folder):
                   for root, dirs, files in os.walk(folder) for name in dirs + files)
 
 
-def _sorted_rows(faces):
-    rows = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
-    return rows[np.lexsort(rows.T[::-1])]
-
-
-def _common_rows(a, b):
-    key = lambda r: (r[:, 0] * BUNNY_POINTS + r[:, 1]) * BUNNY_POINTS + r[:, 2]
-    return len(np.intersect1d(key(a), key(b), assume_unique=True))
-
 
 def _tile_running_on(client, address):
     processing = client.processing()
@@ -285,8 +276,8 @@ def test_a_worker_killed_mid_run_leaves_the_single_machine_output(
     np.testing.assert_array_equal(tiled.vertices.positions, bunny_cloud.positions)
     cosine = np.einsum("ij,ij->i", tiled.vertices.normals, single.mesh.vertices.normals)
     assert np.count_nonzero(cosine > SAME_NORMAL_COSINE) / len(cosine) >= NORMALS_AGREEMENT
-    a, b = _sorted_rows(single.mesh.faces), _sorted_rows(tiled.faces)
-    assert _common_rows(a, b) / max(len(a), len(b)) >= FANS_AGREEMENT
+    a, b = sorted_rows(single.mesh.faces), sorted_rows(tiled.faces)
+    assert common_rows(a, b) / max(len(a), len(b)) >= FANS_AGREEMENT
     assert index["triangles"] == len(b)
 
     # What the user sees: the dashboard's address (or why there is none), then the summary.

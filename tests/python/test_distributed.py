@@ -20,7 +20,7 @@ import pytest
 
 import pointfan
 from pointfan import distributed
-from conftest import BUNNY_POINTS, BUNNY_TILES
+from conftest import BUNNY_POINTS, BUNNY_TILES, common_rows, sorted_rows
 
 #: Normals (with their orientation) equal to the single-machine ones for this share of points.
 NORMALS_AGREEMENT = 0.9999
@@ -62,16 +62,6 @@ def distributed_normals(dask_client, bunny_ply, tmp_path_factory, tile_points):
                 tile_points)
 
 
-def _sorted_rows(faces):
-    rows = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
-    return rows[np.lexsort(rows.T[::-1])]
-
-
-def _common_rows(a, b):
-    """Rows (sorted triples) present in both sorted arrays of unique rows."""
-    key = lambda r: (r[:, 0] * BUNNY_POINTS + r[:, 1]) * BUNNY_POINTS + r[:, 2]
-    return len(np.intersect1d(key(a), key(b), assume_unique=True))
-
 
 def test_normals_equal_the_single_machine_ones(bunny_cloud, distributed_normals):
     out, index = distributed_normals
@@ -91,8 +81,8 @@ def test_fan_triangles_equal_the_single_machine_ones(dask_client, bunny_cloud, b
     out, index = _run(dask_client, "fans", bunny_ply, tmp_path, tile_points)
     single = pointfan.fans(bunny_cloud)
     tiled = pointfan.read_mesh(out)
-    a, b = _sorted_rows(single.mesh.faces), _sorted_rows(tiled.faces)
-    common = _common_rows(a, b)
+    a, b = sorted_rows(single.mesh.faces), sorted_rows(tiled.faces)
+    common = common_rows(a, b)
     differ = len(a) + len(b) - 2 * common
     print(f"fans: {len(a)} single-machine, {len(b)} tiled triangles, {differ} differ")
     assert common / max(len(a), len(b)) >= FANS_AGREEMENT, f"{differ} triangles differ"
