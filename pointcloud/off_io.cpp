@@ -2,6 +2,7 @@
 
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/progress.h"
+#include "pointcloud/text_numbers.h"
 
 #include <algorithm>
 #include <charconv>
@@ -47,28 +48,6 @@ struct Lines {
   std::uint64_t remaining() const { return static_cast<std::uint64_t>(end - p); }
 };
 
-bool toDouble(std::string_view w, double& v) {
-  const char* b = w.data();
-  const char* e = b + w.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
-
-bool toInteger(std::string_view w, long long& v) {
-  const char* b = w.data();
-  const char* e = b + w.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
-
-void appendNumber(std::string& out, double v) {
-  char b[32];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  out.append(b, r.ptr);
-}
-
 }  // namespace
 
 ReadResult readOff(const fs::path& path, const ReadOptions& options) {
@@ -94,8 +73,8 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
     counts.insert(counts.end(), lines.words.begin(), lines.words.end());
   }
   long long nv = 0, nf = 0, ne = 0;
-  if (counts.size() != 3 || !toInteger(counts[0], nv) || !toInteger(counts[1], nf) ||
-      !toInteger(counts[2], ne) || nv < 0 || nf < 0 || ne < 0)
+  if (counts.size() != 3 || !parseWholeNumber(counts[0], nv) || !parseWholeNumber(counts[1], nf) ||
+      !parseWholeNumber(counts[2], ne) || nv < 0 || nf < 0 || ne < 0)
     throw InputError(file + ": line " + std::to_string(lines.number) +
                      ": expected the counts 'vertices faces edges'");
   const std::size_t perVertex = 3 + (normal ? 3 : 0) + (texture ? 2 : 0);
@@ -133,7 +112,7 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
                        " values, found " + std::to_string(w.size()));
     double v[8];
     for (std::size_t k = 0; k < (normal ? 6u : 3u); ++k)
-      if (!toDouble(w[k], v[k]))
+      if (!parseWholeNumber(w[k], v[k]))
         throw InputError(where + "'" + std::string(w[k].substr(0, 40)) + "' is not a number");
     c.positions[static_cast<std::size_t>(i)] = Eigen::Vector3d(v[0], v[1], v[2]);
     if (normal)
@@ -146,9 +125,9 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
       double rgb[3];
       for (std::size_t k = 0; k < 3; ++k) {
         long long iv;
-        if (toInteger(w[first + k], iv))
+        if (parseWholeNumber(w[first + k], iv))
           rgb[k] = static_cast<double>(iv);
-        else if (toDouble(w[first + k], rgb[k]))
+        else if (parseWholeNumber(w[first + k], rgb[k]))
           integers = false;
         else
           throw InputError(where + "colour '" + std::string(w[first + k].substr(0, 40)) +
@@ -170,7 +149,7 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
     const std::string where =
         file + ": line " + std::to_string(lines.number) + ": face " + std::to_string(f) + ": ";
     long long n = 0;
-    if (!toInteger(w[0], n) || n < 0)
+    if (!parseWholeNumber(w[0], n) || n < 0)
       throw InputError(where + "bad vertex count '" + std::string(w[0].substr(0, 40)) + "'");
     if (n < 3)
       throw InputError(where + "has " + std::to_string(n) + " vertices (at least 3 needed)");
@@ -180,7 +159,7 @@ ReadResult readOff(const fs::path& path, const ReadOptions& options) {
     std::uint32_t first = 0, previous = 0;
     for (long long k = 0; k < n; ++k) {
       long long index = 0;
-      if (!toInteger(w[static_cast<std::size_t>(k + 1)], index) || index < 0 || index >= nv)
+      if (!parseWholeNumber(w[static_cast<std::size_t>(k + 1)], index) || index < 0 || index >= nv)
         throw InputError(where + "vertex index " +
                          std::string(w[static_cast<std::size_t>(k + 1)].substr(0, 40)) +
                          " out of range (" + std::to_string(nv) + " vertices)");
@@ -222,14 +201,12 @@ void writeOff(const fs::path& path, const TriangleMesh& mesh, const WriteOptions
     if (i % step == 0) reportProgress(options.progress, "writing vertices", double(i) / double(n));
     for (int k = 0; k < 3; ++k) {
       if (k) text += ' ';
-      appendNumber(text, c.positions[i][k]);
+      appendShortest(text, c.positions[i][k]);
     }
     if (c.hasNormals())
       for (int k = 0; k < 3; ++k) {
         text += ' ';
-        char b[32];
-        const auto r = std::to_chars(b, b + sizeof b, c.normals[i][k]);
-        text.append(b, r.ptr);
+        appendShortest(text, c.normals[i][k]);
       }
     if (c.hasColors()) {
       for (int k = 0; k < 3; ++k) {

@@ -1,5 +1,7 @@
 #include "pointcloud/pcd_io.h"
 
+#include "pointcloud/text_numbers.h"
+
 #include <lzf.h>
 
 #include <charconv>
@@ -67,11 +69,7 @@ bool toUnsigned(std::string_view w, std::uint64_t& v) {
 }
 
 bool toDouble(std::string_view w, double& v) {
-  const char* b = w.data();
-  const char* e = b + w.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, v);
-  if (r.ec == std::errc() && r.ptr == e) return true;
+  if (parseWholeNumber(w, v)) return true;
   // PCL writes NaN as "nan" (handled above) but some tools write "NaN" / "-nan(ind)".
   if (w.size() >= 3 && (w[0] == 'n' || w[0] == 'N' || w[1] == 'n' || w[1] == 'N')) {
     std::string lower(w);

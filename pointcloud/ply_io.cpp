@@ -3,6 +3,7 @@
 #include "pointcloud/ply_header.h"
 #include "pointcloud/ply_vertices.h"
 #include "pointcloud/progress.h"
+#include "pointcloud/text_numbers.h"
 
 #include <algorithm>
 #include <charconv>
@@ -252,13 +253,9 @@ struct Tokens {
 /// Parses one ascii value; integers are parsed exactly (values above 2^53 would not be exact
 /// through a double parse), "nan" and "inf" are accepted so that the caller can name them.
 bool parseNumber(std::string_view token, PlyType type, double& value) {
-  const char* b = token.data();
-  const char* e = b + token.size();
-  if (b < e && *b == '+') ++b;
   if (plyTypeIsInteger(type)) {
     long long v = 0;
-    const auto r = std::from_chars(b, e, v);
-    if (r.ec == std::errc() && r.ptr == e) {
+    if (parseWholeNumber(token, v)) {
       value = static_cast<double>(v);
       return true;
     }
@@ -266,12 +263,11 @@ bool parseNumber(std::string_view token, PlyType type, double& value) {
   if (type == PlyType::Float32) {
     // A float property is the float nearest to the text, not the double nearest to it.
     float f = 0.0f;
-    const auto r = std::from_chars(b, e, f);
+    const bool parsed = parseWholeNumber(token, f);
     value = f;
-    return r.ec == std::errc() && r.ptr == e;
+    return parsed;
   }
-  const auto r = std::from_chars(b, e, value);
-  return r.ec == std::errc() && r.ptr == e;
+  return parseWholeNumber(token, value);
 }
 
 void readAsciiBody(BodyReader& br, const char* data, std::size_t size) {

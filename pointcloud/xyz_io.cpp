@@ -1,6 +1,7 @@
 #include "pointcloud/xyz_io.h"
 
 #include "pointcloud/atomic_file.h"
+#include "pointcloud/text_numbers.h"
 
 #include <charconv>
 #include <string_view>
@@ -14,14 +15,6 @@ namespace {
 
 bool isSeparator(char ch) {
   return ch == ' ' || ch == '\t' || ch == '\r' || ch == ',';
-}
-
-bool toDouble(std::string_view w, double& v) {
-  const char* b = w.data();
-  const char* e = b + w.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
 }
 
 }  // namespace
@@ -70,7 +63,7 @@ ReadResult readXyz(const fs::path& path, const ReadOptions& options) {
                        std::to_string(columns));
     double v[6];
     for (std::size_t k = 0; k < n; ++k)
-      if (!toDouble(words[k], v[k]))
+      if (!parseWholeNumber(words[k], v[k]))
         throw InputError(where + "'" + std::string(words[k].substr(0, 40)) + "' is not a number");
     c.positions.emplace_back(v[0], v[1], v[2]);
     if (n == 6)
@@ -95,17 +88,16 @@ void writeXyz(const fs::path& path, const PointCloud& cloud, const WriteOptions&
   constexpr std::size_t kFlushBytes = 1 << 20;  // large writes
   const std::size_t n = cloud.size();
   const std::size_t step = n / 100 + 1;
-  char b[32];
   for (std::size_t i = 0; i < n; ++i) {
     if (i % step == 0) reportProgress(options.progress, "writing points", double(i) / double(n));
     for (int k = 0; k < 3; ++k) {
       if (k) text += ' ';
-      text.append(b, std::to_chars(b, b + sizeof b, cloud.positions[i][k]).ptr);
+      appendShortest(text, cloud.positions[i][k]);
     }
     if (cloud.hasNormals())
       for (int k = 0; k < 3; ++k) {
         text += ' ';
-        text.append(b, std::to_chars(b, b + sizeof b, cloud.normals[i][k]).ptr);
+        appendShortest(text, cloud.normals[i][k]);
       }
     text += '\n';
     if (text.size() >= kFlushBytes) out.write(text), text.clear();

@@ -16,15 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json parse(const RunResult& r) {
-  try {
-    return nlohmann::json::parse(r.out);
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "stdout is not JSON: " << e.what() << "\n" << r.out << "\n" << r.err;
-    return nlohmann::json::object();
-  }
-}
-
 // Three neighbouring bunny scans at their bun.conf poses, the last two turned by 4 degrees
 // about the vertical and moved 3 mm: `merge --conf` must put them back.
 TEST(MergeCommand, RefinesPerturbedBunnyScans) {
@@ -39,7 +30,7 @@ TEST(MergeCommand, RefinesPerturbedBunnyScans) {
   const auto r = runPointfan({"merge", "--conf", (tmp / "three.conf").string(), "--out",
                               (tmp / "merged.ply").string(), "--json", "-", "--quiet"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto j = parse(r);
+  const auto j = stdoutJson(r);
   ASSERT_TRUE(j.contains("scans"));
   ASSERT_EQ(j["scans"].size(), 3u);
   std::size_t points = 0;
@@ -96,7 +87,7 @@ TEST(MergeCommand, GivenPosesWithoutOverlapProcessingConcatenates) {
                               "--no-overlap-smoothing", "--no-overlap-reduction", "--out",
                               (tmp / "m.ply").string(), "--json", "-", "--quiet"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto j = parse(r);
+  const auto j = stdoutJson(r);
   EXPECT_EQ(j["points_in"], j["points_out"]);
   EXPECT_FALSE(j["seconds"].contains("overlap_smoothing"));
   EXPECT_FALSE(j["seconds"].contains("overlap_reduction"));
@@ -124,7 +115,7 @@ TEST(MergeCommand, OverlapReductionIsNamedAndReportsTheSpacing) {
     if (!reduction.empty()) args.insert(args.end(), {"--overlap-reduction", reduction});
     const auto r = runPointfan(args);
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    const auto j = parse(r);
+    const auto j = stdoutJson(r);
     EXPECT_EQ(j["overlap_reduction"], reduction.empty() ? "information" : reduction);
     const double single = j["single_scan_spacing"].get<double>();
     const double before = j["overlap_spacing_before"].get<double>();
@@ -133,7 +124,9 @@ TEST(MergeCommand, OverlapReductionIsNamedAndReportsTheSpacing) {
     EXPECT_LT(before, 0.8 * single);  // two scans: denser than one
     EXPECT_GT(after, before);
     constexpr double kSpacingTolerance = 0.10;  // the bound
-    if (reduction != "thinning") EXPECT_NEAR(after / single, 1.0, kSpacingTolerance);
+    if (reduction != "thinning") {
+      EXPECT_NEAR(after / single, 1.0, kSpacingTolerance);
+    }
     EXPECT_LT(j["overlap_points_after"].get<std::size_t>(), j["overlap_points"].get<std::size_t>());
     EXPECT_GT(j["overlap_single_scan_points"].get<double>(), 0.0);
   }

@@ -21,15 +21,6 @@ namespace fs = std::filesystem;
 // a few spacings of it wherever it has vertices; 0.1 is 1.5 spacings.
 constexpr double kSphereTolerance = 0.1;
 
-nlohmann::json parse(const RunResult& r) {
-  try {
-    return nlohmann::json::parse(r.out);
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "stdout is not JSON: " << e.what() << "\n" << r.out << "\n" << r.err;
-    return nlohmann::json::object();
-  }
-}
-
 bool folderHoldsOnly(const fs::path& dir, const std::vector<std::string>& names) {
   std::size_t count = 0;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -51,7 +42,7 @@ TEST(ReconstructCommand, EveryMethodGivesAMeshNearTheSphere) {
     const auto r = runPointfan({"reconstruct", in.string(), "--method", method, "--out",
                                 out.string(), "--json", "-", "--quiet"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    const auto j = parse(r);
+    const auto j = stdoutJson(r);
     EXPECT_EQ(j["method"].get<std::string>(), method);
     EXPECT_EQ(j["points"].get<std::size_t>(), 3000u);
     EXPECT_TRUE(j["seconds"].contains("total"));
@@ -84,7 +75,7 @@ TEST(ReconstructCommand, SettingsAreNamedOverridableAndTheSecondsAccountedApart)
   };
   const auto defaults = run({"--settings", "defaults"});
   ASSERT_EQ(defaults.exitCode, 0) << defaults.err;
-  const auto d = parse(defaults);
+  const auto d = stdoutJson(defaults);
   EXPECT_EQ(d["settings"], "defaults");
   EXPECT_EQ(d["parameters"]["hoppe_grid_x"], 32.0);  // PCL's MarchingCubes default
   for (const char* key : {"library", "conversion", "spacing", "cleanup", "total"})
@@ -93,13 +84,13 @@ TEST(ReconstructCommand, SettingsAreNamedOverridableAndTheSecondsAccountedApart)
 
   const auto matched = run({});
   ASSERT_EQ(matched.exitCode, 0) << matched.err;
-  const auto m = parse(matched);
+  const auto m = stdoutJson(matched);
   EXPECT_EQ(m["settings"], "matched");
   EXPECT_NEAR(m["parameters"]["hoppe_voxel_spacings"].get<double>(), 1.5, 1e-9);
 
   const auto overridden = run({"--settings", "defaults", "--hoppe-voxel", "0.1"});
   ASSERT_EQ(overridden.exitCode, 0) << overridden.err;
-  const auto o = parse(overridden);
+  const auto o = stdoutJson(overridden);
   EXPECT_EQ(o["overrides"], nlohmann::json::array({"--hoppe-voxel"}));
   EXPECT_EQ(o["parameters"]["hoppe_voxel"], 0.1);
 

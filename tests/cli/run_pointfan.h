@@ -1,6 +1,8 @@
 #pragma once
 // Runs the built `pointfan` program as a child process, for end-to-end tests.
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -18,5 +20,9 @@ RunResult runPointfan(const std::vector<std::string>& args);
 
 /// Runs `program ARGS...` as runPointfan does (`program` is a path; no --quiet is added).
 RunResult runProgram(const std::string& program, const std::vector<std::string>& args);
+
+/// The JSON object the run printed on standard output; a test failure (and an empty object)
+/// when it is not JSON.
+nlohmann::json stdoutJson(const RunResult& r);
 
 }  // namespace pf::test

@@ -20,15 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json parse(const RunResult& r) {
-  try {
-    return nlohmann::json::parse(r.out);
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "stdout is not JSON: " << e.what() << "\n" << r.out << "\n" << r.err;
-    return nlohmann::json::object();
-  }
-}
-
 // A unit sphere with Gaussian noise of 1 % of the radius, with colours.
 pointcloud::PointCloud noisySphere(std::size_t n) {
   pointcloud::PointCloud c = sphere(n, 1.0, Eigen::Vector3d::Zero(), 5);
@@ -55,7 +46,7 @@ TEST(SmoothCommand, WritesTheSmoothedCloudAndTheJsonKeys) {
     const auto r = runPointfan({"smooth", in.string(), "--out", out.string(), "--operator", op,
                                 "--iterations", "5", "--json", "-", "--quiet"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    const auto j = parse(r);
+    const auto j = stdoutJson(r);
     EXPECT_EQ(j["points"].get<std::size_t>(), cloud.size());
     EXPECT_EQ(j["iterations"].get<int>(), 5);
     EXPECT_GT(j["mean_displacement"].get<double>(), 0.0);
@@ -89,7 +80,7 @@ TEST(SmoothCommand, ZeroIterationsCopyThePositions) {
   const auto r = runPointfan({"smooth", in.string(), "--out", out.string(), "--iterations", "0",
                               "--json", "-", "--quiet"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  EXPECT_EQ(parse(r)["mean_displacement"].get<double>(), 0.0);
+  EXPECT_EQ(stdoutJson(r)["mean_displacement"].get<double>(), 0.0);
   EXPECT_EQ(pointcloud::readPointCloud(out).positions, cloud.positions);
 }
 
@@ -181,7 +172,7 @@ TEST(SmoothCommand, NonFiniteCoordinatesAreRefusedOrDropped) {
   const auto dropped = runPointfan(
       {"smooth", in.string(), "--out", out.string(), "--drop-invalid", "--json", "-", "--quiet"});
   ASSERT_EQ(dropped.exitCode, 0) << dropped.err;
-  const auto j = parse(dropped);
+  const auto j = stdoutJson(dropped);
   EXPECT_EQ(j["dropped"].get<std::size_t>(), 1u);
   EXPECT_EQ(j["points"].get<std::size_t>(), 199u);
 }

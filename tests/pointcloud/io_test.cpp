@@ -3,6 +3,7 @@
 
 #include "pointcloud/io.h"
 
+#include "tests/support/bad_files.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -14,17 +15,8 @@ namespace pf::pointcloud {
 namespace {
 
 namespace fs = std::filesystem;
+using test::errorOf;
 using test::TempDir;
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TriangleMesh square() {
   TriangleMesh m;

@@ -3,6 +3,7 @@
 
 #include "pointcloud/off_io.h"
 
+#include "tests/support/bad_files.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -15,21 +16,9 @@ namespace pf::pointcloud {
 namespace {
 
 namespace fs = std::filesystem;
+using test::errorOf;
 using test::TempDir;
-
-void writeText(const fs::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::writeBytes;
 
 float channel(int v) {
   return static_cast<float>(v / 255.0);
@@ -75,10 +64,10 @@ TEST(OffRoundTrip, EmptyAndOnePoint) {
 
 TEST(OffRead, CommentsCountsOnHeaderLinePolygonsAndFloatColours) {
   TempDir dir;
-  writeText(dir / "q.off",
-            "# leading comment\nCOFF 5 2 0 # counts on the keyword line\n\n"
-            "0 0 0 1.0 0.5 0.0 1.0\n1 0 0 255 0 0 255\n1 1 0 0 0 255\n0 1 0 0 255 0\n2 2 2 0 0 0\n"
-            "4 0 1 2 3 255 0 0\n3 2 3 4\n");
+  writeBytes(dir / "q.off",
+             "# leading comment\nCOFF 5 2 0 # counts on the keyword line\n\n"
+             "0 0 0 1.0 0.5 0.0 1.0\n1 0 0 255 0 0 255\n1 1 0 0 0 255\n0 1 0 0 255 0\n2 2 2 0 0 0\n"
+             "4 0 1 2 3 255 0 0\n3 2 3 4\n");
   const ReadResult r = readOff(dir / "q.off");
   ASSERT_EQ(r.mesh.vertices.size(), 5u);
   EXPECT_EQ(r.mesh.vertices.colors[0], Eigen::Vector3f(1.0f, 0.5f, 0.0f));  // floats as they are
@@ -87,12 +76,7 @@ TEST(OffRead, CommentsCountsOnHeaderLinePolygonsAndFloatColours) {
 }
 
 TEST(OffRead, BadFiles) {
-  struct Case {
-    const char* name;
-    const char* text;
-    const char* expected;
-  };
-  const Case cases[] = {
+  const std::vector<test::BadFile> cases = {
       {"empty", "", "empty file"},
       {"notoff", "PLY\n1 2 3\n", "not an OFF file"},
       {"nocounts", "OFF\n", "no counts line"},
@@ -112,19 +96,12 @@ TEST(OffRead, BadFiles) {
       {"variant", "4OFF\n0 0 0\n", "not supported"},
   };
   TempDir dir;
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.name);
-    const fs::path path = dir / (std::string(c.name) + ".off");
-    writeText(path, c.text);
-    const std::string message = errorOf([&] { readOff(path); });
-    EXPECT_EQ(message.rfind(path.string() + ": ", 0), 0u) << message;
-    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
-  }
+  test::expectRefused(dir, ".off", cases, [](const fs::path& p) { readOff(p); });
 }
 
 TEST(OffRead, DropInvalidDropsFacesToo) {
   TempDir dir;
-  writeText(dir / "n.off", "OFF\n4 2 0\n0 0 0\n1 0 0\ninf 1 0\n0 1 0\n3 0 1 3\n3 1 2 3\n");
+  writeBytes(dir / "n.off", "OFF\n4 2 0\n0 0 0\n1 0 0\ninf 1 0\n0 1 0\n3 0 1 3\n3 1 2 3\n");
   ReadOptions ro;
   ro.dropInvalid = true;
   const ReadResult r = readOff(dir / "n.off", ro);

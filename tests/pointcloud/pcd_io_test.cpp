@@ -5,6 +5,7 @@
 
 #include "pointcloud/pcd_io.h"
 
+#include "tests/support/bad_files.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -18,29 +19,10 @@ namespace pf::pointcloud {
 namespace {
 
 namespace fs = std::filesystem;
+using test::appendLittleEndian;
+using test::errorOf;
 using test::TempDir;
-
-void writeBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-template <typename T>
-void append(std::string& out, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out.append(b, sizeof(T));
-}
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::writeBytes;
 
 /// The simplest valid LZF stream: literal runs of at most 32 bytes.
 std::string lzfLiterals(const std::string& raw) {
@@ -183,9 +165,10 @@ const Point kPoints[3] = {{1.5f, -2.0f, 1e6 + 0.25, {0, 0, 1}, 0x00ff8000u, -7, 
 std::string binaryRecords() {
   std::string s;
   for (const auto& p : kPoints) {
-    append(s, p.x), append(s, p.y), append(s, p.z);
-    for (float v : p.n) append(s, v);
-    append(s, p.rgb), append(s, p.label), append(s, p.hist[0]), append(s, p.hist[1]);
+    appendLittleEndian(s, p.x), appendLittleEndian(s, p.y), appendLittleEndian(s, p.z);
+    for (float v : p.n) appendLittleEndian(s, v);
+    appendLittleEndian(s, p.rgb), appendLittleEndian(s, p.label), appendLittleEndian(s, p.hist[0]),
+        appendLittleEndian(s, p.hist[1]);
     s.push_back('\0');
   }
   return s;
@@ -193,14 +176,14 @@ std::string binaryRecords() {
 
 std::string structureOfArrays() {
   std::string s;
-  for (const auto& p : kPoints) append(s, p.x);
-  for (const auto& p : kPoints) append(s, p.y);
-  for (const auto& p : kPoints) append(s, p.z);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.x);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.y);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.z);
   for (int k = 0; k < 3; ++k)
-    for (const auto& p : kPoints) append(s, p.n[k]);
-  for (const auto& p : kPoints) append(s, p.rgb);
-  for (const auto& p : kPoints) append(s, p.label);
-  for (const auto& p : kPoints) append(s, p.hist[0]), append(s, p.hist[1]);
+    for (const auto& p : kPoints) appendLittleEndian(s, p.n[k]);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.rgb);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.label);
+  for (const auto& p : kPoints) appendLittleEndian(s, p.hist[0]), appendLittleEndian(s, p.hist[1]);
   s += std::string(3, '\0');
   return s;
 }
@@ -234,8 +217,8 @@ TEST(PcdRead, BinaryAsciiAndCompressedWrittenByHand) {
     const std::string raw = structureOfArrays();
     const std::string packed = literalsOnly ? lzfLiterals(raw) : lzfCompress(raw);
     std::string f = std::string(kHeader) + "DATA binary_compressed\n";
-    append(f, static_cast<std::uint32_t>(packed.size()));
-    append(f, static_cast<std::uint32_t>(raw.size()));
+    appendLittleEndian(f, static_cast<std::uint32_t>(packed.size()));
+    appendLittleEndian(f, static_cast<std::uint32_t>(raw.size()));
     writeBytes(dir / "c.pcd", f + packed);
     expectPoints(readPcd(dir / "c.pcd"));
   }
@@ -255,8 +238,8 @@ TEST(PcdRead, CompressedWithTheLibraryReadsAsBinary) {
   const std::string raw = structureOfArrays();
   const std::string packed = libraryCompress(raw);
   std::string f = std::string(kHeader) + "DATA binary_compressed\n";
-  append(f, static_cast<std::uint32_t>(packed.size()));
-  append(f, static_cast<std::uint32_t>(raw.size()));
+  appendLittleEndian(f, static_cast<std::uint32_t>(packed.size()));
+  appendLittleEndian(f, static_cast<std::uint32_t>(raw.size()));
   writeBytes(dir / "c.pcd", f + packed);
   expectPoints(readPcd(dir / "c.pcd"));
 }
@@ -335,30 +318,25 @@ TEST(PcdRead, AsciiFloatPackedColourAndOrganisedNaNs) {
 TEST(PcdRead, BadFiles) {
   const std::string head = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\n";
   std::string compressedLie = head + "POINTS 2\nDATA binary_compressed\n";
-  append(compressedLie, std::uint32_t{3});
-  append(compressedLie, std::uint32_t{24});
+  appendLittleEndian(compressedLie, std::uint32_t{3});
+  appendLittleEndian(compressedLie, std::uint32_t{24});
   compressedLie += std::string(
       "\x02"
       "abc",
       4);
   // No points but a non-empty stream: liblzf was once handed a null output (fuzz_pcd).
   std::string compressedEmpty = head + "POINTS 0\nDATA binary_compressed\n";
-  append(compressedEmpty, std::uint32_t{3});
-  append(compressedEmpty, std::uint32_t{0});
+  appendLittleEndian(compressedEmpty, std::uint32_t{3});
+  appendLittleEndian(compressedEmpty, std::uint32_t{0});
   compressedEmpty += std::string(
       "\x01"
       "AB",
       3);
   std::string compressedHuge = head + "POINTS 1000000000\nDATA binary_compressed\n";
-  append(compressedHuge, std::uint32_t{4});
-  append(compressedHuge, std::uint32_t{4000000000u});
+  appendLittleEndian(compressedHuge, std::uint32_t{4});
+  appendLittleEndian(compressedHuge, std::uint32_t{4000000000u});
   compressedHuge += "abcd";
-  struct Case {
-    const char* name;
-    std::string bytes;
-    const char* expected;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<test::BadFile> cases = {
       {"empty", "", "empty file"},
       {"nodata", head, "no DATA line"},
       {"sizes", "FIELDS x y z\nSIZE 4 4\nTYPE F F F\nPOINTS 0\nDATA ascii\n",
@@ -379,14 +357,7 @@ TEST(PcdRead, BadFiles) {
       {"garbage", std::string("\x89PNG\r\n\x1a\n", 8), "not a PCD file"},
   };
   TempDir dir;
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.name);
-    const fs::path path = dir / (std::string(c.name) + ".pcd");
-    writeBytes(path, c.bytes);
-    const std::string message = errorOf([&] { readPcd(path); });
-    EXPECT_EQ(message.rfind(path.string() + ": ", 0), 0u) << message;
-    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
-  }
+  test::expectRefused(dir, ".pcd", cases, [](const fs::path& p) { readPcd(p); });
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include "pointcloud/io.h"
 #include "pointcloud/ply_header.h"
 #include "pointcloud/ply_vertices.h"
+#include "tests/support/bad_files.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -24,43 +25,17 @@ namespace pf::pointcloud {
 namespace {
 
 namespace fs = std::filesystem;
+using test::appendLittleEndian;
+using test::errorOf;
+using test::readBytes;
 using test::TempDir;
-
-void writeBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-std::string readBytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::writeBytes;
 
 template <typename T>
 void appendBigEndian(std::string& out, T v) {
   char b[sizeof(T)];
   std::memcpy(b, &v, sizeof(T));
   for (std::size_t i = 0; i < sizeof(T); ++i) out.push_back(b[sizeof(T) - 1 - i]);
-}
-
-template <typename T>
-void appendLittleEndian(std::string& out, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out.append(b, sizeof(T));
-}
-
-/// The message of the InputError `f` throws ("" when it throws none).
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 /// A colour channel as the readers produce it from a uchar: exactly representable round trip.
@@ -300,12 +275,6 @@ TEST(PlyRead, CrlfHeaderAndAsciiBody) {
 const char kXyzHeader[] =
     "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n";
 
-struct BadCase {
-  const char* name;
-  std::string bytes;
-  const char* expected;  // part of the message after "FILE: "
-};
-
 TEST(PlyRead, BadInputsNameTheFileAndTheProblem) {
   std::string bigEndianTruncated =
       std::string("ply\nformat binary_little_endian 1.0\n") + kXyzHeader + "end_header\n";
@@ -313,7 +282,7 @@ TEST(PlyRead, BadInputsNameTheFileAndTheProblem) {
   std::string faceHeader = std::string("ply\nformat ascii 1.0\n") + kXyzHeader +
                            "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
                            "0 0 0\n1 1 1\n";
-  const std::vector<BadCase> cases = {
+  const std::vector<test::BadFile> cases = {
       {"empty", "", "empty file"},
       {"notply", "hello\nworld\n", "not a PLY file"},
       {"noend", std::string("ply\nformat ascii 1.0\n") + kXyzHeader, "truncated in header"},
@@ -385,14 +354,7 @@ TEST(PlyRead, BadInputsNameTheFileAndTheProblem) {
        "declared twice"},
   };
   TempDir dir;
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.name);
-    const fs::path path = dir / (std::string(c.name) + ".ply");
-    writeBytes(path, c.bytes);
-    const std::string message = errorOf([&] { readPly(path); });
-    EXPECT_EQ(message.rfind(path.string() + ": ", 0), 0u) << message;
-    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
-  }
+  test::expectRefused(dir, ".ply", cases, [](const fs::path& p) { readPly(p); });
 }
 
 TEST(PlyRead, MissingFileAndDirectory) {

@@ -2,6 +2,7 @@
 
 #include "pointcloud/xyz_io.h"
 
+#include "tests/support/bad_files.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -13,21 +14,9 @@ namespace pf::pointcloud {
 namespace {
 
 namespace fs = std::filesystem;
+using test::errorOf;
 using test::TempDir;
-
-void writeText(const fs::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::writeBytes;
 
 TEST(XyzRoundTrip, WithAndWithoutNormalsExactly) {
   TempDir dir;
@@ -51,21 +40,16 @@ TEST(XyzRoundTrip, OnePointAndDuplicates) {
 
 TEST(XyzRead, CommasTabsCommentsBlankLinesCrlf) {
   TempDir dir;
-  writeText(dir / "a.xyz", "# header\r\n1,2,3\r\n\r\n4\t5  6 # trailing\r\n  +7, -8e0 ,9\r\n");
+  writeBytes(dir / "a.xyz", "# header\r\n1,2,3\r\n\r\n4\t5  6 # trailing\r\n  +7, -8e0 ,9\r\n");
   const ReadResult r = readXyz(dir / "a.xyz");
   EXPECT_EQ(r.mesh.vertices.positions,
             (std::vector<Eigen::Vector3d>{{1, 2, 3}, {4, 5, 6}, {7, -8, 9}}));
-  writeText(dir / "c.xyz", "# only comments\n");
+  writeBytes(dir / "c.xyz", "# only comments\n");
   EXPECT_TRUE(readXyz(dir / "c.xyz").mesh.vertices.empty());
 }
 
 TEST(XyzRead, BadFiles) {
-  struct Case {
-    const char* name;
-    const char* text;
-    const char* expected;
-  };
-  const Case cases[] = {
+  const std::vector<test::BadFile> cases = {
       {"empty", "", "empty file"},
       {"mixed", "1 2 3\n1 2 3 0 0 1\n", "line 2: 6 columns, but earlier lines have 3"},
       {"four", "1 2 3 4\n", "line 1: 4 columns"},
@@ -73,19 +57,12 @@ TEST(XyzRead, BadFiles) {
       {"nan", "1 2 3\nnan 2 3\n", "vertex 1: coordinate is not finite (nan)"},
   };
   TempDir dir;
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.name);
-    const fs::path path = dir / (std::string(c.name) + ".xyz");
-    writeText(path, c.text);
-    const std::string message = errorOf([&] { readXyz(path); });
-    EXPECT_EQ(message.rfind(path.string() + ": ", 0), 0u) << message;
-    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
-  }
+  test::expectRefused(dir, ".xyz", cases, [](const fs::path& p) { readXyz(p); });
 }
 
 TEST(XyzRead, DropInvalid) {
   TempDir dir;
-  writeText(dir / "n.xyz", "1 2 3\nnan 2 3\n4 5 6\n");
+  writeBytes(dir / "n.xyz", "1 2 3\nnan 2 3\n4 5 6\n");
   ReadOptions ro;
   ro.dropInvalid = true;
   const ReadResult r = readXyz(dir / "n.xyz", ro);
