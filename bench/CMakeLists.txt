@@ -10,7 +10,7 @@ if(CGAL_DIR)
   list(APPEND CMAKE_MODULE_PATH "${CGAL_DIR}")
 endif()
 # bench/large and bench/python are scripts that drive the built programs (scripts/bench).
-foreach(area io knn fans smoothing reduction registration eval modelling)
+foreach(area io knn fans smoothing reduction registration eval modelling csg)
   add_subdirectory(${area})
 endforeach()
 # bench/baselines: each baseline's library called directly, against `pointfan reconstruct`.

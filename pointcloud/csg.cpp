@@ -38,6 +38,7 @@ InsideOutsideOptions voteOptions(const CsgOptions& o) {
   InsideOutsideOptions v;
   v.rays = o.rays;
   v.seed = o.seed;
+  v.everyEdge = o.everyEdge;
   return v;
 }
 
@@ -124,6 +125,14 @@ std::string checkClosed(const std::string& name, std::size_t boundary, std::size
   return msg.str() + " (taken anyway: inside/outside may be wrong)";
 }
 
+// The points' inside/outside of `surface` by the chosen classifier.
+InsideOutside classify(const std::vector<Eigen::Vector3d>& points, const Neighbourhoods& nb,
+                       const FanSurface& surface, const CsgOptions& o) {
+  if (o.classifier == CsgClassifier::Tree)
+    return classifyAlongSection3Tree(points, nb, surface, voteOptions(o));
+  return classifyInsideOutside(points, nb, surface, voteOptions(o));
+}
+
 template <typename F>
 auto inArena(int threads, F&& work) {
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
@@ -196,6 +205,16 @@ void checkFinite(const std::vector<Eigen::Vector3d>& points, const std::string& 
 
 }  // namespace
 
+CsgClassifier parseCsgClassifier(const std::string& name) {
+  if (name == "tree") return CsgClassifier::Tree;
+  if (name == "rays") return CsgClassifier::Rays;
+  throw InputError("--classifier " + name + ": must be tree or rays");
+}
+
+const char* csgClassifierName(CsgClassifier classifier) {
+  return classifier == CsgClassifier::Tree ? "tree" : "rays";
+}
+
 CsgOperation parseCsgOperation(const std::string& name) {
   if (name == "union") return CsgOperation::Union;
   if (name == "intersection") return CsgOperation::Intersection;
@@ -216,7 +235,7 @@ std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& poi
     const Neighbourhoods nbSurface = neighbourhoodsOf(q.positions, options);
     const FanSurface s = buildFanSurface(q.positions, nbSurface, options.threads);
     reportProgress(options.progress, "classification", 0.0);
-    const InsideOutside c = classifyInsideOutside(p.positions, nbPoints, s, voteOptions(options));
+    const InsideOutside c = classify(p.positions, nbPoints, s, options);
     reportProgress(options.progress, "classification", 1.0);
     return inCallerOrder(c.inside, p.order);
   });
@@ -268,11 +287,11 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     reportProgress(options.progress, "classification", 0.0);
     tbb::parallel_invoke(
         [&] {
-          aInB = classifyInsideOutside(ma.positions, nbA, surfaceB, voteOptions(options));
+          aInB = classify(ma.positions, nbA, surfaceB, options);
           result.aInsideB = inCallerOrder(aInB.inside, ma.order);
         },
         [&] {
-          bInA = classifyInsideOutside(mb.positions, nbB, surfaceA, voteOptions(options));
+          bInA = classify(mb.positions, nbB, surfaceA, options);
           result.bInsideA = inCallerOrder(bInA.inside, mb.order);
         });
     reportProgress(options.progress, "classification", 1.0);
@@ -282,6 +301,7 @@ CsgResult csg(const PointCloud& a, const PointCloud& b, CsgOperation operation,
     result.crossingsB = bInA.crossingEdges;
     result.splitVotes = aInB.splitVotes + bInA.splitVotes;
     result.bandVotes = aInB.bandVotes + bInA.bandVotes;
+    result.multipleCrossings = aInB.multipleCrossingEdges + bInA.multipleCrossingEdges;
     result.secondsClassification = secondsSince(start);
   });
 

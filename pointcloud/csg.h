@@ -27,6 +27,23 @@ enum class CsgOperation {
 /// "union", "intersection" or "difference"; InputError naming the word otherwise.
 CsgOperation parseCsgOperation(const std::string& name);
 
+/// How csg decides which points of one cloud lie inside the other's solid.
+enum class CsgClassifier {
+  /// Section 6.3 as written: Section 3's minimal spanning tree of the cloud walked from a seed
+  /// per component, flipped at every tree edge that meets the other cloud's fans
+  /// (classifyAlongSection3Tree in pointcloud/inside_outside.h).
+  Tree,
+  /// Ray-parity votes away from the other surface, the Euclidean tree's edge tests only in a
+  /// band near it (classifyInsideOutside in pointcloud/inside_outside.h).
+  Rays,
+};
+
+/// "tree" or "rays"; InputError naming the word otherwise.
+CsgClassifier parseCsgClassifier(const std::string& name);
+
+/// The word of parseCsgClassifier for `classifier`.
+const char* csgClassifierName(CsgClassifier classifier);
+
 /// Options of csg.
 struct CsgOptions {
   int k = 8;  ///< neighbours per point for the fans and the tree (>= 3)
@@ -44,7 +61,13 @@ struct CsgOptions {
   /// allowOpen proceeds with a warning.
   double maxBoundaryFraction = 0.01;
   std::size_t maxBoundaryRun = 16;
-  bool allowOpen = false;     ///< proceed on open clouds (CsgResult::warning says so)
+  bool allowOpen = false;  ///< proceed on open clouds (CsgResult::warning says so)
+  /// The inside/outside classifier. Rays by default: on randomly sampled spheres, tori and the
+  /// bunny the tree walk misclassifies points far from the other surface (bench/csg).
+  CsgClassifier classifier = CsgClassifier::Rays;
+  /// Tree classifier: trust every tree edge's test, the paper as written (for measurement; see
+  /// classifyAlongSection3Tree).
+  bool everyEdge = false;
   int rays = 7;               ///< rays per tree root for the parity vote (odd, >= 1)
   std::uint64_t seed = 1;     ///< directions of the rays
   int threads = 0;            ///< 0 = all cores
@@ -72,6 +95,9 @@ struct CsgResult {
   /// Groups of points near the other surface (in the band where inside/outside is propagated
   /// along the tree) but clear of it by two sample spacings, each seeded by a ray vote.
   std::size_t bandVotes = 0;
+  /// Tree classifier: tree edges that met the other surface at separate places (each flipped
+  /// once: Section 6.3 assumes one crossing per edge).
+  std::size_t multipleCrossings = 0;
   std::string warning;  ///< non-empty when an input was taken although it is not closed
   double secondsNeighbourhoods = 0;  ///< rings of both clouds
   double secondsFans = 0;            ///< fans and their bounding-volume hierarchies
@@ -79,9 +105,9 @@ struct CsgResult {
 };
 
 /// For each point of `points`, whether it lies inside the closed surface of `surface` (1) or
-/// not (0), by Section 6.3: the surface's fans (k neighbours), the points' minimal spanning tree
-/// over their own rings, edge crossings and a ray-parity vote at each root. The building block
-/// of csg, exposed for tests and tools.
+/// not (0), by Section 6.3: the surface's fans (k neighbours), the points' spanning tree over
+/// their own rings, edge crossings and ray-parity votes, as options.classifier says. The
+/// building block of csg, exposed for tests and tools.
 std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& points,
                                          const std::vector<Eigen::Vector3d>& surface,
                                          const CsgOptions& options = {});

@@ -2,6 +2,7 @@
 
 #include "pointcloud/cell_grid.h"
 #include "pointcloud/fans.h"
+#include "pointcloud/indexed_heap.h"
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <utility>
@@ -22,6 +24,9 @@ namespace {
 // Band points farther than this many mean fan spokes (about sample spacings) from the other
 // surface's nearest point are labelled from votes of their own (see classifyInsideOutside).
 constexpr double kVoteSpacings = 2.0;
+// The tree walk's shell near the other surface: points with a surface point within this many
+// mean fan spokes (see classifyAlongSection3Tree).
+constexpr double kShellSpokes = 1.0;
 
 struct Edge {
   double length2;
@@ -55,6 +60,82 @@ int crossings(const FanSurface& s, const Eigen::Vector3d& origin, const Eigen::V
     if (scratch[i] - scratch[i - 1] > gap) ++count;
   return count;
 }
+
+// The ray vote: rays in several fixed random directions, majority of the parities.
+struct RayVote {
+  RayVote(const std::vector<Eigen::Vector3d>& p, const FanSurface& s,
+          const InsideOutsideOptions& options)
+      : points(p), surface(s), rays(options.rays) {
+    std::mt19937_64 rng(options.seed);
+    std::normal_distribution<double> gauss;
+    for (int r = 0; r < options.rays; ++r) {
+      Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+      directions.push_back(d.normalized());
+    }
+  }
+  // Rays are cast until the majority is decided (4 of 7 agreeing), which gives the majority of
+  // all of them at about 4/7 of the cost where they agree.
+  std::uint8_t operator()(std::uint32_t point, std::vector<double>& scratch) {
+    const int needed = rays / 2 + 1;
+    int odd = 0, even = 0;
+    for (const auto& d : directions) {
+      (crossings(surface, points[point], d, INFINITY, scratch) & 1 ? odd : even) += 1;
+      if (odd >= needed || even >= needed) break;
+    }
+    if (odd != 0 && even != 0) splitVotes.fetch_add(1, std::memory_order_relaxed);
+    return std::uint8_t(odd >= needed);
+  }
+  const std::vector<Eigen::Vector3d>& points;
+  const FanSurface& surface;
+  const int rays;
+  std::vector<Eigen::Vector3d> directions;
+  std::atomic<std::size_t> splitVotes{0};
+};
+
+// The ring graph made symmetric (i and j joined when either holds the other in its ring), as
+// a flat adjacency list sorted by index: Section 3's graph for the tree walk.
+struct SymmetricRings {
+  std::vector<std::uint64_t> offsets;
+  std::vector<std::uint32_t> targets;
+};
+
+SymmetricRings symmetricRings(const Neighbourhoods& nb) {
+  const std::size_t n = nb.size();
+  SymmetricRings g;
+  g.offsets.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t j : nb.ring(i))
+      if (j != i) ++g.offsets[i + 1], ++g.offsets[j + 1];
+  std::partial_sum(g.offsets.begin(), g.offsets.end(), g.offsets.begin());
+  g.targets.resize(g.offsets[n]);
+  std::vector<std::uint64_t> fill(g.offsets.begin(), g.offsets.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t j : nb.ring(i))
+      if (j != i) g.targets[fill[i]++] = j, g.targets[fill[j]++] = std::uint32_t(i);
+  // Sorted and without the duplicates of edges held by both rings.
+  std::vector<std::uint64_t> kept(n + 1, 0);
+  std::uint64_t w = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto first = g.targets.begin() + std::ptrdiff_t(g.offsets[i]);
+    const auto last = g.targets.begin() + std::ptrdiff_t(g.offsets[i + 1]);
+    std::sort(first, last);
+    for (auto it = first; it != last; ++it)
+      if (it == first || *it != *(it - 1)) g.targets[w++] = *it;
+    kept[i + 1] = w;
+  }
+  g.targets.resize(w);
+  g.offsets = std::move(kept);
+  return g;
+}
+
+constexpr std::uint32_t kNoPoint = UINT32_MAX;
+
+// Prim's order: least tentative weight first, ties by index (as in pointcloud/orientation.cpp).
+struct LighterEdge {
+  bool operator()(const HeapEntry<float>& a, const HeapEntry<float>& b) const {
+    return a.key < b.key || (a.key == b.key && a.point < b.point);
+  }
+};
 
 }  // namespace
 
@@ -204,26 +285,9 @@ InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
     }
   }
 
-  // The ray vote: rays in several fixed random directions, majority of the parities.
-  std::mt19937_64 rng(options.seed);
-  std::normal_distribution<double> gauss;
-  std::vector<Eigen::Vector3d> directions;
-  for (int r = 0; r < options.rays; ++r) {
-    Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
-    directions.push_back(d.normalized());
-  }
-  std::atomic<std::size_t> splitVotes{0};
-  // Rays are cast until the majority is decided (4 of 7 agreeing), which gives the majority of
-  // all of them at about 4/7 of the cost where they agree.
+  RayVote ray(points, surface, options);
   auto vote = [&](std::uint32_t point, std::vector<double>& scratch) {
-    const int needed = options.rays / 2 + 1;
-    int odd = 0, even = 0;
-    for (const auto& d : directions) {
-      (crossings(surface, points[point], d, INFINITY, scratch) & 1 ? odd : even) += 1;
-      if (odd >= needed || even >= needed) break;
-    }
-    if (odd != 0 && even != 0) splitVotes.fetch_add(1, std::memory_order_relaxed);
-    return std::uint8_t(odd >= needed);
+    return ray(point, scratch);
   };
   std::vector<std::uint8_t> pieceInside(anchors.size(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, anchors.size(), 64),
@@ -311,7 +375,161 @@ InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
   }
   for (std::uint32_t a : anchors) result.components += a != UINT32_MAX ? 1 : 0;
   result.bandVotes = clearGroups;
-  result.splitVotes = splitVotes.load();
+  result.splitVotes = ray.splitVotes.load();
+  return result;
+}
+
+InsideOutside classifyAlongSection3Tree(const std::vector<Eigen::Vector3d>& points,
+                                        const Neighbourhoods& nb, const FanSurface& surface,
+                                        const InsideOutsideOptions& options) {
+  InsideOutside result;
+  const std::size_t n = points.size();
+  std::vector<std::uint8_t>& inside = result.inside;
+  inside.assign(n, 0);
+  if (n == 0) return result;
+  if (!surface.bvh || surface.bvh->empty()) return result;  // no surface: nothing is inside
+  const SymmetricRings graph = symmetricRings(nb);
+
+  // The surface's box, grown by the reach of its grown triangles: no triangle lies outside it.
+  Eigen::Vector3d lo = surface.vertices->front(), hi = lo;
+  for (const Eigen::Vector3d& v : *surface.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  const double reach = (1 + 3 * TriangleBvh::kGrow) * surface.longestEdge;
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  lo.array() -= reach;
+  hi.array() += reach;
+
+  // Connected components of the ring graph, each seeded at its point farthest from the centre
+  // of the surface's box (ties: the smaller index), the point most likely outside.
+  std::vector<std::uint32_t> seeds;
+  {
+    std::vector<std::uint8_t> seen(n, 0);
+    std::vector<std::uint32_t> queue;
+    for (std::uint32_t start = 0; start < n; ++start) {
+      if (seen[start]) continue;
+      seen[start] = 1;
+      queue.assign(1, start);
+      std::uint32_t best = start;
+      double bestD = (points[start] - centre).squaredNorm();
+      for (std::size_t h = 0; h < queue.size(); ++h) {
+        const std::uint32_t p = queue[h];
+        const double d = (points[p] - centre).squaredNorm();
+        if (d > bestD || (d == bestD && p < best)) best = p, bestD = d;
+        for (std::uint64_t e = graph.offsets[p]; e < graph.offsets[p + 1]; ++e)
+          if (!seen[graph.targets[e]])
+            seen[graph.targets[e]] = 1, queue.push_back(graph.targets[e]);
+      }
+      seeds.push_back(best);
+    }
+  }
+  result.components = seeds.size();
+
+  // Section 3's tree: Prim's algorithm over the ring graph with Hoppe's weight 1 - |n_i . n_j|
+  // (the plane normals need no orientation for it), as orientByMinimalSpanningTree grows it
+  // (pointcloud/orientation.h), but from the seeds above; with ties broken by index the minimal
+  // spanning tree is the same whatever the root. `order` lists every point after its parent.
+  std::vector<std::uint32_t> parent(n, kNoPoint), order;
+  order.reserve(n);
+  {
+    std::vector<float> key(n, std::numeric_limits<float>::infinity());
+    std::vector<std::uint8_t> done(n, 0);
+    IndexedHeap<float, LighterEdge> heap(n);
+    for (const std::uint32_t seed : seeds) {
+      key[seed] = 0;
+      heap.set(seed, 0.0f);
+      while (!heap.empty()) {
+        const std::uint32_t u = heap.pop();
+        done[u] = 1;
+        order.push_back(u);
+        const Eigen::Vector3f nu = nb.planeNormals[u];
+        for (std::uint64_t e = graph.offsets[u]; e < graph.offsets[u + 1]; ++e) {
+          const std::uint32_t v = graph.targets[e];
+          if (done[v]) continue;
+          const float w = 1.0f - std::abs(nu.dot(nb.planeNormals[v]));
+          if (w < key[v]) key[v] = w, parent[v] = u, heap.set(v, w);
+        }
+      }
+    }
+  }
+
+  // Robustness (unless options.everyEdge). The fans of neighbouring points overlap: near the
+  // surface they are a few copies of it, a sag apart (the chords of each ring). A tree point
+  // that lies between two copies sees one crossing on the way in and one more on the way on,
+  // where the surface is crossed once, and every point below it in the tree is flipped: on a
+  // near-uniform torus sampled at 40,000 points, 10 edges of a sphere's tree that met the fans
+  // had an end within 1e-4 of the torus (its fans' sag: 1.2e-4), and 4,769 points of the
+  // sphere as far as 19 spacings from it came out wrong (bench/csg). So a passage through the
+  // shell near the surface is counted once: a point clear of the shell (no surface point
+  // within kShellSpokes mean spokes) takes the side of its last clear ancestor, flipped by the
+  // parity of the separate crossings (hits merged within the merge distance) of the segment
+  // between them. Parity, not the paper's "any hit": a passage is longer than an edge and may
+  // go through a thin part (the torus's tube: 214 points wrong, up to 112 spacings away, when
+  // any hit flipped). Points in the shell follow their parents edge by edge, as in the paper,
+  // and errors there stay in the shell. Why one spoke: with two, shell points came out wrong
+  // up to 2.4 spacings from the other surface (random spheres), beyond the band of the tests.
+  std::vector<std::uint8_t> clear(n, 1);
+  const double clearance = kShellSpokes * surface.mergeDistance;
+  if (!options.everyEdge && clearance > 0 && std::isfinite(clearance)) {
+    const CellGrid grid(*surface.vertices, clearance, /*markNear=*/false);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+      for (std::size_t i = range.begin(); i != range.end(); ++i)
+        clear[i] = !grid.anyWithin(points[i], clearance);
+    });
+  }
+  // The last clear ancestor of each point (itself when clear; kNoPoint above a seed in the
+  // shell), and the one a clear point is joined to across the shell.
+  std::vector<std::uint32_t> lastClear(n, kNoPoint), from(n, kNoPoint);
+  for (const std::uint32_t q : order) {
+    const std::uint32_t p = parent[q];
+    if (p != kNoPoint) from[q] = clear[q] ? lastClear[p] : p;
+    if (from[q] == kNoPoint) from[q] = p;  // no clear ancestor: edge by edge
+    lastClear[q] = clear[q] ? q : (p == kNoPoint ? kNoPoint : lastClear[p]);
+  }
+  // Every tree edge (or passage) from -> q against the surface, in parallel. Section 6.3 flips
+  // where the edge meets the neighbourhoods of the other cloud at all: it assumes an edge
+  // crosses the surface at most once, since overlapping fans cannot tell a second crossing
+  // from a copy of the first. A passage across the shell may be longer and cross twice
+  // (through a thin part): its separate crossings count by parity. Tree edges meeting the
+  // surface at separate places are counted (multipleCrossingEdges) to show how often the
+  // paper's assumption is tested.
+  std::vector<std::uint8_t> flip(n, 0);
+  std::atomic<std::size_t> multiple{0}, passages{0};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+    std::vector<double> scratch;
+    std::size_t many = 0, across = 0;
+    for (std::size_t q = range.begin(); q != range.end(); ++q) {
+      if (from[q] == kNoPoint) continue;
+      const Eigen::Vector3d& p = points[from[q]];
+      const int c = crossings(surface, p, points[q] - p, 1.0, scratch);
+      if (from[q] == parent[q]) {
+        flip[q] = c > 0 ? 1 : 0;
+        many += c > 1 ? 1 : 0;
+      } else {
+        flip[q] = std::uint8_t(c & 1);
+        ++across;
+      }
+    }
+    multiple.fetch_add(many, std::memory_order_relaxed);
+    passages.fetch_add(across, std::memory_order_relaxed);
+  });
+  for (std::uint8_t f : flip) result.crossingEdges += f;
+  result.multipleCrossingEdges = multiple.load();
+  result.bandVotes = 0;
+  result.passages = passages.load();
+
+  // The seeds: outside the surface's box a point is outside; otherwise a ray vote decides.
+  RayVote ray(points, surface, options);
+  std::vector<double> scratch;
+  for (const std::uint32_t seed : seeds) {
+    const bool outOfBox =
+        (points[seed].array() < lo.array()).any() || (points[seed].array() > hi.array()).any();
+    inside[seed] = outOfBox ? 0 : ray(seed, scratch);
+    result.seedVotes += outOfBox ? 0 : 1;
+  }
+  // The walk: each point takes the side of the point it was tested from, flipped where their
+  // edge (or passage) met the surface.
+  for (const std::uint32_t q : order)
+    if (from[q] != kNoPoint) inside[q] = inside[from[q]] ^ flip[q];
+  result.splitVotes = ray.splitVotes.load();
   return result;
 }
 

@@ -41,6 +41,9 @@ FanSurface buildFanSurface(const std::vector<Eigen::Vector3d>& positions, const 
 struct InsideOutsideOptions {
   int rays = 7;            ///< rays per vote (odd, >= 1; the caller checks)
   std::uint64_t seed = 1;  ///< directions of the rays
+  /// classifyAlongSection3Tree: trust every tree edge's test, as the paper does, instead of
+  /// counting a passage through the shell near the surface once (for measurement).
+  bool everyEdge = false;
 };
 
 /// What classifyInsideOutside computed.
@@ -50,6 +53,11 @@ struct InsideOutside {
   std::size_t crossingEdges = 0;     ///< tree edges that cross the surface
   std::size_t splitVotes = 0;        ///< votes whose rays disagreed
   std::size_t bandVotes = 0;         ///< groups of band points clear of the surface, one vote each
+  /// Tree walk only: tree edges meeting the surface at separate places (hits farther apart than
+  /// its merge distance), each flipped once, as Section 6.3 assumes a single crossing.
+  std::size_t multipleCrossingEdges = 0;
+  std::size_t seedVotes = 0;  ///< tree walk only: seeds inside the surface's box, ray-voted
+  std::size_t passages = 0;   ///< tree walk only: shell passages tested as one segment
 };
 
 /// The points' inside/outside of `surface` (Section 6.3), `nb` being the points' own rings.
@@ -62,5 +70,22 @@ struct InsideOutside {
 InsideOutside classifyInsideOutside(const std::vector<Eigen::Vector3d>& points,
                                     const Neighbourhoods& nb, const FanSurface& surface,
                                     const InsideOutsideOptions& options = {});
+
+/// The points' inside/outside of `surface` as Section 6.3 describes it: the minimal spanning
+/// tree of Section 3 (the points' rings made symmetric, Hoppe's weight 1 - |n_i . n_j| of the
+/// rings' plane normals, the tree of orientByMinimalSpanningTree) walked from a seed in each
+/// connected component, the side flipped at every tree edge parent -> child that meets the
+/// surface's fans. A seed is the component's point farthest from the centre of the surface's
+/// box: outside that box (grown by the reach of a fan triangle) it is outside, else a ray vote
+/// (options) decides. The edge tests are trusted except in one place: a tree path's passage
+/// through the shell near the surface (points with a surface point within two mean spokes) is
+/// tested as one segment from its last point before the shell to its first after it, since a
+/// point between two overlapping fans counts a single crossing twice (options.everyEdge: every
+/// edge trusted, the paper as written). An edge that slips through a hole of the fans still
+/// flips the subtree below it. No surface (or no triangle): nothing is inside. Deterministic
+/// whatever the thread count.
+InsideOutside classifyAlongSection3Tree(const std::vector<Eigen::Vector3d>& points,
+                                        const Neighbourhoods& nb, const FanSurface& surface,
+                                        const InsideOutsideOptions& options = {});
 
 }  // namespace pf::pointcloud

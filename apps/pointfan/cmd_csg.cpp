@@ -18,6 +18,7 @@ struct CsgArgs {
   std::string a, b;
   std::string op;
   std::string out;
+  std::string classifier = pointcloud::csgClassifierName(pointcloud::CsgOptions{}.classifier);
   int k = 8;
   bool allowOpen = false;
   bool ascii = false;
@@ -25,6 +26,7 @@ struct CsgArgs {
 
 int runCsg(const CsgArgs& args, Cli& cli) {
   const pointcloud::CsgOperation op = pointcloud::parseCsgOperation(args.op);
+  const pointcloud::CsgClassifier classifier = pointcloud::parseCsgClassifier(args.classifier);
   if (args.k < 3 || args.k > 255)
     throw InputError("--k " + std::to_string(args.k) + ": must be 3 to 255");
   requireInputFile(args.a);
@@ -43,6 +45,7 @@ int runCsg(const CsgArgs& args, Cli& cli) {
   pointcloud::CsgOptions o;
   o.k = args.k;
   o.allowOpen = args.allowOpen;
+  o.classifier = classifier;
   o.threads = cli.threads;
   o.seed = cli.seed;
   o.nameA = args.a;
@@ -73,6 +76,7 @@ int runCsg(const CsgArgs& args, Cli& cli) {
   cli.json["crossings_a"] = r.crossingsA;
   cli.json["crossings_b"] = r.crossingsB;
   cli.json["op"] = args.op;
+  cli.json["classifier"] = args.classifier;
   cli.out() << args.out << ": " << r.cloud.size() << " points (" << r.keptA << " of " << a.size()
             << " from " << args.a << ", " << r.keptB << " of " << b.size() << " from " << args.b
             << ")\n";
@@ -91,6 +95,11 @@ void add_csg_command(CLI::App& app, Cli& cli) {
   cmd->add_option("b", a->b, "Second closed cloud")->required();
   cmd->add_option("--op", a->op, "union | intersection | difference (A minus B)")->required();
   cmd->add_option("--out", a->out, "Result cloud (.ply, .off, .xyz)")->required();
+  cmd->add_option("--classifier", a->classifier,
+                  "tree: Section 6.3's walk along the Section 3 tree, flipped at each crossing "
+                  "of the other cloud's fans | rays: ray-parity votes away from the other "
+                  "surface, edge tests only near it")
+      ->capture_default_str();
   cmd->add_option("--k", a->k, "Neighbours per point of the fans and trees")->capture_default_str();
   cmd->add_flag("--allow-open", a->allowOpen,
                 "Proceed (with a warning) when a cloud is not closed instead of refusing it");

@@ -12,6 +12,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
 
 namespace pf::test {
 namespace {
@@ -97,23 +100,38 @@ TEST_F(ModellingCommands, FilterOnAHierarchy) {
 }
 
 TEST_F(ModellingCommands, CsgOperations) {
-  std::size_t counts[3];
-  int k = 0;
-  for (const std::string op : {"union", "intersection", "difference"}) {
-    const auto r = runPointfan({"csg", p("a.ply"), p("b.ply"), "--op", op, "--out", p(op + ".ply"),
-                                "--json", "-", "--quiet"});
-    ASSERT_EQ(r.exitCode, 0) << op << " " << r.err;
-    const auto j = jsonOf(r);
-    EXPECT_EQ(j["points_a"], 2000);
-    EXPECT_EQ(j["points_b"], 1500);
-    EXPECT_TRUE(j["seconds"].contains("total"));
-    counts[k++] = j["points_out"].get<std::size_t>();
-    EXPECT_EQ(pointcloud::readPointCloud(dir_ / (op + ".ply")).size(), counts[k - 1]);
+  // Both classifiers (--classifier), and the default, which the JSON names.
+  for (const std::string classifier : {"", "tree", "rays"}) {
+    std::size_t counts[3];
+    int k = 0;
+    for (const std::string op : {"union", "intersection", "difference"}) {
+      std::vector<std::string> args = {
+          "csg",    p("a.ply"), p("b.ply"), "--op", op, "--out", p(op + classifier + ".ply"),
+          "--json", "-",        "--quiet"};
+      if (!classifier.empty()) args.insert(args.end(), {"--classifier", classifier});
+      const auto r = runPointfan(args);
+      ASSERT_EQ(r.exitCode, 0) << op << " " << classifier << " " << r.err;
+      const auto j = jsonOf(r);
+      EXPECT_EQ(j["points_a"], 2000);
+      EXPECT_EQ(j["points_b"], 1500);
+      EXPECT_EQ(j["op"], op);
+      EXPECT_EQ(j["classifier"], classifier.empty() ? "rays" : classifier);
+      EXPECT_TRUE(j["seconds"].contains("total"));
+      counts[k++] = j["points_out"].get<std::size_t>();
+      EXPECT_EQ(pointcloud::readPointCloud(dir_ / (op + classifier + ".ply")).size(),
+                counts[k - 1]);
+    }
+    // Every point of A and B is kept by exactly one of union and intersection.
+    EXPECT_EQ(counts[0] + counts[1], 3500u) << classifier;
+    EXPECT_GT(counts[1], 0u) << classifier;
+    EXPECT_GT(counts[2], 0u) << classifier;
   }
-  // Every point of A and B is kept by exactly one of union and intersection.
-  EXPECT_EQ(counts[0] + counts[1], 3500u);
-  EXPECT_GT(counts[1], 0u);
-  EXPECT_GT(counts[2], 0u);
+  // The default is the ray classifier: the same cloud, byte for byte.
+  std::ifstream byDefault(dir_ / "union.ply", std::ios::binary);
+  std::ifstream byRays(dir_ / "unionrays.ply", std::ios::binary);
+  const std::string d((std::istreambuf_iterator<char>(byDefault)), {});
+  const std::string r((std::istreambuf_iterator<char>(byRays)), {});
+  EXPECT_EQ(d, r);
 }
 
 TEST_F(ModellingCommands, BadInputExitsWithTwoAndLeavesNothing) {
@@ -139,6 +157,9 @@ TEST_F(ModellingCommands, BadInputExitsWithTwoAndLeavesNothing) {
   expectUsageError(
       runPointfan({"csg", p("a.ply"), p("gone.ply"), "--op", "union", "--out", p("o8.ply")}),
       "gone.ply");
+  expectUsageError(runPointfan({"csg", p("a.ply"), p("b.ply"), "--op", "union", "--out",
+                                p("o10.ply"), "--classifier", "mst"}),
+                   "--classifier mst: must be tree or rays");
   // An open cloud: refused, or taken with a warning.
   pointcloud::PointCloud cap;
   for (const auto& q : cloud_.positions)
@@ -152,7 +173,7 @@ TEST_F(ModellingCommands, BadInputExitsWithTwoAndLeavesNothing) {
   EXPECT_EQ(warned.exitCode, 0) << warned.err;
   EXPECT_NE(warned.err.find("pointfan: warning: "), std::string::npos) << warned.err;
   EXPECT_TRUE(jsonOf(warned).contains("warning"));
-  for (int i = 1; i <= 9; ++i)
+  for (int i = 1; i <= 10; ++i)
     EXPECT_FALSE(std::filesystem::exists(dir_ / ("o" + std::to_string(i) + ".ply"))) << i;
   // Nothing temporary left either.
   for (const auto& e : std::filesystem::directory_iterator(dir_.path()))

@@ -45,8 +45,9 @@ struct Sphere {
 
 // Checks the classification of `points` against `other`, away from the band; returns the
 // points in the band that disagree.
+template <typename Solid>
 std::size_t expectAnalytic(const std::vector<Eigen::Vector3d>& points,
-                           const std::vector<std::uint8_t>& inside, const Sphere& other,
+                           const std::vector<std::uint8_t>& inside, const Solid& other,
                            double width, const char* what) {
   std::size_t bandMisses = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -154,21 +155,154 @@ TEST(Csg, RandomlySampledSpheresMatchTheAnalyticAnswerOutsideTheBand) {
   }
 }
 
-TEST(Csg, SameResultOnOneThreadAndOnAll) {
+// Both classifiers, for the tests that hold for each.
+class BothClassifiers : public ::testing::TestWithParam<CsgClassifier> {
+ protected:
+  CsgOptions options() const {
+    CsgOptions o;
+    o.classifier = GetParam();
+    return o;
+  }
+};
+
+INSTANTIATE_TEST_SUITE_P(Csg, BothClassifiers,
+                         ::testing::Values(CsgClassifier::Tree, CsgClassifier::Rays),
+                         [](const auto& info) {
+                           return std::string(csgClassifierName(info.param));
+                         });
+
+struct Torus {  // about the z axis, radii R > r
+  double R, r;
+  double tube(const Eigen::Vector3d& p) const {
+    return std::hypot(std::hypot(p.x(), p.y()) - R, p.z());
+  }
+  bool inside(const Eigen::Vector3d& p) const { return tube(p) < r; }
+  double distance(const Eigen::Vector3d& p) const { return std::abs(tube(p) - r); }
+};
+
+// Points of `c` wrong against `other` farther than `width` from it.
+template <typename Solid>
+std::size_t wrongBeyond(const PointCloud& c, const std::vector<std::uint8_t>& inside,
+                        const Solid& other, double width) {
+  std::size_t wrong = 0;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (other.distance(c.positions[i]) > width)
+      wrong += (inside[i] != 0) != other.inside(c.positions[i]) ? 1 : 0;
+  return wrong;
+}
+
+// Union, intersection and difference of the solids of `a` (sampling `sa`) and `b` (`sb`):
+// every point farther than its band from the other surface is classified, and kept or left
+// out, as the analytic solids say; the classification is the same for every operation.
+template <typename SolidA, typename SolidB>
+void expectOperations(const PointCloud& a, const SolidA& sa, double widthA, const PointCloud& b,
+                      const SolidB& sb, double widthB, const CsgOptions& o) {
+  const CsgResult u = csg(a, b, CsgOperation::Union, o);
+  EXPECT_TRUE(u.warning.empty()) << u.warning;
+  expectAnalytic(a.positions, u.aInsideB, sb, widthB, "A in B");
+  expectAnalytic(b.positions, u.bInsideA, sa, widthA, "B in A");
+  for (const CsgOperation op :
+       {CsgOperation::Union, CsgOperation::Intersection, CsgOperation::Difference}) {
+    const CsgResult r = op == CsgOperation::Union ? u : csg(a, b, op, o);
+    EXPECT_EQ(r.aInsideB, u.aInsideB);
+    EXPECT_EQ(r.bInsideA, u.bInsideA);
+    const bool keepAInside = op == CsgOperation::Intersection;
+    const bool keepBInside = op != CsgOperation::Union;
+    // The result is A's kept points in order, then B's: walk both clouds alongside it.
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const bool kept = at < r.keptA && r.cloud.positions[at] == a.positions[i];
+      at += kept ? 1 : 0;
+      if (sb.distance(a.positions[i]) > widthB)
+        EXPECT_EQ(kept, sb.inside(a.positions[i]) == keepAInside) << "A point " << i;
+    }
+    EXPECT_EQ(at, r.keptA);
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      const bool kept = at < r.cloud.size() && r.cloud.positions[at] == b.positions[i];
+      at += kept ? 1 : 0;
+      if (sa.distance(b.positions[i]) > widthA)
+        EXPECT_EQ(kept, sa.inside(b.positions[i]) == keepBInside) << "B point " << i;
+    }
+    EXPECT_EQ(at, r.cloud.size());
+  }
+}
+
+TEST_P(BothClassifiers, TwoSpheresMatchTheAnalyticAnswerBeyondTwoSpacings) {
+  // Near-uniform samples, and uniformly random ones (irregular fans with gaps and long edges).
+  const Sphere sa{Eigen::Vector3d(0, 0, 0), 1.0}, sb{Eigen::Vector3d(0.9, 0.3, -0.2), 0.8};
+  {
+    const PointCloud a = test::fibonacciSphere(6000, sa.radius, sa.center, true);
+    const PointCloud b = test::fibonacciSphere(5000, sb.radius, sb.center, true);
+    expectOperations(a, sa, band(a.size(), sa.radius), b, sb, band(b.size(), sb.radius), options());
+  }
+  const PointCloud a = test::sphere(30000, sa.radius, sa.center, 11, true);
+  const PointCloud b = test::sphere(20000, sb.radius, sb.center, 111, true);
+  expectOperations(a, sa, band(a.size(), sa.radius), b, sb, band(b.size(), sb.radius), options());
+}
+
+TEST_P(BothClassifiers, ATorusAndASphereMatchTheAnalyticAnswerBeyondTwoSpacings) {
+  // A random torus through a sphere: the sphere's tree edges cross the tube in and out again,
+  // and the torus's tree crosses the sphere on both sides of the hole.
+  const Torus st{1.0, 0.35};
+  const Sphere ss{Eigen::Vector3d(1.0, 0.0, 0.2), 0.5};
+  const PointCloud a = test::torus(40000, st.R, st.r, 7, true);
+  const PointCloud b = test::fibonacciSphere(20000, ss.radius, ss.center, true);
+  // Two spacings of the torus: sqrt(area / n) with the area 4 pi^2 R r.
+  const double widthA = 2.0 * std::sqrt(4 * M_PI * M_PI * st.R * st.r / double(a.size()));
+  expectOperations(a, st, widthA, b, ss, band(b.size(), ss.radius), options());
+}
+
+TEST(Csg, TheTreeWalkTrustingEveryEdgeFlipsSubtreesFarFromTheSurface) {
+  // Why the tree classifier counts a passage through the shell near the other surface once
+  // (classifyAlongSection3Tree): trusting every edge test, as Section 6.3 does, a tree point
+  // lying between two overlapping fans of the other cloud flips everything below it. Seed 11 is
+  // one of the samples where that happens (bench/csg: 8,040 of 48,000 points wrong).
+  const Sphere sa{Eigen::Vector3d(0, 0, 0), 1.0}, sb{Eigen::Vector3d(0.9, 0.3, -0.2), 0.8};
+  const PointCloud a = test::sphere(30000, sa.radius, sa.center, 11, true);
+  const PointCloud b = test::sphere(20000, sb.radius, sb.center, 111, true);
+  CsgOptions o;
+  o.classifier = CsgClassifier::Tree;
+  const CsgResult shell = csg(a, b, CsgOperation::Union, o);
+  o.everyEdge = true;
+  const CsgResult every = csg(a, b, CsgOperation::Union, o);
+  const double wa = band(a.size(), sa.radius), wb = band(b.size(), sb.radius);
+  EXPECT_EQ(wrongBeyond(a, shell.aInsideB, sb, wb) + wrongBeyond(b, shell.bInsideA, sa, wa), 0u);
+  EXPECT_GT(wrongBeyond(a, every.aInsideB, sb, wb) + wrongBeyond(b, every.bInsideA, sa, wa),
+            (a.size() + b.size()) / 100);
+  // The same tree and seeds: the walks differ only in how they count crossings.
+  EXPECT_EQ(shell.componentsA, every.componentsA);
+  EXPECT_EQ(shell.componentsB, every.componentsB);
+}
+
+TEST(Csg, TheRayClassifierIsTheDefault) {
+  // Chosen by bench/csg: on a sample of the closed bunny (bunny00.off) with a sphere the tree
+  // walk still misclassified points of the sphere far inside the bunny, the ray votes none.
+  EXPECT_EQ(CsgOptions{}.classifier, CsgClassifier::Rays);
+  const PointCloud a = test::fibonacciSphere(3000), b = test::fibonacciSphere(2000, 0.5);
+  CsgOptions rays;
+  rays.classifier = CsgClassifier::Rays;
+  EXPECT_EQ(csg(a, b, CsgOperation::Union).aInsideB, csg(a, b, CsgOperation::Union, rays).aInsideB);
+  CsgOptions tree;
+  tree.classifier = CsgClassifier::Tree;
+  EXPECT_EQ(classifyInside(b.positions, a.positions, tree),
+            csg(b, a, CsgOperation::Union, tree).aInsideB);
+}
+
+TEST_P(BothClassifiers, SameResultOnOneThreadAndOnAll) {
   // Large enough that the fans' hierarchies are built in parallel (over 2^15 triangles each).
   const PointCloud a = test::sphere(20000, 1.0, Eigen::Vector3d::Zero(), 3, true);
   const PointCloud b = test::sphere(15000, 0.8, Eigen::Vector3d(0.9, 0.3, -0.2), 4, true);
-  CsgOptions one;
+  CsgOptions one = options();
   one.threads = 1;
   const CsgResult r1 = csg(a, b, CsgOperation::Union, one);
-  const CsgResult rAll = csg(a, b, CsgOperation::Union, CsgOptions{});
+  const CsgResult rAll = csg(a, b, CsgOperation::Union, options());
   EXPECT_GT(r1.trianglesA, std::size_t(1) << 15);
   EXPECT_EQ(r1.aInsideB, rAll.aInsideB);
   EXPECT_EQ(r1.bInsideA, rAll.bInsideA);
   EXPECT_EQ(r1.cloud.positions, rAll.cloud.positions);
 }
 
-TEST(Csg, TheInputOrderDoesNotMatter) {
+TEST_P(BothClassifiers, TheInputOrderDoesNotMatter) {
   // csg works on Morton-ordered copies of the clouds; the labels must follow the points
   // whatever order they come in (here: reversed).
   const PointCloud a = test::sphere(20000, 1.0, Eigen::Vector3d::Zero(), 5, true);
@@ -178,8 +312,8 @@ TEST(Csg, TheInputOrderDoesNotMatter) {
   std::reverse(ra.normals.begin(), ra.normals.end());
   std::reverse(rb.positions.begin(), rb.positions.end());
   std::reverse(rb.normals.begin(), rb.normals.end());
-  const CsgResult r = csg(a, b, CsgOperation::Union);
-  const CsgResult rr = csg(ra, rb, CsgOperation::Union);
+  const CsgResult r = csg(a, b, CsgOperation::Union, options());
+  const CsgResult rr = csg(ra, rb, CsgOperation::Union, options());
   ASSERT_EQ(rr.aInsideB.size(), a.size());
   ASSERT_EQ(rr.bInsideA.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i)
@@ -190,13 +324,14 @@ TEST(Csg, TheInputOrderDoesNotMatter) {
   EXPECT_EQ(r.keptB, rr.keptB);
 }
 
-TEST(Csg, CloudsApartAndNested) {
+TEST_P(BothClassifiers, CloudsApartAndNested) {
+  const CsgOptions o = options();
   const PointCloud a = test::fibonacciSphere(3000);
   const PointCloud far = test::fibonacciSphere(2000, 1.0, Eigen::Vector3d(3, 0.5, 0));
-  CsgResult u = csg(a, far, CsgOperation::Union);
+  CsgResult u = csg(a, far, CsgOperation::Union, o);
   EXPECT_EQ(u.cloud.size(), 5000u);
-  EXPECT_TRUE(csg(a, far, CsgOperation::Intersection).cloud.empty());
-  CsgResult d = csg(a, far, CsgOperation::Difference);
+  EXPECT_TRUE(csg(a, far, CsgOperation::Intersection, o).cloud.empty());
+  CsgResult d = csg(a, far, CsgOperation::Difference, o);
   EXPECT_EQ(d.keptA, 3000u);
   EXPECT_EQ(d.keptB, 0u);
   EXPECT_EQ(u.crossingsA + u.crossingsB, 0u);
@@ -204,17 +339,17 @@ TEST(Csg, CloudsApartAndNested) {
   // A small sphere inside A: the union is A, the intersection the small one, the difference a
   // hollow ball (both).
   const PointCloud small = test::fibonacciSphere(1500, 0.4, Eigen::Vector3d(0.2, -0.1, 0.1));
-  u = csg(a, small, CsgOperation::Union);
+  u = csg(a, small, CsgOperation::Union, o);
   EXPECT_EQ(u.keptA, 3000u);
   EXPECT_EQ(u.keptB, 0u);
-  const CsgResult i = csg(a, small, CsgOperation::Intersection);
+  const CsgResult i = csg(a, small, CsgOperation::Intersection, o);
   EXPECT_EQ(i.keptA, 0u);
   EXPECT_EQ(i.keptB, 1500u);
-  d = csg(a, small, CsgOperation::Difference);
+  d = csg(a, small, CsgOperation::Difference, o);
   EXPECT_EQ(d.keptA, 3000u);
   EXPECT_EQ(d.keptB, 1500u);
   // And the other way round: the small one minus the big one is empty.
-  EXPECT_TRUE(csg(small, a, CsgOperation::Difference).cloud.empty());
+  EXPECT_TRUE(csg(small, a, CsgOperation::Difference, o).cloud.empty());
 }
 
 TEST(Csg, OpenCloudsAreRefusedOrWarnedAbout) {
@@ -259,16 +394,17 @@ TEST(Csg, ClosedMeshesWithThinPartsAreTaken) {
   }
 }
 
-TEST(Csg, EmptyTinyAndBadInput) {
+TEST_P(BothClassifiers, EmptyTinyAndBadInput) {
+  const CsgOptions o = options();
   const PointCloud a = test::fibonacciSphere(1000, 1.0, Eigen::Vector3d::Zero(), true);
-  const CsgResult u = csg(a, PointCloud{}, CsgOperation::Union);
+  const CsgResult u = csg(a, PointCloud{}, CsgOperation::Union, o);
   EXPECT_EQ(u.cloud.size(), a.size());
   EXPECT_FALSE(u.cloud.hasNormals());  // B has none: attributes only where both have them
-  EXPECT_TRUE(csg(a, PointCloud{}, CsgOperation::Intersection).cloud.empty());
-  EXPECT_TRUE(csg(PointCloud{}, PointCloud{}, CsgOperation::Union).cloud.empty());
+  EXPECT_TRUE(csg(a, PointCloud{}, CsgOperation::Intersection, o).cloud.empty());
+  EXPECT_TRUE(csg(PointCloud{}, PointCloud{}, CsgOperation::Union, o).cloud.empty());
   PointCloud two;
   two.positions = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 0)};  // duplicates, inside A
-  CsgOptions open;
+  CsgOptions open = o;
   open.allowOpen = true;  // two points make no closed surface
   const CsgResult i = csg(a, two, CsgOperation::Intersection, open);
   EXPECT_EQ(i.keptB, 2u);
@@ -276,7 +412,7 @@ TEST(Csg, EmptyTinyAndBadInput) {
 
   PointCloud bad = test::fibonacciSphere(100);
   bad.positions[5].y() = std::nan("");
-  CsgOptions named;
+  CsgOptions named = o;
   named.nameA = "bad.ply";
   try {
     csg(bad, a, CsgOperation::Union, named);
@@ -284,11 +420,18 @@ TEST(Csg, EmptyTinyAndBadInput) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.ply: point 5"), std::string::npos) << e.what();
   }
-  CsgOptions even;
+  CsgOptions even = o;
   even.rays = 4;
   EXPECT_THROW(csg(a, a, CsgOperation::Union, even), InputError);
   EXPECT_EQ(parseCsgOperation("difference"), CsgOperation::Difference);
   EXPECT_THROW(parseCsgOperation("xor"), InputError);
+  EXPECT_EQ(parseCsgClassifier(csgClassifierName(GetParam())), GetParam());
+  try {
+    parseCsgClassifier("mst");
+    ADD_FAILURE() << "an unknown classifier was taken";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "--classifier mst: must be tree or rays");
+  }
 }
 
 // Brute force for TriangleBvh::hits: Moeller-Trumbore on every triangle grown by kGrow in
