@@ -1,10 +1,11 @@
 #pragma once
 // Section 6.3 of Linsen (2001): constructive solid geometry on closed point clouds. For each
-// cloud, walk a minimal spanning tree of its points and test every tree edge p -> q against the
-// triangle fans of the other cloud: a crossing flips inside/outside from p to q. The root of
-// each tree is classified by the parity of ray crossings with the other cloud's fans (several
-// rays, majority vote). The result is simply the points the operation keeps: no cutting and
-// stitching as with meshes. The inside/outside walk itself is pointcloud/inside_outside.h.
+// cloud, walk a spanning tree of its points and test tree edges p -> q against the triangle
+// fans of the other cloud: a crossing flips inside/outside from p to q. Two classifiers
+// (CsgClassifier): the paper's walk along the Section 3 tree from one seed per component, or
+// ray-parity votes away from the other surface with the edge tests only near it (the
+// default). The result is simply the points the operation keeps: no cutting and stitching as
+// with meshes. The classifiers themselves are pointcloud/inside_outside.h.
 
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
@@ -62,8 +63,14 @@ struct CsgOptions {
   double maxBoundaryFraction = 0.01;
   std::size_t maxBoundaryRun = 16;
   bool allowOpen = false;  ///< proceed on open clouds (CsgResult::warning says so)
-  /// The inside/outside classifier. Rays by default: on randomly sampled spheres, tori and the
-  /// bunny the tree walk misclassifies points far from the other surface (bench/csg).
+  /// The inside/outside classifier. Rays by default, chosen by bench/csg (csg_classifier_bench,
+  /// misclassified points farther than two spacings from the other surface): at its sizes both
+  /// get none wrong on spheres and tori, near-uniform or random, but on a 100,000-point sample
+  /// of the closed bunny (bunny00.off) with a sphere the tree walk got 41 of the sphere's points
+  /// wrong, up to 20 spacings inside the bunny (passages through holes of the bunny's fans, each
+  /// flipping a subtree); at four times the points it got 23 wrong on random spheres and 33 on
+  /// the bunny. The rays got none wrong in any case. The tree's classification step is faster
+  /// (0.54 against 0.88 s on the bunny), the whole csg within 10 %.
   CsgClassifier classifier = CsgClassifier::Rays;
   /// Tree classifier: trust every tree edge's test, the paper as written (for measurement; see
   /// classifyAlongSection3Tree).
