@@ -466,6 +466,12 @@ InsideOutside classifyAlongSection3Tree(const std::vector<Eigen::Vector3d>& poin
   // any hit flipped). Points in the shell follow their parents edge by edge, as in the paper,
   // and errors there stay in the shell. Why one spoke: with two, shell points came out wrong
   // up to 2.4 spacings from the other surface (random spheres), beyond the band of the tests.
+  // What this does not cure: a passage through a hole of the fans (a gap of a random sample)
+  // misses its crossing and flips the subtree beyond (the bunny with a sphere in bench/csg: 41
+  // points, up to 20 spacings away). Tried and dropped: a shell of 1.5 spokes (1,057 points
+  // wrong on random spheres of 200,000 points), and each passage decided by the majority of
+  // the segments from and to the clear ring neighbours of its ends (52 wrong on random spheres
+  // of 50,000, where one segment had none). The ray classifier has no such failure.
   std::vector<std::uint8_t> clear(n, 1);
   const double clearance = kShellSpokes * surface.mergeDistance;
   if (!options.everyEdge && clearance > 0 && std::isfinite(clearance)) {
