@@ -1,10 +1,11 @@
 #pragma once
 // Section 6.3 of Linsen (2001): constructive solid geometry on closed point clouds. For each
-// cloud, walk a minimal spanning tree of its points and test every tree edge p -> q against the
-// triangle fans of the other cloud: a crossing flips inside/outside from p to q. The root of
-// each tree is classified by the parity of ray crossings with the other cloud's fans (several
-// rays, majority vote). The result is simply the points the operation keeps: no cutting and
-// stitching as with meshes. The inside/outside walk itself is pointcloud/inside_outside.h.
+// cloud, walk a spanning tree of its points and test tree edges p -> q against the triangle
+// fans of the other cloud: a crossing flips inside/outside from p to q. Two classifiers
+// (CsgClassifier): the paper's walk along the Section 3 tree from one seed per component, or
+// ray-parity votes away from the other surface with the edge tests only near it (the
+// default). The result is simply the points the operation keeps: no cutting and stitching as
+// with meshes. The classifiers themselves are pointcloud/inside_outside.h.
 
 #include "pointcloud/point_cloud.h"
 #include "pointcloud/progress.h"
@@ -27,6 +28,23 @@ enum class CsgOperation {
 /// "union", "intersection" or "difference"; InputError naming the word otherwise.
 CsgOperation parseCsgOperation(const std::string& name);
 
+/// How csg decides which points of one cloud lie inside the other's solid.
+enum class CsgClassifier {
+  /// Section 6.3 as written: Section 3's minimal spanning tree of the cloud walked from a seed
+  /// per component, flipped at every tree edge that meets the other cloud's fans
+  /// (classifyAlongSection3Tree in pointcloud/inside_outside.h).
+  Tree,
+  /// Ray-parity votes away from the other surface, the Euclidean tree's edge tests only in a
+  /// band near it (classifyInsideOutside in pointcloud/inside_outside.h).
+  Rays,
+};
+
+/// "tree" or "rays"; InputError naming the word otherwise.
+CsgClassifier parseCsgClassifier(const std::string& name);
+
+/// The word of parseCsgClassifier for `classifier`.
+const char* csgClassifierName(CsgClassifier classifier);
+
 /// Options of csg.
 struct CsgOptions {
   int k = 8;  ///< neighbours per point for the fans and the tree (>= 3)
@@ -44,7 +62,19 @@ struct CsgOptions {
   /// allowOpen proceeds with a warning.
   double maxBoundaryFraction = 0.01;
   std::size_t maxBoundaryRun = 16;
-  bool allowOpen = false;     ///< proceed on open clouds (CsgResult::warning says so)
+  bool allowOpen = false;  ///< proceed on open clouds (CsgResult::warning says so)
+  /// The inside/outside classifier. Rays by default, chosen by bench/csg (csg_classifier_bench,
+  /// misclassified points farther than two spacings from the other surface): at its sizes both
+  /// get none wrong on spheres and tori, near-uniform or random, but on a 100,000-point sample
+  /// of the closed bunny (bunny00.off) with a sphere the tree walk got 41 of the sphere's points
+  /// wrong, up to 20 spacings inside the bunny (passages through holes of the bunny's fans, each
+  /// flipping a subtree); at four times the points it got 23 wrong on random spheres and 33 on
+  /// the bunny. The rays got none wrong in any case. The tree's classification step is faster
+  /// (0.54 against 0.88 s on the bunny), the whole csg within 10 %.
+  CsgClassifier classifier = CsgClassifier::Rays;
+  /// Tree classifier: trust every tree edge's test, the paper as written (for measurement; see
+  /// classifyAlongSection3Tree).
+  bool everyEdge = false;
   int rays = 7;               ///< rays per tree root for the parity vote (odd, >= 1)
   std::uint64_t seed = 1;     ///< directions of the rays
   int threads = 0;            ///< 0 = all cores
@@ -72,6 +102,9 @@ struct CsgResult {
   /// Groups of points near the other surface (in the band where inside/outside is propagated
   /// along the tree) but clear of it by two sample spacings, each seeded by a ray vote.
   std::size_t bandVotes = 0;
+  /// Tree classifier: tree edges that met the other surface at separate places (each flipped
+  /// once: Section 6.3 assumes one crossing per edge).
+  std::size_t multipleCrossings = 0;
   std::string warning;  ///< non-empty when an input was taken although it is not closed
   double secondsNeighbourhoods = 0;  ///< rings of both clouds
   double secondsFans = 0;            ///< fans and their bounding-volume hierarchies
@@ -79,9 +112,9 @@ struct CsgResult {
 };
 
 /// For each point of `points`, whether it lies inside the closed surface of `surface` (1) or
-/// not (0), by Section 6.3: the surface's fans (k neighbours), the points' minimal spanning tree
-/// over their own rings, edge crossings and a ray-parity vote at each root. The building block
-/// of csg, exposed for tests and tools.
+/// not (0), by Section 6.3: the surface's fans (k neighbours), the points' spanning tree over
+/// their own rings, edge crossings and ray-parity votes, as options.classifier says. The
+/// building block of csg, exposed for tests and tools.
 std::vector<std::uint8_t> classifyInside(const std::vector<Eigen::Vector3d>& points,
                                          const std::vector<Eigen::Vector3d>& surface,
                                          const CsgOptions& options = {});
