@@ -21,7 +21,7 @@ add_subdirectory(baselines)
 # left out here.
 add_custom_target(benchmarks)
 foreach(t ply_read_bench knn_bench cgal_normals_peer smoothing_bench reduction_bench registration_bench
-          bench_eval_render modelling_bench baseline_peer)
+          bench_eval_render modelling_bench csg_classifier_bench baseline_peer)
   if(TARGET ${t})
     add_dependencies(benchmarks ${t})
   endif()

@@ -213,15 +213,17 @@ void expectOperations(const PointCloud& a, const SolidA& sa, double widthA, cons
     for (std::size_t i = 0; i < a.size(); ++i) {
       const bool kept = at < r.keptA && r.cloud.positions[at] == a.positions[i];
       at += kept ? 1 : 0;
-      if (sb.distance(a.positions[i]) > widthB)
+      if (sb.distance(a.positions[i]) > widthB) {
         EXPECT_EQ(kept, sb.inside(a.positions[i]) == keepAInside) << "A point " << i;
+      }
     }
     EXPECT_EQ(at, r.keptA);
     for (std::size_t i = 0; i < b.size(); ++i) {
       const bool kept = at < r.cloud.size() && r.cloud.positions[at] == b.positions[i];
       at += kept ? 1 : 0;
-      if (sa.distance(b.positions[i]) > widthA)
+      if (sa.distance(b.positions[i]) > widthA) {
         EXPECT_EQ(kept, sa.inside(b.positions[i]) == keepBInside) << "B point " << i;
+      }
     }
     EXPECT_EQ(at, r.cloud.size());
   }
