@@ -215,7 +215,8 @@ def test_each_fixture_figure_reaches_the_text():
              "fans": ("rows", 0, "seconds"), "registration": ("ours", "seconds", "registration"),
              "distributed": (0, "total_s"), "table1": ("rows", 0, "seconds"),
              "baselines": ("rows", 0, "ours", "seconds_library"),
-             "sweep": ("artifacts", "noise", "levels", 0, "methods", "fans", "fscore")}
+             "sweep": ("artifacts", "noise", "levels", 0, "methods", "fans", "fscore"),
+             "csg": ("cases", 1, "tree", "a_in_b", "wrong_beyond")}
     for bench, path in cases.items():
         env = fixture(bench)
         before = figures.RENDERERS[bench](figures.Source(bench, env, "x"))
