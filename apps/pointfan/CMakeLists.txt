@@ -11,7 +11,7 @@
 # PCL, VTK and Open3D costs ~0.7 s and ~115 MB at every start, which would otherwise be paid by
 # `pointfan fans` on a 37,706-point cloud that takes 0.1 s (bench/fans/run.py).
 set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
-                reconstruct render evaluate table1 demo sweep)
+                reconstruct render evaluate table1 demo sweep figures)
 # Commands that need a module beyond the core; left out of builds without it (asan preset).
 set(PF_NEEDS_merge registration)
 set(PF_NEEDS_reconstruct baselines)
@@ -26,6 +26,11 @@ set(PF_NEEDS_table1 baselines)
 # sweep, like table1, runs every step as a child process: scan, merge, the baselines, evaluate.
 set(PF_NEEDS_sweep registration baselines eval)
 set(PF_SOURCES_sweep line_plot.cpp)  # beside cmd_sweep.cpp (and demo_geometry.cpp, built with demo)
+set(PF_NEEDS_figures registration eval)  # the paper's figures, made by the library calls
+set(PF_SOURCES_figures paper_figures_images.cpp paper_figures_page.cpp paper_figures_section3.cpp
+                       paper_figures_section5.cpp paper_figures_section6.cpp)
+set_source_files_properties(cmd_figures.cpp PROPERTIES COMPILE_DEFINITIONS
+                            PF_SHARED_DATA_DIR="${PF_SHARED_DATA_DIR}")
 
 set(PF_CORE_COMMANDS)
 set(PF_MODULE_COMMANDS)

@@ -52,6 +52,7 @@ constexpr OutputOption kOutputOptions[] = {
     {"scan", "out", true},     {"render", "out", true},      {"evaluate", "out", true},
     {"table1", "out", true},   {"demo", "out", true},        {"sweep", "out", true},
     {"convert", "OUT", false}, {"merge", "out-conf", false}, {"reduce", "hierarchy", false},
+    {"figures", "out", true},
     {"*", "out", false},
 };
 

@@ -43,6 +43,7 @@ inline constexpr CommandSummary kModuleCommands[] = {
      "Robustness sweep: for each scanner artifact (noise, outliers, missing patches, density "
      "falloff, misregistration) a ladder of levels, at each level scans merged and the fans and "
      "every baseline evaluated against the reference; sweep.json, one SVG per metric, a page"},
+    {"figures", "The paper's figures regenerated on today's data: DIR/index.html and the images"},
 };
 
 /// The description of module command `name` in kModuleCommands; empty for another name (the
