@@ -112,7 +112,7 @@ std::string trianglesSvg(const std::vector<Eigen::Vector3d>& positions,
   for (const auto& t : triangles) {
     svg << "<polygon points=\"";
     for (const auto v : t) svg << sx(positions[v]) << "," << sy(positions[v]) << " ";
-    svg << "\" fill=\"" << colour << "\" fill-opacity=\"0.12\" stroke=\"" << colour
+    svg << "\" fill=\"" << colour << "\" fill-opacity=\"0.06\" stroke=\"" << colour
         << "\" stroke-width=\"0.7\"/>\n";
   }
   svg << "</svg>\n";
@@ -260,21 +260,33 @@ Figure figure3(const FigureInputs& in) {
   f.caption =
       "The Laplace-operator applied to a triangular mesh (a) changes the triangle shapes "
       "(b), in contrast to our smoothing operator (c).";
-  // An irregularly sampled, slightly noisy plane: dense on the left, sparse on the right.
+  // A triangular mesh of an irregularly sampled, slightly noisy plane: a grid whose columns
+  // crowd to the left (x = t^1.7) and whose rows are jittered, each cell cut into two triangles.
+  // The operators move the points over their Section 3 rings; the mesh's triangles are drawn at
+  // the moved points.
   std::mt19937_64 rng(in.seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> jitter(-0.25, 0.25);
   std::normal_distribution<double> noise(0.0, 0.004);
+  constexpr int kColumns = 20, kRows = 16;
   PointCloud cloud;
-  const std::size_t n = in.quick ? 300 : 500;
-  while (cloud.size() < n) {
-    const double u = unit(rng), v = unit(rng);
-    cloud.positions.push_back({u * u, v, noise(rng)});  // density ~ 1 / sqrt(x)
-  }
+  for (int j = 0; j < kRows; ++j)
+    for (int i = 0; i < kColumns; ++i) {
+      const double t = double(i) / (kColumns - 1);
+      const double y = (j + (j > 0 && j < kRows - 1 ? jitter(rng) : 0.0)) / (kRows - 1);
+      cloud.positions.push_back({std::pow(t, 1.7), y, noise(rng)});
+    }
+  const std::size_t n = cloud.size();
+  std::vector<pointcloud::Triangle> triangles;
+  for (std::uint32_t j = 0; j + 1 < kRows; ++j)
+    for (std::uint32_t i = 0; i + 1 < kColumns; ++i) {
+      const std::uint32_t a = j * kColumns + i, b = a + 1, c = a + kColumns + 1, d = a + kColumns;
+      triangles.push_back({a, b, c});
+      triangles.push_back({a, c, d});
+    }
   pointcloud::NeighbourhoodOptions nopt;
   nopt.k = 8;
   nopt.threads = in.threads;
   const auto rings = pointcloud::computeNeighbourhoods(cloud.positions, nopt);
-  const auto triangles = pointcloud::fanTriangles(rings, cloud.positions, in.threads).triangles;
   auto smooth = [&](pointcloud::SmoothingOperator op) {
     pointcloud::SmoothingOptions o;
     o.op = op;
@@ -308,7 +320,7 @@ Figure figure3(const FigureInputs& in) {
   double height = 0;
   for (const auto& p : cloud.positions) height += p.z() * p.z();
   f.number("points", "points", double(n), "points");
-  f.number("triangles", "fan triangles (the mesh)", double(triangles.size()));
+  f.number("triangles", "triangles of the mesh", double(triangles.size()));
   f.number("input_height_rms", "input: RMS height (noise, sigma 0.004)",
            std::sqrt(height / double(n)), "model units");
   measure(laplace, "laplace", "Laplace");
@@ -317,7 +329,7 @@ Figure figure3(const FigureInputs& in) {
       {"3a",
        writeSvg(in, "figure3a.svg",
                 trianglesSvg(cloud.positions, triangles, cloud.positions, "(a) the mesh", "#444")),
-       "(a) the fans of an irregularly sampled noisy plane, seen from above"});
+       "(a) a mesh of an irregularly sampled noisy plane, seen from above"});
   f.panels.push_back({"3b",
                       writeSvg(in, "figure3b.svg",
                                trianglesSvg(laplace, triangles, cloud.positions,
@@ -329,8 +341,8 @@ Figure figure3(const FigureInputs& in) {
                                             "(c) ours, 10 iterations", "#1f77b4")),
                       "(c) after 10 lambda|mu iterations of the paper's operator"});
   f.shows =
-      "The same triangles (the fans of the input, k = 8) drawn at the smoothed positions; "
-      "the rim is held fixed in both.";
+      "The same triangles drawn at the smoothed positions; both operators work over the "
+      "Section 3 rings (k = 8) of the points, and the rim (open rings) is held fixed.";
   return f;
 }
 

@@ -226,5 +226,30 @@ TEST(FiguresCommandOutput, RefusesAFileOrAnInputFolder) {
   EXPECT_FALSE(fs::exists(dir / "x" / "index.html"));
 }
 
+// Without the Stanford scans Figure 15 merges two virtual scans of the demo bunny, and says so.
+TEST(FiguresCommandVirtualScans, MergeTwoVirtualScansWhenTheStanfordOnesAreNotUsed) {
+  PF_REQUIRE_DATA(bunny, defaultData("meshes/bunny00.off"));
+  TempDir dir;
+  const RunResult r = runPointfan(
+      {"figures", "--quick", "--no-stanford", "--only", "15", "--out", (dir / "figures").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream in(dir / "figures" / "figures.json");
+  const auto j = nlohmann::json::parse(in);
+  ASSERT_EQ(j.size(), 1u) << "--only 15 makes Figure 15 alone";
+  const auto& numbers = j.at("15").at("numbers");
+  EXPECT_EQ(numbers.at("stanford").get<double>(), 0.0);
+  // The overlap reduction's aim (issue 20): the overlap's spacing within 10 % of the single scans'.
+  constexpr double kSpacingTolerance = 0.1;
+  EXPECT_NEAR(numbers.at("overlap_spacing_ratio").get<double>(), 1.0, kSpacingTolerance);
+  const std::string page = readText(dir / "figures" / "index.html");
+  EXPECT_NE(page.find("Figure 15 merges two virtual scans"), std::string::npos);
+  EXPECT_NE(page.find("two virtual scans of CGAL's bunny00.off"), std::string::npos);
+  // A --stanford folder without the scans is refused.
+  const RunResult bad = runPointfan(
+      {"figures", "--quick", "--stanford", dir.path().string(), "--out", (dir / "other").string()});
+  EXPECT_EQ(bad.exitCode, 2) << bad.err;
+  EXPECT_NE(bad.err.find("not the Stanford bunny's scans"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 }  // namespace pf::test
