@@ -98,21 +98,31 @@ PointCloud terrain(int n, std::uint64_t seed) {
   return cloud;
 }
 
-// Height range and roughness of a height field: the RMS of each height minus the mean height of
-// its 8 nearest points (in 3D).
-std::pair<double, double> heightFigures(const PointCloud& cloud, int threads) {
+// What a height field's filters change: its height range, the standard deviation of its
+// heights (a flatter landscape has less), and its roughness: the RMS of each height minus the
+// mean height of its 8 nearest points (in 3D).
+struct HeightFigures {
+  double range = 0, deviation = 0, roughness = 0;
+};
+
+HeightFigures heightFigures(const PointCloud& cloud, int threads) {
   const pointcloud::KnnIndex index(cloud.positions, threads);
   const auto knn = index.allNearest(8, {threads, {}});
-  double lo = 1e300, hi = -1e300, sum = 0;
+  double lo = 1e300, hi = -1e300, sum = 0, mean = 0, square = 0;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    lo = std::min(lo, cloud.positions[i].z());
-    hi = std::max(hi, cloud.positions[i].z());
-    double mean = 0;
-    for (int j = 0; j < knn.k; ++j) mean += cloud.positions[knn.indices[i * knn.k + j]].z();
-    const double r = cloud.positions[i].z() - mean / knn.k;
+    const double z = cloud.positions[i].z();
+    lo = std::min(lo, z);
+    hi = std::max(hi, z);
+    mean += z;
+    square += z * z;
+    double around = 0;
+    for (int j = 0; j < knn.k; ++j) around += cloud.positions[knn.indices[i * knn.k + j]].z();
+    const double r = z - around / knn.k;
     sum += r * r;
   }
-  return {hi - lo, std::sqrt(sum / double(cloud.size()))};
+  const double n = double(cloud.size());
+  mean /= n;
+  return {hi - lo, std::sqrt(std::max(0.0, square / n - mean * mean)), std::sqrt(sum / n)};
 }
 
 // n points on a Fibonacci spiral over the sphere (near-uniform spacing), outward normals.
@@ -254,22 +264,24 @@ Figure figure13(const FigureInputs& in) {
     pointcloud::SpectrumFilter filter;
   };
   const Filtered filters[] = {
-      {"low_pass", "(b) low pass at 10 %: the details of the finer levels zeroed",
-       pointcloud::lowPassFilter(0.1)},
-      {"stop_band", "(c) stop band (2 %, 20 %]: the details of those levels zeroed",
-       pointcloud::stopBandFilter(0.02, 0.2)},
+      {"low_pass", "(b) low pass at 3 %: the details of the finer levels zeroed",
+       pointcloud::lowPassFilter(0.03)},
+      {"stop_band", "(c) stop band (1 %, 5 %]: the details of those levels zeroed",
+       pointcloud::stopBandFilter(0.01, 0.05)},
       {"enhance", "(d) enhancement: every detail doubled", pointcloud::enhanceFilter(2.0)},
   };
   const auto camera = figureCamera(pointcloud::boundingBox(cloud.positions), in.imageSize(), 25, 35,
                                    Eigen::Vector3d::UnitZ());
-  const auto [range, roughness] = heightFigures(cloud, in.threads);
+  const HeightFigures input = heightFigures(cloud, in.threads);
   f.number("points", "points", double(cloud.size()), "points");
   f.number("coarse_points", "points of the coarsest level (1 %)",
            double(reduction.hierarchy.coarse.size()), "points");
   f.number("seconds_reduction", "reduction with detail vectors", secondsReduction, "s");
-  f.number("input_height_range", "(a) height range", range, "model units");
+  f.number("input_height_range", "(a) height range", input.range, "model units");
+  f.number("input_height_sd", "(a) standard deviation of the heights", input.deviation,
+           "model units");
   f.number("input_roughness", "(a) roughness: RMS height minus the mean of the 8 nearest",
-           roughness, "model units");
+           input.roughness, "model units");
   f.panels.push_back(
       {"13a",
        writeImage(in, "figure13a.png", meshImage(fansOf(cloud, in.threads), camera, in.threads)),
@@ -279,11 +291,18 @@ Figure figure13(const FigureInputs& in) {
     const auto t = Clock::now();
     const auto out = pointcloud::filteredCloud(reduction.hierarchy, filters[i].filter);
     const double seconds = secondsSince(t);
-    const auto [r, rough] = heightFigures(out.cloud, in.threads);
+    const HeightFigures h = heightFigures(out.cloud, in.threads);
+    double moved = 0;  // issue 20's stability: how far a filtered point lands from its original
+    for (std::size_t p = 0; p < out.cloud.size(); ++p)
+      moved = std::max(moved, (out.cloud.positions[p] - cloud.positions[out.ids[p]]).norm());
     const std::string key = filters[i].key;
     const std::string label(filters[i].label, 3);
-    f.number(key + "_height_range", label + " height range", r, "model units");
-    f.number(key + "_roughness", label + " roughness", rough, "model units");
+    f.number(key + "_height_range", label + " height range", h.range, "model units");
+    f.number(key + "_height_sd", label + " standard deviation of the heights", h.deviation,
+             "model units");
+    f.number(key + "_roughness", label + " roughness", h.roughness, "model units");
+    f.number(key + "_largest_move", label + " largest distance of a point from its original", moved,
+             "model units");
     f.number(key + "_seconds", label + " filter and reinsertion", seconds, "s");
     f.panels.push_back({ids[i],
                         writeImage(in, std::string("figure") + ids[i] + ".png",

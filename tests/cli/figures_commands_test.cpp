@@ -72,6 +72,16 @@ class FiguresCommand : public ::testing::Test {
     ASSERT_EQ(result_->exitCode, 0) << result_->err;
     ASSERT_NE(json_, nullptr);
   }
+
+ public:
+  // The checks of the one quick run (each a function, all run by one test: ctest starts a
+  // process per test, and the run takes most of the time).
+  void checkImages();
+  void checkNumbers();
+  void checkClaims();
+  void checkBrowser();  // last: it skips the test when Chromium is not installed
+
+ protected:
   static fs::path out() { return dir_->path() / "figures"; }
   static double number(const std::string& figure, const std::string& key) {
     return json_->at(figure).at("numbers").at(key).get<double>();
@@ -84,7 +94,7 @@ TempDir* FiguresCommand::dir_ = nullptr;
 RunResult* FiguresCommand::result_ = nullptr;
 nlohmann::json* FiguresCommand::json_ = nullptr;
 
-TEST_F(FiguresCommand, WritesEveryNamedFigureAsAValidImage) {
+void FiguresCommand::checkImages() {
   const std::string page = readText(out() / "index.html");
   for (const char* id : {"1", "2a", "2b", "2c", "3", "5", "7", "8", "11", "12", "13", "14", "15"})
     EXPECT_NE(page.find("id=\"figure-" + std::string(id) + "\""), std::string::npos)
@@ -121,7 +131,7 @@ TEST_F(FiguresCommand, WritesEveryNamedFigureAsAValidImage) {
             std::string::npos);
 }
 
-TEST_F(FiguresCommand, NumbersOnThePageAreThoseOfTheJson) {
+void FiguresCommand::checkNumbers() {
   const std::string page = readText(out() / "index.html");
   const std::regex cell(
       "data-figure=\"([0-9]+)\" data-key=\"([a-z0-9_]+)\" data-value=\"([^\"]+)\">([^<]+)<");
@@ -146,7 +156,7 @@ TEST_F(FiguresCommand, NumbersOnThePageAreThoseOfTheJson) {
 }
 
 // What the paper claims of its figures, on the regenerated numbers.
-TEST_F(FiguresCommand, NumbersShowWhatThePaperClaims) {
+void FiguresCommand::checkClaims() {
   // Figure 1: some points' k nearest are one-sided, and the angle criterion closes their rings.
   EXPECT_GT(number("1", "one_sided_closed"), 0);
   EXPECT_GT(number("1", "shown_gap_nearest_deg"), 90);
@@ -183,7 +193,7 @@ TEST_F(FiguresCommand, NumbersShowWhatThePaperClaims) {
   EXPECT_GT(number("15", "overlap_spacing_after"), number("15", "overlap_spacing_before"));
 }
 
-TEST_F(FiguresCommand, PageImagesAllLoadInHeadlessChromium) {
+void FiguresCommand::checkBrowser() {
   const char* chromium = "/usr/bin/chromium";
   if (!fs::exists(chromium)) GTEST_SKIP() << "chromium not installed (scripts/setup installs it)";
   const fs::path profile = dir_->path() / "profile";
@@ -202,6 +212,18 @@ TEST_F(FiguresCommand, PageImagesAllLoadInHeadlessChromium) {
       << "the page's script did not count " << panels << " images";
   EXPECT_NE(text.find("data-images-failed=\"0\""), std::string::npos) << "some image did not load";
   EXPECT_NE(text.find("data-errors=\"0\""), std::string::npos) << "a script error occurred";
+}
+
+TEST_F(FiguresCommand, QuickRunMakesEveryFigureAndAPageThatShowsItsNumbersAndLoads) {
+  for (const auto& [name, check] : std::vector<std::pair<const char*, void (FiguresCommand::*)()>>{
+           {"every named figure, as valid images", &FiguresCommand::checkImages},
+           {"the page's numbers are figures.json's", &FiguresCommand::checkNumbers},
+           {"the numbers show what the paper claims", &FiguresCommand::checkClaims},
+           {"the page loads in headless Chromium", &FiguresCommand::checkBrowser}}) {
+    SCOPED_TRACE(name);
+    (this->*check)();
+    if (HasFatalFailure() || IsSkipped()) return;
+  }
 }
 
 TEST(FiguresCommandOutput, RefusesAFileOrAnInputFolder) {
