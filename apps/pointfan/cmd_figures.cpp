@@ -61,7 +61,8 @@ fs::path stanfordFolder(const FiguresArgs& a) {
   dirs.emplace_back(PF_SHARED_DATA_DIR);
 #endif
   for (const auto& d : dirs)
-    if (complete(d / "stanford-bunny/data")) return d / "stanford-bunny/data";
+    if (complete(d / "stanford-bunny/data"))
+      return (fs::absolute(d) / "stanford-bunny/data").lexically_normal();
   return {};
 }
 

@@ -198,7 +198,9 @@ Figure figure1(const FigureInputs& in) {
            "points whose 8 nearest lie in one half of the plane (gap of 180 "
            "degrees or more)",
            double(halfSided), "points");
-  f.number("one_sided_closed", "of these, points whose angle-criterion ring closes (repaired)",
+  f.number("one_sided_closed",
+           "points whose 8 nearest leave a gap above 90 degrees where the angle-criterion ring "
+           "closes (repaired)",
            double(repaired), "points");
   f.number("shown_gap_nearest_deg", "largest gap of the shown point's 8 nearest", worstGap, "deg");
   f.number("shown_gap_angle_deg", "largest gap of its angle-criterion ring", angleGap, "deg");
