@@ -11,7 +11,7 @@
 # PCL, VTK and Open3D costs ~0.7 s and ~115 MB at every start, which would otherwise be paid by
 # `pointfan fans` on a 37,706-point cloud that takes 0.1 s (bench/fans/run.py).
 set(PF_COMMANDS info convert sample fans normals smooth reduce refine edit filter csg scan merge
-                reconstruct render evaluate table1 demo sweep)
+                reconstruct render evaluate table1 demo sweep report)
 # Commands that need a module beyond the core; left out of builds without it (asan preset).
 set(PF_NEEDS_merge registration)
 set(PF_NEEDS_reconstruct baselines)
@@ -20,12 +20,25 @@ set(PF_NEEDS_render eval)
 set(PF_NEEDS_evaluate eval)
 set(PF_NEEDS_demo registration eval)
 set(PF_SOURCES_demo demo_pipeline.cpp demo_report.cpp demo_geometry.cpp)  # beside cmd_demo.cpp
+# report: the page of report and demo (demo needs what report needs, so it has these sources);
+# its template embedded at build time (report_templates.h says why).
+set(PF_NEEDS_report eval)
+set(PF_REPORT_TEMPLATES ${CMAKE_CURRENT_SOURCE_DIR}/templates/report.html.mustache)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/report_templates.cpp
+  COMMAND ${CMAKE_COMMAND} -DIN=${PF_REPORT_TEMPLATES}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/report_templates.cpp
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/templates/embed.cmake
+  DEPENDS ${PF_REPORT_TEMPLATES} ${CMAKE_CURRENT_SOURCE_DIR}/templates/embed.cmake
+  COMMENT "Embedding the report's page template")
+set(PF_SOURCES_report report_inputs.cpp report_summary.cpp report_sections.cpp report_page.cpp
+                      ${CMAKE_CURRENT_BINARY_DIR}/report_templates.cpp)
 # table1 needs no module itself (it runs the methods as child processes), but it is a job for
 # the full program: it lists the baselines it times.
 set(PF_NEEDS_table1 baselines)
 # sweep, like table1, runs every step as a child process: scan, merge, the baselines, evaluate.
 set(PF_NEEDS_sweep registration baselines eval)
-set(PF_SOURCES_sweep line_plot.cpp)  # beside cmd_sweep.cpp (and demo_geometry.cpp, built with demo)
+# sweep: beside cmd_sweep.cpp, demo_geometry.cpp (built with demo); line_plot.cpp is shared.
 
 set(PF_CORE_COMMANDS)
 set(PF_MODULE_COMMANDS)
@@ -77,7 +90,8 @@ endforeach()
 # What both programs share, compiled once. No -fPIE/-fPIC flag here or in the programs (the
 # compiler's default applies), so that the programs' main.cpp can reuse the precompiled header.
 add_library(pointfan_cli OBJECT cli.cpp exit_status.cpp subprocess.cpp report.cpp
-                               neighbourhood_options.cpp ${PF_CORE_COMMAND_SOURCES})
+                               report_table1.cpp line_plot.cpp neighbourhood_options.cpp
+                               ${PF_CORE_COMMAND_SOURCES})
 # The global operator new of the programs (large blocks on huge pages; POINTFAN_ALLOCATOR=system
 # turns that off; see the file), also linked into the benchmarks and their in-project peer
 # programs, so that they measure what the programs do and every process of a comparison has the

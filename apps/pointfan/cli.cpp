@@ -49,10 +49,10 @@ struct OutputOption {
   bool folder;
 };
 constexpr OutputOption kOutputOptions[] = {
-    {"scan", "out", true},     {"render", "out", true},      {"evaluate", "out", true},
-    {"table1", "out", true},   {"demo", "out", true},        {"sweep", "out", true},
-    {"convert", "OUT", false}, {"merge", "out-conf", false}, {"reduce", "hierarchy", false},
-    {"*", "out", false},
+    {"scan", "out", true},          {"render", "out", true},   {"evaluate", "out", true},
+    {"table1", "out", true},        {"demo", "out", true},     {"sweep", "out", true},
+    {"report", "out", true},        {"convert", "OUT", false}, {"merge", "out-conf", false},
+    {"reduce", "hierarchy", false}, {"*", "out", false},
 };
 
 const OutputOption* outputOption(const std::string& command, const std::string& option) {

@@ -3,14 +3,17 @@
 // triangle fans and as splats, reconstructed by every baseline, evaluated against the
 // reference from the same cameras, timed against the paper's Table 1, and written up as one
 // HTML page. Each step runs as a child process of this program with a time limit, so a
-// baseline that fails only marks its row (apps/pointfan/demo_pipeline.h); the page is
-// apps/pointfan/demo_report.h, the geometry built for the steps apps/pointfan/demo_geometry.h.
+// baseline that fails only marks its row (apps/pointfan/demo_pipeline.h); the page is built
+// from the folder by the code of `pointfan report` (apps/pointfan/report_page.h), with the
+// demo's record of its steps (apps/pointfan/demo_report.h); the geometry built for the steps is
+// apps/pointfan/demo_geometry.h.
 
 #include "apps/pointfan/cli.h"
 #include "apps/pointfan/demo_geometry.h"
 #include "apps/pointfan/demo_pipeline.h"
 #include "apps/pointfan/demo_report.h"
 #include "apps/pointfan/report.h"
+#include "apps/pointfan/report_page.h"
 
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/conf.h"
@@ -32,6 +35,7 @@ struct DemoArgs {
   std::string scans;      // a .conf of real scans instead of virtual ones
   std::string reference;  // reference mesh for the metrics (default: the scanned mesh)
   std::string sweep;      // a robustness sweep's folder to link (default: OUT/sweep if there)
+  std::string figures;    // a `pointfan figures` folder to link (default: OUT/figures if there)
   std::vector<std::string> methods = {"cgal-delaunay", "cgal-alpha", "cgal-poisson", "pcl-gp3",
                                       "pcl-hoppe",     "open3d-bpa", "open3d-tsdf"};
   int views = 8;
@@ -158,8 +162,8 @@ bool modelling(Demo& d) {
 // 7b. Figure 7 of the paper (Section 5.1): the same cloud reduced to 42 % by the distance term
 // M_d alone and by the full information content M, each measured as the distance from the
 // original points to the fans of the reduced cloud, and both shown as fans from the same
-// cameras. Sets the report's figure7 fields.
-void figure7(Demo& d, DemoReport& report) {
+// cameras. The report finds both reductions by their JSON's weights.
+void figure7(Demo& d) {
   std::error_code ec;
   fs::create_directories(d.dir / "figure7", ec);
   const fs::path source = d.virtualScans         ? d.mesh
@@ -176,11 +180,8 @@ void figure7(Demo& d, DemoReport& report) {
              "0.42", "--measure"},
             false);
   if (!d.steps->ok(distances) || !d.steps->ok(information)) return;
-  report.figure7Distances = distances;
-  report.figure7Information = information;
-  report.figure7 =
-      d.runOk("figure7-fans-distances", {"fans", d.file("figure7/distances.ply"), "--out",
-                                         d.file("figure7/distances-fans.ply")}) &&
+  d.runOk("figure7-fans-distances", {"fans", d.file("figure7/distances.ply"), "--out",
+                                     d.file("figure7/distances-fans.ply")}) &&
       d.runOk("figure7-fans-information", {"fans", d.file("figure7/information.ply"), "--out",
                                            d.file("figure7/information-fans.ply")}) &&
       d.runOk("render-figure7",
@@ -267,6 +268,9 @@ int runDemo(DemoArgs a, Cli& cli) {
   if (!a.sweep.empty() && !fs::exists(fs::path(a.sweep) / "sweep.json"))
     throw InputError(a.sweep +
                      ": not a sweep folder (no sweep.json; make one with pointfan sweep)");
+  if (!a.figures.empty() && !fs::exists(fs::path(a.figures) / "index.html"))
+    throw InputError(a.figures +
+                     ": not a figures folder (no index.html; make one with pointfan figures)");
   d.dir = a.out;
   d.args = std::move(a);
 
@@ -286,22 +290,27 @@ int runDemo(DemoArgs a, Cli& cli) {
   Pipeline steps(std::move(po));
   d.steps = &steps;
 
-  DemoReport report;
-  report.dir = d.dir;
-  report.reference = d.reference;
-  report.merge = scanAndMerge(d);
+  DemoRecord record;
+  record.reference = d.reference;
+  scanAndMerge(d);
   smoothReduceAndShow(d);
-  report.candidates = baselines(d);
-  report.modelled = modelling(d);
-  figure7(d, report);
-  if (!d.reference.empty()) report.evaluation = evaluation(d, report.candidates);
-  if (!d.args.noTable) report.table = timingTable(d);
-  if (d.virtualScans) report.registration = registrationErrors(d.dir);
-  report.sweep = !d.args.sweep.empty()                        ? fs::path(d.args.sweep)
+  const auto candidates = baselines(d);
+  modelling(d);
+  figure7(d);
+  if (!d.reference.empty()) evaluation(d, candidates);
+  if (!d.args.noTable) timingTable(d);
+  if (d.virtualScans) record.registration = registrationErrors(d.dir);
+  record.sweep = !d.args.sweep.empty()                        ? fs::path(d.args.sweep)
                  : fs::exists(d.dir / "sweep" / "sweep.json") ? d.dir / "sweep"
                                                               : fs::path();
+  record.figures = !d.args.figures.empty()                        ? fs::path(d.args.figures)
+                   : fs::exists(d.dir / "figures" / "index.html") ? d.dir / "figures"
+                                                                  : fs::path();
 
-  pointcloud::writeTextFileAtomically(d.dir / "report.html", demoReportHtml(steps, report));
+  // The page: from the folder, as `pointfan report OUT --out OUT` builds it.
+  pointcloud::writeTextFileAtomically(d.dir / "pipeline.json",
+                                      demoPipelineJson(steps, record).dump(2) + "\n");
+  const ReportResult page = writeReport(findReportInputs(d.dir), d.dir);
   reportProgress(cli.progress(), "demo", 1.0);
 
   nlohmann::json stepsJson = nlohmann::json::array();
@@ -311,8 +320,9 @@ int runDemo(DemoArgs a, Cli& cli) {
                          {"seconds", s.result.wallSeconds},
                          {"figures", s.result.json}});
   cli.json["steps"] = stepsJson;
-  cli.json["registration_errors"] = report.registration;
+  cli.json["registration_errors"] = record.registration;
   cli.json["report"] = (d.dir / "report.html").string();
+  cli.json["summary"] = page.json["summary"];
   cli.out() << "demo: report written to " << (d.dir / "report.html").string() << "\n";
   return kOk;
 }
@@ -333,6 +343,9 @@ void add_demo_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--sweep", args->sweep,
                   "A robustness sweep's folder (pointfan sweep --out) for the report to link and "
                   "show (default: OUT/sweep when there)");
+  cmd->add_option("--figures", args->figures,
+                  "A folder of the paper's figures (pointfan figures --out) for the report to "
+                  "link (default: OUT/figures when there)");
   cmd->add_option("--methods", args->methods, "Baselines to run")
       ->delimiter(',')
       ->capture_default_str();

@@ -253,6 +253,8 @@ void add_evaluate_command(CLI::App& app, Cli& cli) {
       cli.time("topology", topologySeconds);
       cli.json["candidates"] = all;
       cli.json["views"] = cameras.size();
+      cli.json["reference"] = args->reference;  // for pointfan report (its viewer, its cameras)
+      cli.json["size"] = args->size;
       cli.json["psnr_cap_db"] = eval::kPsnrCapDb;
       return kOk;
     });

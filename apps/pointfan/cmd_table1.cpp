@@ -4,6 +4,7 @@
 
 #include "apps/pointfan/cli.h"
 #include "apps/pointfan/report.h"
+#include "apps/pointfan/report_table1.h"
 #include "apps/pointfan/subprocess.h"
 
 #include "pointcloud/atomic_file.h"
@@ -40,28 +41,6 @@ struct Table1Args {
 const std::vector<std::string> kKnownMethods = {
     "fans", "cgal-delaunay", "cgal-alpha", "cgal-poisson", "pcl-gp3", "pcl-hoppe", "open3d-bpa"};
 
-// Seconds of computing, without reading and writing files: the paper's figures time the
-// algorithm, and our commands report read and write separately where they do.
-double computeSeconds(const nlohmann::json& j) {
-  if (!j.contains("seconds")) return NAN;
-  const auto& s = j["seconds"];
-  double t = s.value("total", double(NAN));  // a double default: NAN is a float
-  for (const char* io : {"read", "write"})
-    if (s.contains(io) && s[io].is_number()) t -= s[io].get<double>();
-  return t;
-}
-
-std::string formatSeconds(double s) {
-  char text[32];
-  if (s < 10)
-    std::snprintf(text, sizeof text, "%.3f", s);
-  else if (s < 100)
-    std::snprintf(text, sizeof text, "%.1f", s);
-  else
-    std::snprintf(text, sizeof text, "%.0f", s);
-  return text;
-}
-
 // The row's figures from its runs: each the median over the rounds (the run nearest the
 // median, for an even count the lower one, gives the steps).
 void summariseRuns(nlohmann::json& row) {
@@ -89,132 +68,6 @@ struct Line {
   std::string settings;  // empty for fans
   std::string key() const { return settings.empty() ? method : method + " (" + settings + ")"; }
 };
-
-// The method's time at one size: a baseline's library calls alone (seconds.library: not its
-// input's conversion, the spacing, our normals or the clean-up), fans' whole computation.
-double methodSeconds(const nlohmann::json& child) {
-  if (child.contains("seconds") && child["seconds"].contains("library") &&
-      child["seconds"]["library"].is_number())
-    return child["seconds"]["library"].get<double>();
-  return computeSeconds(child);
-}
-
-// The paper's rows in the table's layout: one per method and computer, its times at the sizes
-// shown ("" where it gave none); rows with no time at any shown size are left out.
-std::vector<std::pair<std::string, std::map<std::size_t, std::string>>> paperRows(
-    const std::vector<std::size_t>& sizes) {
-  std::vector<std::pair<std::string, std::map<std::size_t, std::string>>> rows;
-  for (const auto& r : paperTable1()) {
-    const std::string name =
-        r["method"].get<std::string>() + ", " + r["computer"].get<std::string>();
-    const std::size_t n = r["points"].get<std::size_t>();
-    if (std::find(sizes.begin(), sizes.end(), n) == sizes.end()) continue;
-    auto it =
-        std::find_if(rows.begin(), rows.end(), [&](const auto& x) { return x.first == name; });
-    if (it == rows.end()) {
-      rows.emplace_back(name, std::map<std::size_t, std::string>{});
-      it = std::prev(rows.end());
-    }
-    it->second[n] = r["time"].get<std::string>();
-  }
-  return rows;
-}
-
-// A short list of a run's parameters ("k=v, k=v"), for the parameters table.
-std::string parameterList(const nlohmann::json& parameters) {
-  std::string out;
-  for (const auto& [key, value] : parameters.items()) {
-    if (key == "seed" || key == "duplicates_removed") continue;
-    char text[32];
-    std::snprintf(text, sizeof text, "%.4g", value.get<double>());
-    out += (out.empty() ? "" : ", ") + key + "=" + text;
-  }
-  return out;
-}
-
-// table1.md: methods down and the sizes across, the paper's rows above ours, then the speed-up
-// of fans over each line at each size, then the parameters every baseline ran with.
-std::string table1Markdown(const Table1Args& a, const std::vector<Line>& lines,
-                           std::map<std::string, std::map<std::size_t, nlohmann::json>>& cells,
-                           const nlohmann::json& exponents, const nlohmann::json& machine,
-                           const fs::path& source, std::uint64_t seed) {
-  std::ostringstream md;
-  md << "# Table 1 of Linsen (2001), remeasured\n\n"
-     << machine.value("cpu", std::string()) << ", " << machine["cores"] << " cores, "
-     << machine.value("os", std::string()) << ", " << machine.value("compiler", std::string())
-     << ". Clouds sampled area-uniformly from `" << source.filename().string() << "` (seed " << seed
-     << "), each method in its own process limited to " << a.timeLimit << " s and "
-     << a.addressSpaceLimitGb << " GiB of address space, one run each. Seconds: a baseline's "
-     << "library calls alone (`seconds.library`: without converting its input, estimating the "
-     << "spacing or cleaning its mesh); `fans` = neighbourhoods + normals + orientation + fans + "
-     << "duplicate removal (reading and writing excluded). The paper's rows (in italics) are "
-     << "its 2001 machines, as printed.\n\n| method | settings |";
-  for (auto n : a.sizes) md << " " << n << " |";
-  md << " exponent |\n|---|---|";
-  for (std::size_t i = 0; i <= a.sizes.size(); ++i) md << "---:|";
-  md << "\n";
-  for (const auto& [name, times] : paperRows(a.sizes)) {
-    md << "| *" << name << "* | paper |";
-    for (auto n : a.sizes) md << " " << (times.count(n) ? "*" + times.at(n) + "*" : "") << " |";
-    md << " |\n";
-  }
-  for (const auto& line : lines) {
-    md << "| " << line.method << " | " << line.settings << " |";
-    for (auto n : a.sizes) {
-      const auto& row = cells[line.key()][n];
-      if (row.contains("seconds") && row["seconds"].is_number())
-        md << " " << formatSeconds(row["seconds"].get<double>()) << " |";
-      else
-        md << " " << row.value("status", std::string("-")) << " |";
-    }
-    if (exponents.contains(line.key())) {
-      char text[16];
-      std::snprintf(text, sizeof text, "%.2f", exponents[line.key()].get<double>());
-      md << " " << text << " |\n";
-    } else {
-      md << " |\n";
-    }
-  }
-  md << "\nSpeed-up of `fans` over each method (the method's time / fans' time; below 1 the "
-        "method is faster):\n\n| method | settings |";
-  for (auto n : a.sizes) md << " " << n << " |";
-  md << "\n|---|---|";
-  for (std::size_t i = 0; i < a.sizes.size(); ++i) md << "---:|";
-  md << "\n";
-  for (const auto& line : lines) {
-    if (line.method == "fans") continue;
-    md << "| " << line.method << " | " << line.settings << " |";
-    for (auto n : a.sizes) {
-      const auto& f = cells["fans"][n];
-      const auto& m = cells[line.key()][n];
-      if (f.contains("seconds") && m.contains("seconds") && f["seconds"].get<double>() > 0) {
-        const double ratio = m["seconds"].get<double>() / f["seconds"].get<double>();
-        char text[40];
-        std::snprintf(text, sizeof text, ratio < 1 ? "%.2fx (fans slower)" : "%.1fx", ratio);
-        md << " " << text << " |";
-      } else {
-        md << " - |";
-      }
-    }
-    md << "\n";
-  }
-  md << "\nParameters of each baseline (at the largest size it ran):\n\n| method | settings | "
-        "parameters |\n|---|---|---|\n";
-  for (const auto& line : lines) {
-    if (line.method == "fans") continue;
-    std::string list = "-";
-    for (auto it = a.sizes.rbegin(); it != a.sizes.rend(); ++it) {
-      const auto& row = cells[line.key()][*it];
-      if (row.contains("parameters")) {
-        list = parameterList(row["parameters"]) + " (" + std::to_string(*it) + " points)";
-        break;
-      }
-    }
-    md << "| " << line.method << " | " << line.settings << " | " << list << " |\n";
-  }
-  md << "\n![time against points](table1.svg)\n";
-  return md.str();
-}
 
 }  // namespace
 
@@ -383,7 +236,6 @@ void add_table1_command(CLI::App& app, Cli& cli) {
           dir / "table1.svg",
           logLogPlotSvg(series, "Time against points on " +
                                     machine.value("cpu", std::string("this machine"))));
-      const std::string md = table1Markdown(a, lines, cells, exponents, machine, source, cli.seed);
 
       nlohmann::json table;
       table["machine"] = machine;
@@ -398,6 +250,8 @@ void add_table1_command(CLI::App& app, Cli& cli) {
       table["threads"] = cli.threads > 0 ? cli.threads : int(std::thread::hardware_concurrency());
       table["time_limit_seconds"] = a.timeLimit;
       table["memory_limit_gb"] = a.addressSpaceLimitGb;  // the key scripts read: RLIMIT_AS
+      // The paper's layout, from the JSON as written (the report pages render the same layout).
+      const std::string md = table1Markdown(table1Layout(table));
       pointcloud::writeTextFileAtomically(dir / "table1.md", md);
       pointcloud::writeTextFileAtomically(dir / "table1.json", table.dump(2) + "\n");
       if (!a.keepOutputs) fs::remove(dir / "runs", ec);

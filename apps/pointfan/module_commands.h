@@ -43,6 +43,9 @@ inline constexpr CommandSummary kModuleCommands[] = {
      "Robustness sweep: for each scanner artifact (noise, outliers, missing patches, density "
      "falloff, misregistration) a ladder of levels, at each level scans merged and the fans and "
      "every baseline evaluated against the reference; sweep.json, one SVG per metric, a page"},
+    {"report",
+     "The report page (report.html, report.json) rebuilt from the JSON and PLY files of earlier "
+     "evaluate, table1, merge, reconstruct and fans runs in a folder"},
 };
 
 /// The description of module command `name` in kModuleCommands; empty for another name (the

@@ -28,6 +28,13 @@ double fittedExponent(const std::vector<std::pair<double, double>>& points) {
   return sxy / sxx;
 }
 
+std::string formatNumber(double v, const char* format) {
+  if (!std::isfinite(v)) return "-";
+  char text[64];
+  std::snprintf(text, sizeof text, format, v);
+  return text;
+}
+
 std::string htmlEscape(const std::string& text) {
   std::string out;
   for (char c : text) {

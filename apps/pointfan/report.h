@@ -32,6 +32,9 @@ const char* plotColour(std::size_t i);
 /// background and `title` at (`titleX`, 24).
 std::string svgPlotHeader(double width, double height, double titleX, const std::string& title);
 
+/// `v` printed with the printf `format`, or "-" when it is not finite.
+std::string formatNumber(double v, const char* format = "%.4g");
+
 /// `text` with &, <, >, " escaped for HTML.
 std::string htmlEscape(const std::string& text);
 

@@ -7,6 +7,7 @@ set(PF_TEST_NEEDS_merge_commands registration)
 set(PF_TEST_NEEDS_demo_commands registration eval baselines)
 set(PF_TEST_NEEDS_table1_commands baselines)
 set(PF_TEST_NEEDS_sweep_commands registration eval baselines)
+set(PF_TEST_NEEDS_report_commands eval baselines)
 # The program's own parts, linked with its objects (apps/pointfan/CMakeLists.txt: pointfan_cli):
 # the exit codes, and child processes run against a helper standing in for `pointfan`.
 set(PF_CLI_OBJECTS $<TARGET_OBJECTS:pointfan_cli>)
@@ -29,7 +30,7 @@ pf_add_test(cli_huge_pages_test SOURCES huge_pages_test.cpp $<TARGET_OBJECTS:poi
 
 foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands reduce_commands
           reconstruct_commands eval_commands merge_commands table1_commands demo_commands
-          modelling_commands sweep_commands)
+          modelling_commands sweep_commands report_commands)
   set(available TRUE)
   foreach(module ${PF_TEST_NEEDS_${t}})
     if(NOT TARGET pf::${module})

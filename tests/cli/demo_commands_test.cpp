@@ -29,6 +29,30 @@ std::string readText(const fs::path& path) {
   return s.str();
 }
 
+nlohmann::json readJson(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// The text of each <table> of a page, tags removed, in order.
+std::vector<std::string> tablesText(const std::string& html) {
+  std::vector<std::string> tables;
+  const std::regex table(R"(<table[^>]*>([\s\S]*?)</table>)"), tag(R"(<[^>]*>)");
+  for (std::sregex_iterator it(html.begin(), html.end(), table), end; it != end; ++it)
+    tables.push_back(std::regex_replace((*it)[1].str(), tag, " "));
+  return tables;
+}
+
+// The widest fixed width the page's markup and style sheet name, pixels (width="N",
+// width:Npx, max-width:Npx, minmax(N...)); the page must fit a 1280 px window.
+int widestFixedWidth(const std::string& html) {
+  int widest = 0;
+  const std::regex width(R"((?:width\s*[:=]\s*"?|minmax\()\s*(\d+)(?:px)?)");
+  for (std::sregex_iterator it(html.begin(), html.end(), width), end; it != end; ++it)
+    widest = std::max(widest, std::stoi((*it)[1].str()));
+  return widest;
+}
+
 class DemoCommand : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -145,6 +169,76 @@ TEST_F(DemoCommand, ReportReferencesOnlyFilesThatExist) {
     EXPECT_TRUE(fs::exists(demo() / (*it)[1].str())) << (*it)[1].str();
   EXPECT_GT(images, 10) << "the picture grid should be there";
   EXPECT_NE(html.find("Stanford"), std::string::npos) << "credit for the data";
+}
+
+// The page opens with the verdict, whose figures are exactly evaluate's (candidates.NAME.*) and
+// the seconds of the runs that made each candidate: a baseline's seconds.library, the fans'
+// computation without reading and writing; the speed-up is their ratio.
+TEST_F(DemoCommand, SummaryHoldsTheMetricsAndTheRunsSeconds) {
+  const auto report = readJson(demo() / "report.json");
+  const auto candidates = readJson(demo() / "steps" / "evaluate.json")["candidates"];
+  const auto& summary = report["summary"];
+  ASSERT_EQ(summary.size(), candidates.size());
+  const auto fans = readJson(demo() / "steps" / "fans.json")["seconds"];
+  const double fansSeconds =
+      fans["total"].get<double>() - fans["read"].get<double>() - fans["write"].get<double>();
+  EXPECT_DOUBLE_EQ(summary["fans"]["seconds"].get<double>(), fansSeconds);
+  int timed = 0;
+  for (const auto& [name, c] : candidates.items()) {
+    ASSERT_TRUE(summary.contains(name)) << name;
+    for (const char* key : {"psnr", "ssim", "chamfer", "fscore", "coverage"})
+      EXPECT_EQ(summary[name][key].get<double>(), c[key].get<double>()) << name << " " << key;
+    if (name == "fans" || name == "splats") continue;
+    const auto run = readJson(demo() / "steps" / (name + ".json"));
+    EXPECT_EQ(summary[name]["seconds"].get<double>(), run["seconds"]["library"].get<double>())
+        << name;
+    EXPECT_DOUBLE_EQ(summary[name]["speedup"].get<double>(),
+                     run["seconds"]["library"].get<double>() / fansSeconds)
+        << name;
+    ++timed;
+  }
+  EXPECT_EQ(timed, 14) << "7 baselines at 2 settings";
+  // The best of each column is the extreme of the column (higher PSNR, lower Chamfer).
+  double bestPsnr = -1, bestChamfer = 1e300;
+  for (const auto& [name, row] : summary.items()) {
+    bestPsnr = std::max(bestPsnr, row["psnr"].get<double>());
+    bestChamfer = std::min(bestChamfer, row["chamfer"].get<double>());
+  }
+  for (const auto& name : report["summary_best"]["psnr"])
+    EXPECT_EQ(summary[name.get<std::string>()]["psnr"].get<double>(), bestPsnr);
+  for (const auto& name : report["summary_best"]["chamfer"])
+    EXPECT_EQ(summary[name.get<std::string>()]["chamfer"].get<double>(), bestChamfer);
+  const std::string html = readText(demo() / "report.html");
+  EXPECT_LT(html.find("id=\"summary-table\""), html.find("<h2>Pipeline</h2>"))
+      << "the verdict comes before the details";
+  EXPECT_LE(widestFixedWidth(html), 1280);
+}
+
+// `pointfan report` on the demo's folder rebuilds the demo's page: the same summary and the
+// same tables, in a folder that holds every picture it shows.
+TEST_F(DemoCommand, ReportCommandReproducesTheDemosPage) {
+  const fs::path out = dir_->path() / "rebuilt";
+  const auto r = runPointfan({"report", demo().string(), "--out", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto demoJson = readJson(demo() / "report.json");
+  const auto rebuilt = readJson(out / "report.json");
+  EXPECT_EQ(rebuilt["summary"], demoJson["summary"]);
+  EXPECT_EQ(rebuilt["summary_best"], demoJson["summary_best"]);
+  const std::string html = readText(out / "report.html");
+  const auto tables = tablesText(readText(demo() / "report.html"));
+  EXPECT_GE(tables.size(), 6u) << "summary, pipeline, scans, metrics, Figure 7, Table 1";
+  EXPECT_EQ(tablesText(html), tables);
+  const std::regex src(R"(src="([^"]+)\")");
+  for (std::sregex_iterator it(html.begin(), html.end(), src), end; it != end; ++it)
+    EXPECT_TRUE(fs::exists(out / (*it)[1].str())) << (*it)[1].str();
+  // Table 1 in the paper's layout: the same cells table1.md has (one code path writes both).
+  const std::string md = readText(demo() / "table1" / "table1.md");
+  for (const char* cell : {"| fans |",
+                           "| *point clouds visualization, PC with Athlon K7 800MHz* "
+                           "| paper |"})
+    EXPECT_NE(md.find(cell), std::string::npos) << cell;
+  EXPECT_NE(html.find("id=\"table1-times\""), std::string::npos);
+  EXPECT_NE(html.find("point clouds visualization, PC with Athlon K7 800MHz"), std::string::npos);
 }
 
 TEST_F(DemoCommand, EveryImageLoadsInABrowser) {
