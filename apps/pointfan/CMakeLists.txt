@@ -108,9 +108,30 @@ function(pf_add_program name generated)
   install(TARGETS ${name} RUNTIME DESTINATION bin)
 endfunction()
 
+# The report's 3D viewer (viewer.h), pf::pointcloud only. Its JS and CSS (viewer/) are embedded
+# as string literals (viewer_assets.inc), so the build tree and an installed program write the
+# same files; three.js is copied at run time from Debian's libjs-three (PF_THREE_JS_DIR).
+set(PF_VIEWER_ASSETS ${CMAKE_CURRENT_BINARY_DIR}/viewer-assets)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS viewer/viewer.js viewer/viewer.css)
+file(READ viewer/viewer.js PF_VIEWER_JS)
+file(READ viewer/viewer.css PF_VIEWER_CSS)
+file(WRITE ${PF_VIEWER_ASSETS}/viewer_assets.inc.new
+     "constexpr const char* kViewerJs = R\"pfviewer(${PF_VIEWER_JS})pfviewer\";\n"
+     "constexpr const char* kViewerCss = R\"pfviewer(${PF_VIEWER_CSS})pfviewer\";\n")
+configure_file(${PF_VIEWER_ASSETS}/viewer_assets.inc.new
+               ${PF_VIEWER_ASSETS}/apps/pointfan/viewer_assets.inc COPYONLY)
+set(PF_THREE_JS_DIR /usr/share/javascript/three CACHE PATH "Debian's libjs-three (three.min.js)")
+add_library(pointfan_viewer STATIC viewer.cpp)
+set_target_properties(pointfan_viewer PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+target_include_directories(pointfan_viewer PRIVATE ${PF_VIEWER_ASSETS})
+target_compile_definitions(pointfan_viewer PRIVATE PF_THREE_JS_DIR="${PF_THREE_JS_DIR}")
+target_link_libraries(pointfan_viewer PUBLIC pf::pointcloud nlohmann_json::nlohmann_json
+                      PRIVATE pointfan_warnings)
+
 pf_add_program(pointfan ${PF_GENERATED_CORE})
 if(PF_MODULE_COMMANDS)
   pf_add_program(pointfan-modules ${PF_GENERATED_ALL} ${PF_MODULE_COMMAND_SOURCES})
+  target_link_libraries(pointfan-modules PRIVATE pointfan_viewer)
   foreach(module registration baselines eval)
     if(TARGET pf::${module})
       target_link_libraries(pointfan-modules PRIVATE pf::${module})

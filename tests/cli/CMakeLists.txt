@@ -44,3 +44,6 @@ foreach(t cli io_commands bad_input interrupt fans_commands smooth_commands redu
     add_dependencies(cli_${t}_test pointfan pf_child_helper)  # pointfan brings pointfan-modules
   endif()
 endforeach()
+# writeViewer (apps/pointfan/viewer.h): files, counts, decimation, bad input (the page itself:
+# tests/browser/).
+pf_add_test(cli_viewer_test SOURCES viewer_test.cpp LIBS pointfan_viewer)
