@@ -51,3 +51,7 @@ endif()
 if(PF_WITH_EVAL)
   add_subdirectory(eval)
 endif()
+# The report's viewer in headless Chromium (fixtures from evaluate, render and reconstruct).
+if(PF_WITH_EVAL AND PF_WITH_BASELINES)
+  add_subdirectory(browser)
+endif()

@@ -273,8 +273,9 @@
 
   function resize() {
     views.forEach(function (v) {
+      // Whole CSS pixels (clientWidth rounds down): the drawing buffer maps 1:1 onto the screen.
       var w = Math.max(1, v.canvas.parentNode.clientWidth);
-      v.renderer.setSize(w, Math.max(1, Math.round(w / aspect)), false);
+      v.renderer.setSize(w, Math.max(1, Math.round(w / aspect)), true);
     });
     renderNow();
   }

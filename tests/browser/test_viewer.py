@@ -1,0 +1,197 @@
+"""The viewer page (OUT/viewer/index.html, written by writeViewer) in headless Chromium with
+software WebGL: loads without console errors, draws every canvas, one camera for all canvases
+after real mouse input, the fans' canvas from the Embree camera matches the Embree still, the page
+fits 1280 px, the toggles change the picture, and a browser without WebGL gets a message."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import images
+from cdp import Browser
+from conftest import open_viewer
+
+# Fraction of a canvas that must show the model (not the black background): the bunny fills
+# about a quarter of a view fitted with margin 1.15; 2 % fails only for an empty or broken view.
+MIN_COVERAGE = 0.02
+# Cameras of two canvases agree to float64 round-off (they are one object; this checks that every
+# canvas was drawn again with it).
+CAMERA_EPS = 1e-9
+# The issue's target for the fans' canvas against the Embree image of the same camera.
+MIN_SSIM = 0.8
+# Silhouettes of the same camera: they overlap almost wholly, centroids within a pixel or two.
+MIN_MASK_IOU = 0.9
+MAX_CENTROID_PX = 2.0
+
+
+def canvas_shot(page, name):
+    """PNG screenshot of a canvas, clipped to the whole pixels inside it."""
+    r = page.rect(f'canvas[data-model="{name}"]')
+    x0, y0 = math.ceil(r["x"]), math.ceil(r["y"])
+    rect = {"x": x0, "y": y0, "width": math.floor(r["x"] + r["width"]) - x0,
+            "height": math.floor(r["y"] + r["height"]) - y0}
+    return page.screenshot(rect)
+
+
+def canvas_pixels(page, name):
+    """RGBA pixels of the canvas's screenshot (decoded by Chromium: fast)."""
+    return page.pixels(canvas_shot(page, name))
+
+
+def cameras_agree(cameras):
+    first = cameras[0]
+    for c in cameras[1:]:
+        for key in ("eye", "target", "up", "matrix"):
+            assert np.allclose(c[key], first[key], atol=CAMERA_EPS, rtol=0), (key, c["name"], c[key], first[key])
+        assert c["fov_deg"] == first["fov_deg"]
+        assert c["frame"] == first["frame"], "every canvas drawn in the same frame"
+
+
+def wait_frames(page, n=2):
+    page.evaluate("new Promise(r => { let k = %d; const f = () => --k ? requestAnimationFrame(f) : r(); requestAnimationFrame(f); })" % n)
+
+
+def test_page_loads_without_console_errors(page, fixtures):
+    assert open_viewer(page, fixtures["page"]) is True
+    assert page.evaluate("document.getElementById('pf-viewer').dataset.status") == "ready"
+    assert page.evaluate("document.querySelectorAll('.pf-viewer canvas').length") == 3
+    assert page.collect_errors() == []
+
+
+def test_every_canvas_shows_its_model(page, fixtures):
+    assert open_viewer(page, fixtures["page"]) is True
+    for model in fixtures["manifest"]["models"]:
+        pixels = canvas_pixels(page, model["name"])
+        coverage = images.mask_of(images.grey(pixels)).mean()
+        assert coverage > MIN_COVERAGE, (model["name"], coverage)
+    # Every image of the page loaded (the standalone page has none; the report's are many).
+    broken = page.evaluate("[...document.images].filter(i => !i.complete || !i.naturalWidth).map(i => i.src)")
+    assert broken == []
+    assert page.collect_errors() == []
+
+
+def test_a_scripted_orbit_zoom_and_pan_move_every_canvas_alike(page, fixtures):
+    assert open_viewer(page, fixtures["page"]) is True
+    before = page.evaluate("pfViewer.getCameras()")
+    cameras_agree(before)
+    names = [m["name"] for m in fixtures["manifest"]["models"]]
+    gestures = [  # (canvas, what): orbit in one, zoom in another, pan in the third
+        (names[1], lambda r: page.drag(r["x"] + 0.3 * r["width"], r["y"] + 0.5 * r["height"],
+                                       r["x"] + 0.7 * r["width"], r["y"] + 0.4 * r["height"], steps=3)),
+        (names[2], lambda r: page.wheel(r["x"] + r["width"] / 2, r["y"] + r["height"] / 2, 300)),
+        (names[0], lambda r: page.drag(r["x"] + 0.5 * r["width"], r["y"] + 0.5 * r["height"],
+                                       r["x"] + 0.6 * r["width"], r["y"] + 0.6 * r["height"], button="right",
+                                       steps=3)),
+    ]
+    previous = before
+    for name, gesture in gestures:
+        gesture(page.viewport_rect(f'canvas[data-model="{name}"]'))
+        wait_frames(page)
+        now = page.evaluate("pfViewer.getCameras()")
+        cameras_agree(now)
+        assert now[0]["frame"] > previous[0]["frame"], f"{name}: the gesture redrew nothing"
+        assert not np.allclose(now[0]["matrix"], previous[0]["matrix"]), f"{name}: the camera did not move"
+        previous = now
+    # The orbit turned the view about the target; the zoom changed the distance; the pan moved
+    # the target.
+    eye0, target0 = np.array(before[0]["eye"]), np.array(before[0]["target"])
+    eye1, target1 = np.array(previous[0]["eye"]), np.array(previous[0]["target"])
+    assert np.linalg.norm(target1 - target0) > 1e-4
+    assert abs(np.linalg.norm(eye1 - target1) - np.linalg.norm(eye0 - target0)) > 1e-3
+    assert page.collect_errors() == []
+
+
+def embree_vs_canvas(page, fixtures):
+    """SSIM of the fans' canvas screenshot against the Embree still of the same camera, after
+    resampling the still to the canvas's pixel grid (the same picture area: both cover the
+    camera's full field of view), on the union of the silhouettes' bounding boxes."""
+    # Both PNGs decoded by NumPy (images.py), independently of the browser under test.
+    canvas = images.grey(images.read_png(canvas_shot(page, "fans")))
+    embree = images.resample(images.grey(images.read_png(fixtures["embree_fans"].read_bytes())),
+                             *canvas.shape)
+    mask_c, mask_e = images.mask_of(canvas), images.mask_of(embree)
+    iou = (mask_c & mask_e).sum() / (mask_c | mask_e).sum()
+    offset = np.linalg.norm(images.centroid(mask_c) - images.centroid(mask_e))
+    y0, y1, x0, x1 = images.bounding_box(mask_c | mask_e, pad=8)
+    return {"ssim": images.ssim(canvas[y0:y1, x0:x1], embree[y0:y1, x0:x1]),
+            "ssim_full": images.ssim(canvas, embree), "iou": float(iou), "offset_px": float(offset),
+            "size": list(canvas.shape)}
+
+
+def test_the_fans_canvas_from_the_embree_camera_matches_the_embree_image(page, fixtures, capsys):
+    assert open_viewer(page, fixtures["page"]) is True
+    page.click('[data-action="embree-view-0"]')
+    wait_frames(page)
+    assert page.evaluate("location.hash") == "#embree-view-0"
+    camera = fixtures["camera"]
+    for c in page.evaluate("pfViewer.getCameras()"):
+        assert np.allclose(c["eye"], camera["eye"], atol=1e-6) and np.allclose(c["target"], camera["target"], atol=1e-6)
+        assert c["fov_deg"] == camera["fov_deg"] and c["aspect"] == camera["width"] / camera["height"]
+    page.evaluate("scrollTo(0, 0)")
+    result = embree_vs_canvas(page, fixtures)
+    with capsys.disabled():
+        print("\nfans canvas vs Embree view 0:", json.dumps(result))
+    assert result["iou"] >= MIN_MASK_IOU, result
+    assert result["offset_px"] <= MAX_CENTROID_PX, result
+    assert result["ssim"] >= MIN_SSIM, result
+    # The URL hash alone opens the same view (from another page: a change of the hash alone would
+    # be a navigation within the document).
+    page.navigate("about:blank")
+    page.navigate(fixtures["page"] + "#embree-view-0")
+    assert page.evaluate("pfViewer.ready") is True
+    c = page.evaluate("pfViewer.getCameras()")[1]
+    assert np.allclose(c["eye"], camera["eye"], atol=1e-6)
+    assert page.collect_errors() == []
+
+
+def test_the_page_fits_a_1280_px_window(page, fixtures):
+    assert open_viewer(page, fixtures["page"]) is True
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1280
+    # Narrower windows wrap the grid instead of scrolling sideways.
+    page.resize(800, 900)
+    wait_frames(page)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 800
+    assert page.collect_errors() == []
+
+
+def test_shading_wireframe_and_distance_colours_change_the_picture(page, fixtures):
+    assert open_viewer(page, fixtures["page"]) is True
+    page.evaluate("scrollTo(0, 0)")
+    base = canvas_pixels(page, "fans")
+    assert np.ptp(base[:, :, :3].astype(int), axis=2).max() == 0, "shaded grey: R = G = B"
+    views = {}
+    for control, value in (("shading", "flat"), ("wireframe", True), ("distances", True)):
+        setter = (f"document.querySelector('[data-control=\"{control}\"]').value = 'flat'" if value == "flat"
+                  else f"document.querySelector('[data-control=\"{control}\"]').checked = true")
+        page.evaluate(setter + f"; document.querySelector('[data-control=\"{control}\"]')"
+                      ".dispatchEvent(new Event('change'))")
+        wait_frames(page)
+        views[control] = canvas_pixels(page, "fans")
+    assert np.abs(views["shading"].astype(int) - base.astype(int)).mean() > 0.5, "flat shading changes the shades"
+    # The wireframe lines are orange: red above blue where they are.
+    wire = views["wireframe"].astype(int)
+    assert ((wire[:, :, 0] - wire[:, :, 2]) > 40).mean() > 0.01
+    # Distance colours: the reference keeps its grey (no distances); the fans get colours.
+    coloured = views["distances"].astype(int)
+    assert np.ptp(coloured[:, :, :3], axis=2).max() > 40
+    legend = page.evaluate("document.querySelector('.pf-viewer-legend').innerText")
+    scale = fixtures["manifest"]["colour_scale"]
+    assert "model units" in legend and "distance" in legend
+    assert f"{float('%.3g' % scale['max']):g}" in legend, (legend, scale["max"])
+    assert page.evaluate("document.querySelector('.pf-viewer-legend').hidden") is False
+    assert page.collect_errors() == []
+
+
+def test_without_webgl_a_message_and_no_error(fixtures):
+    b = Browser(extra_flags=["--disable-3d-apis"])
+    try:
+        p = b.new_page(1280, 900)
+        assert open_viewer(p, fixtures["page"]) is False
+        assert p.evaluate("document.getElementById('pf-viewer').dataset.status") == "no-webgl"
+        assert p.evaluate("!document.querySelector('.pf-viewer-nowebgl').hidden")
+        assert "WebGL is not available" in p.evaluate("document.querySelector('.pf-viewer-nowebgl').textContent")
+        assert p.collect_errors() == []
+    finally:
+        b.close()
