@@ -16,6 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <unordered_map>
+#include <unordered_set>
 
 // kViewerJs, kViewerCss: apps/pointfan/viewer/viewer.{js,css}, embedded by CMake so that the
 // build tree and an installed program write the same files without looking for them on disk.
@@ -173,6 +174,15 @@ struct Clustering {
   std::vector<std::uint32_t> triangles;
 };
 
+struct TripleHash {
+  std::size_t operator()(const std::array<std::uint32_t, 3>& t) const {
+    std::uint64_t h = t[0];
+    h = h * 0x9E3779B97F4A7C15ull + t[1];
+    h = h * 0x9E3779B97F4A7C15ull + t[2];
+    return std::size_t(h ^ (h >> 29));
+  }
+};
+
 Clustering cluster(const TriangleMesh& mesh, const Eigen::Vector3d& origin, double cell,
                    const std::vector<bool>& used) {
   Clustering c;
@@ -196,7 +206,8 @@ Clustering cluster(const TriangleMesh& mesh, const Eigen::Vector3d& origin, doub
     if (added) ++c.clusters;
     c.clusterOf[i] = it->second;
   }
-  std::set<std::array<std::uint32_t, 3>> seen;
+  std::unordered_set<std::array<std::uint32_t, 3>, TripleHash> seen;
+  seen.reserve(mesh.faces.size());
   for (const auto& f : mesh.faces) {
     const std::uint32_t a = c.clusterOf[f[0]], b = c.clusterOf[f[1]], d = c.clusterOf[f[2]];
     if (a == b || b == d || a == d) continue;
@@ -221,8 +232,10 @@ BrowserModel browserModel(const TriangleMesh& mesh, const std::vector<double>* d
   const std::size_t size = points ? pos.size() : mesh.faces.size();
   const auto box = pointcloud::boundingBox(pos);
   double cell = 0.0;
-  Clustering c = cluster(mesh, origin, 0.0, used);
-  if (size > budget) {
+  Clustering c;
+  if (size <= budget) {
+    c = cluster(mesh, origin, 0.0, used);
+  } else {
     // A grid of ~budget cells over the box's surface (triangles ~ 2 x cells for a closed one).
     cell = std::max(box.diagonal().norm(), 1e-12) /
            std::sqrt(double(std::max<std::size_t>(budget, 1)));

@@ -170,9 +170,9 @@ def test_shading_wireframe_and_distance_colours_change_the_picture(page, fixture
         wait_frames(page)
         views[control] = canvas_pixels(page, "fans")
     assert np.abs(views["shading"].astype(int) - base.astype(int)).mean() > 0.5, "flat shading changes the shades"
-    # The wireframe lines are orange: red above blue where they are.
+    # The wireframe lines are blue: blue above red where they are.
     wire = views["wireframe"].astype(int)
-    assert ((wire[:, :, 0] - wire[:, :, 2]) > 40).mean() > 0.01
+    assert ((wire[:, :, 2] - wire[:, :, 0]) > 40).mean() > 0.01
     # Distance colours: the reference keeps its grey (no distances); the fans get colours.
     coloured = views["distances"].astype(int)
     assert np.ptp(coloured[:, :, :3], axis=2).max() > 40

@@ -287,13 +287,19 @@
       v.material.uniforms.uDistances.value = state.distances && v.hasDistances ? 1 : 0;
       if (state.wireframe && !v.wire && v.info.kind === 'triangles') {
         v.wire = new THREE.LineSegments(new THREE.WireframeGeometry(v.geometry),
-          new THREE.LineBasicMaterial({ color: 0xff8c1a, transparent: true, opacity: 0.55 }));
+          new THREE.LineBasicMaterial({ color: 0x1f4fd8, transparent: true, opacity: 0.5 }));
         v.scene.add(v.wire);
       }
       if (v.wire) v.wire.visible = state.wireframe;
     });
     var legend = root.querySelector('.pf-viewer-legend');
     if (legend) legend.hidden = !(state.distances && scale);
+    // The toolbar shows the state, however it was set (setOptions, a click).
+    root.querySelectorAll('[data-control]').forEach(function (input) {
+      var what = input.getAttribute('data-control');
+      if (what === 'shading') input.value = state.flat ? 'flat' : 'phong';
+      else input.checked = state[what];
+    });
     schedule();
   }
 
