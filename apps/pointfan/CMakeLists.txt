@@ -32,6 +32,7 @@ add_custom_command(
   DEPENDS ${PF_REPORT_TEMPLATES} ${CMAKE_CURRENT_SOURCE_DIR}/templates/embed.cmake
   COMMENT "Embedding the report's page template")
 set(PF_SOURCES_report report_inputs.cpp report_summary.cpp report_sections.cpp report_page.cpp
+                      report_viewer.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/report_templates.cpp)
 # table1 needs no module itself (it runs the methods as child processes), but it is a job for
 # the full program: it lists the baselines it times.

@@ -112,6 +112,7 @@ void add_report_command(CLI::App& app, Cli& cli) {
       ReportOptions options;
       if (!a.title.empty()) options.title = a.title;
       options.viewer = !a.noViewer;
+      options.progress = cli.progress();
       const ReportResult result = fs::is_directory(out, ec)
                                       ? writeReport(inputs, out, options)
                                       : writeIntoNewFolder(inputs, out, options, cli);

@@ -4,6 +4,7 @@
 #include "apps/pointfan/report_sections.h"
 #include "apps/pointfan/report_summary.h"
 #include "apps/pointfan/report_templates.h"
+#include "apps/pointfan/report_viewer.h"
 
 #include "pointcloud/atomic_file.h"
 #include "pointcloud/progress.h"
@@ -132,7 +133,9 @@ ReportResult writeReport(const ReportInputs& in, const fs::path& out,
   context["summary"] = summarySection(summary, best);
   context["pipeline"] = pipelineSection(in);
   context["merge"] = mergeSection(in);
+  reportProgress(options.progress, "report", 0.1);
   context["metrics"] = metricsSection(in, files);
+  reportProgress(options.progress, "report", 0.3);
   context["modelling"] = modellingSection(in, files);
   context["figure7"] = figure7Section(in, files);
   context["table1"] = table1Section(in, files);
@@ -140,13 +143,36 @@ ReportResult writeReport(const ReportInputs& in, const fs::path& out,
   if (!in.figures.empty())
     context["figures_link"] = (fs::path(files.folder(in.figures)) / "index.html").generic_string();
 
+  // The 3D viewer of the reference, the fans and the baselines, from the first camera of the
+  // pictures. A viewer that cannot be written (a mesh gone, three.js missing) is said on the
+  // page and in report.json; the rest of the page stands without it.
+  reportProgress(options.progress, "report", 0.4);
+  const auto models = options.viewer ? reportViewerModels(in) : std::vector<ViewerModel>();
+  if (!models.empty()) {
+    try {
+      const nlohmann::json manifest = writeViewer(out, models, evaluationCamera(in));
+      result.json["viewer"] = manifest;
+      context["viewer_html"] = viewerHtml(manifest);
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const std::exception& e) {
+      result.json["viewer_error"] = e.what();
+      context["viewer_error"] = e.what();
+    }
+  }
+
   std::error_code ec;
   if (!fs::equivalent(in.dir, out, ec)) {
     std::sort(files.copies.begin(), files.copies.end());
     files.copies.erase(std::unique(files.copies.begin(), files.copies.end()), files.copies.end());
-    for (const auto& rel : files.copies) copyInto(in.dir / rel, out / rel);
+    for (std::size_t i = 0; i < files.copies.size(); ++i) {
+      reportProgress(options.progress, "report",
+                     0.7 + 0.3 * double(i) / double(files.copies.size()));
+      copyInto(in.dir / files.copies[i], out / files.copies[i]);
+    }
     result.copied = files.copies.size();
   }
+  reportProgress(options.progress, "report", 1.0);
   pointcloud::writeTextFileAtomically(out / "report.json", result.json.dump(2) + "\n");
   pointcloud::writeTextFileAtomically(out / "report.html",
                                       renderTemplate(std::string(reportPageTemplate()), context));

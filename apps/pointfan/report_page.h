@@ -8,6 +8,8 @@
 
 #include "apps/pointfan/report_inputs.h"
 
+#include "pointcloud/progress.h"
+
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
@@ -19,6 +21,9 @@ namespace pf::cli {
 struct ReportOptions {
   std::string title = "pointfan: point clouds against reconstructed meshes";
   bool viewer = true;  ///< the interactive 3D viewer (OUT/viewer/) of the reference and candidates
+  /// "report" and the share done, between the parts of the page; stops the work (Cancelled)
+  /// when it returns false, as after Ctrl-C.
+  ProgressCallback progress;
 };
 
 /// What writeReport wrote.

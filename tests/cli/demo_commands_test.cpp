@@ -43,6 +43,58 @@ std::vector<std::string> tablesText(const std::string& html) {
   return tables;
 }
 
+// The rows of the first Markdown table in `md` (its header row included, the |---| line not),
+// each cell trimmed and without Markdown emphasis.
+std::vector<std::vector<std::string>> markdownRows(const std::string& md) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(md);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("|", 0) != 0) {
+      if (!rows.empty()) break;
+      continue;
+    }
+    if (line.find("---") != std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream cellsIn(line.substr(1));
+    std::string cell;
+    while (std::getline(cellsIn, cell, '|')) {
+      cell.erase(std::remove(cell.begin(), cell.end(), '*'), cell.end());
+      const auto a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
+      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+// HTML text with the entities mustache writes replaced by their characters.
+std::string unescape(std::string text) {
+  for (const auto& [entity, c] :
+       {std::pair{"&lt;", "<"}, std::pair{"&gt;", ">"}, std::pair{"&quot;", "\""},
+        std::pair{"&apos;", "'"}, std::pair{"&amp;", "&"}})
+    for (std::size_t at; (at = text.find(entity)) != std::string::npos;)
+      text.replace(at, std::strlen(entity), c);
+  return text;
+}
+
+// The rows of the HTML table with id `id`, each cell's text trimmed.
+std::vector<std::vector<std::string>> htmlRows(const std::string& html, const std::string& id) {
+  std::vector<std::vector<std::string>> rows;
+  const auto start = html.find("id=\"" + id + "\"");
+  if (start == std::string::npos) return rows;
+  const std::string table = html.substr(start, html.find("</table>", start) - start);
+  const std::regex row(R"(<tr[^>]*>([\s\S]*?)</tr>)"), cell(R"(<t[dh][^>]*>([\s\S]*?)</t[dh]>)");
+  for (std::sregex_iterator r(table.begin(), table.end(), row), end; r != end; ++r) {
+    const std::string text = (*r)[1].str();
+    std::vector<std::string> cells;
+    for (std::sregex_iterator c(text.begin(), text.end(), cell); c != end; ++c)
+      cells.push_back(unescape((*c)[1].str()));
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
 // The widest fixed width the page's markup and style sheet name, pixels (width="N",
 // width:Npx, max-width:Npx, minmax(N...)); the page must fit a 1280 px window.
 int widestFixedWidth(const std::string& html) {
@@ -231,14 +283,13 @@ TEST_F(DemoCommand, ReportCommandReproducesTheDemosPage) {
   const std::regex src(R"(src="([^"]+)\")");
   for (std::sregex_iterator it(html.begin(), html.end(), src), end; it != end; ++it)
     EXPECT_TRUE(fs::exists(out / (*it)[1].str())) << (*it)[1].str();
-  // Table 1 in the paper's layout: the same cells table1.md has (one code path writes both).
-  const std::string md = readText(demo() / "table1" / "table1.md");
-  for (const char* cell : {"| fans |",
-                           "| *point clouds visualization, PC with Athlon K7 800MHz* "
-                           "| paper |"})
-    EXPECT_NE(md.find(cell), std::string::npos) << cell;
-  EXPECT_NE(html.find("id=\"table1-times\""), std::string::npos);
-  EXPECT_NE(html.find("point clouds visualization, PC with Athlon K7 800MHz"), std::string::npos);
+  // Table 1 in the paper's layout: the same rows and cells as table1.md (one code path writes
+  // both), the paper's rows first.
+  const auto md = markdownRows(readText(demo() / "table1" / "table1.md"));
+  const auto times = htmlRows(html, "table1-times");
+  ASSERT_GE(md.size(), 3u);
+  EXPECT_EQ(times, md);
+  EXPECT_EQ(times.at(1).at(1), "paper");
 }
 
 TEST_F(DemoCommand, EveryImageLoadsInABrowser) {

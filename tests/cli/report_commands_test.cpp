@@ -142,6 +142,14 @@ TEST(ReportCommand, ReportsOnTheUsersOwnRuns) {
     EXPECT_NE(svg.find("distance to the reference (model units)"), std::string::npos) << plot;
     EXPECT_NE(svg.find("share of points (%)"), std::string::npos) << plot;
   }
+  // The 3D viewer: the reference evaluate recorded, the fans and the baseline, opened from
+  // evaluate's first camera (its 96-pixel pictures).
+  ASSERT_TRUE(report.contains("viewer")) << report.value("viewer_error", std::string());
+  std::vector<std::string> models;
+  for (const auto& m : report["viewer"]["models"]) models.push_back(m["name"]);
+  EXPECT_EQ(models, (std::vector<std::string>{"reference", "fans", "delaunay"}));
+  EXPECT_EQ(report["viewer"]["camera"]["width"], 96);
+  EXPECT_NE(html.find("src=\"viewer/viewer.js\""), std::string::npos);
   // OUT stands alone: moved elsewhere, every picture it links is inside it.
   const fs::path moved = dir / "moved";
   fs::rename(out, moved);
