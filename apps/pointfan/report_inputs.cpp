@@ -127,7 +127,7 @@ ReportInputs findReportInputs(const fs::path& dir, const FindOptions& options) {
   if (ec) throw InputError(dir.string() + ": cannot be searched (" + ec.message() + ")");
   std::sort(files.begin(), files.end());  // the same choice on every run
 
-  std::vector<FoundJson> runs;  // reconstruct and fans runs
+  std::vector<FoundJson>& runs = in.runs;
   for (const auto& path : files) {
     FoundJson f{path, parseJsonFile(path)};
     const auto& j = f.json;

@@ -31,6 +31,7 @@ struct ReportInputs {
   std::map<std::string, FoundJson> timings;
   /// Per evaluated candidate: the candidate's file, when it is still there (the viewer's mesh).
   std::map<std::string, std::filesystem::path> candidateFiles;
+  std::vector<FoundJson> runs;      ///< every reconstruct and fans run found, by path
   std::optional<FoundJson> table1;  ///< `pointfan table1` (table1.json beside table1.svg)
   std::optional<FoundJson> merge;   ///< `pointfan merge`
   /// `pointfan reduce --measure` by M_d alone (weights d=1, others 0) and by the full M (all 1):

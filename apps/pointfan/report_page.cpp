@@ -139,6 +139,7 @@ ReportResult writeReport(const ReportInputs& in, const fs::path& out,
   context["modelling"] = modellingSection(in, files);
   context["figure7"] = figure7Section(in, files);
   context["table1"] = table1Section(in, files);
+  context["runs"] = runsSection(in);
   context["sweep"] = sweepSection(in, files);
   if (!in.figures.empty())
     context["figures_link"] = (fs::path(files.folder(in.figures)) / "index.html").generic_string();

@@ -312,6 +312,26 @@ nlohmann::json table1Section(const ReportInputs& in, PageFiles& files) {
           {"paper_rows", paper}};
 }
 
+nlohmann::json runsSection(const ReportInputs& in) {
+  if (in.runs.empty()) return nullptr;
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : in.runs) {
+    const auto& j = r.json;
+    const bool fans = !j.contains("method");
+    std::string method = fans ? "fans" : j.value("method", std::string());
+    if (j.contains("settings") && j["settings"].is_string())
+      method += " (" + j["settings"].get<std::string>() + ")";
+    rows.push_back(
+        {{"file", r.path.lexically_relative(in.dir).generic_string()},
+         {"method", method},
+         {"points", number(j, "points", "%.0f")},
+         {"faces", number(j, fans ? "triangles" : "faces", "%.0f")},
+         {"seconds", formatNumber(methodSeconds(j), "%.3f")},
+         {"total", number(j.value("seconds", nlohmann::json::object()), "total", "%.3f")}});
+  }
+  return {{"rows", rows}};
+}
+
 nlohmann::json sweepSection(const ReportInputs& in, PageFiles& files) {
   if (in.sweep.empty()) return nullptr;
   const std::string link = files.folder(in.sweep);

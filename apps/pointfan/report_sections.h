@@ -43,6 +43,9 @@ nlohmann::json figure7Section(const ReportInputs& inputs, PageFiles& files);
 /// Table 1 in the paper's layout (report_table1.h), its plot and the paper's rows as printed.
 /// Null without table1.json.
 nlohmann::json table1Section(const ReportInputs& inputs, PageFiles& files);
+/// Every reconstruct and fans run found: its JSON, method (and settings), points, output size
+/// and seconds as the summary counts them. Null without runs.
+nlohmann::json runsSection(const ReportInputs& inputs);
 /// The robustness sweep: its page and F-score plots. Null without a sweep.
 nlohmann::json sweepSection(const ReportInputs& inputs, PageFiles& files);
 

@@ -87,6 +87,34 @@ TEST(ReportCommand, OutThatIsAFileIsExit2) {
   EXPECT_EQ(readText(dir / "out"), "x");
 }
 
+// A folder with only a fans run and the paper's figures (pointfan figures --out DIR/figures):
+// the page lists the run with the seconds the summary would count and links the figures' page,
+// copied beside it; a --figures folder without its page is refused.
+TEST(ReportCommand, ListsRunsAndLinksThePaperFigures) {
+  TempDir dir;
+  fs::create_directories(dir / "in" / "figures");
+  writeText(dir / "in" / "run.json", R"({"points": 100, "triangles": 180,
+    "triangles_before_dedup": 300, "boundary_points": 12,
+    "seconds": {"total": 0.5, "read": 0.125, "write": 0.25}})");
+  writeText(dir / "in" / "figures" / "index.html", "<html>figures</html>");
+  const auto r = runPointfan({"report", (dir / "in").string(), "--out", (dir / "out").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string html = readText(dir / "out" / "report.html");
+  EXPECT_NE(html.find("href=\"figures/index.html\""), std::string::npos);
+  EXPECT_EQ(readText(dir / "out" / "figures" / "index.html"), "<html>figures</html>");
+  EXPECT_NE(html.find("<td>run.json</td><td class=\"text\">fans</td><td>100</td><td>180</td>"
+                      "<td>0.125</td><td>0.500</td>"),
+            std::string::npos)
+      << "0.5 - 0.125 - 0.25 s of computing";
+  EXPECT_TRUE(readJson(dir / "out" / "report.json")["summary"].empty()) << "no evaluation";
+
+  const auto bad = runPointfan({"report", (dir / "in").string(), "--out", (dir / "out2").string(),
+                                "--figures", (dir / "in").string()});
+  EXPECT_EQ(bad.exitCode, 2) << bad.err;
+  EXPECT_NE(bad.err.find("no index.html"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "out2"));
+}
+
 // A user's own runs, no demo: fans and a baseline of a sampled bunny, evaluated against the
 // bunny. The summary holds exactly evaluate's figures and the runs' seconds, the speed-up is
 // their ratio, and OUT works copied elsewhere.
