@@ -21,6 +21,8 @@ DATA = pathlib.Path(os.environ.get("PF_DEFAULT_DATA_DIR", SOURCE / "data"))
 MESH = DATA / "meshes" / "bunny00.off"
 # The Embree still the fans' canvas is compared with: `pointfan render`'s view 0 at this size.
 EMBREE_SIZE = 512
+# evaluate's pictures (the report's stills; its view 0 is the Embree image of the report's viewer).
+EVALUATE_SIZE = 256
 # Points sampled on the mesh for the fans and the baseline: about as many as its vertices.
 SAMPLES = 30000
 
@@ -53,28 +55,29 @@ def fixtures(tmp_path_factory):
         if not need.exists():
             pytest.skip(f"{need} missing (build pointfan and pf_write_viewer; scripts/setup unpacks the data)")
     d = tmp_path_factory.mktemp("viewer")
-    # Points sampled on the mesh (not its vertices), so that the distances are not all zero.
     # Points on the mesh (not its vertices), moved off it by two Laplacian steps (shrinking, as a
     # scan's noise would), so that the distances of the fans' and the baseline's vertices to the
     # reference are not all zero.
     run(POINTFAN, "sample", MESH, "--points", SAMPLES, "--out", d / "on-mesh.ply")
     run(POINTFAN, "smooth", d / "on-mesh.ply", "--operator", "laplace", "--iterations", "2", "--lambda", "0.5",
         "--out", d / "points.ply", "--quiet")
-    run(POINTFAN, "fans", d / "points.ply", "--out", d / "fans.ply", "--quiet")
+    # Each with its --json, so that `pointfan report d` finds the timings (NAME.json).
+    run(POINTFAN, "fans", d / "points.ply", "--out", d / "fans.ply", "--quiet", "--json", d / "fans.json")
     run(POINTFAN, "reconstruct", d / "points.ply", "--method", "cgal-delaunay", "--out", d / "delaunay.ply",
-        "--quiet")
+        "--quiet", "--json", d / "cgal-delaunay.json")
     run(POINTFAN, "evaluate", "--reference", MESH, "--candidate", f"fans={d / 'fans.ply'}",
-        "--candidate", f"cgal-delaunay={d / 'delaunay.ply'}", "--out", d / "eval", "--views", "1",
-        "--size", "64", "--quiet", "--json", d / "eval.json")
+        "--candidate", f"cgal-delaunay={d / 'delaunay.ply'}", "--out", d / "eval", "--views", "2",
+        "--size", EVALUATE_SIZE, "--quiet", "--json", d / "eval.json")
     run(POINTFAN, "render", d / "fans.ply", "--views", "1", "--size", EMBREE_SIZE, "--out", d / "render", "--quiet")
     info = json.loads(run(POINTFAN, "info", d / "fans.ply", "--json", "-"))
     camera = render_camera(info["bbox_min"], info["bbox_max"])
+    reference = json.loads(run(POINTFAN, "info", MESH, "--json", "-"))
     (d / "camera.json").write_text(json.dumps(camera))
     manifest = json.loads(run(
         WRITE_VIEWER, d / "out", d / "camera.json", f"reference={MESH}",
         f"fans={d / 'fans.ply'},{d / 'eval' / 'fans-distances.ply'}",
         f"cgal-delaunay={d / 'delaunay.ply'},{d / 'eval' / 'cgal-delaunay-distances.ply'}"))
-    return {"dir": d, "camera": camera, "manifest": manifest,
+    return {"dir": d, "camera": camera, "reference_box": (reference["bbox_min"], reference["bbox_max"]), "manifest": manifest,
             "page": (d / "out" / "viewer" / "index.html").as_uri(),
             "embree_fans": d / "render" / "fans-v00-shaded.png"}
 
@@ -91,9 +94,3 @@ def page(browser):
     p = browser.new_page(1280, 900)
     yield p
     browser.send("Target.closeTarget", {"targetId": p.target})
-
-
-def open_viewer(page, url):
-    """Loads `url` and waits until the viewer says it is ready; returns window.pfViewer.ready."""
-    page.navigate(url)
-    return page.evaluate("window.pfViewer ? window.pfViewer.ready : 'no pfViewer'")

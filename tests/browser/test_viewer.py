@@ -4,53 +4,13 @@ after real mouse input, the fans' canvas from the Embree camera matches the Embr
 fits 1280 px, the toggles change the picture, and a browser without WebGL gets a message."""
 
 import json
-import math
 
 import numpy as np
-import pytest
 
 import images
 from cdp import Browser
-from conftest import open_viewer
-
-# Fraction of a canvas that must show the model (not the black background): the bunny fills
-# about a quarter of a view fitted with margin 1.15; 2 % fails only for an empty or broken view.
-MIN_COVERAGE = 0.02
-# Cameras of two canvases agree to float64 round-off (they are one object; this checks that every
-# canvas was drawn again with it).
-CAMERA_EPS = 1e-9
-# The issue's target for the fans' canvas against the Embree image of the same camera.
-MIN_SSIM = 0.8
-# Silhouettes of the same camera: they overlap almost wholly, centroids within a pixel or two.
-MIN_MASK_IOU = 0.9
-MAX_CENTROID_PX = 2.0
-
-
-def canvas_shot(page, name):
-    """PNG screenshot of a canvas, clipped to the whole pixels inside it."""
-    r = page.rect(f'canvas[data-model="{name}"]')
-    x0, y0 = math.ceil(r["x"]), math.ceil(r["y"])
-    rect = {"x": x0, "y": y0, "width": math.floor(r["x"] + r["width"]) - x0,
-            "height": math.floor(r["y"] + r["height"]) - y0}
-    return page.screenshot(rect)
-
-
-def canvas_pixels(page, name):
-    """RGBA pixels of the canvas's screenshot (decoded by Chromium: fast)."""
-    return page.pixels(canvas_shot(page, name))
-
-
-def cameras_agree(cameras):
-    first = cameras[0]
-    for c in cameras[1:]:
-        for key in ("eye", "target", "up", "matrix"):
-            assert np.allclose(c[key], first[key], atol=CAMERA_EPS, rtol=0), (key, c["name"], c[key], first[key])
-        assert c["fov_deg"] == first["fov_deg"]
-        assert c["frame"] == first["frame"], "every canvas drawn in the same frame"
-
-
-def wait_frames(page, n=2):
-    page.evaluate("new Promise(r => { let k = %d; const f = () => --k ? requestAnimationFrame(f) : r(); requestAnimationFrame(f); })" % n)
+from checks import (MAX_CENTROID_PX, MIN_COVERAGE, MIN_MASK_IOU, MIN_SSIM, blank_images, cameras_agree,
+                    canvas_pixels, embree_vs_canvas, open_viewer, wait_frames)
 
 
 def test_page_loads_without_console_errors(page, fixtures):
@@ -67,8 +27,7 @@ def test_every_canvas_shows_its_model(page, fixtures):
         coverage = images.mask_of(images.grey(pixels)).mean()
         assert coverage > MIN_COVERAGE, (model["name"], coverage)
     # Every image of the page loaded (the standalone page has none; the report's are many).
-    broken = page.evaluate("[...document.images].filter(i => !i.complete || !i.naturalWidth).map(i => i.src)")
-    assert broken == []
+    assert blank_images(page) == []
     assert page.collect_errors() == []
 
 
@@ -103,23 +62,6 @@ def test_a_scripted_orbit_zoom_and_pan_move_every_canvas_alike(page, fixtures):
     assert page.collect_errors() == []
 
 
-def embree_vs_canvas(page, fixtures):
-    """SSIM of the fans' canvas screenshot against the Embree still of the same camera, after
-    resampling the still to the canvas's pixel grid (the same picture area: both cover the
-    camera's full field of view), on the union of the silhouettes' bounding boxes."""
-    # Both PNGs decoded by NumPy (images.py), independently of the browser under test.
-    canvas = images.grey(images.read_png(canvas_shot(page, "fans")))
-    embree = images.resample(images.grey(images.read_png(fixtures["embree_fans"].read_bytes())),
-                             *canvas.shape)
-    mask_c, mask_e = images.mask_of(canvas), images.mask_of(embree)
-    iou = (mask_c & mask_e).sum() / (mask_c | mask_e).sum()
-    offset = np.linalg.norm(images.centroid(mask_c) - images.centroid(mask_e))
-    y0, y1, x0, x1 = images.bounding_box(mask_c | mask_e, pad=8)
-    return {"ssim": images.ssim(canvas[y0:y1, x0:x1], embree[y0:y1, x0:x1]),
-            "ssim_full": images.ssim(canvas, embree), "iou": float(iou), "offset_px": float(offset),
-            "size": list(canvas.shape)}
-
-
 def test_the_fans_canvas_from_the_embree_camera_matches_the_embree_image(page, fixtures, capsys):
     assert open_viewer(page, fixtures["page"]) is True
     page.click('[data-action="embree-view-0"]')
@@ -130,7 +72,7 @@ def test_the_fans_canvas_from_the_embree_camera_matches_the_embree_image(page, f
         assert np.allclose(c["eye"], camera["eye"], atol=1e-6) and np.allclose(c["target"], camera["target"], atol=1e-6)
         assert c["fov_deg"] == camera["fov_deg"] and c["aspect"] == camera["width"] / camera["height"]
     page.evaluate("scrollTo(0, 0)")
-    result = embree_vs_canvas(page, fixtures)
+    result = embree_vs_canvas(page, fixtures["embree_fans"])
     with capsys.disabled():
         print("\nfans canvas vs Embree view 0:", json.dumps(result))
     assert result["iou"] >= MIN_MASK_IOU, result
