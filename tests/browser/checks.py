@@ -59,9 +59,8 @@ def embree_vs_canvas(page, embree_png, name="fans"):
     """SSIM of the canvas of model `name`: its screenshot against the Embree still of the same camera, after
     resampling the still to the canvas's pixel grid (the same picture area: both cover the
     camera's full field of view), on the union of the silhouettes' bounding boxes."""
-    # Both PNGs decoded by NumPy (images.py), independently of the browser under test.
-    canvas = images.grey(images.read_png(canvas_shot(page, name)))
-    embree = images.resample(images.grey(images.read_png(pathlib.Path(embree_png).read_bytes())),
+    canvas = images.grey(page.pixels(canvas_shot(page, name)))
+    embree = images.resample(images.grey(page.pixels(pathlib.Path(embree_png).read_bytes())),
                              *canvas.shape)
     mask_c, mask_e = images.mask_of(canvas), images.mask_of(embree)
     iou = (mask_c & mask_e).sum() / (mask_c | mask_e).sum()

@@ -7,6 +7,7 @@ import math
 import os
 import pathlib
 import subprocess
+import time
 
 import pytest
 
@@ -23,12 +24,15 @@ MESH = DATA / "meshes" / "bunny00.off"
 EMBREE_SIZE = 512
 # evaluate's pictures (the report's stills; its view 0 is the Embree image of the report's viewer).
 EVALUATE_SIZE = 256
-# Points sampled on the mesh for the fans and the baseline: about as many as its vertices.
-SAMPLES = 30000
+# Points sampled on the mesh for the fans and the baseline (half its vertices: quick to draw).
+SAMPLES = 20000
 
 
 def run(*args):
+    start = time.monotonic()
     result = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300)
+    if os.environ.get("PF_BROWSER_TIMES"):
+        print(f"{time.monotonic() - start:6.2f} s  {args[1]}")
     assert result.returncode == 0, f"{args}: {result.stderr}"
     return result.stdout
 
@@ -67,7 +71,7 @@ def fixtures(tmp_path_factory):
         "--quiet", "--json", d / "cgal-delaunay.json")
     run(POINTFAN, "evaluate", "--reference", MESH, "--candidate", f"fans={d / 'fans.ply'}",
         "--candidate", f"cgal-delaunay={d / 'delaunay.ply'}", "--out", d / "eval", "--views", "2",
-        "--size", EVALUATE_SIZE, "--quiet", "--json", d / "eval.json")
+        "--size", EVALUATE_SIZE, "--samples", "20000", "--quiet", "--json", d / "eval.json")
     run(POINTFAN, "render", d / "fans.ply", "--views", "1", "--size", EMBREE_SIZE, "--out", d / "render", "--quiet")
     info = json.loads(run(POINTFAN, "info", d / "fans.ply", "--json", "-"))
     camera = render_camera(info["bbox_min"], info["bbox_max"])
@@ -76,7 +80,8 @@ def fixtures(tmp_path_factory):
     manifest = json.loads(run(
         WRITE_VIEWER, d / "out", d / "camera.json", f"reference={MESH}",
         f"fans={d / 'fans.ply'},{d / 'eval' / 'fans-distances.ply'}",
-        f"cgal-delaunay={d / 'delaunay.ply'},{d / 'eval' / 'cgal-delaunay-distances.ply'}"))
+        f"cgal-delaunay={d / 'delaunay.ply'},{d / 'eval' / 'cgal-delaunay-distances.ply'}",
+        f"points={d / 'points.ply'}"))
     return {"dir": d, "camera": camera, "reference_box": (reference["bbox_min"], reference["bbox_max"]), "manifest": manifest,
             "page": (d / "out" / "viewer" / "index.html").as_uri(),
             "embree_fans": d / "render" / "fans-v00-shaded.png"}

@@ -1,69 +1,7 @@
-"""PNG decoding, area resampling and SSIM in NumPy, for comparing screenshots with Embree images
-(Debian's Python here has NumPy but neither Pillow nor OpenCV)."""
-
-import struct
-import zlib
+"""Area resampling and SSIM in NumPy, for comparing screenshots with Embree images (Debian's
+Python here has NumPy but neither Pillow nor OpenCV; PNGs are decoded by Chromium, cdp.Page.pixels)."""
 
 import numpy as np
-
-_CHANNELS = {0: 1, 2: 3, 4: 2, 6: 4}  # PNG colour type -> samples per pixel (8-bit)
-
-
-def read_png(data):
-    """(height, width, channels) uint8 array of an 8-bit, non-interlaced PNG (grey, grey+alpha,
-    RGB or RGBA): what Chromium's screenshots and OpenCV's imwrite give."""
-    if not isinstance(data, (bytes, bytearray)):
-        with open(data, "rb") as f:  # a path
-            data = f.read()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
-    pos, idat, header = 8, [], None
-    while pos < len(data):
-        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + length]
-        if kind == b"IHDR":
-            header = struct.unpack(">IIBBBBB", body)
-        elif kind == b"IDAT":
-            idat.append(body)
-        elif kind == b"IEND":
-            break
-        pos += 12 + length
-    width, height, depth, colour, _, _, interlace = header
-    if depth != 8 or colour not in _CHANNELS or interlace:
-        raise ValueError(f"unsupported PNG: depth {depth}, colour type {colour}, interlace {interlace}")
-    bpp = _CHANNELS[colour]
-    stride = width * bpp
-    raw = np.frombuffer(zlib.decompress(b"".join(idat)), np.uint8).reshape(height, stride + 1)
-    out = np.zeros((height, stride), np.uint8)
-    prior = np.zeros(stride, np.int32)
-    for y in range(height):
-        kind, line = raw[y, 0], raw[y, 1:].astype(np.int32)
-        if kind == 0:
-            row = line
-        elif kind == 1:  # Sub: a running sum per channel
-            row = np.cumsum(line.reshape(width, bpp), axis=0).reshape(-1) & 255
-        elif kind == 2:  # Up
-            row = (line + prior) & 255
-        elif kind in (3, 4):  # Average, Paeth: sequential along the row
-            row = np.zeros(stride, np.int32)
-            left = np.zeros(bpp, np.int32)
-            upper_left = np.zeros(bpp, np.int32)
-            for x in range(width):
-                s = slice(x * bpp, (x + 1) * bpp)
-                up = prior[s]
-                if kind == 3:
-                    value = (line[s] + ((left + up) >> 1)) & 255
-                else:
-                    p = left + up - upper_left
-                    pa, pb, pc = np.abs(p - left), np.abs(p - up), np.abs(p - upper_left)
-                    predictor = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, up, upper_left))
-                    value = (line[s] + predictor) & 255
-                row[s] = value
-                left, upper_left = value, up
-        else:
-            raise ValueError(f"bad PNG filter {kind} in row {y}")
-        out[y] = row
-        prior = row.astype(np.int32)
-    return out.reshape(height, width, bpp)
 
 
 def grey(image):

@@ -87,8 +87,11 @@ def test_a_copy_of_the_report_folder_works_on_its_own(page, report, tmp_path):
     shutil.copytree(report["dir"], copy)
     assert open_viewer(page, (copy / "report.html").as_uri()) is True
     assert blank_images(page) == []
-    # Nothing of the page comes from outside the copy.
-    outside = page.evaluate("performance.getEntriesByType('resource').map(e => e.name)"
-                            ".filter(u => !u.startsWith(%s))" % json.dumps(copy.as_uri()))
+    # Nothing of the page comes from outside the copy (file:// pages get no resource timings:
+    # the addresses in the document are checked).
+    outside = page.evaluate(
+        "[...document.querySelectorAll('script[src], link[href], img, source, iframe, object, embed')]"
+        ".map(e => e.src || e.href || e.data || '').filter(u => u && !u.startsWith(%s)"
+        " && !u.startsWith('data:') && !u.startsWith('#'))" % json.dumps(copy.as_uri()))
     assert outside == []
     assert page.collect_errors() == []

@@ -16,7 +16,7 @@ from checks import (MAX_CENTROID_PX, MIN_COVERAGE, MIN_MASK_IOU, MIN_SSIM, blank
 def test_page_loads_without_console_errors(page, fixtures):
     assert open_viewer(page, fixtures["page"]) is True
     assert page.evaluate("document.getElementById('pf-viewer').dataset.status") == "ready"
-    assert page.evaluate("document.querySelectorAll('.pf-viewer canvas').length") == 3
+    assert page.evaluate("document.querySelectorAll('.pf-viewer canvas').length") == 4
     assert page.collect_errors() == []
 
 

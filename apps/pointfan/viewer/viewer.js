@@ -226,6 +226,10 @@
   function toWorld(v) { return [v.x + origin[0], v.y + origin[1], v.z + origin[2]]; }
 
   function setCamera(json) {
+    placeCamera(json);
+    renderNow();
+  }
+  function placeCamera(json) {
     var eye = toLocal(json.eye);
     var look = toLocal(json.target);
     var up = new THREE.Vector3(json.up[0], json.up[1], json.up[2]).normalize();
@@ -236,7 +240,6 @@
     if (json.fov_deg) camera.fov = json.fov_deg;
     camera.lookAt(target);
     if (upChanged || controls.length === 0) makeControls();
-    renderNow();
   }
 
   function fittedCamera() {
@@ -361,9 +364,8 @@
   };
 
   buildLegend();
-  setCamera(homeCamera());
-  fromHash();
-  resize();
+  placeCamera(location.hash === '#embree-view-0' && manifest.camera ? manifest.camera : homeCamera());
+  resize();  // draws the first frame
   if (window.ResizeObserver) new ResizeObserver(resize).observe(root.querySelector('.pf-viewer-grid'));
   else window.addEventListener('resize', resize);
   finish('ready', true);
