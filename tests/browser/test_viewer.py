@@ -137,3 +137,12 @@ def test_without_webgl_a_message_and_no_error(fixtures):
         assert p.collect_errors() == []
     finally:
         b.close()
+
+
+def test_printing_shows_no_viewer(page, fixtures):
+    # Print (and browsers without WebGL) get the report's still images instead.
+    assert open_viewer(page, fixtures["page"]) is True
+    page.send("Emulation.setEmulatedMedia", {"media": "print"})
+    assert page.evaluate("getComputedStyle(document.querySelector('.pf-viewer-section')).display") == "none"
+    page.send("Emulation.setEmulatedMedia", {"media": ""})
+    assert page.evaluate("getComputedStyle(document.querySelector('.pf-viewer-section')).display") != "none"
