@@ -29,6 +29,82 @@ std::string readText(const fs::path& path) {
   return s.str();
 }
 
+nlohmann::json readJson(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// The text of each <table> of a page, tags removed, in order.
+std::vector<std::string> tablesText(const std::string& html) {
+  std::vector<std::string> tables;
+  const std::regex table(R"(<table[^>]*>([\s\S]*?)</table>)"), tag(R"(<[^>]*>)");
+  for (std::sregex_iterator it(html.begin(), html.end(), table), end; it != end; ++it)
+    tables.push_back(std::regex_replace((*it)[1].str(), tag, " "));
+  return tables;
+}
+
+// The rows of the first Markdown table in `md` (its header row included, the |---| line not),
+// each cell trimmed and without Markdown emphasis.
+std::vector<std::vector<std::string>> markdownRows(const std::string& md) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(md);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("|", 0) != 0) {
+      if (!rows.empty()) break;
+      continue;
+    }
+    if (line.find("---") != std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream cellsIn(line.substr(1));
+    std::string cell;
+    while (std::getline(cellsIn, cell, '|')) {
+      cell.erase(std::remove(cell.begin(), cell.end(), '*'), cell.end());
+      const auto a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
+      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+// HTML text with the entities mustache writes replaced by their characters.
+std::string unescape(std::string text) {
+  for (const auto& [entity, c] :
+       {std::pair{"&lt;", "<"}, std::pair{"&gt;", ">"}, std::pair{"&quot;", "\""},
+        std::pair{"&apos;", "'"}, std::pair{"&amp;", "&"}})
+    for (std::size_t at; (at = text.find(entity)) != std::string::npos;)
+      text.replace(at, std::strlen(entity), c);
+  return text;
+}
+
+// The rows of the HTML table with id `id`, each cell's text trimmed.
+std::vector<std::vector<std::string>> htmlRows(const std::string& html, const std::string& id) {
+  std::vector<std::vector<std::string>> rows;
+  const auto start = html.find("id=\"" + id + "\"");
+  if (start == std::string::npos) return rows;
+  const std::string table = html.substr(start, html.find("</table>", start) - start);
+  const std::regex row(R"(<tr[^>]*>([\s\S]*?)</tr>)"), cell(R"(<t[dh][^>]*>([\s\S]*?)</t[dh]>)");
+  for (std::sregex_iterator r(table.begin(), table.end(), row), end; r != end; ++r) {
+    const std::string text = (*r)[1].str();
+    std::vector<std::string> cells;
+    for (std::sregex_iterator c(text.begin(), text.end(), cell); c != end; ++c)
+      cells.push_back(unescape((*c)[1].str()));
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+// The widest fixed width the page's markup and style sheet name, pixels (width="N",
+// width:Npx, max-width:Npx, minmax(N...)); the page must fit a 1280 px window.
+int widestFixedWidth(const std::string& html) {
+  int widest = 0;
+  const std::regex width(R"((?:width\s*[:=]\s*"?|minmax\()\s*(\d+)(?:px)?)");
+  for (std::sregex_iterator it(html.begin(), html.end(), width), end; it != end; ++it)
+    widest = std::max(widest, std::stoi((*it)[1].str()));
+  return widest;
+}
+
 class DemoCommand : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -145,6 +221,75 @@ TEST_F(DemoCommand, ReportReferencesOnlyFilesThatExist) {
     EXPECT_TRUE(fs::exists(demo() / (*it)[1].str())) << (*it)[1].str();
   EXPECT_GT(images, 10) << "the picture grid should be there";
   EXPECT_NE(html.find("Stanford"), std::string::npos) << "credit for the data";
+}
+
+// The page opens with the verdict, whose figures are exactly evaluate's (candidates.NAME.*) and
+// the seconds of the runs that made each candidate: a baseline's seconds.library, the fans'
+// computation without reading and writing; the speed-up is their ratio.
+TEST_F(DemoCommand, SummaryHoldsTheMetricsAndTheRunsSeconds) {
+  const auto report = readJson(demo() / "report.json");
+  const auto candidates = readJson(demo() / "steps" / "evaluate.json")["candidates"];
+  const auto& summary = report["summary"];
+  ASSERT_EQ(summary.size(), candidates.size());
+  const auto fans = readJson(demo() / "steps" / "fans.json")["seconds"];
+  const double fansSeconds =
+      fans["total"].get<double>() - fans["read"].get<double>() - fans["write"].get<double>();
+  EXPECT_DOUBLE_EQ(summary["fans"]["seconds"].get<double>(), fansSeconds);
+  int timed = 0;
+  for (const auto& [name, c] : candidates.items()) {
+    ASSERT_TRUE(summary.contains(name)) << name;
+    for (const char* key : {"psnr", "ssim", "chamfer", "fscore", "coverage"})
+      EXPECT_EQ(summary[name][key].get<double>(), c[key].get<double>()) << name << " " << key;
+    if (name == "fans" || name == "splats") continue;
+    const auto run = readJson(demo() / "steps" / (name + ".json"));
+    EXPECT_EQ(summary[name]["seconds"].get<double>(), run["seconds"]["library"].get<double>())
+        << name;
+    EXPECT_DOUBLE_EQ(summary[name]["speedup"].get<double>(),
+                     run["seconds"]["library"].get<double>() / fansSeconds)
+        << name;
+    ++timed;
+  }
+  EXPECT_EQ(timed, 14) << "7 baselines at 2 settings";
+  // The best of each column is the extreme of the column (higher PSNR, lower Chamfer).
+  double bestPsnr = -1, bestChamfer = 1e300;
+  for (const auto& [name, row] : summary.items()) {
+    bestPsnr = std::max(bestPsnr, row["psnr"].get<double>());
+    bestChamfer = std::min(bestChamfer, row["chamfer"].get<double>());
+  }
+  for (const auto& name : report["summary_best"]["psnr"])
+    EXPECT_EQ(summary[name.get<std::string>()]["psnr"].get<double>(), bestPsnr);
+  for (const auto& name : report["summary_best"]["chamfer"])
+    EXPECT_EQ(summary[name.get<std::string>()]["chamfer"].get<double>(), bestChamfer);
+  const std::string html = readText(demo() / "report.html");
+  EXPECT_LT(html.find("id=\"summary-table\""), html.find("<h2>Pipeline</h2>"))
+      << "the verdict comes before the details";
+  EXPECT_LE(widestFixedWidth(html), 1280);
+}
+
+// `pointfan report` on the demo's folder rebuilds the demo's page: the same summary and the
+// same tables, in a folder that holds every picture it shows.
+TEST_F(DemoCommand, ReportCommandReproducesTheDemosPage) {
+  const fs::path out = dir_->path() / "rebuilt";
+  const auto r = runPointfan({"report", demo().string(), "--out", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto demoJson = readJson(demo() / "report.json");
+  const auto rebuilt = readJson(out / "report.json");
+  EXPECT_EQ(rebuilt["summary"], demoJson["summary"]);
+  EXPECT_EQ(rebuilt["summary_best"], demoJson["summary_best"]);
+  const std::string html = readText(out / "report.html");
+  const auto tables = tablesText(readText(demo() / "report.html"));
+  EXPECT_GE(tables.size(), 6u) << "summary, pipeline, scans, metrics, Figure 7, Table 1";
+  EXPECT_EQ(tablesText(html), tables);
+  const std::regex src(R"(src="([^"]+)\")");
+  for (std::sregex_iterator it(html.begin(), html.end(), src), end; it != end; ++it)
+    EXPECT_TRUE(fs::exists(out / (*it)[1].str())) << (*it)[1].str();
+  // Table 1 in the paper's layout: the same rows and cells as table1.md (one code path writes
+  // both), the paper's rows first.
+  const auto md = markdownRows(readText(demo() / "table1" / "table1.md"));
+  const auto times = htmlRows(html, "table1-times");
+  ASSERT_GE(md.size(), 3u);
+  EXPECT_EQ(times, md);
+  EXPECT_EQ(times.at(1).at(1), "paper");
 }
 
 TEST_F(DemoCommand, EveryImageLoadsInABrowser) {
