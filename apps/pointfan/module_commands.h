@@ -44,6 +44,9 @@ inline constexpr CommandSummary kModuleCommands[] = {
      "falloff, misregistration) a ladder of levels, at each level scans merged and the fans and "
      "every baseline evaluated against the reference; sweep.json, one SVG per metric, a page"},
     {"figures", "The paper's figures regenerated on today's data: DIR/index.html and the images"},
+    {"report",
+     "The report page (report.html, report.json) rebuilt from the JSON and PLY files of earlier "
+     "evaluate, table1, merge, reconstruct and fans runs in a folder"},
 };
 
 /// The description of module command `name` in kModuleCommands; empty for another name (the
