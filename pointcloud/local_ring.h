@@ -36,4 +36,17 @@ void sortRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t c
                   const std::vector<std::uint32_t>& nearest, double maxAngle,
                   std::size_t ringMembers, LocalRing& ring);
 
+/// The Section 3 ring of point `centre` chosen from `candidates` (`count` indices into
+/// `positions`, the centre's k' nearest, nearest first; ties already ordered): the least-squares
+/// plane of the centre and all candidates (PCA, as computeNeighbourhoods of neighbourhood.h),
+/// then the same angle-criterion selection of `k` neighbours with no gap above `maxAngle`
+/// (radians), so that on the same candidates the ring, its order and the boundary flag equal
+/// computeNeighbourhoods'. The ring is counter-clockwise about `normal`, a boundary ring
+/// (`closed` false) rotated so that its wide gap runs from the last member to the first; it may
+/// hold more than k members (gap fillers) and at most `count`. Defined in neighbourhood.cpp,
+/// beside the selection it shares. The reduction's angle rings (reduction.h, ReductionRings).
+void selectAngleRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                         const std::uint32_t* candidates, std::size_t count, int k, double maxAngle,
+                         LocalRing& ring);
+
 }  // namespace pf::pointcloud

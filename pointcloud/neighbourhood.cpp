@@ -2,6 +2,7 @@
 
 #include "pointcloud/angle.h"
 #include "pointcloud/knn.h"
+#include "pointcloud/local_ring.h"
 #include "pointcloud/progress.h"
 
 #include <tbb/parallel_for.h>
@@ -234,6 +235,29 @@ Eigen::Vector3d fitAndProject(const std::vector<Eigen::Vector3d>& positions, std
 }
 
 }  // namespace
+
+void selectAngleRingInto(const std::vector<Eigen::Vector3d>& positions, std::uint32_t centre,
+                         const std::uint32_t* candidates, std::size_t count, int k, double maxAngle,
+                         LocalRing& ring) {
+  thread_local Scratch s;
+  thread_local std::vector<Neighbour> rows;
+  const Eigen::Vector3d& p = positions[centre];
+  rows.resize(count);
+  for (std::size_t j = 0; j < count; ++j) {
+    // Left to right, as the kd-trees rank (kd_tree.h treeSquaredDistance).
+    const Eigen::Vector3d& q = positions[candidates[j]];
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) d2 += (p[c] - q[c]) * (p[c] - q[c]);
+    rows[j].index = candidates[j];
+    rows[j].squaredDistance = d2;
+    rows[j].slot = 0;
+  }
+  s.found = {rows.data(), rows.data() + count};
+  ring.normal = fitAndProject(positions, centre, s);
+  bool boundary = true;
+  selectRing(s, k, maxAngle, false, ring.ids, boundary);
+  ring.closed = !boundary;
+}
 
 void validate(const NeighbourhoodOptions& options) {
   // The names are the words shared by the command line (--k, --candidates, --max-angle-deg)

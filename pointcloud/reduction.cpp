@@ -8,6 +8,7 @@
 #include "pointcloud/local_ring.h"
 #include "pointcloud/morton.h"
 #include "pointcloud/mutable_knn.h"
+#include "pointcloud/neighbourhood.h"
 #include "pointcloud/parallel.h"
 #include "pointcloud/smoothing.h"
 
@@ -218,7 +219,9 @@ class Reducer {
       : cloud_(cloud),
         opt_(options),
         n_(cloud.size()),
-        useColour_(cloud.hasColors() && options.weights.colour > 0) {
+        useColour_(cloud.hasColors() && options.weights.colour > 0),
+        angle_(options.rings == ReductionRings::Angle),
+        setSize_(std::size_t(std::max(options.k, 1)) * (angle_ ? 3 : 1)) {
     perm_ = mortonOrder(cloud.positions, options.threads);
     pos_.resize(n_);
     for (std::size_t i = 0; i < n_; ++i) pos_[i] = cloud.positions[perm_[i]];
@@ -233,12 +236,14 @@ class Reducer {
  private:
   // Threads for the deletion loop: the caller's count, or what the enclosing task arena allows.
   int loopThreads() const { return threadCount(opt_.threads); }
-  std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, presentCount_ - 1); }
-  // The ring of i from its k nearest present points. Each point keeps its candidates_ nearest
-  // (in the tree's order: distance, then input index) from its last search; points are only
-  // deleted here, so the present ones among them, in that order, are still the nearest present
-  // points, and their first k the ring, while at least k remain. Why: every deletion rebuilds
-  // ~8 rings, and their tree searches were 28 % of the reduction's time.
+  // The candidate set's size: the k nearest present points (nearest rings) or the k' = 3k
+  // (angle rings), fewer when fewer are present.
+  std::size_t ringSize() const { return std::min<std::size_t>(setSize_, presentCount_ - 1); }
+  // The ring of i from its k (angle rings: k') nearest present points. Each point keeps its
+  // candidates_ nearest (in the tree's order: distance, then input index) from its last search;
+  // points are only deleted here, so the present ones among them, in that order, are still the
+  // nearest present points, and their first k the ring, while at least k remain. Why: every
+  // deletion rebuilds ~8 rings, and their tree searches were 28 % of the reduction's time.
   void computeRing(std::uint32_t i, std::vector<std::uint32_t>& scratch) {
     const std::size_t want = ringSize();
     std::uint32_t* cached = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
@@ -252,13 +257,24 @@ class Reducer {
       std::copy(scratch.begin(), scratch.end(), cached);
     }
     candidateCount_[i] = count;
-    scratch.assign(cached, cached + std::min<std::size_t>(want, count));
     thread_local LocalRing r;
-    sortRingInto(pos_, i, scratch, opt_.maxAngle, SIZE_MAX, r);
+    if (angle_) {
+      // The candidate set is cached[0, setLen_[i]): reverseCandidates_ lists i under each.
+      setLen_[i] = std::uint32_t(std::min<std::size_t>(want, count));
+      selectAngleRingInto(pos_, i, cached, setLen_[i], opt_.k, opt_.maxAngle, r);
+    } else {
+      scratch.assign(cached, cached + std::min<std::size_t>(want, count));
+      sortRingInto(pos_, i, scratch, opt_.maxAngle, SIZE_MAX, r);
+    }
     std::copy(r.ids.begin(), r.ids.end(), ringIds_.data() + std::size_t(i) * ringCap_);
     ringLen_[i] = std::uint32_t(r.ids.size());
     normals_[i] = r.normal;
     closed_[i] = r.closed;
+  }
+  // Angle rings: the candidate set of i, its setLen_[i] nearest present points.
+  IndexRange candidateSet(std::uint32_t i) const {
+    const std::uint32_t* first = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
+    return {first, first + setLen_[i]};
   }
   // Rings live in one flat array of k slots per point (a ring has at most k members): no
   // allocation per rebuilt ring, whose malloc/free were ~4 % of the loop (perf, 10^6 points).
@@ -348,7 +364,10 @@ class Reducer {
   std::vector<Eigen::Vector3d> pos_;  // positions in internal order
   std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
-  // 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8).
+  const bool angle_;     // Section 3 angle-criterion rings (else the k nearest)
+  std::size_t setSize_;  // candidate set: k (nearest rings) or k' = 3k (angle rings)
+  // Nearest rings: 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8).
+  // Angle rings: k' + k.
   std::size_t candidatesPerPoint_ = 0;
   std::vector<std::uint32_t> candidates_;      // candidatesPerPoint_ per point (computeRing)
   std::vector<std::uint32_t> candidateCount_;  // how many of them are valid
@@ -356,6 +375,10 @@ class Reducer {
   std::vector<std::uint32_t> ringIds_;         // ringCap_ per point, the first ringLen_[i] used
   std::vector<std::uint32_t> ringLen_;
   ReverseRings reverse_;  // reverse_.of(q): the points whose ring holds q
+  // Angle rings: the points whose candidate set holds q, and each point's set size. A ring and
+  // normal depend on the whole set, so these are the points a deletion of q affects.
+  ReverseRings reverseCandidates_;
+  std::vector<std::uint32_t> setLen_;
   std::vector<Eigen::Vector3d> normals_;
   std::vector<char> closed_;
   // Deleted points: exactly those absent from knn_ (which starts with all), kept here too so
@@ -423,13 +446,18 @@ ReductionResult Reducer::run() {
   // on a thread of its own meanwhile (0.2-0.4 s at 10^6 points, in one thread).
   BackgroundTask knnBuild([&] { knn_ = std::make_unique<MutableKnn>(pos_, knnOptions); },
                           toDelete > 0 && loopThreads() >= 2);
-  candidatesPerPoint_ = std::max<std::size_t>(2 * std::size_t(std::max(opt_.k, 1)), 16);
+  const std::size_t k = std::size_t(std::max(opt_.k, 1));
+  candidatesPerPoint_ = angle_ ? setSize_ + k : std::max<std::size_t>(2 * k, 16);
   candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
   candidateCount_.assign(n_, 0);
-  ringCap_ = std::size_t(std::max(opt_.k, 1));
+  ringCap_ = setSize_;  // an angle ring may hold every candidate
   ringIds_.assign(n_ * ringCap_, 0);
   ringLen_.assign(n_, 0);
-  reverse_.reset(n_, 2 * ringCap_);
+  reverse_.reset(n_, 2 * k);
+  if (angle_) {
+    reverseCandidates_.reset(toDelete > 0 ? n_ : 0, setSize_ + setSize_ / 2);
+    setLen_.assign(n_, 0);
+  }
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
   deleted_.assign(n_, 0);
@@ -451,6 +479,10 @@ ReductionResult Reducer::run() {
     });
     for (std::size_t i = 0; i < n_; ++i)
       for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
+    if (angle_)
+      for (std::size_t i = 0; i < n_; ++i)
+        for (std::uint32_t q : candidateSet(std::uint32_t(i)))
+          reverseCandidates_.push(q, std::uint32_t(i));
     rings.finish();
   }
   result.secondsNeighbourhoods = since(t0);
@@ -511,8 +543,17 @@ ReductionResult Reducer::run() {
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
     for (std::uint32_t q : ring(del)) reverse_.erase(q, del);
-    const IndexRange rev = reverse_.of(del);
-    affected.assign(rev.begin(), rev.end());
+    if (angle_) {
+      // Every point whose candidate set held del gets a new set, plane and ring.
+      for (std::uint32_t q : candidateSet(del)) reverseCandidates_.erase(q, del);
+      const IndexRange rev = reverseCandidates_.of(del);
+      affected.assign(rev.begin(), rev.end());
+      reverseCandidates_.clear(del);
+      setLen_[del] = 0;
+    } else {
+      const IndexRange rev = reverse_.of(del);
+      affected.assign(rev.begin(), rev.end());
+    }
     reverse_.clear(del);
     ringLen_[del] = 0;
     // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
@@ -521,7 +562,11 @@ ReductionResult Reducer::run() {
     for (std::uint32_t a : affected) {
       const IndexRange before = ring(a);
       oldRing.assign(before.begin(), before.end());
+      const std::uint32_t oldSet = angle_ ? setLen_[a] : 0;
       computeRing(a, scratch);
+      // The new set is the old one without del and, unless it shrank (fewer points than k' + 1
+      // left), with the next nearest present point, which ranks after all the old ones.
+      if (angle_ && setLen_[a] == oldSet) reverseCandidates_.push(candidateSet(a)[oldSet - 1], a);
       if (ahead && !requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
           candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
         requested[a] = 1;
@@ -600,7 +645,22 @@ void validate(const ReductionOptions& options) {
     keep << options.keepFraction;
     throw InputError("keep = " + keep.str() + ": must be in (0, 1]");
   }
+  if (options.rings == ReductionRings::Angle &&
+      (options.k < kMinNeighbours || options.k > kMaxAngleRingNeighbours))
+    throw InputError("k = " + std::to_string(options.k) + ": must be " +
+                     std::to_string(kMinNeighbours) + " to " +
+                     std::to_string(kMaxAngleRingNeighbours) + " with angle rings");
   validateMaxAngle(options.maxAngle);  // the rule of the Section 3 rings (neighbourhood.h)
+}
+
+const char* ringsName(ReductionRings rings) {
+  return rings == ReductionRings::Angle ? "angle" : "nearest";
+}
+
+ReductionRings parseReductionRings(const std::string& name) {
+  if (name == "angle") return ReductionRings::Angle;
+  if (name == "nearest") return ReductionRings::Nearest;
+  throw InputError("rings = " + name + ": must be angle or nearest");
 }
 
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options) {

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace pf::pointcloud {
@@ -21,11 +22,35 @@ namespace pf::pointcloud {
 /// since its first version: a ring's size is one byte in a .pfh hierarchy (hierarchy.h).
 inline constexpr int kMaxReductionNeighbours = 255;
 
+/// Most neighbours per point with angle rings: their rings may hold up to the 3k candidates
+/// (gap fillers), and a ring's size is one byte in a .pfh hierarchy.
+inline constexpr int kMaxAngleRingNeighbours = kMaxReductionNeighbours / 3;
+
+/// Which neighbourhood M, the detail vectors and their frames are computed on (Section 5.1 asks
+/// for the Section 3 neighbourhoods).
+enum class ReductionRings {
+  /// The Section 3 angle-criterion ring (local_ring.h selectAngleRingInto, the selection of
+  /// `pointfan fans`) chosen from the 3k nearest present points, its plane fitted to all of them;
+  /// a point whose k nearest lie on one side (the paper's Figure 1) gets a ring around it.
+  Angle,
+  /// The k nearest present points sorted by angle (local_ring.h sortRing), the plane fitted to
+  /// them; the angle limit only sets the boundary flag.
+  Nearest,
+};
+
+/// "angle" or "nearest", the words of the command line (--rings) and the JSON key `rings`.
+const char* ringsName(ReductionRings rings);
+/// ReductionRings from its name; throws InputError "rings = X: must be angle or nearest".
+ReductionRings parseReductionRings(const std::string& name);
+
 /// Options of reducePointCloud.
 struct ReductionOptions {
-  InformationWeights weights;    ///< alpha of M (Section 5.1); M_colour counts only with colours
-  int k = 8;                     ///< neighbours per point, 1 .. kMaxReductionNeighbours
-  double maxAngle = M_PI / 2.0;  ///< gap limit of the rings (boundary detection), radians
+  InformationWeights weights;  ///< alpha of M (Section 5.1); M_colour counts only with colours
+  /// neighbours per point, 1 .. kMaxReductionNeighbours (angle rings: kMinNeighbours ..
+  /// kMaxAngleRingNeighbours)
+  int k = 8;
+  double maxAngle = M_PI / 2.0;                    ///< gap limit of the rings, radians
+  ReductionRings rings = ReductionRings::Nearest;  ///< the neighbourhood kind, see above
   /// Points to keep; 0 = use keepFraction. Clamped to at least 1 (a non-empty input keeps a
   /// point) and, with a mask, to the points the mask protects.
   std::size_t targetPoints = 0;

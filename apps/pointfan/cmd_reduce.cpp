@@ -24,6 +24,7 @@ struct ReduceArgs {
   std::string weights = "d=1,p=1,c=1,u=1,colour=1";
   std::string hierarchy;
   int k = 8;
+  std::string rings = pointcloud::ringsName(pointcloud::ReductionOptions{}.rings);
   bool measure = false;
   bool ascii = false;
 };
@@ -36,6 +37,7 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   pointcloud::ReductionOptions o;
   o.weights = pointcloud::parseInformationWeights(a.weights);
   o.k = a.k;
+  o.rings = pointcloud::parseReductionRings(a.rings);
   o.keepFraction = a.keep > 0 ? a.keep : 1.0;
   o.targetPoints = a.points;
   o.recordDetails = !a.hierarchy.empty();
@@ -58,7 +60,10 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   pointcloud::WriteOptions w;
   w.ascii = a.ascii;
   w.progress = cli.progress();
-  w.comments = {"pointfan reduce weights=" + a.weights + " k=" + std::to_string(a.k)};
+  // The rings named only when they are the angle rings: with the k nearest the file is the one
+  // pointfan wrote before it had the choice, byte for byte.
+  w.comments = {"pointfan reduce weights=" + a.weights + " k=" + std::to_string(a.k) +
+                (o.rings == pointcloud::ReductionRings::Angle ? " rings=angle" : "")};
   cli.timed("write", [&] {
     pointcloud::writeFile(a.out, pointcloud::TriangleMesh{r.cloud, {}}, w);
     if (!a.hierarchy.empty()) pointcloud::writeHierarchy(a.hierarchy, r.hierarchy);
@@ -66,6 +71,7 @@ int runReduce(const ReduceArgs& a, Cli& cli) {
   cli.json["points_in"] = cloud.size();
   cli.json["points_out"] = r.cloud.size();
   cli.json["k"] = a.k;
+  cli.json["rings"] = pointcloud::ringsName(o.rings);
   cli.json["weights"] = {{"d", o.weights.d},
                          {"p", o.weights.p},
                          {"c", o.weights.c},
@@ -115,6 +121,11 @@ void add_reduce_command(CLI::App& app, Cli& cli) {
                   "Neighbours per point; 4 reduces faster (fewer neighbours to rank and update "
                   "per removal) and leaves a more even cloud, 8 gives hierarchies whose details "
                   "filter and edit with less sag")
+      ->capture_default_str();
+  cmd->add_option("--rings", a->rings,
+                  "Neighbourhoods of M and the detail vectors: angle (Section 3's angle "
+                  "criterion over the 3k nearest, as `pointfan fans` chooses them; also around a "
+                  "point whose k nearest lie on one side) or nearest (the k nearest)")
       ->capture_default_str();
   cmd->add_flag("--measure", a->measure,
                 "Also report the distance from the input points to the fans (k = 8) of the "

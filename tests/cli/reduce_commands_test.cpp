@@ -71,6 +71,35 @@ TEST_F(ReduceCommands, ReduceWritesCloudHierarchyAndFigures) {
   EXPECT_EQ(jsonOf(half)["points_out"], 1000);
 }
 
+// Both ring kinds through the program: the JSON names them, the PLY comment names angle rings,
+// and a hierarchy of angle rings reinserts every point.
+TEST_F(ReduceCommands, RingsAreNamedAndAngleRingsRoundTrip) {
+  const std::string in = (dir_ / "in.ply").string();
+  const auto def = runPointfan({"reduce", in, "--out", (dir_ / "d.ply").string(), "--keep", "0.5",
+                                "--json", "-", "--quiet"});
+  ASSERT_EQ(def.exitCode, 0) << def.err;
+  const std::string byDefault = jsonOf(def)["rings"];
+  EXPECT_TRUE(byDefault == "angle" || byDefault == "nearest") << byDefault;
+  for (const std::string rings : {"angle", "nearest"}) {
+    const auto r = runPointfan({"reduce", in, "--out", (dir_ / (rings + ".ply")).string(), "--keep",
+                                "0.3", "--rings", rings, "--hierarchy",
+                                (dir_ / (rings + ".pfh")).string(), "--json", "-", "--quiet"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(jsonOf(r)["rings"], rings);
+    EXPECT_EQ(jsonOf(r)["points_out"], 600);
+    const auto full = runPointfan({"refine", (dir_ / (rings + ".pfh")).string(), "--out",
+                                   (dir_ / (rings + "-full.ply")).string(), "--quiet"});
+    ASSERT_EQ(full.exitCode, 0) << full.err;
+    const auto back = pointcloud::readPointCloud(dir_ / (rings + "-full.ply"));
+    ASSERT_EQ(back.size(), cloud_.size());
+    for (std::size_t i = 0; i < back.size(); ++i)
+      ASSERT_LT((back.positions[i] - cloud_.positions[i]).norm(), kRestoreTolerance) << i;
+  }
+  // Different rings, different reductions.
+  EXPECT_NE(pointcloud::readPointCloud(dir_ / "angle.ply").positions,
+            pointcloud::readPointCloud(dir_ / "nearest.ply").positions);
+}
+
 TEST_F(ReduceCommands, PointsAndWeights) {
   const auto r =
       runPointfan({"reduce", (dir_ / "in.ply").string(), "--out", (dir_ / "out.ply").string(),
@@ -127,6 +156,14 @@ TEST_F(ReduceCommands, UsageErrors) {
   EXPECT_EQ(w.err.find('\n'), w.err.size() - 1) << "one line: " << w.err;
   expectUsageError(
       runPointfan({"reduce", (dir_ / "missing.ply").string(), "--out", out, "--keep", "0.5"}));
+  const auto rings = runPointfan({"reduce", in, "--out", out, "--keep", "0.5", "--rings", "knn"});
+  expectUsageError(rings);
+  EXPECT_NE(rings.err.find("rings = knn: must be angle or nearest"), std::string::npos)
+      << rings.err;
+  const auto k =
+      runPointfan({"reduce", in, "--out", out, "--keep", "0.5", "--rings", "angle", "--k", "2"});
+  expectUsageError(k);
+  EXPECT_NE(k.err.find("with angle rings"), std::string::npos) << k.err;
   expectUsageError(runPointfan({"refine", in, "--out", out}));  // no --factor
   expectUsageError(runPointfan({"refine", in, "--out", out, "--factor", "20"}));
   expectUsageError(runPointfan({"refine", in, "--out", out, "--level", "0.5"}));

@@ -143,6 +143,38 @@ TEST(Pfh, RoundTripKeepsEverything) {
   EXPECT_EQ(full.cloud.scanIds, c.scanIds);
 }
 
+// Angle rings (Section 3) are stored like any ring: their records may hold more than k members
+// (gap fillers), and the file restores every point from them.
+TEST(Pfh, RoundTripWithAngleRings) {
+  PointCloud c = test::bumpySurface(2000, 4);
+  for (int j = 0; j < 40; ++j) c.positions.emplace_back(0.2 + 0.005 * j, 0.5, 0.0);  // a dense row
+  ReductionOptions opt;
+  opt.rings = ReductionRings::Angle;
+  opt.k = 6;
+  opt.keepFraction = 0.1;
+  const auto r = reducePointCloud(c, opt);
+  std::size_t longest = 0;
+  for (std::size_t i = 0; i < r.hierarchy.records(); ++i)
+    longest =
+        std::max<std::size_t>(longest, r.hierarchy.ringOffsets[i + 1] - r.hierarchy.ringOffsets[i]);
+  EXPECT_GT(longest, std::size_t(opt.k)) << "some ring needed gap fillers";
+  test::TempDir dir;
+  const auto path = dir / "angle.pfh";
+  writeHierarchy(path, r.hierarchy);
+  const auto read = readHierarchy(path);
+  EXPECT_EQ(read.recordsMissing, 0u);
+  const auto& b = read.hierarchy;
+  EXPECT_EQ(b.recordIds, r.hierarchy.recordIds);
+  EXPECT_EQ(b.recordClosed, r.hierarchy.recordClosed);
+  EXPECT_EQ(b.ringOffsets, r.hierarchy.ringOffsets);
+  EXPECT_EQ(b.ringIds, r.hierarchy.ringIds);
+  EXPECT_EQ(b.gammas, r.hierarchy.gammas);
+  EXPECT_EQ(b.details, r.hierarchy.details);
+  const LevelCloud full = reinsert(b, c.size());
+  ASSERT_EQ(full.cloud.size(), c.size());
+  expectMatchesOriginal(full, c);
+}
+
 TEST(Pfh, EveryTruncationGivesAValidCoarserCloudOrAnInputError) {
   const PointCloud c = richCloud(300);
   const auto r = reduced(c, 0.3);

@@ -6,6 +6,7 @@
 #include "pointcloud/fan_distance.h"
 #include "pointcloud/local_ring.h"
 #include "pointcloud/mutable_knn.h"
+#include "pointcloud/neighbourhood.h"
 
 #include "pointcloud/io.h"
 #include "tests/support/test_data.h"
@@ -34,9 +35,11 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
   std::vector<bool> alive(n, true);
   std::vector<std::uint32_t> order;
   const bool colour = cloud.hasColors() && opt.weights.colour > 0;
+  const bool angle = opt.rings == ReductionRings::Angle;
   for (std::size_t step = 0; step < toDelete; ++step) {
     const std::size_t present = n - step;
-    const std::size_t k = std::min<std::size_t>(opt.k, present - 1);
+    // The candidate set: the k nearest present points, or the k' = 3k for angle rings.
+    const std::size_t k = std::min<std::size_t>(std::size_t(opt.k) * (angle ? 3 : 1), present - 1);
     std::vector<LocalRing> rings(n);
     for (std::size_t i = 0; i < n; ++i) {
       if (!alive[i]) continue;
@@ -47,7 +50,11 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
       std::sort(byDistance.begin(), byDistance.end());
       std::vector<std::uint32_t> nearest;
       for (std::size_t j = 0; j < k; ++j) nearest.push_back(byDistance[j].second);
-      rings[i] = sortRing(pos, std::uint32_t(i), nearest, opt.maxAngle);
+      if (angle)
+        selectAngleRingInto(pos, std::uint32_t(i), nearest.data(), nearest.size(), opt.k,
+                            opt.maxAngle, rings[i]);
+      else
+        rings[i] = sortRing(pos, std::uint32_t(i), nearest, opt.maxAngle);
     }
     double best = std::numeric_limits<double>::infinity();
     std::uint32_t bestId = 0;
@@ -71,26 +78,31 @@ std::vector<std::uint32_t> bruteForceOrder(const PointCloud& cloud, const Reduct
   return order;
 }
 
+const ReductionRings kBothRings[] = {ReductionRings::Angle, ReductionRings::Nearest};
+
 // The loop's second thread (refills ahead, background rebuilds) and the first kd-tree built
 // beside the sweep change nothing: one thread and two give the same deletions and details.
 TEST(Reduction, OneThreadOrTwoGiveTheSameResult) {
   const PointCloud c = test::bumpySurface(20000, 9);
-  for (int k : {4, 8}) {
-    ReductionOptions opt;
-    opt.k = k;
-    opt.keepFraction = 0.1;
-    opt.threads = 1;
-    const auto one = reducePointCloud(c, opt);
-    opt.threads = 2;
-    const auto two = reducePointCloud(c, opt);
-    EXPECT_EQ(one.deletionOrder, two.deletionOrder) << "k = " << k;
-    EXPECT_EQ(one.keptIds, two.keptIds);
-    EXPECT_EQ(one.hierarchy.ringIds, two.hierarchy.ringIds);
-    ASSERT_EQ(one.hierarchy.details.size(), two.hierarchy.details.size());
-    for (std::size_t i = 0; i < one.hierarchy.details.size(); ++i)
-      ASSERT_EQ(one.hierarchy.details[i], two.hierarchy.details[i]) << "record " << i;
-    EXPECT_GT(two.treeRebuilds, 1u);  // the background rebuilds did happen
-  }
+  for (ReductionRings rings : kBothRings)
+    for (int k : {4, 8}) {
+      SCOPED_TRACE(ringsName(rings));
+      ReductionOptions opt;
+      opt.rings = rings;
+      opt.k = k;
+      opt.keepFraction = 0.1;
+      opt.threads = 1;
+      const auto one = reducePointCloud(c, opt);
+      opt.threads = 2;
+      const auto two = reducePointCloud(c, opt);
+      EXPECT_EQ(one.deletionOrder, two.deletionOrder) << "k = " << k;
+      EXPECT_EQ(one.keptIds, two.keptIds);
+      EXPECT_EQ(one.hierarchy.ringIds, two.hierarchy.ringIds);
+      ASSERT_EQ(one.hierarchy.details.size(), two.hierarchy.details.size());
+      for (std::size_t i = 0; i < one.hierarchy.details.size(); ++i)
+        ASSERT_EQ(one.hierarchy.details[i], two.hierarchy.details[i]) << "record " << i;
+      EXPECT_GT(two.treeRebuilds, 1u);  // the background rebuilds did happen
+    }
 }
 
 TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
@@ -98,32 +110,114 @@ TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
   c.positions.push_back(c.positions[10]);  // a duplicate
   for (std::size_t i = 0; i < c.size(); ++i)
     c.colors.emplace_back(float(i % 3 == 0), 0.5f, c.positions[i].x() > 0.5 ? 1.0f : 0.0f);
-  ReductionOptions opt;
-  opt.targetPoints = 20;
-  const auto fast = reducePointCloud(c, opt);
-  ASSERT_EQ(fast.deletionOrder.size(), c.size() - 20);
-  EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 20));
-  EXPECT_GT(fast.informationUpdates, 0u);  // M did change under deletions
-  // With a mask, only masked points go, and the order is still exact.
-  opt.mask.assign(c.size(), false);
-  for (std::size_t i = 0; i < c.size(); i += 2) opt.mask[i] = true;
-  opt.targetPoints = 100;
-  const auto masked = reducePointCloud(c, opt);
-  EXPECT_EQ(masked.deletionOrder, bruteForceOrder(c, opt, masked.deletionOrder.size()));
-  for (std::uint32_t d : masked.deletionOrder) EXPECT_TRUE(opt.mask[d]);
+  for (ReductionRings rings : kBothRings) {
+    SCOPED_TRACE(ringsName(rings));
+    ReductionOptions opt;
+    opt.rings = rings;
+    opt.targetPoints = 20;
+    const auto fast = reducePointCloud(c, opt);
+    ASSERT_EQ(fast.deletionOrder.size(), c.size() - 20);
+    EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 20));
+    EXPECT_GT(fast.informationUpdates, 0u);  // M did change under deletions
+    // With a mask, only masked points go, and the order is still exact.
+    opt.mask.assign(c.size(), false);
+    for (std::size_t i = 0; i < c.size(); i += 2) opt.mask[i] = true;
+    opt.targetPoints = 100;
+    const auto masked = reducePointCloud(c, opt);
+    EXPECT_EQ(masked.deletionOrder, bruteForceOrder(c, opt, masked.deletionOrder.size()));
+    for (std::uint32_t d : masked.deletionOrder) EXPECT_TRUE(opt.mask[d]);
+  }
 }
 
 // On a grid kNN distances tie everywhere, also across the end of the cached candidate lists
 // (their first fill then comes from the tree, not the sweep): the order must still be exact.
+// Angle rings on a grid also tie in angle, and their candidate sets reach across the edges.
 TEST(Reduction, QueueOrderEqualsBruteForceRecomputationOnAGrid) {
   const PointCloud grid = test::planeGrid(14, 12, 0.1);
-  for (int k : {4, 8}) {
+  for (ReductionRings rings : kBothRings)
+    for (int k : {4, 8}) {
+      ReductionOptions opt;
+      opt.rings = rings;
+      opt.k = k;
+      opt.targetPoints = 30;
+      const auto fast = reducePointCloud(grid, opt);
+      ASSERT_EQ(fast.deletionOrder.size(), grid.size() - 30);
+      EXPECT_EQ(fast.deletionOrder, bruteForceOrder(grid, opt, grid.size() - 30))
+          << ringsName(rings) << ", k = " << k;
+    }
+}
+
+// Down to the last few points, where the candidate sets are all the other points and shrink at
+// every deletion, and on the paper's Figure 1 sampling (a row denser than the grid around it).
+TEST(Reduction, AngleRingOrderEqualsBruteForceDownToThreePoints) {
+  PointCloud c = test::bumpySurface(40, 5);
+  for (int i = 0; i < 6; ++i) c.positions.emplace_back(0.3 + 0.04 * i, 0.52, 0.0);
+  ReductionOptions opt;
+  opt.rings = ReductionRings::Angle;
+  opt.k = 4;
+  opt.targetPoints = 3;
+  const auto fast = reducePointCloud(c, opt);
+  EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 3));
+}
+
+// The reduction's angle rings are the rings of `pointfan fans` (computeNeighbourhoods) on the
+// same candidates: members, their order and the boundary flag.
+TEST(Reduction, AngleRingsAreTheSection3Neighbourhoods) {
+  const PointCloud c = test::bumpySurface(3000, 3);
+  NeighbourhoodOptions no;
+  no.k = 6;
+  const Neighbourhoods nb = computeNeighbourhoods(c.positions, no);
+  const MutableKnn knn(c.positions);
+  std::vector<std::uint32_t> candidates;
+  LocalRing ring;
+  std::size_t boundary = 0;
+  for (std::uint32_t i = 0; i < c.size(); ++i) {
+    knn.nearest(c.positions[i], 3 * std::size_t(no.k), i, candidates);
+    selectAngleRingInto(c.positions, i, candidates.data(), candidates.size(), no.k, no.maxAngle,
+                        ring);
+    const IndexRange expected = nb.ring(i);
+    ASSERT_EQ(ring.ids, std::vector<std::uint32_t>(expected.begin(), expected.end()))
+        << "point " << i;
+    ASSERT_EQ(!ring.closed, nb.isBoundary(i)) << "point " << i;
+    // Float normals in Neighbourhoods: the same plane to single precision.
+    EXPECT_GT(std::abs(ring.normal.dot(nb.planeNormals[i].cast<double>())), 1 - 1e-6);
+    boundary += nb.isBoundary(i);
+  }
+  EXPECT_GT(boundary, 0u);  // the patch's edge was covered too
+}
+
+// Linsen (2001), Figure 1: p lies beside a row of points denser than the grid around it, so
+// its k nearest all lie on the row's side. Its nearest ring is one-sided (open, every member
+// above p); its angle ring reaches the grid points below p and closes. Observed through the
+// record of p, the only point the mask lets go.
+TEST(Reduction, Figure1OneSidedNearestRingIsTwoSidedWithAngleRings) {
+  PointCloud c;
+  for (int y = -4; y <= 4; ++y)
+    for (int x = -4; x <= 4; ++x) c.positions.emplace_back(x, y, 0.0);
+  const std::uint32_t p = 40;  // (0, 0)
+  ASSERT_EQ(c.positions[p], Eigen::Vector3d(0, 0, 0));
+  for (int j = -5; j <= 5; ++j) c.positions.emplace_back(0.1 * j + 0.05, 0.3, 0.0);
+  for (ReductionRings rings : kBothRings) {
     ReductionOptions opt;
-    opt.k = k;
-    opt.targetPoints = 30;
-    const auto fast = reducePointCloud(grid, opt);
-    ASSERT_EQ(fast.deletionOrder.size(), grid.size() - 30);
-    EXPECT_EQ(fast.deletionOrder, bruteForceOrder(grid, opt, grid.size() - 30)) << "k = " << k;
+    opt.rings = rings;
+    opt.k = 8;
+    opt.mask.assign(c.size(), false);
+    opt.mask[p] = true;
+    opt.targetPoints = c.size() - 1;
+    const auto r = reducePointCloud(c, opt);
+    ASSERT_EQ(r.deletionOrder, std::vector<std::uint32_t>{p});
+    const MultiresolutionHierarchy& h = r.hierarchy;
+    ASSERT_EQ(h.records(), 1u);
+    std::size_t below = 0;
+    for (std::uint64_t j = h.ringOffsets[0]; j < h.ringOffsets[1]; ++j)
+      below += c.positions[h.ringIds[j]].y() < 0;
+    if (rings == ReductionRings::Nearest) {
+      EXPECT_EQ(below, 0u) << "the k nearest lie on the row";
+      EXPECT_EQ(h.recordClosed[0], 0);
+    } else {
+      EXPECT_GT(below, 0u) << "the angle criterion fills the gap below p";
+      EXPECT_EQ(h.recordClosed[0], 1);
+    }
   }
 }
 
@@ -176,23 +270,27 @@ TEST(Reduction, PlaneLosesInteriorBeforeBoundaryAndKeepsCorners) {
 
 TEST(Reduction, ReinsertionRestoresEveryPoint) {
   PointCloud c = test::sphere(3000, 2.0, Eigen::Vector3d(5, -3, 1), 9);
-  ReductionOptions opt;
-  opt.keepFraction = 0.1;
-  const auto r = reducePointCloud(c, opt);
-  ASSERT_EQ(r.hierarchy.records(), c.size() - r.cloud.size());
-  const LevelCloud full = reinsert(r.hierarchy, c.size());
-  ASSERT_EQ(full.cloud.size(), c.size());
-  double worst = 0;
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    EXPECT_EQ(full.ids[i], i);
-    worst = std::max(worst, (full.cloud.positions[i] - c.positions[i]).norm());
+  for (ReductionRings rings : kBothRings) {
+    SCOPED_TRACE(ringsName(rings));
+    ReductionOptions opt;
+    opt.rings = rings;
+    opt.keepFraction = 0.1;
+    const auto r = reducePointCloud(c, opt);
+    ASSERT_EQ(r.hierarchy.records(), c.size() - r.cloud.size());
+    const LevelCloud full = reinsert(r.hierarchy, c.size());
+    ASSERT_EQ(full.cloud.size(), c.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      EXPECT_EQ(full.ids[i], i);
+      worst = std::max(worst, (full.cloud.positions[i] - c.positions[i]).norm());
+    }
+    EXPECT_LT(worst, kRestoreTolerance);
+    // An intermediate level holds the last-deleted points exactly too.
+    const LevelCloud half = reinsert(r.hierarchy, c.size() / 2);
+    ASSERT_EQ(half.cloud.size(), c.size() / 2);
+    for (std::size_t i = 0; i < half.cloud.size(); ++i)
+      EXPECT_LT((half.cloud.positions[i] - c.positions[half.ids[i]]).norm(), kRestoreTolerance);
   }
-  EXPECT_LT(worst, kRestoreTolerance);
-  // An intermediate level holds the last-deleted points exactly too.
-  const LevelCloud half = reinsert(r.hierarchy, c.size() / 2);
-  ASSERT_EQ(half.cloud.size(), c.size() / 2);
-  for (std::size_t i = 0; i < half.cloud.size(); ++i)
-    EXPECT_LT((half.cloud.positions[i] - c.positions[half.ids[i]]).norm(), kRestoreTolerance);
 }
 
 TEST(Reduction, DetailsFollowARigidMotionOfTheCoarseLevel) {
@@ -344,6 +442,20 @@ TEST(Reduction, ValidateNamesTheOptionAndItsRange) {
   EXPECT_EQ(refusal(o), "k = 0: must be 1 to 255");
   o.k = 1;
   EXPECT_EQ(refusal(o), "");
+  o.rings = ReductionRings::Angle;  // rings of up to 3k members, a byte in a .pfh
+  EXPECT_EQ(refusal(o), "k = 1: must be 3 to 85 with angle rings");
+  o.k = 86;
+  EXPECT_EQ(refusal(o), "k = 86: must be 3 to 85 with angle rings");
+  o.k = 85;
+  EXPECT_EQ(refusal(o), "");
+  EXPECT_STREQ(ringsName(parseReductionRings("angle")), "angle");
+  EXPECT_STREQ(ringsName(parseReductionRings("nearest")), "nearest");
+  try {
+    parseReductionRings("knn");
+    ADD_FAILURE() << "rings = knn accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "rings = knn: must be angle or nearest");
+  }
   o = {};
   o.keepFraction = 1.5;
   EXPECT_EQ(refusal(o), "keep = 1.5: must be in (0, 1]");
