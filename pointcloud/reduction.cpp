@@ -149,6 +149,32 @@ class RefillAhead {
     requestTail_.store(tail + 1, std::memory_order_release);
     return true;
   }
+  /// Runs body(j) for every j in [0, n) on this thread and the server's, returning when all are
+  /// done; body must be safe to run at once for distinct j. Items are claimed one at a time
+  /// from one atomic word (job, count, next), so a server busy with a refill simply leaves
+  /// them all to this thread. Small jobs run here alone (two items are not worth a hand-over).
+  template <typename F>
+  void split(std::uint32_t n, F& body) {
+    if (n < kMinSplit || n > kClaimMask) {
+      for (std::uint32_t j = 0; j < n; ++j) body(j);
+      return;
+    }
+    job_ = [](void* f, std::uint32_t j) { (*static_cast<F*>(f))(j); };
+    jobBody_ = &body;
+    jobDone_.store(0, std::memory_order_relaxed);
+    jobId_ = (jobId_ + 1) & kJobMask;
+    claim_.store((std::uint64_t(jobId_) << 40) | (std::uint64_t(n) << 20),
+                 std::memory_order_release);
+    std::uint32_t mine = 0, j = 0;
+    while (claimItem(j)) body(j), ++mine;
+    // The server may have been descheduled inside an item (a loaded machine): yield then.
+    for (std::uint32_t spins = 1; jobDone_.load(std::memory_order_acquire) + mine < n; ++spins) {
+      if (spins % 256 == 0) std::this_thread::yield();
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+  }
   /// install(point, ids, count) for every answer that has arrived.
   template <typename F>
   void drain(F&& install) {
@@ -163,11 +189,37 @@ class RefillAhead {
 
  private:
   static constexpr std::uint32_t kQueue = 4096;
+  static constexpr std::uint32_t kMinSplit = 4;
+  static constexpr std::uint64_t kClaimMask = (1u << 20) - 1;  // items per job, next item
+  static constexpr std::uint32_t kJobMask = (1u << 24) - 1;
+
+  // Claims the next item of the current job (the word holds job id, count and next item, so a
+  // claim can never take an item of a job that has ended, whose items are all claimed).
+  bool claimItem(std::uint32_t& j) {
+    std::uint64_t v = claim_.load(std::memory_order_acquire);
+    for (;;) {
+      const std::uint64_t n = (v >> 20) & kClaimMask, next = v & kClaimMask;
+      if (next >= n) return false;
+      if (claim_.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel,
+                                       std::memory_order_acquire)) {
+        j = std::uint32_t(next);
+        return true;
+      }
+    }
+  }
 
   void serve() {
     std::vector<std::uint32_t> found;
     std::uint32_t idle = 0;
     for (;;) {
+      // Shared work first: the loop waits for it.
+      std::uint32_t item = 0;
+      if (claimItem(item)) {
+        job_(jobBody_, item);
+        jobDone_.fetch_add(1, std::memory_order_release);
+        idle = 0;
+        continue;
+      }
       const std::uint32_t head = requestHead_.load(std::memory_order_relaxed);
       if (head == requestTail_.load(std::memory_order_acquire)) {
         if (stop_.load(std::memory_order_acquire)) return;
@@ -205,6 +257,12 @@ class RefillAhead {
   alignas(64) std::atomic<std::uint32_t> answerHead_{0};
   alignas(64) std::atomic<std::uint32_t> answerTail_{0};
   alignas(64) std::atomic<bool> stop_{false};
+  // The shared job: written before claim_ is stored, read by the server after a claim.
+  void (*job_)(void*, std::uint32_t) = nullptr;
+  void* jobBody_ = nullptr;
+  std::uint32_t jobId_ = 0;
+  alignas(64) std::atomic<std::uint64_t> claim_{0};
+  alignas(64) std::atomic<std::uint32_t> jobDone_{0};
   std::thread thread_;
 };
 
@@ -501,7 +559,13 @@ ReductionResult Reducer::run() {
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
   std::vector<std::uint32_t> affected, update, scratch, oldRing;
+  std::vector<std::uint32_t> oldRings, oldRingAt, oldSets;  // of the affected points
+  auto rebuildRing = [&](std::uint32_t j) {
+    thread_local std::vector<std::uint32_t> found;
+    computeRing(affected[j], found);
+  };
   std::vector<HeapEntry<double>> fresh;  // the points of `update` still in the queue, new M
+  auto computeInformation = [&](std::uint32_t j) { fresh[j].key = information(fresh[j].point); };
   std::unique_ptr<RefillAhead> ahead;
   std::vector<char> requested;  // a refill ahead is on its way
   if (loopThreads() >= 2 && toDelete > 0) {
@@ -559,11 +623,26 @@ ReductionResult Reducer::run() {
     // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
     // its old members, so only the members it lost or gained are touched. Their order does not
     // matter: it only orders recomputations whose results do not depend on it.
+    // The rings first, on both threads (each writes only its own point's ring, normal and
+    // candidates, and reads positions and the deleted flags, which stay as they are), then
+    // the lists, in the order of `affected` as before.
+    oldRings.clear();
+    oldRingAt.assign(1, 0);
+    oldSets.clear();
     for (std::uint32_t a : affected) {
       const IndexRange before = ring(a);
-      oldRing.assign(before.begin(), before.end());
-      const std::uint32_t oldSet = angle_ ? setLen_[a] : 0;
-      computeRing(a, scratch);
+      oldRings.insert(oldRings.end(), before.begin(), before.end());
+      oldRingAt.push_back(std::uint32_t(oldRings.size()));
+      oldSets.push_back(angle_ ? setLen_[a] : 0);
+    }
+    if (ahead)
+      ahead->split(std::uint32_t(affected.size()), rebuildRing);
+    else
+      for (std::uint32_t j = 0; j < affected.size(); ++j) rebuildRing(j);
+    for (std::size_t j = 0; j < affected.size(); ++j) {
+      const std::uint32_t a = affected[j];
+      oldRing.assign(oldRings.begin() + oldRingAt[j], oldRings.begin() + oldRingAt[j + 1]);
+      const std::uint32_t oldSet = oldSets[j];
       // The new set is the old one without del and, unless it shrank (fewer points than k' + 1
       // left), with the next nearest present point, which ranks after all the old ones.
       if (angle_ && setLen_[a] == oldSet) reverseCandidates_.push(candidateSet(a)[oldSet - 1], a);
@@ -604,7 +683,10 @@ ReductionResult Reducer::run() {
       }
       fresh.push_back({0.0, b});
     }
-    for (HeapEntry<double>& e : fresh) e.key = information(e.point);
+    if (ahead)
+      ahead->split(std::uint32_t(fresh.size()), computeInformation);
+    else
+      for (HeapEntry<double>& e : fresh) e.key = information(e.point);
     for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
     if (redundancyLimit)
       for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;

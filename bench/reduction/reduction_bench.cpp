@@ -94,6 +94,9 @@ int main(int argc, char** argv) {
       "--no-wlop", [&](std::int64_t) { wlop = false; }, "Leave out CGAL's WLOP (slow)");
   app.add_option("--json", jsonPath, "Also write the JSON object to PATH");
   app.add_option("--k", ringK, "Neighbours of our reduction's rings")->capture_default_str();
+  std::string rings = pointcloud::ringsName(pointcloud::ReductionOptions{}.rings);
+  app.add_option("--rings", rings, "Our rings: angle (Section 3) or nearest (the k nearest)")
+      ->capture_default_str();
   app.add_option("--weights", weightsText, "Weights of M, e.g. d=1,p=1,c=1,u=1 (default: all 1)");
   app.add_flag("--only-ours", oursOnly, "Run our reduction only, no CGAL peer");
   int repeat = 3;
@@ -140,7 +143,9 @@ int main(int argc, char** argv) {
   opt.recordDetails = false;
   opt.weights = weights;
   opt.k = ringK;
+  opt.rings = pointcloud::parseReductionRings(rings);
   out["k"] = ringK;
+  out["rings"] = rings;
   out["weights"] = {{"d", weights.d}, {"p", weights.p}, {"c", weights.c}, {"u", weights.u}};
   // The peers' size parameters, searched for our output count (not timed).
   const auto box = pointcloud::boundingBox(cloud.positions);

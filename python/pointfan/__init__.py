@@ -130,11 +130,12 @@ def smooth(cloud, *, operator="linsen", iterations=DEFAULT_ITERATIONS, lambda_=T
 
 
 def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, mask=None,
-           record_details=True, threads=0, progress=None):
+           record_details=True, threads=0, progress=None, rings="nearest"):
     """Section 5.1-5.2 reduction (``pointfan reduce``).
 
     Keeps ``points`` points (or the fraction ``keep`` when ``points`` is 0), deleting the point
     of least information content first. ``weights``: ``"d=1,p=1,c=1,u=1,colour=1"`` or a dict.
+    ``rings``: ``"angle"`` (Section 3) or ``"nearest"`` (the k nearest), as ``--rings``.
     Returns a :class:`Result` with ``cloud``, ``points_in``, ``points_out``, ``kept_ids``,
     ``deletion_order``, ``hierarchy`` (a :class:`Hierarchy`, when ``record_details``) and
     ``seconds``.
@@ -142,7 +143,7 @@ def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, 
     return Result(**_pointfan.reduce(cloud, keep=keep, points=points, weights=weights, k=k,
                                      max_angle_deg=max_angle_deg, mask=mask,
                                      record_details=record_details, threads=threads,
-                                     progress=progress))
+                                     progress=progress, rings=rings))
 
 
 def distance_to_fans(points, cloud, *, k=8, search_points=8, threads=0):

@@ -303,10 +303,11 @@ void registerAlgorithms(py::module_& m) {
       "reduce",
       [](const PointCloud& cloud, double keep, std::size_t points, py::object weights, int k,
          double maxAngleDeg, py::object mask, bool recordDetails, int threads,
-         py::object progress) {
+         py::object progress, const std::string& rings) {
         ReductionOptions options;
         options.weights = weightsFromPython(weights);
         options.k = k;
+        options.rings = parseReductionRings(rings);  // "rings = knn: must be angle or nearest"
         options.maxAngle = maxAngleDeg * M_PI / 180.0;  // checked by the core, as for the rings
         options.targetPoints = points;
         options.keepFraction = keep;
@@ -331,6 +332,7 @@ void registerAlgorithms(py::module_& m) {
           out["hierarchy"] = std::move(r.hierarchy);
         else
           out["hierarchy"] = py::none();
+        out["rings"] = ringsName(options.rings);
         out["ring_updates"] = r.ringUpdates;
         out["information_updates"] = r.informationUpdates;
         out["stale_entries"] = r.staleEntries;
@@ -343,8 +345,11 @@ void registerAlgorithms(py::module_& m) {
       py::arg("weights") = py::none(), py::arg("k") = ReductionOptions{}.k,
       py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("mask") = py::none(),
       py::arg("record_details") = true, py::arg("threads") = 0, py::arg("progress") = py::none(),
+      py::arg("rings") = ringsName(ReductionOptions{}.rings),
       "Section 5.1-5.2 reduction: deletes the point of least information content first until "
-      "`points` (or the fraction `keep`) remain; records the hierarchy when record_details.");
+      "`points` (or the fraction `keep`) remain; records the hierarchy when record_details. "
+      "rings: 'angle' (Section 3's angle criterion over the 3k nearest) or 'nearest' (the k "
+      "nearest), as `pointfan reduce --rings`.");
 
   m.def("parse_weights", [](const std::string& text) {
     const InformationWeights w = parseInformationWeights(text);
