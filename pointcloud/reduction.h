@@ -49,8 +49,29 @@ struct ReductionOptions {
   /// neighbours per point, 1 .. kMaxReductionNeighbours (angle rings: kMinNeighbours ..
   /// kMaxAngleRingNeighbours)
   int k = 8;
-  double maxAngle = M_PI / 2.0;                    ///< gap limit of the rings, radians
-  ReductionRings rings = ReductionRings::Nearest;  ///< the neighbourhood kind, see above
+  double maxAngle = M_PI / 2.0;  ///< gap limit of the rings, radians
+  /// The neighbourhood kind, see above. The k nearest by default, chosen by measuring both
+  /// (`pointfan reduce IN --keep 0.1 --rings R --measure`: mean distance from the input points
+  /// to the fans, k = 8, of the result; 2 threads, times on a loaded machine, 2026-12-20):
+  ///
+  ///   input (points)                  nearest k=8   angle k=8    nearest k=4   angle k=4
+  ///   bunny00.off vertices (37,706)   1.146e-3      1.139e-3     1.003e-3      1.233e-3
+  ///   armadillo.off vertices (26,002) 0.218         0.235        0.203         0.263
+  ///   bun000.ply scan (40,256)        7.76e-5       7.59e-5      6.34e-5       8.36e-5
+  ///   bun000.ply at --keep 0.3        2.94e-5       2.96e-5      2.67e-5       3.47e-5
+  ///   bunny00 sampled, 170,000        2.49e-4       2.03e-4      1.41e-4       2.28e-4
+  ///   bunny00 sampled, 10^6           6.26e-5       4.63e-5      2.83e-5       -
+  ///   reduction loop, 170,000         10.6 s        52.0 s       3.4 s         16.7 s
+  ///
+  /// At k = 8 the angle rings lie nearer on the random samplings (-19 %, -26 %: there the k
+  /// nearest are often one-sided, the paper's Figure 1), as near on the meshes and the scan (within
+  /// 2 %), farther on the armadillo (+8 %), and take 3-5 times as long (22.1 M ring and 48.8 M
+  /// M updates against 8.0 M and 22.9 M at 10^6 points, each ring a plane fit over 24
+  /// candidates); at k = 4 they are farther on every input, and the k nearest at k = 4 are the
+  /// nearest of all four columns everywhere. The k nearest stay the default: the angle rings'
+  /// gain is confined to random samplings at k = 8, and their threefold work puts 10^6 points
+  /// far beyond the time the reduction must keep (to 10 % in under 10 s on 2 cores).
+  ReductionRings rings = ReductionRings::Nearest;
   /// Points to keep; 0 = use keepFraction. Clamped to at least 1 (a non-empty input keeps a
   /// point) and, with a mask, to the points the mask protects.
   std::size_t targetPoints = 0;
@@ -98,21 +119,23 @@ struct ReductionResult {
   double secondsReduction = 0;       ///< the deletion loop
 };
 
-/// Reduces `cloud` (Linsen 2001, Section 5.1): every point gets its LocalRing (local_ring.h: its k
-/// nearest present points), the plane normal of that ring and its information content M
+/// Reduces `cloud` (Linsen 2001, Section 5.1): every point gets its LocalRing (options.rings: the
+/// Section 3 angle-criterion ring of its 3k nearest present points, or its k nearest present
+/// points), the plane normal of that ring and its information content M
 /// (informationTerms with `weights`); then, repeatedly, the point of least M (ties: smaller index)
-/// among the deletable ones is deleted, and the rings and normals of the points whose ring
-/// contained it, and M of those points and of every point whose ring contains one of them, are
-/// recomputed from the remaining points. The result is exactly the one a brute-force recomputation
-/// of everything after each deletion gives (pinned by a test). An indexed heap holds each deletable
-/// point once and moves it when its M changes; each point keeps its 2k nearest as candidates, so
-/// that a ring is rebuilt from the present ones without a tree search until fewer than k remain.
-/// With recordDetails the deleted point's detail vector is stored (Section 5.2): p' from the
-/// geometric operator at lambda = 1 over its ring (linsenWeights of pointcloud/smoothing.h, falling
-/// back to uniform weights where it does), d = F^T (p - p') in the DetailFrame F of the ring.
-/// Throws InputError for options that validate() refuses, a non-finite coordinate (naming the
-/// point) or a mask of the wrong size; Cancelled when progress asks. An empty cloud gives an empty
-/// result; a cloud with at most k points is reduced with all the others as neighbours.
+/// among the deletable ones is deleted, and the rings and normals of the points whose candidate
+/// set (angle rings: the 3k nearest; nearest rings: the ring) contained it, and M of those points
+/// and of every point whose ring contains one of them, are recomputed from the remaining points.
+/// The result is exactly the one a brute-force recomputation of everything after each deletion
+/// gives (pinned by a test). An indexed heap holds each deletable point once and moves it when its
+/// M changes; each point keeps its 2k nearest as candidates, so that a ring is rebuilt from the
+/// present ones without a tree search until fewer than k remain. With recordDetails the deleted
+/// point's detail vector is stored (Section 5.2): p' from the geometric operator at lambda = 1 over
+/// its ring (linsenWeights of pointcloud/smoothing.h, falling back to uniform weights where it
+/// does), d = F^T (p - p') in the DetailFrame F of the ring. Throws InputError for options that
+/// validate() refuses, a non-finite coordinate (naming the point) or a mask of the wrong size;
+/// Cancelled when progress asks. An empty cloud gives an empty result; a cloud with at most k
+/// points is reduced with all the others as neighbours.
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options = {});
 
 }  // namespace pf::pointcloud
