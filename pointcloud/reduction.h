@@ -64,7 +64,7 @@ struct ReductionOptions {
   ///   reduction loop, 170,000         10.6 s        52.0 s       3.4 s         16.7 s
   ///
   /// At k = 8 the angle rings lie nearer on the random samplings (-19 %, -26 %: there the k
-  /// nearest are often one-sided, the paper's Figure 1), as near on the meshes and the scan (within
+  /// nearest are often one-sided, the paper's Figure 1), as near on bunny00 and bun000 (within
   /// 2 %), farther on the armadillo (+8 %), and take 3-5 times as long (22.1 M ring and 48.8 M
   /// M updates against 8.0 M and 22.9 M at 10^6 points, each ring a plane fit over 24
   /// candidates); at k = 4 they are farther on every input, and the k nearest at k = 4 are the
