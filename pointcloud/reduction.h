@@ -52,7 +52,8 @@ struct ReductionOptions {
   double maxAngle = M_PI / 2.0;  ///< gap limit of the rings, radians
   /// The neighbourhood kind, see above. The k nearest by default, chosen by measuring both
   /// (`pointfan reduce IN --keep 0.1 --rings R --measure`: mean distance from the input points
-  /// to the fans, k = 8, of the result; 2 threads, times on a loaded machine, 2026-12-20):
+  /// to the fans, k = 8, of the result; CPU seconds of the whole process with --threads 1, the
+  /// machine's load counting little there; 2026-12-20):
   ///
   ///   input (points)                  nearest k=8   angle k=8    nearest k=4   angle k=4
   ///   bunny00.off vertices (37,706)   1.146e-3      1.139e-3     1.003e-3      1.233e-3
@@ -61,15 +62,16 @@ struct ReductionOptions {
   ///   bun000.ply at --keep 0.3        2.94e-5       2.96e-5      2.67e-5       3.47e-5
   ///   bunny00 sampled, 170,000        2.49e-4       2.03e-4      1.41e-4       2.28e-4
   ///   bunny00 sampled, 10^6           6.26e-5       4.63e-5      2.83e-5       -
-  ///   reduction loop, 170,000         10.6 s        52.0 s       3.4 s         16.7 s
+  ///   CPU seconds, 170,000            3.5           13.2         1.7           7.1
+  ///   CPU seconds, 10^6               23.8          89.3         -             -
   ///
   /// At k = 8 the angle rings lie nearer on the random samplings (-19 %, -26 %: there the k
   /// nearest are often one-sided, the paper's Figure 1), as near on bunny00 and bun000 (within
-  /// 2 %), farther on the armadillo (+8 %), and take 3-5 times as long (22.1 M ring and 48.8 M
-  /// M updates against 8.0 M and 22.9 M at 10^6 points, each ring a plane fit over 24
+  /// 2 %), farther on the armadillo (+8 %), and take 3.6-4.1 times the CPU time (22.1 M ring
+  /// and 48.8 M M updates against 8.0 M and 22.9 M at 10^6 points, each ring a plane fit over 24
   /// candidates); at k = 4 they are farther on every input, and the k nearest at k = 4 are the
   /// nearest of all four columns everywhere. The k nearest stay the default: the angle rings'
-  /// gain is confined to random samplings at k = 8, and their threefold work puts 10^6 points
+  /// gain is confined to random samplings at k = 8, and their fourfold CPU time puts 10^6 points
   /// far beyond the time the reduction must keep (to 10 % in under 10 s on 2 cores).
   ReductionRings rings = ReductionRings::Nearest;
   /// Points to keep; 0 = use keepFraction. Clamped to at least 1 (a non-empty input keeps a
