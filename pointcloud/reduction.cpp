@@ -8,6 +8,7 @@
 #include "pointcloud/local_ring.h"
 #include "pointcloud/morton.h"
 #include "pointcloud/mutable_knn.h"
+#include "pointcloud/neighbourhood.h"
 #include "pointcloud/parallel.h"
 #include "pointcloud/smoothing.h"
 
@@ -148,6 +149,32 @@ class RefillAhead {
     requestTail_.store(tail + 1, std::memory_order_release);
     return true;
   }
+  /// Runs body(j) for every j in [0, n) on this thread and the server's, returning when all are
+  /// done; body must be safe to run at once for distinct j. Items are claimed one at a time
+  /// from one atomic word (job, count, next), so a server busy with a refill simply leaves
+  /// them all to this thread. Small jobs run here alone (two items are not worth a hand-over).
+  template <typename F>
+  void split(std::uint32_t n, F& body) {
+    if (n < kMinSplit || n > kClaimMask) {
+      for (std::uint32_t j = 0; j < n; ++j) body(j);
+      return;
+    }
+    job_ = [](void* f, std::uint32_t j) { (*static_cast<F*>(f))(j); };
+    jobBody_ = &body;
+    jobDone_.store(0, std::memory_order_relaxed);
+    jobId_ = (jobId_ + 1) & kJobMask;
+    claim_.store((std::uint64_t(jobId_) << 40) | (std::uint64_t(n) << 20),
+                 std::memory_order_release);
+    std::uint32_t mine = 0, j = 0;
+    while (claimItem(j)) body(j), ++mine;
+    // The server may have been descheduled inside an item (a loaded machine): yield then.
+    for (std::uint32_t spins = 1; jobDone_.load(std::memory_order_acquire) + mine < n; ++spins) {
+      if (spins % 256 == 0) std::this_thread::yield();
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+  }
   /// install(point, ids, count) for every answer that has arrived.
   template <typename F>
   void drain(F&& install) {
@@ -162,11 +189,37 @@ class RefillAhead {
 
  private:
   static constexpr std::uint32_t kQueue = 4096;
+  static constexpr std::uint32_t kMinSplit = 4;
+  static constexpr std::uint64_t kClaimMask = (1u << 20) - 1;  // items per job, next item
+  static constexpr std::uint32_t kJobMask = (1u << 24) - 1;
+
+  // Claims the next item of the current job (the word holds job id, count and next item, so a
+  // claim can never take an item of a job that has ended, whose items are all claimed).
+  bool claimItem(std::uint32_t& j) {
+    std::uint64_t v = claim_.load(std::memory_order_acquire);
+    for (;;) {
+      const std::uint64_t n = (v >> 20) & kClaimMask, next = v & kClaimMask;
+      if (next >= n) return false;
+      if (claim_.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel,
+                                       std::memory_order_acquire)) {
+        j = std::uint32_t(next);
+        return true;
+      }
+    }
+  }
 
   void serve() {
     std::vector<std::uint32_t> found;
     std::uint32_t idle = 0;
     for (;;) {
+      // Shared work first: the loop waits for it.
+      std::uint32_t item = 0;
+      if (claimItem(item)) {
+        job_(jobBody_, item);
+        jobDone_.fetch_add(1, std::memory_order_release);
+        idle = 0;
+        continue;
+      }
       const std::uint32_t head = requestHead_.load(std::memory_order_relaxed);
       if (head == requestTail_.load(std::memory_order_acquire)) {
         if (stop_.load(std::memory_order_acquire)) return;
@@ -204,6 +257,12 @@ class RefillAhead {
   alignas(64) std::atomic<std::uint32_t> answerHead_{0};
   alignas(64) std::atomic<std::uint32_t> answerTail_{0};
   alignas(64) std::atomic<bool> stop_{false};
+  // The shared job: written before claim_ is stored, read by the server after a claim.
+  void (*job_)(void*, std::uint32_t) = nullptr;
+  void* jobBody_ = nullptr;
+  std::uint32_t jobId_ = 0;
+  alignas(64) std::atomic<std::uint64_t> claim_{0};
+  alignas(64) std::atomic<std::uint32_t> jobDone_{0};
   std::thread thread_;
 };
 
@@ -218,7 +277,9 @@ class Reducer {
       : cloud_(cloud),
         opt_(options),
         n_(cloud.size()),
-        useColour_(cloud.hasColors() && options.weights.colour > 0) {
+        useColour_(cloud.hasColors() && options.weights.colour > 0),
+        angle_(options.rings == ReductionRings::Angle),
+        setSize_(std::size_t(std::max(options.k, 1)) * (angle_ ? 3 : 1)) {
     perm_ = mortonOrder(cloud.positions, options.threads);
     pos_.resize(n_);
     for (std::size_t i = 0; i < n_; ++i) pos_[i] = cloud.positions[perm_[i]];
@@ -233,12 +294,14 @@ class Reducer {
  private:
   // Threads for the deletion loop: the caller's count, or what the enclosing task arena allows.
   int loopThreads() const { return threadCount(opt_.threads); }
-  std::size_t ringSize() const { return std::min<std::size_t>(opt_.k, presentCount_ - 1); }
-  // The ring of i from its k nearest present points. Each point keeps its candidates_ nearest
-  // (in the tree's order: distance, then input index) from its last search; points are only
-  // deleted here, so the present ones among them, in that order, are still the nearest present
-  // points, and their first k the ring, while at least k remain. Why: every deletion rebuilds
-  // ~8 rings, and their tree searches were 28 % of the reduction's time.
+  // The candidate set's size: the k nearest present points (nearest rings) or the k' = 3k
+  // (angle rings), fewer when fewer are present.
+  std::size_t ringSize() const { return std::min<std::size_t>(setSize_, presentCount_ - 1); }
+  // The ring of i from its k (angle rings: k') nearest present points. Each point keeps its
+  // candidates_ nearest (in the tree's order: distance, then input index) from its last search;
+  // points are only deleted here, so the present ones among them, in that order, are still the
+  // nearest present points, and their first k the ring, while at least k remain. Why: every
+  // deletion rebuilds ~8 rings, and their tree searches were 28 % of the reduction's time.
   void computeRing(std::uint32_t i, std::vector<std::uint32_t>& scratch) {
     const std::size_t want = ringSize();
     std::uint32_t* cached = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
@@ -252,13 +315,24 @@ class Reducer {
       std::copy(scratch.begin(), scratch.end(), cached);
     }
     candidateCount_[i] = count;
-    scratch.assign(cached, cached + std::min<std::size_t>(want, count));
     thread_local LocalRing r;
-    sortRingInto(pos_, i, scratch, opt_.maxAngle, SIZE_MAX, r);
+    if (angle_) {
+      // The candidate set is cached[0, setLen_[i]): reverseCandidates_ lists i under each.
+      setLen_[i] = std::uint32_t(std::min<std::size_t>(want, count));
+      selectAngleRingInto(pos_, i, cached, setLen_[i], opt_.k, opt_.maxAngle, r);
+    } else {
+      scratch.assign(cached, cached + std::min<std::size_t>(want, count));
+      sortRingInto(pos_, i, scratch, opt_.maxAngle, SIZE_MAX, r);
+    }
     std::copy(r.ids.begin(), r.ids.end(), ringIds_.data() + std::size_t(i) * ringCap_);
     ringLen_[i] = std::uint32_t(r.ids.size());
     normals_[i] = r.normal;
     closed_[i] = r.closed;
+  }
+  // Angle rings: the candidate set of i, its setLen_[i] nearest present points.
+  IndexRange candidateSet(std::uint32_t i) const {
+    const std::uint32_t* first = candidates_.data() + std::size_t(i) * candidatesPerPoint_;
+    return {first, first + setLen_[i]};
   }
   // Rings live in one flat array of k slots per point (a ring has at most k members): no
   // allocation per rebuilt ring, whose malloc/free were ~4 % of the loop (perf, 10^6 points).
@@ -348,7 +422,10 @@ class Reducer {
   std::vector<Eigen::Vector3d> pos_;  // positions in internal order
   std::vector<Eigen::Vector3f> colors_;
   std::unique_ptr<MutableKnn> knn_;
-  // 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8).
+  const bool angle_;     // Section 3 angle-criterion rings (else the k nearest)
+  std::size_t setSize_;  // candidate set: k (nearest rings) or k' = 3k (angle rings)
+  // Nearest rings: 2k, at least 16 (k = 8: 3k measured slower; k = 4: 16 faster than 8).
+  // Angle rings: k' + k.
   std::size_t candidatesPerPoint_ = 0;
   std::vector<std::uint32_t> candidates_;      // candidatesPerPoint_ per point (computeRing)
   std::vector<std::uint32_t> candidateCount_;  // how many of them are valid
@@ -356,6 +433,10 @@ class Reducer {
   std::vector<std::uint32_t> ringIds_;         // ringCap_ per point, the first ringLen_[i] used
   std::vector<std::uint32_t> ringLen_;
   ReverseRings reverse_;  // reverse_.of(q): the points whose ring holds q
+  // Angle rings: the points whose candidate set holds q, and each point's set size. A ring and
+  // normal depend on the whole set, so these are the points a deletion of q affects.
+  ReverseRings reverseCandidates_;
+  std::vector<std::uint32_t> setLen_;
   std::vector<Eigen::Vector3d> normals_;
   std::vector<char> closed_;
   // Deleted points: exactly those absent from knn_ (which starts with all), kept here too so
@@ -423,13 +504,18 @@ ReductionResult Reducer::run() {
   // on a thread of its own meanwhile (0.2-0.4 s at 10^6 points, in one thread).
   BackgroundTask knnBuild([&] { knn_ = std::make_unique<MutableKnn>(pos_, knnOptions); },
                           toDelete > 0 && loopThreads() >= 2);
-  candidatesPerPoint_ = std::max<std::size_t>(2 * std::size_t(std::max(opt_.k, 1)), 16);
+  const std::size_t k = std::size_t(std::max(opt_.k, 1));
+  candidatesPerPoint_ = angle_ ? setSize_ + k : std::max<std::size_t>(2 * k, 16);
   candidates_.assign(toDelete > 0 ? n_ * candidatesPerPoint_ : 0, 0);
   candidateCount_.assign(n_, 0);
-  ringCap_ = std::size_t(std::max(opt_.k, 1));
+  ringCap_ = setSize_;  // an angle ring may hold every candidate
   ringIds_.assign(n_ * ringCap_, 0);
   ringLen_.assign(n_, 0);
-  reverse_.reset(n_, 2 * ringCap_);
+  reverse_.reset(n_, 2 * k);
+  if (angle_) {
+    reverseCandidates_.reset(toDelete > 0 ? n_ : 0, setSize_ + setSize_ / 2);
+    setLen_.assign(n_, 0);
+  }
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
   deleted_.assign(n_, 0);
@@ -451,6 +537,10 @@ ReductionResult Reducer::run() {
     });
     for (std::size_t i = 0; i < n_; ++i)
       for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
+    if (angle_)
+      for (std::size_t i = 0; i < n_; ++i)
+        for (std::uint32_t q : candidateSet(std::uint32_t(i)))
+          reverseCandidates_.push(q, std::uint32_t(i));
     rings.finish();
   }
   result.secondsNeighbourhoods = since(t0);
@@ -469,7 +559,13 @@ ReductionResult Reducer::run() {
   std::vector<std::uint32_t> stamp(n_, 0);
   std::uint32_t round = 0;
   std::vector<std::uint32_t> affected, update, scratch, oldRing;
+  std::vector<std::uint32_t> oldRings, oldRingAt, oldSets;  // of the affected points
+  auto rebuildRing = [&](std::uint32_t j) {
+    thread_local std::vector<std::uint32_t> found;
+    computeRing(affected[j], found);
+  };
   std::vector<HeapEntry<double>> fresh;  // the points of `update` still in the queue, new M
+  auto computeInformation = [&](std::uint32_t j) { fresh[j].key = information(fresh[j].point); };
   std::unique_ptr<RefillAhead> ahead;
   std::vector<char> requested;  // a refill ahead is on its way
   if (loopThreads() >= 2 && toDelete > 0) {
@@ -511,17 +607,45 @@ ReductionResult Reducer::run() {
     result.deletionOrder.push_back(perm_[del]);
     knn_->remove(del);
     for (std::uint32_t q : ring(del)) reverse_.erase(q, del);
-    const IndexRange rev = reverse_.of(del);
-    affected.assign(rev.begin(), rev.end());
+    if (angle_) {
+      // Every point whose candidate set held del gets a new set, plane and ring.
+      for (std::uint32_t q : candidateSet(del)) reverseCandidates_.erase(q, del);
+      const IndexRange rev = reverseCandidates_.of(del);
+      affected.assign(rev.begin(), rev.end());
+      reverseCandidates_.clear(del);
+      setLen_[del] = 0;
+    } else {
+      const IndexRange rev = reverse_.of(del);
+      affected.assign(rev.begin(), rev.end());
+    }
     reverse_.clear(del);
     ringLen_[del] = 0;
     // The reverse lists change only where a ring did: a new ring mostly keeps all but del of
     // its old members, so only the members it lost or gained are touched. Their order does not
     // matter: it only orders recomputations whose results do not depend on it.
+    // The rings first, on both threads (each writes only its own point's ring, normal and
+    // candidates, and reads positions and the deleted flags, which stay as they are), then
+    // the lists, in the order of `affected` as before.
+    oldRings.clear();
+    oldRingAt.assign(1, 0);
+    oldSets.clear();
     for (std::uint32_t a : affected) {
       const IndexRange before = ring(a);
-      oldRing.assign(before.begin(), before.end());
-      computeRing(a, scratch);
+      oldRings.insert(oldRings.end(), before.begin(), before.end());
+      oldRingAt.push_back(std::uint32_t(oldRings.size()));
+      oldSets.push_back(angle_ ? setLen_[a] : 0);
+    }
+    if (ahead)
+      ahead->split(std::uint32_t(affected.size()), rebuildRing);
+    else
+      for (std::uint32_t j = 0; j < affected.size(); ++j) rebuildRing(j);
+    for (std::size_t j = 0; j < affected.size(); ++j) {
+      const std::uint32_t a = affected[j];
+      oldRing.assign(oldRings.begin() + oldRingAt[j], oldRings.begin() + oldRingAt[j + 1]);
+      const std::uint32_t oldSet = oldSets[j];
+      // The new set is the old one without del and, unless it shrank (fewer points than k' + 1
+      // left), with the next nearest present point, which ranks after all the old ones.
+      if (angle_ && setLen_[a] == oldSet) reverseCandidates_.push(candidateSet(a)[oldSet - 1], a);
       if (ahead && !requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
           candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
         requested[a] = 1;
@@ -559,7 +683,10 @@ ReductionResult Reducer::run() {
       }
       fresh.push_back({0.0, b});
     }
-    for (HeapEntry<double>& e : fresh) e.key = information(e.point);
+    if (ahead)
+      ahead->split(std::uint32_t(fresh.size()), computeInformation);
+    else
+      for (HeapEntry<double>& e : fresh) e.key = information(e.point);
     for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
     if (redundancyLimit)
       for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;
@@ -600,7 +727,22 @@ void validate(const ReductionOptions& options) {
     keep << options.keepFraction;
     throw InputError("keep = " + keep.str() + ": must be in (0, 1]");
   }
+  if (options.rings == ReductionRings::Angle &&
+      (options.k < kMinNeighbours || options.k > kMaxAngleRingNeighbours))
+    throw InputError("k = " + std::to_string(options.k) + ": must be " +
+                     std::to_string(kMinNeighbours) + " to " +
+                     std::to_string(kMaxAngleRingNeighbours) + " with angle rings");
   validateMaxAngle(options.maxAngle);  // the rule of the Section 3 rings (neighbourhood.h)
+}
+
+const char* ringsName(ReductionRings rings) {
+  return rings == ReductionRings::Angle ? "angle" : "nearest";
+}
+
+ReductionRings parseReductionRings(const std::string& name) {
+  if (name == "angle") return ReductionRings::Angle;
+  if (name == "nearest") return ReductionRings::Nearest;
+  throw InputError("rings = " + name + ": must be angle or nearest");
 }
 
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options) {
