@@ -25,6 +25,7 @@ add_library(pointfan_pointcloud STATIC
   triangle_distance.cpp
   # Section 3: neighbourhoods, normals, orientation, fans
   neighbourhood.cpp
+  tile_pipeline.cpp
   local_ring.cpp
   normals.cpp
   orientation.cpp

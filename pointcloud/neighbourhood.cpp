@@ -1,4 +1,5 @@
 #include "pointcloud/neighbourhood.h"
+#include "pointcloud/neighbourhood_where.h"
 
 #include "pointcloud/angle.h"
 #include "pointcloud/knn.h"
@@ -11,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -269,7 +271,9 @@ namespace {
 // computeNeighbourhoods and computeNeighbourhoodsBySlot: the same rings, stored and named by
 // caller's index or by slot.
 Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>& positions,
-                       const NeighbourhoodOptions& options, bool bySlot) {
+                       const NeighbourhoodOptions& options, bool bySlot,
+                       const RingSelector* select = nullptr,
+                       std::vector<double>* kthDistance = nullptr) {
   validate(options);
   const std::size_t n = positions.size();
   if (index.size() != n)
@@ -279,6 +283,7 @@ Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>
   result.offsets.assign(n + 1, 0);
   result.boundary.assign(n, 0);
   result.planeNormals.assign(n, kFallbackNormal.cast<float>());
+  if (kthDistance) kthDistance->assign(n, std::numeric_limits<double>::infinity());
   if (n == 0) return result;
   const int kPrime = options.candidates != 0 ? options.candidates : 3 * options.k;
 
@@ -308,6 +313,17 @@ Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>
         for (std::size_t slot = b * kBlock; slot < end; ++slot) {
           const std::uint32_t i = order[slot];
           const Neighbour* row = s.rows.data() + (slot - b * kBlock) * rowLength;
+          if (select) {
+            // Searched but not kept: an empty boundary ring, the default normal.
+            const double kth = rowLength == std::size_t(kPrime)
+                                   ? std::sqrt(row[rowLength - 1].squaredDistance)
+                                   : std::numeric_limits<double>::infinity();
+            (*kthDistance)[i] = kth;
+            if (!(*select)(i, kth)) {
+              result.boundary[bySlot ? slot : i] = 1;
+              continue;
+            }
+          }
           s.found = {row, row + rowLength};
           const Eigen::Vector3d normal = fitAndProject(positions, i, s);
           bool boundary = true;
@@ -344,6 +360,14 @@ Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>
 }
 
 }  // namespace
+
+Neighbourhoods computeNeighbourhoodsWhere(const KnnIndex& index,
+                                          const std::vector<Eigen::Vector3d>& positions,
+                                          const NeighbourhoodOptions& options,
+                                          const RingSelector& select,
+                                          std::vector<double>& kthDistance) {
+  return compute(index, positions, options, false, &select, &kthDistance);
+}
 
 Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
                                      const std::vector<Eigen::Vector3d>& positions,

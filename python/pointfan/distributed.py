@@ -90,8 +90,10 @@ WATCH_SECONDS = 1
 #: Seconds to wait for the dashboard page to answer before saying there is none.
 DASHBOARD_TIMEOUT = 2
 
-#: A tile's vertex columns saved as .npy files beside its .npz (ids first).
-_VERTEX_COLUMNS = ("ids", "positions", "normals", "labels", "colors")
+#: Face records of the output: a vertex count (3) and three int32 vertex indices.
+_FACE_DTYPE = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
+#: Bytes copied per os.copy_file_range call when a tile's faces go into the output.
+_COPY_BLOCK = 1 << 26
 
 
 class ClusterError(RuntimeError):
@@ -100,10 +102,8 @@ class ClusterError(RuntimeError):
     one line, exit 1)."""
 
 
-def _column_path(folder, t, name):
-    return os.path.join(folder, f"tile-{t:06d}-{name}.npy")
-
-_FACE_DTYPE = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
+def _tile_path(folder, t, name):
+    return os.path.join(folder, f"tile-{t:06d}-{name}")
 
 
 def _candidates(k, candidates):
@@ -116,10 +116,22 @@ def _atomic_save(path, **arrays):
     os.replace(tmp, path)
 
 
+def _atomic_npy(path, array):
+    tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
+    np.save(tmp, array)
+    os.replace(tmp, path)
+
+
 def _task_info(start):
     return {"seconds": time.perf_counter() - start, "host": socket.gethostname(),
             "pid": os.getpid(),
             "max_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}
+
+
+def _task_threads(params):
+    """Threads of this task's C++ work: the cores of this machine shared among the Dask threads
+    of the workers on it (measured by the workers' check before the first task)."""
+    return int(params["threads"].get(socket.gethostname(), 1))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -143,7 +155,10 @@ def _scan_chunk(chunk, layout, queries, k_plus, sample_fraction, seed):
 
 
 def _record_dtype(layout):
-    fields = [("id", "<i8"), ("owner", "<i4"), ("pos", "<f8", (3,))]
+    # rank: the point's place among the points of its chunk owned by the same tile; with the
+    # own counts per chunk and tile (the partition's) it gives the point's row in its owner's
+    # results without a global index on disk.
+    fields = [("id", "<i8"), ("owner", "<i4"), ("rank", "<u4"), ("pos", "<f8", (3,))]
     if layout.has_normals:
         fields.append(("normal", "<f4", (3,)))
     if layout.has_colors:
@@ -151,10 +166,11 @@ def _record_dtype(layout):
     return np.dtype(fields)
 
 
-def _records(layout, ids, owner, positions, normals, colors):
+def _records(layout, ids, owner, rank, positions, normals, colors):
     out = np.empty(len(ids), dtype=_record_dtype(layout))
     out["id"] = ids
     out["owner"] = owner
+    out["rank"] = rank
     out["pos"] = positions
     if normals is not None:
         out["normal"] = normals
@@ -164,53 +180,60 @@ def _records(layout, ids, owner, positions, normals, colors):
 
 
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
+    """Writes the chunk's points sorted by tile (each tile's own points, then its halo copies)
+    as raw records; returns the counts per tile and the record offsets."""
+    import pointfan._pointfan as core
+
     start_time = time.perf_counter()
     start, count = chunk
     positions, normals, colors = tiling.read_columns(layout, start, count)
-    owner = tiles.owner(positions)
-    halos = tiling.halo_members(positions, owner, tiles, halo)
-    parts, counts = [], np.zeros((len(tiles), 2), dtype=np.int64)
-    for t in range(len(tiles)):
-        members = np.concatenate([np.flatnonzero(owner == t), halos[t]])
-        counts[t] = (np.count_nonzero(owner == t), len(halos[t]))
-        parts.append(members)
-    members = np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
-    offsets = np.concatenate([[0], np.cumsum([len(p) for p in parts])])
-    data = _records(layout, start + members, owner[members], positions[members],
-                    None if normals is None else normals[members],
+    ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
+    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
+    members = part["members"]
+    data = _records(layout, start + members, part["owner"][members], part["rank"][members],
+                    positions[members], None if normals is None else normals[members],
                     None if colors is None else colors[members])
-    # Plain .npy files (not .npz): a tile reads its slice of every chunk through a memory map
-    # without loading the rest of the chunk.
-    for name, array in (("records", data), ("offsets", offsets)):
-        path = os.path.join(folder, f"part-{index:06d}-{name}.npy")
-        tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
-        np.save(tmp, array)
-        os.replace(tmp, path)
+    # Raw records (no header to parse): a tile reads its slice of every chunk at its offset.
+    path = _part_path(folder, index)
+    tmp = f"{path}.{uuid.uuid4().hex}.tmp"
+    data.tofile(tmp)
+    os.replace(tmp, path)
     info = _task_info(start_time)
-    info["counts"] = counts
+    info["counts"] = part["counts"]
+    info["offsets"] = part["offsets"]
     return info
 
 
-def _gather_partitions(t, chunks, folder):
+def _part_path(folder, index):
+    return os.path.join(folder, f"part-{index:06d}-records.bin")
+
+
+def _gather_partitions(t, layout, tables, folder):
+    dtype = _record_dtype(layout)
     parts = []
-    for index in range(chunks):
-        offsets = np.load(os.path.join(folder, f"part-{index:06d}-offsets.npy"))
-        records = np.load(os.path.join(folder, f"part-{index:06d}-records.npy"), mmap_mode="r")
-        parts.append(np.array(records[offsets[t]:offsets[t + 1]]))
-        del records
-    data = np.concatenate(parts)
+    for index, offsets in enumerate(tables["parts"]):
+        a, b = int(offsets[t]), int(offsets[t + 1])
+        if b > a:
+            parts.append(np.fromfile(_part_path(folder, index), dtype=dtype, count=b - a,
+                                     offset=a * dtype.itemsize))
+    data = np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
     return data[np.argsort(data["id"], kind="stable")]
 
 
 def _gather_direct(t, layout, chunk_list, tiles, ext_lo, ext_hi):
     """A tile's points within (ext_lo, ext_hi) read straight from the input (a retry with a
     halo wider than the partition's)."""
+    import pointfan._pointfan as core
+
     parts = []
     for start, count in chunk_list:
         positions, normals, colors = tiling.read_columns(layout, start, count)
+        # Owner and rank as the partition gives them (the copies found here are not used).
+        part = core.tile_partition(positions, tiles.nodes, tiles.lo, tiles.hi)
+        owner, rank = part["owner"], part["rank"]
         inside = np.flatnonzero(tiling.in_box(positions, ext_lo, ext_hi))
-        p = positions[inside]
-        parts.append(_records(layout, start + inside, tiles.owner(p), p,
+        parts.append(_records(layout, start + inside, owner[inside], rank[inside],
+                              positions[inside],
                               None if normals is None else normals[inside],
                               None if colors is None else colors[inside]))
     data = np.concatenate(parts)
@@ -222,13 +245,16 @@ def _run_operator(op, data, own, ext_lo, ext_hi, own_lo, own_hi, params):
 
     positions = np.ascontiguousarray(data["pos"])
     common = dict(ext_lo=ext_lo.tolist(), ext_hi=ext_hi.tolist(), own_lo=own_lo.tolist(),
-                  own_hi=own_hi.tolist(), threads=params["threads"])
+                  own_hi=own_hi.tolist(), threads=_task_threads(params))
     if op == "normals":
         return core.tile_normals(positions, own, k=params["k"], candidates=params["candidates"],
                                  max_angle_deg=params["max_angle_deg"], **common)
     if op == "fans":
+        if len(data) and int(data["id"][-1]) >= 2 ** 31:
+            raise TilingError(f"{len(data)} points: a PLY face list indexes at most 2^31 "
+                              "vertices")
         return core.tile_fans(positions, own, k=params["k"], candidates=params["candidates"],
-                              max_angle_deg=params["max_angle_deg"], **common)
+                              max_angle_deg=params["max_angle_deg"], ids=data["id"], **common)
     if op == "smooth":
         return core.tile_smooth(positions, own, operator=params["operator"],
                                 iterations=params["iterations"], lambda_=params["lambda_"],
@@ -250,16 +276,32 @@ def _empty_result(op):
     empty3 = np.empty((0, 3), dtype=np.float32)
     empty = np.empty(0, dtype=np.int32)
     return {"halo_failures": 0, "seconds": {}, "normals": empty3, "labels": empty,
-            "exact": empty.astype(np.uint8), "components": 0, "boundary": empty.astype(np.uint8),
+            "exact": empty.astype(np.uint8), "computed": empty.astype(np.uint8),
+            "components": 0, "boundary": empty.astype(np.uint8),
             "triangles": np.empty((0, 3), dtype=np.uint32), "triangles_before_dedup": 0,
+            "faces": np.empty(0, dtype=np.uint8), "face_runs": [],
+            "piece_top": np.empty(0),
             "positions": empty3.astype(np.float64), "kept": empty.astype(np.uint32)}
 
 
-def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
+def _global_rows(data, selection, tables):
+    """Rows of the points `selection` of a tile's data in their owners' results: the owner's
+    own points before this chunk plus the point's rank in the chunk."""
+    ids, owner = data["id"][selection], data["owner"][selection]
+    chunk = ids // tables["chunk_points"]
+    return tables["own_before"][chunk, owner] + data["rank"][selection].astype(np.int64)
+
+
+def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params, tables):
+    """Runs one tile and writes its results, compactly, for the later stages: per own point
+    (in index order) its normal and piece label (normals, fans) or its position (smooth); the
+    shared halo points' normals with their rows in their owners' results; the triangles as the
+    output's face records (global int32 indices) grouped by piece; the kept points (reduce)."""
     start_time = time.perf_counter()
     own_lo, own_hi = tiles.lo[t], tiles.hi[t]
     width = float(halo[t])
-    data = _gather_partitions(t, len(chunk_list), folder)
+    data = _gather_partitions(t, layout, tables, folder)
+    gathered = time.perf_counter()
     retries = 0
     while len(data):
         own = data["owner"] == t
@@ -280,32 +322,32 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
         # A cell the sample put no point in: nothing to compute, an empty fragment.
         own = np.zeros(0, dtype=bool)
         result = _empty_result(op)
+    computed_at = time.perf_counter()
     ids = data["id"]
     own_idx = np.flatnonzero(own)
     summary = {"tile": t, "own": int(len(own_idx)), "halo_points": int(len(ids) - len(own_idx)),
                "halo_width": width, "retries": retries, "cpp_seconds": result["seconds"]}
-    arrays = {"ids": ids[own_idx]}
+    arrays = {}
     if op in ("normals", "fans"):
-        normals, labels, exact = result["normals"], result["labels"], result["exact"]
-        arrays.update(normals=normals[own_idx], labels=labels[own_idx])
-        z = data["pos"][own_idx, 2]
-        pieces = {}
-        for label in np.unique(labels[own_idx]):
-            sel = labels[own_idx] == label
-            pieces[int(label)] = float(z[sel].max())
-        summary["pieces"] = pieces
+        normals, labels = result["normals"], result["labels"]
+        own_labels = labels[own_idx]
+        _atomic_npy(_tile_path(folder, t, "normals.npy"), normals[own_idx])
+        _atomic_npy(_tile_path(folder, t, "labels.npy"), own_labels)
+        top = result["piece_top"]
+        summary["pieces"] = {int(label): float(top[label])
+                             for label in np.flatnonzero(np.isfinite(top))}
         summary["components"] = int(result["components"])
-        shared = np.flatnonzero(~own & (exact != 0))
-        arrays.update(halo_ids=ids[shared], halo_owner=data["owner"][shared],
+        shared = np.flatnonzero(~own & (result["exact"] != 0) & (result["computed"] != 0))
+        arrays.update(halo_owner=data["owner"][shared],
+                      halo_rows=_global_rows(data, shared, tables),
                       halo_normals=normals[shared], halo_labels=labels[shared])
-        if "colors" in params["output"] and "color" in data.dtype.names:
-            arrays["colors"] = data["color"][own_idx]
-        arrays["positions"] = data["pos"][own_idx]
         if op == "fans":
-            tri = result["triangles"].astype(np.int64)
-            arrays["triangles"] = ids[tri]
-            arrays["triangle_labels"] = labels[tri.min(axis=1)] if len(tri) else np.empty(
-                0, dtype=np.int32)
+            tri = result["triangles"]
+            path = _tile_path(folder, t, "faces.bin")
+            tmp = f"{path}.{uuid.uuid4().hex}.tmp"
+            result["faces"].tofile(tmp)
+            os.replace(tmp, path)
+            summary["face_runs"] = [(int(a), int(b)) for a, b in result["face_runs"]]
             summary["triangles"] = int(len(tri))
             summary["triangles_before_dedup"] = int(result["triangles_before_dedup"])
             summary["boundary_points"] = int(np.count_nonzero(result["boundary"][own_idx]))
@@ -313,30 +355,21 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params):
         moved = result["positions"][own_idx]
         before = data["pos"][own_idx]
         summary["displacement_sum"] = float(np.linalg.norm(moved - before, axis=1).sum())
-        arrays["positions"] = moved
-        if "color" in data.dtype.names:
-            arrays["colors"] = data["color"][own_idx]
+        _atomic_npy(_tile_path(folder, t, "positions.npy"), moved)
     elif op == "reduce":
         kept = result["kept"].astype(np.int64)
         summary["kept"] = int(len(kept))
-        arrays["ids"] = ids[kept]
         arrays["positions"] = data["pos"][kept]
         if "normal" in data.dtype.names:
             arrays["normals"] = data["normal"][kept]
         if "color" in data.dtype.names:
             arrays["colors"] = data["color"][kept]
-    if op != "reduce":
-        # The vertex columns as plain .npy files (not in the .npz), memory-mapped by the write
-        # tasks, each of which takes the slice of every tile that falls in its range of the
-        # output, and by the neighbouring tiles' orientation comparisons.
-        for name in _VERTEX_COLUMNS:
-            if name in arrays:
-                path = _column_path(folder, t, name)
-                tmp = f"{path}.{uuid.uuid4().hex}.tmp.npy"
-                np.save(tmp, arrays.pop(name))
-                os.replace(tmp, path)
-    _atomic_save(os.path.join(folder, f"tile-{t:06d}.npz"), **arrays)
+    # Written last: the tile's results are complete once it exists.
+    _atomic_save(_tile_path(folder, t, "done.npz"), **arrays)
     summary.update(_task_info(start_time))
+    summary["python_seconds"] = {"gather": gathered - start_time,
+                                 "compute": computed_at - gathered,
+                                 "results": time.perf_counter() - computed_at}
     return summary
 
 
@@ -344,19 +377,17 @@ def _compare_tile(t, folder):
     """Agreement of tile t's normals with their owners' on the shared exact points:
     [(t, label_t, owner, label_owner, agree, disagree)]."""
     start_time = time.perf_counter()
-    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
-        ids, owners = f["halo_ids"], f["halo_owner"]
+    with np.load(_tile_path(folder, t, "done.npz")) as f:
+        owners, rows = f["halo_owner"], f["halo_rows"]
         normals, labels = f["halo_normals"], f["halo_labels"]
     edges = []
     for u in np.unique(owners):
         sel = owners == u
-        uids, unormals, ulabels = (np.load(_column_path(folder, int(u), name), mmap_mode="r")
-                                   for name in ("ids", "normals", "labels"))
-        pos = np.searchsorted(uids, ids[sel])
-        pos = np.minimum(pos, len(uids) - 1)
-        found = uids[pos] == ids[sel]
-        dots = np.einsum("ij,ij->i", normals[sel][found], unormals[pos[found]])
-        la, lb = labels[sel][found], ulabels[pos[found]]
+        unormals = np.load(_tile_path(folder, int(u), "normals.npy"), mmap_mode="r")
+        ulabels = np.load(_tile_path(folder, int(u), "labels.npy"), mmap_mode="r")
+        at = rows[sel]
+        dots = np.einsum("ij,ij->i", normals[sel], unormals[at])
+        la, lb = labels[sel], np.asarray(ulabels[at])
         for a, b in set(zip(la.tolist(), lb.tolist())):
             m = (la == a) & (lb == b)
             edges.append((t, a, int(u), b, int(np.count_nonzero(dots[m] > 0)),
@@ -374,84 +405,108 @@ def _write_rows(out_layout, first, rows):
     tiling.write_records(out_layout, first, rows)
 
 
-def _vertex_rows(arrays, flips, op, vertex_dtype):
-    """The output rows of one tile's vertex columns (a dict of arrays), normals flipped for the
-    pieces in `flips`."""
-    n = len(arrays["ids"])
-    rows = np.empty(n, dtype=vertex_dtype)
+def _fill_rows(rows, positions, normals, colors):
     for a, name in enumerate("xyz"):
-        rows[name] = arrays["positions"][:, a]
-    normals = arrays.get("normals")
-    if normals is not None and "nx" in vertex_dtype.names:
-        if op in ("normals", "fans") and flips:
-            sign = np.where(np.isin(arrays["labels"], list(flips)), -1.0, 1.0).astype(np.float32)
-            normals = normals * sign[:, None]
+        rows[name] = positions[:, a]
+    if normals is not None and "nx" in rows.dtype.names:
         for a, name in enumerate(("nx", "ny", "nz")):
             rows[name] = normals[:, a]
-    if "red" in vertex_dtype.names:
-        colors = np.clip(np.rint(arrays["colors"] * 255.0), 0, 255).astype(np.uint8)
+    if "red" in rows.dtype.names:
+        rgb = np.clip(np.rint(colors * 255.0), 0, 255).astype(np.uint8)
         for a, name in enumerate(("red", "green", "blue")):
-            rows[name] = colors[:, a]
-    return rows
+            rows[name] = rgb[:, a]
 
 
-def _write_vertex_range(chunk, tiles, flips, op, folder, out_layout, vertex_dtype):
-    """Vertices first .. first + count - 1 of the output (which keeps the input's order),
-    gathered from every tile's slice of that range and written as one contiguous block.
+def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layout,
+                        vertex_dtype, tables):
+    """Vertices first .. first + count - 1 of the output (which keeps the input's order) as one
+    contiguous block: positions and colours read from the same range of the input, the
+    normals (or smoothed positions) from each tile's rows for this chunk, a contiguous run of
+    its results (the chunk's own points of a tile follow its own points of the chunks before).
 
     Written per range of the output, not per tile: a tile's points are scattered over the whole
-    vertex array, so writes per tile touch every page of it once per tile (at 10^8 points the
-    write stage took 344 s that way, 300 s per range; bench/python/bench_distributed.py). What
-    remains at that size is reading the tiles' files back once they outgrow the page cache."""
+    vertex array, so writes per tile touch every page of it once per tile."""
     start_time = time.perf_counter()
     first, count = chunk
-    rows = np.empty(count, dtype=vertex_dtype)
-    filled = 0
-    for t in range(tiles):
-        ids_path = _column_path(folder, t, "ids")
-        if not os.path.exists(ids_path):
-            continue
-        ids = np.load(ids_path, mmap_mode="r")
-        a, b = (int(x) for x in np.searchsorted(ids, [first, first + count]))
+    positions, _, colors = tiling.read_columns(layout, first, count)
+    owner = tiles.owner(positions)
+    by_owner = np.argsort(owner, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(tiles)))])
+    column = "positions" if op == "smooth" else "normals"
+    values = np.empty((count, 3), dtype=np.float64 if op == "smooth" else np.float32)
+    for t in range(len(tiles)):
+        a, b = int(starts[t]), int(starts[t + 1])
         if a == b:
             continue
-        arrays = {"ids": np.array(ids[a:b])}
-        for name in _VERTEX_COLUMNS[1:]:
-            path = _column_path(folder, t, name)
-            if os.path.exists(path):
-                arrays[name] = np.array(np.load(path, mmap_mode="r")[a:b])
-        rows[arrays["ids"] - first] = _vertex_rows(arrays, flips.get(t, ()), op, vertex_dtype)
-        filled += b - a
-    if filled != count:
-        raise TilingError(f"vertices {first}..{first + count - 1}: {filled} of {count} found in "
-                          "the tiles (a tile's results are missing)")
+        row = int(tables["own_before"][index, t])
+        block = np.load(_tile_path(folder, t, f"{column}.npy"), mmap_mode="r")[row:row + b - a]
+        if op in ("normals", "fans") and flips.get(t):
+            labels = np.load(_tile_path(folder, t, "labels.npy"), mmap_mode="r")[row:row + b - a]
+            sign = np.where(np.isin(labels, flips[t]), -1.0, 1.0).astype(np.float32)
+            block = block * sign[:, None]
+        values[by_owner[a:b]] = block
+    rows = np.empty(count, dtype=vertex_dtype)
+    if op == "smooth":
+        _fill_rows(rows, values, None, colors)
+    else:
+        _fill_rows(rows, positions, values, colors)
     _write_rows(out_layout, first, rows)
     return _task_info(start_time)
 
 
-def _write_tile(t, vertex_offset, face_offset, flips, op, folder, out_layout, vertex_dtype):
+def _copy_range(source, destination, at, length, offset):
+    """Bytes at .. at + length - 1 of the open file `source` into the open file `destination`
+    at `offset` (file descriptors), copied by the kernel where it can."""
+    done = 0
+    try:
+        while done < length:
+            n = os.copy_file_range(source, destination, min(_COPY_BLOCK, length - done),
+                                   at + done, offset + done)
+            if n == 0:
+                break
+            done += n
+    except OSError:
+        pass  # a file system without it: the rest by reads and writes
+    while done < length:
+        block = os.pread(source, min(_COPY_BLOCK, length - done), at + done)
+        if not block:
+            raise TilingError(f"{source}: shorter than its {length} bytes of faces")
+        os.pwrite(destination, block, offset + done)
+        done += len(block)
+
+
+def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out_layout,
+                vertex_dtype):
     """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
-    (fans); the vertices of the other operators go through _write_vertex_range."""
+    (fans, from its face records: copied as they are, and the runs of flipped pieces turned);
+    the vertices of the other operators go through _write_vertex_range."""
     start_time = time.perf_counter()
-    wanted = _VERTEX_COLUMNS if op == "reduce" else ("triangles", "triangle_labels")
-    with np.load(os.path.join(folder, f"tile-{t:06d}.npz")) as f:
-        arrays = {name: f[name] for name in wanted if name in f.files}
     if op == "reduce":
-        _write_rows(out_layout, vertex_offset, _vertex_rows(arrays, (), op, vertex_dtype))
-    if op == "fans" and len(arrays["triangles"]):
-        tri = arrays["triangles"]
-        flipped = np.isin(arrays["triangle_labels"], list(flips)) if flips else np.zeros(
-            len(tri), dtype=bool)
-        tri = np.where(flipped[:, None], tri[:, [0, 2, 1]], tri)
+        with np.load(_tile_path(folder, t, "done.npz")) as f:
+            arrays = {name: f[name] for name in f.files}
+        rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
+        _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
+        _write_rows(out_layout, vertex_offset, rows)
+    if op == "fans" and face_runs:
         # The faces follow the vertex records; every face of the output is a triangle record.
-        vertex_end = out_layout.offset + out_layout.count * out_layout.record_size
-        faces = np.memmap(out_layout.path, dtype=_FACE_DTYPE, mode="r+",
-                          offset=vertex_end + face_offset * _FACE_DTYPE.itemsize,
-                          shape=(len(tri),))
-        faces["n"] = 3
-        faces["v"] = tri
-        faces.flush()
-        del faces
+        size = _FACE_DTYPE.itemsize
+        start = out_layout.offset + out_layout.count * out_layout.record_size + face_offset * size
+        source = os.open(_tile_path(folder, t, "faces.bin"), os.O_RDONLY)
+        destination = os.open(out_layout.path, os.O_WRONLY)
+        try:
+            done = 0
+            for label, n in face_runs:
+                if label in flips:
+                    block = np.fromfile(_tile_path(folder, t, "faces.bin"), dtype=_FACE_DTYPE,
+                                        count=n, offset=done * size)
+                    block["v"] = block["v"][:, [0, 2, 1]]
+                    os.pwrite(destination, block.tobytes(), start + done * size)
+                else:
+                    _copy_range(source, destination, done * size, n * size, start + done * size)
+                done += n
+        finally:
+            os.close(source)
+            os.close(destination)
     return _task_info(start_time)
 
 
@@ -641,14 +696,19 @@ def _worker_probe():
                 problems.append(("path", f"cannot read {path}"))
             if kind == "folder" and not (os.path.isdir(path) and os.access(path, os.W_OK)):
                 problems.append(("path", f"cannot write in {path}"))
-        return {"host": socket.gethostname(), "problems": problems}
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+            os.cpu_count() or 1)
+        return {"host": socket.gethostname(), "cores": cores, "problems": problems}
 
     return probe
 
 
 def _check_workers(client, paths):
     """Raises ClusterError naming every worker that cannot import pointfan or does not see
-    `paths` ([(kind, path)] as for _worker_probe), with what to do."""
+    `paths` ([(kind, path)] as for _worker_probe), with what to do. Returns the threads each
+    machine's tasks may use, {host name: threads}: its cores shared among the Dask threads of
+    the workers on it (one worker of one thread on a 16-core machine: 16; one worker per core:
+    1)."""
     answers = client.run(_worker_probe(), paths, on_error="return")
     problems, kinds = [], set()
     for address, answer in sorted(answers.items()):
@@ -663,6 +723,14 @@ def _check_workers(client, paths):
         hints = [hint for what, hint in (("module", _MODULE_HINT), ("path", _SHARED_HINT))
                  if what in kinds]
         raise ClusterError("; ".join(problems) + "".join(f": {h}" for h in hints))
+    workers = client.scheduler_info().get("workers", {})
+    cores, dask_threads = {}, {}
+    for address, answer in answers.items():
+        host = answer["host"]
+        cores[host] = answer.get("cores", 1)
+        dask_threads[host] = dask_threads.get(host, 0) + int(
+            workers.get(address, {}).get("nthreads", 1))
+    return {host: max(1, cores[host] // max(1, dask_threads[host])) for host in cores}
 
 
 def _dashboard(client):
@@ -808,8 +876,12 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                 client = Client(cluster)
             link, why = _dashboard(client)
             log(f"dashboard: {link}" if link else f"dashboard: none ({why})")
-        _check_workers(client, [("file", layout.path), ("folder", folder), ("folder", out_dir)])
+        threads = _check_workers(client, [("file", layout.path), ("folder", folder),
+                                          ("folder", out_dir)])
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        # At least one chunk per worker, so that the reading stages use all of them.
+        chunk_list = tiling.chunk_ranges(
+            layout.count, max(1, min(chunk_points, -(-layout.count // n_workers))))
         run_key = uuid.uuid4().hex[:8]
 
         with stages.stage("scan"):
@@ -846,15 +918,20 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             partitions = _wait(client, futures, show_progress)
         stages.record("partition", partitions, n_workers)
 
+        # Row of each chunk's first own point of each tile in that tile's results.
+        own_counts = np.array([p["counts"][:, 0] for p in partitions], dtype=np.int64)
+        tables = {"chunk_points": chunk_list[0][1],
+                  "own_before": np.cumsum(own_counts, axis=0) - own_counts,
+                  "parts": np.array([p["offsets"] for p in partitions], dtype=np.int64)}
         params = {"k": k, "candidates": candidates, "max_angle_deg": max_angle_deg,
-                  "threads": 1, "operator": operator, "iterations": iterations,
+                  "threads": threads, "operator": operator, "iterations": iterations,
                   "lambda_": lambda_, "mu": mu, "boundary": boundary, "keep": keep,
                   "weights": weights, "output": ("colors",) if layout.has_colors else ()}
         with stages.stage("tiles"):
             order = list(range(len(tiles)))
             futures = client.map(_process_tile, order, op=op, layout=layout,
                                  chunk_list=chunk_list, tiles=tiles, halo=halo, folder=folder,
-                                 params=params,
+                                 params=params, tables=tables,
                                  key=[f"tile-{run_key}-{t}" for t in order])
             summaries = _wait(client, futures, show_progress)
         stages.record("tiles", summaries, n_workers)
@@ -891,15 +968,17 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             futures = []
             if op != "reduce":
                 flip_lists = {t: sorted(v) for t, v in flips.items() if v}
-                futures += client.map(_write_vertex_range, chunk_list, tiles=len(tiles),
-                                      flips=flip_lists, op=op, folder=folder,
-                                      out_layout=out_layout, vertex_dtype=vertex_dtype,
+                futures += client.map(_write_vertex_range, chunk_list, range(len(chunk_list)),
+                                      layout=layout, tiles=tiles, flips=flip_lists, op=op,
+                                      folder=folder, out_layout=out_layout,
+                                      vertex_dtype=vertex_dtype, tables=tables,
                                       key=[f"write-vertices-{run_key}-{i}"
                                            for i in range(len(chunk_list))])
             if op in ("reduce", "fans"):
                 futures += client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
                                       [int(face_offsets[t]) for t in order],
-                                      [sorted(flips.get(t, ())) for t in order], op=op,
+                                      [sorted(flips.get(t, ())) for t in order],
+                                      [summaries[t].get("face_runs", []) for t in order], op=op,
                                       folder=folder, out_layout=out_layout,
                                       vertex_dtype=vertex_dtype,
                                       key=[f"write-{run_key}-{t}" for t in order])
@@ -917,15 +996,15 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         index = {
             "op": op, "input": input_path, "output": output_path, "points": layout.count,
             "points_out": vertex_count, "converted_input": converted,
-            "chunks": len(chunk_list), "workers": n_workers, "tile_points": tile_points,
+            "chunks": len(chunk_list), "workers": n_workers, "tile_threads": threads, "tile_points": tile_points,
             "k": k, "candidates": kc,
             "bbox_min": bbox_lo.tolist(), "bbox_max": bbox_hi.tolist(),
             "neighbour_radius": {"k": r_k, "candidates": r_c, "quantile": tiling.HALO_QUANTILE,
                                  "queries": int(len(queries))},
             "halo": float(halo[0]), "retries": int(sum(s["retries"] for s in summaries)),
             "tiles": [{key: s[key] for key in ("tile", "own", "halo_points", "halo_width",
-                                                "retries", "seconds", "cpp_seconds", "host",
-                                                "pid")}
+                                                "retries", "seconds", "cpp_seconds",
+                                                "python_seconds", "host", "pid")}
                       | {"own_lo": tiles.lo[s["tile"]].tolist(),
                          "own_hi": tiles.hi[s["tile"]].tolist()} for s in summaries],
             "seconds": seconds, "stages": stages.tasks, "peak_rss_per_worker": peak,

@@ -135,20 +135,9 @@ class KdTiles:
         return len(self.lo)
 
     def owner(self, positions):
-        """Index of the tile owning each position (x < value goes left)."""
-        node = np.zeros(len(positions), dtype=np.int64)
-        nodes = self.nodes
-        while True:
-            axis = nodes[node, 0].astype(np.int64)
-            inner = axis >= 0
-            if not inner.any():
-                break
-            idx = np.flatnonzero(inner)
-            a = axis[idx]
-            go_left = positions[idx, a] < nodes[node[idx], 1]
-            node[idx] = np.where(go_left, nodes[node[idx], 2], nodes[node[idx], 3]).astype(
-                np.int64)
-        return nodes[node, 2].astype(np.int64)
+        """Index of the tile owning each position (x < value goes left), int32."""
+        return _pointfan.tile_owner(np.ascontiguousarray(positions, dtype=np.float64),
+                                    self.nodes)
 
 
 def kd_split(sample, tiles):

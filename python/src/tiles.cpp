@@ -28,6 +28,7 @@
 #include "pointcloud/orientation.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/smoothing.h"
+#include "pointcloud/tile_pipeline.h"
 
 #include <pybind11/stl.h>
 
@@ -35,6 +36,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <unordered_map>
@@ -97,17 +100,6 @@ double distanceToOutside(const Eigen::Vector3d& p, const Tile& t) {
     if (std::isfinite(t.extHi[a])) d = std::min(d, t.extHi[a] - p[a]);
   }
   return d;
-}
-
-/// Euclidean distance from p to the own box (0 inside it).
-double distanceToOwnBox(const Eigen::Vector3d& p, const Tile& t) {
-  double s = 0;
-  for (int a = 0; a < 3; ++a) {
-    const double below = t.ownLo[a] - p[a], above = p[a] - t.ownHi[a];
-    const double d = std::max({0.0, below, above});
-    s += d * d;
-  }
-  return std::sqrt(s);
 }
 
 /// Which tile points are exact (the ball through the k-th nearest other tile point lies strictly
@@ -204,74 +196,144 @@ std::size_t ownNotExact(const Tile& t, const std::vector<std::uint8_t>& exact) {
   return failures;
 }
 
-/// Connected components of the symmetric ring graph (the graph the MST orientation runs on,
-/// so each component was oriented on its own): a label per point, 0 .. components - 1 in the
-/// order of each component's smallest index.
-std::vector<std::int32_t> componentLabels(const Neighbourhoods& nbh) {
-  const std::size_t n = nbh.size();
-  std::vector<std::uint32_t> parent(n);
-  std::iota(parent.begin(), parent.end(), 0u);
-  auto find = [&](std::uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t j : nbh.ring(i)) {
-      const std::uint32_t a = find(std::uint32_t(i)), b = find(j);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
-  std::vector<std::int32_t> label(n, -1);
-  std::int32_t next = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t root = find(std::uint32_t(i));
-    if (label[root] < 0) label[root] = next++;
-    label[i] = label[root];
-  }
-  return label;
-}
-
 int candidateCount(const NeighbourhoodOptions& o) {
   return o.candidates > 0 ? o.candidates : 3 * o.k;
 }
 
-/// Normals with the per-tile MST orientation, their exactness and component labels.
-struct TileNormals {
-  NormalResult normals;
-  std::vector<std::uint8_t> exact;
-  std::vector<double> radius;
-  std::vector<std::int32_t> labels;
-  double secondsKnn = 0;
-};
-
-TileNormals tileNormalsImpl(const Tile& t, const NeighbourhoodOptions& nopts) {
-  TileNormals out;
-  auto start = std::chrono::steady_clock::now();
-  Verification verification = verifyTile(t, candidateCount(nopts), nopts.threads);
-  out.radius = std::move(verification.radius);
-  out.exact = std::move(verification.exact);
-  out.secondsKnn = secondsSince(start);
-  NormalOptions options;
+/// The one-call pipeline of pointcloud/tile_pipeline.h on a tile, as the driver's dict.
+py::dict tileFans(const py::object& positions, const py::object& own, const Box& extLo,
+                  const Box& extHi, const Box& ownLo, const Box& ownHi,
+                  const NeighbourhoodOptions& nopts, bool fans, const py::object& ids) {
+  std::vector<Eigen::Vector3d> points = rowsFromNumpy<double>(positions, "tile positions");
+  std::vector<bool> mask = maskFromPython(own, points.size(), "tile own mask");
+  std::vector<std::uint8_t> ownFlags(points.size(), 1);
+  if (!mask.empty())
+    for (std::size_t i = 0; i < points.size(); ++i) ownFlags[i] = mask[i] ? 1 : 0;
+  TileFanOptions options;
   options.neighbourhood = nopts;
-  options.orientation = Orientation::MinimalSpanningTree;
-  out.normals = computeOrientedNormals(t.cloud, options);
-  out.labels = componentLabels(out.normals.neighbourhoods);
+  options.fans = fans;
+  for (int a = 0; a < 3; ++a) {
+    options.extended.lo[a] = extLo[a], options.extended.hi[a] = extHi[a];
+    options.own.lo[a] = ownLo[a], options.own.hi[a] = ownHi[a];
+  }
+  std::vector<std::int64_t> globalIds;
+  if (!ids.is_none()) {
+    auto array = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(ids);
+    if (!array || array.ndim() != 1 || std::size_t(array.shape(0)) != points.size())
+      throw InputError("tile ids: expected one int64 index per tile point");
+    globalIds.assign(array.data(), array.data() + points.size());
+    for (std::size_t i = 0; i < globalIds.size(); ++i)
+      if (globalIds[i] < 0 || globalIds[i] > std::numeric_limits<std::int32_t>::max())
+        throw InputError("tile ids: index " + std::to_string(globalIds[i]) +
+                         " does not fit a PLY face list's int");
+  }
+  TileFanResult r;
+  std::vector<std::uint8_t> faces;
+  std::vector<std::pair<std::int32_t, std::size_t>> runs;
+  std::vector<double> top;
+  {
+    py::gil_scoped_release release;
+    r = computeTileFans(points, ownFlags, options);
+    // Each piece's highest own point: the root of the orientation across tiles.
+    top.assign(r.components, -std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (ownFlags[i] && r.labels[i] >= 0)
+        top[std::size_t(r.labels[i])] = std::max(top[std::size_t(r.labels[i])], points[i].z());
+    if (fans && !globalIds.empty()) {
+      // The output's face records (uchar 3, three little-endian int32 global indices), grouped
+      // by the piece of the triangle's smallest corner so that a flipped piece is one run.
+      std::vector<std::size_t> start(r.components + 1, 0);
+      std::vector<std::int32_t> label(r.triangles.size());
+      for (std::size_t f = 0; f < r.triangles.size(); ++f) {
+        const Triangle& t = r.triangles[f];
+        label[f] = r.labels[std::min({t[0], t[1], t[2]})];
+        ++start[std::size_t(label[f]) + 1];
+      }
+      for (std::size_t c = 0; c < r.components; ++c) {
+        if (start[c + 1]) runs.emplace_back(std::int32_t(c), start[c + 1]);
+        start[c + 1] += start[c];
+      }
+      constexpr std::size_t kRecord = 1 + 3 * sizeof(std::int32_t);
+      faces.resize(r.triangles.size() * kRecord);
+      for (std::size_t f = 0; f < r.triangles.size(); ++f) {
+        std::uint8_t* at = faces.data() + kRecord * start[std::size_t(label[f])]++;
+        at[0] = 3;
+        for (int c = 0; c < 3; ++c) {
+          const std::int32_t v = std::int32_t(globalIds[r.triangles[f][c]]);
+          std::memcpy(at + 1 + c * sizeof(v), &v, sizeof(v));  // x86-64 and ARM: little-endian
+        }
+      }
+    }
+  }
+  py::dict out;
+  const auto n = static_cast<py::ssize_t>(points.size());
+  out["halo_failures"] = r.haloFailures;
+  out["components"] = r.components;
+  py::dict seconds(py::arg("sort") = r.secondsSort,
+                   py::arg("neighbourhoods") = r.secondsNeighbourhoods,
+                   py::arg("orientation") = r.secondsOrientation);
+  if (fans) seconds["fans"] = r.secondsFans;
+  out["seconds"] = seconds;
+  out["boundary"] = moveToNumpy<std::uint8_t>(std::move(r.boundary), {n});
+  out["normals"] = moveRowsToNumpy<float>(std::move(r.normals));
+  out["exact"] = moveToNumpy<std::uint8_t>(std::move(r.exact), {n});
+  out["computed"] = moveToNumpy<std::uint8_t>(std::move(r.computed), {n});
+  out["labels"] = moveToNumpy<std::int32_t>(std::move(r.labels), {n});
+  out["piece_top"] = moveToNumpy<double>(std::move(top), {py::ssize_t(r.components)});
+  if (fans) {
+    out["triangles_before_dedup"] = r.trianglesBeforeDedup;
+    out["face_runs"] = runs;
+    const auto bytes = static_cast<py::ssize_t>(faces.size());
+    out["faces"] = moveToNumpy<std::uint8_t>(std::move(faces), {bytes});
+    const auto count = static_cast<py::ssize_t>(r.triangles.size());
+    out["triangles"] = moveToNumpy<std::uint32_t>(std::move(r.triangles), {count, 3});
+  }
   return out;
 }
 
-py::dict normalsDict(TileNormals& tn, std::size_t failures) {
-  py::dict out;
-  const auto n = static_cast<py::ssize_t>(tn.exact.size());
-  out["halo_failures"] = failures;
-  out["components"] = tn.normals.components;
-  out["seconds"] = py::dict(py::arg("verification") = tn.secondsKnn,
-                            py::arg("neighbourhoods") = tn.normals.secondsNeighbourhoods,
-                            py::arg("normals") = tn.normals.secondsNormals,
-                            py::arg("orientation") = tn.normals.secondsOrientation);
-  out["boundary"] = moveToNumpy<std::uint8_t>(std::move(tn.normals.neighbourhoods.boundary), {n});
-  out["normals"] = moveRowsToNumpy<float>(std::move(tn.normals.normals));
-  out["exact"] = moveToNumpy<std::uint8_t>(std::move(tn.exact), {n});
-  out["labels"] = moveToNumpy<std::int32_t>(std::move(tn.labels), {n});
-  return out;
+/// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
+/// leaves with axis -1 and the tile in `left`; x < value goes left.
+struct KdNodes {
+  std::vector<std::array<double, 4>> rows;
+
+  std::int32_t owner(const Eigen::Vector3d& p) const {
+    std::size_t node = 0;
+    while (rows[node][0] >= 0) {
+      const auto& r = rows[node];
+      node = std::size_t(p[int(r[0])] < r[1] ? r[2] : r[3]);
+    }
+    return std::int32_t(rows[node][2]);
+  }
+
+  /// Calls visit(t) for every leaf whose region lies within `reach` of p along every split on
+  /// the way to it (a superset of the tiles whose box grown by `reach` holds p).
+  template <typename Visit>
+  void near(const Eigen::Vector3d& p, double reach, std::size_t node, Visit&& visit) const {
+    const auto& r = rows[node];
+    if (r[0] < 0) {
+      visit(std::int32_t(r[2]));
+      return;
+    }
+    const double x = p[int(r[0])];
+    if (x < r[1] + reach) near(p, reach, std::size_t(r[2]), visit);
+    if (x >= r[1] - reach) near(p, reach, std::size_t(r[3]), visit);
+  }
+};
+
+KdNodes kdNodes(const py::handle& nodes) {
+  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(nodes);
+  if (!array || array.ndim() != 2 || array.shape(1) != 4 || array.shape(0) < 1)
+    throw InputError("tile nodes: expected an array of shape (m, 4)");
+  KdNodes kd;
+  kd.rows.resize(std::size_t(array.shape(0)));
+  std::memcpy(static_cast<void*>(kd.rows.data()), array.data(),
+              kd.rows.size() * sizeof(kd.rows[0]));
+  const double m = double(kd.rows.size());
+  for (const auto& r : kd.rows)
+    if (r[0] >= 3 || (r[0] >= 0 && (!(r[2] > 0 && r[2] < m) || !(r[3] > 0 && r[3] < m))) ||
+        (r[0] < 0 && r[2] < 0))
+      throw InputError("tile nodes: a row does not describe a kd split");
+  return kd;
 }
 
 }  // namespace
@@ -286,79 +348,156 @@ void registerTiles(py::module_& m) {
       "tile_normals",
       [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
          int candidates, double maxAngleDeg, int threads) {
-        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
-        const auto nopts = neighbourhoodOptions(k, candidates, maxAngleDeg, threads);
-        TileNormals tn;
-        std::size_t failures = 0;
-        {
-          py::gil_scoped_release release;
-          tn = tileNormalsImpl(t, nopts);
-          failures = ownNotExact(t, tn.exact);
-        }
-        return normalsDict(tn, failures);
+        return tileFans(positions, own, extLo, extHi, ownLo, ownHi,
+                        neighbourhoodOptions(k, candidates, maxAngleDeg, threads), false,
+                        py::none());
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
       py::arg("own_hi"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
       py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("threads") = 1,
-      (std::string("Normals of one tile, MST-oriented inside the tile: dict with normals (m, 3), "
-                   "exact (m,) uint8, labels (m,) int32 (the tile's connected components, "
-                   "oriented separately; the driver flips whole components to agree across "
-                   "tiles), boundary, components, halo_failures, seconds.") +
+      (std::string("Normals of one tile by pointcloud::computeTileFans (one call: Morton order, "
+                   "kNN of every tile point, rings where they can reach the own points, MST "
+                   "orientation over those): dict with normals (m, 3) float32, exact (m,) "
+                   "uint8, computed (m,) uint8 (a ring was made), labels (m,) int32 (the "
+                   "pieces of the ring graph, oriented separately, -1 where no ring was made; "
+                   "the driver flips whole pieces to agree across tiles), piece_top "
+                   "(components,) float64 (each piece's highest own z, -inf without own "
+                   "points), boundary, components, halo_failures (own points not exact), "
+                   "seconds.") +
        kTileArgs)
           .c_str());
 
   m.def(
       "tile_fans",
       [](py::object positions, py::object own, Box extLo, Box extHi, Box ownLo, Box ownHi, int k,
-         int candidates, double maxAngleDeg, int threads) {
-        Tile t = makeTile(positions, own, extLo, extHi, ownLo, ownHi);
-        const auto nopts = neighbourhoodOptions(k, candidates, maxAngleDeg, threads);
-        TileNormals tn;
-        std::size_t failures = 0, beforeDedup = 0;
-        std::vector<Triangle> kept;
-        double secondsFans = 0;
-        {
-          py::gil_scoped_release release;
-          tn = tileNormalsImpl(t, nopts);
-          failures = ownNotExact(t, tn.exact);
-          for (std::size_t i = 0; i < t.cloud.size(); ++i)
-            if (!tn.exact[i] && distanceToOwnBox(t.cloud.positions[i], t) <= tn.radius[i])
-              ++failures;
-          const auto start = std::chrono::steady_clock::now();
-          FanTriangles fans = fanTriangles(tn.normals.neighbourhoods, threads);
-          // Local order is global order, so the smallest local corner is the smallest global
-          // index: the tile owning it emits the triangle, every other tile drops it.
-          for (const Triangle& tri : fans.triangles) {
-            const std::uint32_t smallest = std::min({tri[0], tri[1], tri[2]});
-            if (t.own[smallest]) kept.push_back(tri);
-          }
-          // Copies counted per producing point, for the own points only, so that the tiles'
-          // counts add up to the single-machine beforeDedup.
-          const auto& nbh = tn.normals.neighbourhoods;
-          for (std::size_t i = 0; i < t.cloud.size(); ++i) {
-            if (!t.own[i]) continue;
-            const std::size_t ring = nbh.ring(i).size();
-            if (ring < 2) continue;  // the same count as fanTriangles makes per point
-            beforeDedup += (!nbh.isBoundary(i) && ring >= 3) ? ring : ring - 1;
-          }
-          secondsFans = secondsSince(start);
-        }
-        py::dict out = normalsDict(tn, failures);
-        out["seconds"]["fans"] = secondsFans;
-        out["triangles_before_dedup"] = beforeDedup;
-        const auto count = static_cast<py::ssize_t>(kept.size());
-        out["triangles"] = moveToNumpy<std::uint32_t>(std::move(kept), {count, 3});
-        return out;
+         int candidates, double maxAngleDeg, int threads, py::object ids) {
+        return tileFans(positions, own, extLo, extHi, ownLo, ownHi,
+                        neighbourhoodOptions(k, candidates, maxAngleDeg, threads), true, ids);
       },
       py::arg("positions"), py::arg("own"), py::arg("ext_lo"), py::arg("ext_hi"), py::arg("own_lo"),
       py::arg("own_hi"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
       py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("threads") = 1,
+      py::arg("ids") = py::none(),
       (std::string("Fans of one tile: tile_normals plus triangles (t, 3) uint32 in local "
                    "indices, only those whose smallest corner is an own point (each triangle "
                    "emitted by exactly one tile), counter-clockwise about the tile's normals, "
-                   "and triangles_before_dedup of the own points' fans.") +
+                   "triangles_before_dedup of the own points' fans, and halo_failures also "
+                   "counting the halo points with a ring that are not exact. With ids ((m,) "
+                   "int64 global indices, below 2^31): faces, the triangles as the output's "
+                   "13-byte PLY face records (uchar 3, int32 x 3, little-endian) in global "
+                   "indices, grouped by the piece of their smallest corner, and face_runs "
+                   "[(piece, triangles)] in that order.") +
        kTileArgs)
           .c_str());
+
+  m.def(
+      "tile_owner",
+      [](py::object positions, py::object nodes) {
+        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const KdNodes kd = kdNodes(nodes);
+        std::vector<std::int32_t> owner(points.size());
+        {
+          py::gil_scoped_release release;
+          for (std::size_t i = 0; i < points.size(); ++i) owner[i] = kd.owner(points[i]);
+        }
+        return moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(points.size())});
+      },
+      py::arg("positions"), py::arg("nodes"),
+      "The tile owning each position (n,) int32 under the kd split `nodes` ((m, 4) rows axis, "
+      "value, left, right; leaves: axis -1, tile in left; x < value goes left).");
+
+  m.def(
+      "tile_partition",
+      [](py::object positions, py::object nodes, py::object extLo, py::object extHi) {
+        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const KdNodes kd = kdNodes(nodes);
+        const auto lo = rowsFromNumpy<double>(extLo, "ext_lo");
+        const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
+        if (lo.size() != hi.size()) throw InputError("ext_lo, ext_hi: not one row per tile each");
+        const std::size_t n = points.size(), tiles = lo.size();
+        std::vector<std::int32_t> owner(n);
+        std::vector<std::uint32_t> rank(n);
+        std::vector<std::int64_t> counts(2 * tiles, 0), offsets(tiles + 1, 0), members;
+        {
+          py::gil_scoped_release release;
+          std::vector<std::vector<std::int64_t>> halo(tiles);
+          for (std::size_t i = 0; i < n; ++i) {
+            const std::int32_t t = kd.owner(points[i]);
+            if (t < 0 || std::size_t(t) >= tiles)
+              throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
+                               std::to_string(tiles));
+            owner[i] = t;
+            rank[i] = std::uint32_t(counts[2 * std::size_t(t)]++);
+          }
+          // The halo copies: the tiles whose extended box holds the point, found by walking the
+          // split with the largest margin of any tile's extended box beyond its cell.
+          double margin = 0;
+          {
+            std::vector<Eigen::Vector3d> cellLo(tiles, Eigen::Vector3d::Constant(-HUGE_VAL)),
+                cellHi(tiles, Eigen::Vector3d::Constant(HUGE_VAL));
+            std::function<void(std::size_t, Eigen::Vector3d, Eigen::Vector3d)> walk =
+                [&](std::size_t node, Eigen::Vector3d l, Eigen::Vector3d h) {
+                  const auto& r = kd.rows[node];
+                  if (r[0] < 0) {
+                    const std::size_t t = std::size_t(r[2]);
+                    if (t < tiles) cellLo[t] = l, cellHi[t] = h;
+                    return;
+                  }
+                  const int axis = int(r[0]);
+                  Eigen::Vector3d lh = h, rl = l;
+                  lh[axis] = r[1];
+                  rl[axis] = r[1];
+                  walk(std::size_t(r[2]), l, lh);
+                  walk(std::size_t(r[3]), rl, h);
+                };
+            walk(0, cellLo[0], cellHi[0]);
+            for (std::size_t t = 0; t < tiles; ++t)
+              for (int a = 0; a < 3; ++a) {
+                if (std::isfinite(cellLo[t][a]) && std::isfinite(lo[t][a]))
+                  margin = std::max(margin, cellLo[t][a] - lo[t][a]);
+                if (std::isfinite(cellHi[t][a]) && std::isfinite(hi[t][a]))
+                  margin = std::max(margin, hi[t][a] - cellHi[t][a]);
+              }
+          }
+          for (std::size_t i = 0; i < n; ++i) {
+            const Eigen::Vector3d& p = points[i];
+            kd.near(p, margin, 0, [&](std::int32_t t) {
+              if (t == owner[i] || t < 0 || std::size_t(t) >= tiles) return;
+              const auto& l = lo[std::size_t(t)];
+              const auto& h = hi[std::size_t(t)];
+              if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() &&
+                  p.y() <= h.y() && p.z() <= h.z())
+                halo[std::size_t(t)].push_back(std::int64_t(i));
+            });
+          }
+          // Members: per tile its own points, then its halo copies, each ascending.
+          std::vector<std::int64_t> cursor(tiles);
+          for (std::size_t t = 0; t < tiles; ++t) {
+            counts[2 * t + 1] = std::int64_t(halo[t].size());
+            offsets[t + 1] = offsets[t] + counts[2 * t] + counts[2 * t + 1];
+            cursor[t] = offsets[t];
+          }
+          members.resize(std::size_t(offsets[tiles]));
+          for (std::size_t i = 0; i < n; ++i)
+            members[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
+          for (std::size_t t = 0; t < tiles; ++t)
+            std::copy(halo[t].begin(), halo[t].end(), members.begin() + cursor[t]);
+        }
+        py::dict out;
+        out["owner"] = moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(n)});
+        out["rank"] = moveToNumpy<std::uint32_t>(std::move(rank), {py::ssize_t(n)});
+        out["counts"] = moveToNumpy<std::int64_t>(std::move(counts), {py::ssize_t(tiles), 2});
+        out["offsets"] = moveToNumpy<std::int64_t>(std::move(offsets), {py::ssize_t(tiles + 1)});
+        const auto m = static_cast<py::ssize_t>(members.size());
+        out["members"] = moveToNumpy<std::int64_t>(std::move(members), {m});
+        return out;
+      },
+      py::arg("positions"), py::arg("nodes"), py::arg("ext_lo"), py::arg("ext_hi"),
+      "One chunk's points sorted into tiles: owner (n,) int32 (tile_owner), rank (n,) uint32 "
+      "(how many points before it in the chunk have the same owner), counts (T, 2) int64 (own "
+      "points, halo copies), offsets (T + 1,) and members: for each tile its own points, then "
+      "the other tiles' points inside its closed extended box [ext_lo[t], ext_hi[t]], each "
+      "ascending (indices into positions).");
 
   m.def(
       "tile_smooth",

@@ -1,0 +1,33 @@
+#pragma once
+// Neighbourhoods (Linsen 2001, Section 3) of some of the points of a cloud, with every point's
+// k'-th candidate distance: the tiles of a cloud split over machines (tile_pipeline.h). Defined
+// in neighbourhood.cpp, beside computeNeighbourhoods, whose ring selection it shares.
+
+#include "pointcloud/neighbourhood.h"
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace pf::pointcloud {
+
+class KnnIndex;
+
+/// Which points computeNeighbourhoodsWhere makes rings for: called once per point with its
+/// index (the caller's order) and the distance to its k'-th nearest other point (model units;
+/// infinite when the cloud has fewer than k' + 1 points). Called from several threads at once.
+using RingSelector = std::function<bool(std::uint32_t index, double kthDistance)>;
+
+/// computeNeighbourhoods(index, positions, options) where only the points that `select` accepts
+/// get their ring, plane normal and boundary flag (the same as computeNeighbourhoods gives
+/// them); the others get an empty boundary ring and the plane normal +z. The candidates of
+/// every point are searched, and `kthDistance` receives every point's distance to its k'-th
+/// candidate (n entries): it says whether a point's neighbourhood lies inside a tile, while
+/// only the points whose rings can reach the tile's own points need rings.
+Neighbourhoods computeNeighbourhoodsWhere(const KnnIndex& index,
+                                          const std::vector<Eigen::Vector3d>& positions,
+                                          const NeighbourhoodOptions& options,
+                                          const RingSelector& select,
+                                          std::vector<double>& kthDistance);
+
+}  // namespace pf::pointcloud
