@@ -21,12 +21,15 @@ Reported per size, as medians over the rounds:
   (a) `tile_rate_ratio`: the tile stage's worker-seconds per point (the index's
       stages.tiles.task_seconds_sum / points) over `pointfan --threads 1 fans`' seconds per
       point (issue 21 wants at most 1.5);
+  (a') `tile_cpu_ratio`: the same in CPU seconds (the tile tasks' process_time against the
+      one-thread process's user + system time), which a shared machine's load leaves alone;
   (b) `wall_ratio`: the tiled wall time over the single-machine wall time (at most 2 for
       170,000 points in 8 tiles on 2 workers);
   with every round's figures, the stages' seconds and worker-seconds, the tiles' own stages
   (gather, the C++ call by its parts, results) and the equality of the outputs: triangles (as
-  vertex sets) and normals (cosine > 0.999) in common with the single-machine output.
-Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
+  vertex sets) and normals (cosine > 0.999) in common with the single-machine output (fans). With --ops also normals, smooth (the CLI's defaults:
+10 iterations) and reduce (keep 0.1) against their commands, the rate figures only (their
+outputs are checked by tests/python/test_distributed.py). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
 included) on the first size. JSON on --out, a summary on stdout.
 """
 
@@ -35,6 +38,7 @@ import json
 import math
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -53,18 +57,28 @@ def sample(pointfan_bin, mesh, points, path):
                         "--out", path], check=True, stdout=subprocess.DEVNULL)
 
 
-def single(pointfan_bin, path, out, threads):
-    """(wall seconds, the JSON of `pointfan [--threads N] fans`)."""
+def children_cpu():
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+#: The single-machine command of each operator, with the options the tiled run gets too.
+SINGLE_OPTIONS = {"fans": [], "normals": [], "smooth": [], "reduce": ["--keep", "0.1"]}
+TILED_OPTIONS = {"fans": {}, "normals": {}, "smooth": {}, "reduce": {"keep": 0.1}}
+
+
+def single(pointfan_bin, path, out, threads, op="fans"):
+    """(wall seconds, CPU seconds, the JSON of `pointfan [--threads N] OP`)."""
     figures = out + ".json"
     command = [pointfan_bin, "--quiet", "--json", figures]
     if threads:
         command += ["--threads", str(threads)]
-    command += ["fans", path, "--out", out]
-    start = time.perf_counter()
+    command += [op, path, "--out", out] + SINGLE_OPTIONS[op]
+    start, cpu = time.perf_counter(), children_cpu()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, children_cpu() - cpu
     with open(figures) as f:
-        return wall, json.load(f)
+        return wall, cpu, json.load(f)
 
 
 def agreement(single_out, tiled_out):
@@ -105,6 +119,9 @@ def main():
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--data-dir", default=os.path.join(tempfile.gettempdir(), "pf-tiles"))
     parser.add_argument("--mesh", default=os.path.join(ROOT, "data", "meshes", "bunny00.off"))
+    parser.add_argument("--ops", default="fans",
+                        help="operators, comma separated (fans, normals, smooth, reduce; the "
+                        "acceptance figures are those of fans)")
     parser.add_argument("--out", help="JSON file")
     args = parser.parse_args()
 
@@ -127,24 +144,26 @@ def main():
     cluster_start = time.perf_counter() - start
     results = []
     try:
-        for points, tiles in sizes:
+        for op, (points, tiles) in [(op, size) for op in args.ops.split(",") for size in sizes]:
             path = os.path.join(args.data_dir, f"bunny-{points}.ply")
             sample(pointfan_bin, args.mesh, points, path)
-            single_out = os.path.join(args.data_dir, f"single-{points}.ply")
-            tiled_out = os.path.join(args.data_dir, f"tiled-{points}.ply")
+            single_out = os.path.join(args.data_dir, f"single-{op}-{points}.ply")
+            tiled_out = os.path.join(args.data_dir, f"tiled-{op}-{points}.ply")
             rounds = []
             for r in range(args.rounds):
-                wall1, one = single(pointfan_bin, path, single_out, 1)
-                wall_all, _ = single(pointfan_bin, path, single_out, 0)
+                wall1, cpu1, one = single(pointfan_bin, path, single_out, 1, op)
+                wall_all, _, _ = single(pointfan_bin, path, single_out, 0, op)
                 t0 = time.perf_counter()
-                index = distributed.run("fans", path, tiled_out, client=client,
+                index = distributed.run(op, path, tiled_out, client=client,
                                         tile_points=math.ceil(points / tiles),
-                                        work_dir=args.data_dir)
+                                        work_dir=args.data_dir, **TILED_OPTIONS[op])
                 tiled_wall = time.perf_counter() - t0
                 stage = index["stages"]["tiles"]
                 rounds.append({
                     "single_threads1_seconds": one["seconds"]["total"],
                     "single_threads1_wall": wall1,
+                    "single_threads1_cpu_seconds": cpu1,
+                    "tile_task_cpu_seconds": stage["task_cpu_seconds_sum"],
                     "single_threads1_stages": one["seconds"],
                     "single_wall": wall_all,
                     "tiled_wall": tiled_wall,
@@ -164,17 +183,22 @@ def main():
                                                             for t in index["tiles"]),
                     "tile_threads": index.get("tile_threads"),
                 })
-                print(f"{points} points, round {r + 1}: threads-1 {one['seconds']['total']:.3f} s,"
+                print(f"{op}, {points} points, round {r + 1}: threads-1 {one['seconds']['total']:.3f} s,"
                       f" single {wall_all:.3f} s, tiled {tiled_wall:.3f} s (tile stage "
                       f"{stage['task_seconds_sum']:.3f} worker-s)", file=sys.stderr)
-            check = agreement(single_out, tiled_out)
+            check = agreement(single_out, tiled_out) if op == "fans" else None
             med = lambda key: statistics.median(r[key] for r in rounds)
             results.append({
-                "points": points, "tiles": tiles, "workers": args.workers, "rounds": rounds,
+                "op": op, "points": points, "tiles": tiles, "workers": args.workers, "rounds": rounds,
                 "tile_seconds_per_point": med("tile_task_seconds_per_point"),
                 "single_threads1_seconds_per_point": med("single_threads1_seconds_per_point"),
                 "tile_rate_ratio": statistics.median(
                     r["tile_task_seconds_per_point"] / r["single_threads1_seconds_per_point"]
+                    for r in rounds),
+                # The same in CPU seconds (the tile tasks' against the whole one-thread
+                # process's): what the work costs when the machine is shared.
+                "tile_cpu_ratio": statistics.median(
+                    r["tile_task_cpu_seconds"] / r["single_threads1_cpu_seconds"]
                     for r in rounds),
                 "single_wall": med("single_wall"), "tiled_wall": med("tiled_wall"),
                 "wall_ratio": statistics.median(r["tiled_wall"] / r["single_wall"]
@@ -214,14 +238,16 @@ def main():
               "cli": {"points": points, "tiles": tiles, "wall": cli_wall},
               "sizes": results}
     for r in results:
-        print(f"{r['points']} points in {r['tiles']} tiles on {r['workers']} workers: "
+        print(f"{r['op']}: {r['points']} points in {r['tiles']} tiles on {r['workers']} workers: "
               f"(a) tile stage {r['tile_seconds_per_point']:.3g} worker-s/point, pointfan "
               f"--threads 1 fans {r['single_threads1_seconds_per_point']:.3g} s/point: ratio "
-              f"{r['tile_rate_ratio']:.2f}; (b) tiled {r['tiled_wall']:.2f} s, single "
-              f"{r['single_wall']:.2f} s: ratio {r['wall_ratio']:.2f}; triangles in common "
-              f"{r['agreement']['triangles_common_share']:.5f}, normals equal "
-              f"{r['agreement']['normals_equal_share']:.5f}")
-    print(f"the command line (LocalCluster start included), {points} points: {cli_wall:.2f} s")
+              f"{r['tile_rate_ratio']:.2f} (CPU seconds: {r['tile_cpu_ratio']:.2f}); (b) tiled {r['tiled_wall']:.2f} s, single "
+              f"{r['single_wall']:.2f} s: ratio {r['wall_ratio']:.2f}" + (
+                  f"; triangles in common {r['agreement']['triangles_common_share']:.5f}, "
+                  f"normals equal {r['agreement']['normals_equal_share']:.5f}"
+                  if r["agreement"] else ""))
+    print(f"the command line (LocalCluster start included), fans, {points} points: "
+          f"{cli_wall:.2f} s")
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         with open(args.out, "w") as f:

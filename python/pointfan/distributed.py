@@ -122,8 +122,13 @@ def _atomic_npy(path, array):
     os.replace(tmp, path)
 
 
-def _task_info(start):
-    return {"seconds": time.perf_counter() - start, "host": socket.gethostname(),
+def _task_info(start, cpu_start=None):
+    """What every task returns about itself: its wall seconds since `start` (perf_counter), its
+    CPU seconds since `cpu_start` (process_time, all threads of the worker process: on a loaded
+    machine the figure that says what the work cost), where it ran and the peak memory."""
+    return {"seconds": time.perf_counter() - start,
+            "cpu_seconds": time.process_time() - cpu_start if cpu_start is not None else 0.0,
+            "host": socket.gethostname(),
             "pid": os.getpid(),
             "max_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}
 
@@ -141,14 +146,14 @@ def _task_threads(params):
 def _scan_chunk(chunk, layout, queries, k_plus, sample_fraction, seed):
     import pointfan
 
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     start, count = chunk
     positions, _, _ = tiling.read_columns(layout, start, count)
     tiling.check_finite(positions, start, layout.path)
     rng = np.random.default_rng([seed, start])
     take = rng.random(count) < sample_fraction
     distances = pointfan.nearest_distances(positions, queries, k_plus, threads=1)
-    info = _task_info(start_time)
+    info = _task_info(start_time, cpu_start)
     info.update(lo=positions.min(axis=0), hi=positions.max(axis=0), sample=positions[take],
                 distances=distances)
     return info
@@ -184,7 +189,7 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     as raw records; returns the counts per tile and the record offsets."""
     import pointfan._pointfan as core
 
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     start, count = chunk
     positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
@@ -198,7 +203,7 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
     data.tofile(tmp)
     os.replace(tmp, path)
-    info = _task_info(start_time)
+    info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]
     info["offsets"] = part["offsets"]
     return info
@@ -297,7 +302,7 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params, tables
     (in index order) its normal and piece label (normals, fans) or its position (smooth); the
     shared halo points' normals with their rows in their owners' results; the triangles as the
     output's face records (global int32 indices) grouped by piece; the kept points (reduce)."""
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     own_lo, own_hi = tiles.lo[t], tiles.hi[t]
     width = float(halo[t])
     data = _gather_partitions(t, layout, tables, folder)
@@ -366,7 +371,7 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params, tables
             arrays["colors"] = data["color"][kept]
     # Written last: the tile's results are complete once it exists.
     _atomic_save(_tile_path(folder, t, "done.npz"), **arrays)
-    summary.update(_task_info(start_time))
+    summary.update(_task_info(start_time, cpu_start))
     summary["python_seconds"] = {"gather": gathered - start_time,
                                  "compute": computed_at - gathered,
                                  "results": time.perf_counter() - computed_at}
@@ -376,7 +381,7 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params, tables
 def _compare_tile(t, folder):
     """Agreement of tile t's normals with their owners' on the shared exact points:
     [(t, label_t, owner, label_owner, agree, disagree)]."""
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     with np.load(_tile_path(folder, t, "done.npz")) as f:
         owners, rows = f["halo_owner"], f["halo_rows"]
         normals, labels = f["halo_normals"], f["halo_labels"]
@@ -392,7 +397,7 @@ def _compare_tile(t, folder):
             m = (la == a) & (lb == b)
             edges.append((t, a, int(u), b, int(np.count_nonzero(dots[m] > 0)),
                           int(np.count_nonzero(dots[m] < 0))))
-    info = _task_info(start_time)
+    info = _task_info(start_time, cpu_start)
     info["edges"] = edges
     return info
 
@@ -426,7 +431,7 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
 
     Written per range of the output, not per tile: a tile's points are scattered over the whole
     vertex array, so writes per tile touch every page of it once per tile."""
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     first, count = chunk
     positions, _, colors = tiling.read_columns(layout, first, count)
     owner = tiles.owner(positions)
@@ -451,7 +456,7 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     else:
         _fill_rows(rows, positions, values, colors)
     _write_rows(out_layout, first, rows)
-    return _task_info(start_time)
+    return _task_info(start_time, cpu_start)
 
 
 def _copy_range(source, destination, at, length, offset):
@@ -480,7 +485,7 @@ def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out
     """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
     (fans, from its face records: copied as they are, and the runs of flipped pieces turned);
     the vertices of the other operators go through _write_vertex_range."""
-    start_time = time.perf_counter()
+    start_time, cpu_start = time.perf_counter(), time.process_time()
     if op == "reduce":
         with np.load(_tile_path(folder, t, "done.npz")) as f:
             arrays = {name: f[name] for name in f.files}
@@ -507,7 +512,7 @@ def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out
         finally:
             os.close(source)
             os.close(destination)
-    return _task_info(start_time)
+    return _task_info(start_time, cpu_start)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -783,6 +788,7 @@ class _Stages:
         wall = self.seconds.get(name, 0.0)
         self.tasks[name] = {
             "tasks": len(infos), "task_seconds_sum": float(sum(task_seconds)),
+            "task_cpu_seconds_sum": float(sum(i.get("cpu_seconds", 0.0) for i in infos)),
             "task_seconds_max": float(max(task_seconds)) if task_seconds else 0.0,
             # Wall time the workers were not running tasks of this stage, per task.
             "overhead_per_task": (max(0.0, wall * workers - sum(task_seconds)) / len(infos)
@@ -1003,7 +1009,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                  "queries": int(len(queries))},
             "halo": float(halo[0]), "retries": int(sum(s["retries"] for s in summaries)),
             "tiles": [{key: s[key] for key in ("tile", "own", "halo_points", "halo_width",
-                                                "retries", "seconds", "cpp_seconds",
+                                                "retries", "seconds", "cpu_seconds",
+                                                "cpp_seconds",
                                                 "python_seconds", "host", "pid")}
                       | {"own_lo": tiles.lo[s["tile"]].tolist(),
                          "own_hi": tiles.hi[s["tile"]].tolist()} for s in summaries],
