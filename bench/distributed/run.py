@@ -240,7 +240,7 @@ def main():
     for r in results:
         print(f"{r['op']}: {r['points']} points in {r['tiles']} tiles on {r['workers']} workers: "
               f"(a) tile stage {r['tile_seconds_per_point']:.3g} worker-s/point, pointfan "
-              f"--threads 1 fans {r['single_threads1_seconds_per_point']:.3g} s/point: ratio "
+              f"--threads 1 {r['op']} {r['single_threads1_seconds_per_point']:.3g} s/point: ratio "
               f"{r['tile_rate_ratio']:.2f} (CPU seconds: {r['tile_cpu_ratio']:.2f}); (b) tiled {r['tiled_wall']:.2f} s, single "
               f"{r['single_wall']:.2f} s: ratio {r['wall_ratio']:.2f}" + (
                   f"; triangles in common {r['agreement']['triangles_common_share']:.5f}, "

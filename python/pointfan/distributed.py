@@ -6,7 +6,9 @@ Usage::
         [--workers N] [--work-dir DIR] [--k 8] ...
 
 OP is ``normals``, ``fans``, ``smooth`` or ``reduce``. Without ``--scheduler`` a LocalCluster
-is started on this machine (processes, one thread per worker, ``--memory-limit`` each).
+is started on this machine (processes, one thread per worker, ``--memory-limit`` each). A
+worker whose machine has more cores than Dask threads runs each tile's C++ work on its share of
+them (``tile_threads`` in the JSON index).
 
 The stages (each a set of Dask tasks; data goes through files in the work folder, which must be
 a shared file system on a cluster, and only small summaries through the scheduler):
@@ -17,11 +19,20 @@ a shared file system on a cluster, and only small summaries through the schedule
 2. The client merges these: a kd split of the sample into tiles of about ``--tile-points`` own
    points each, the exact k-th and k'-th neighbour distances of the query points, and from
    their 99 % quantile the halo the operator needs (:func:`pointfan.tiling.halo_width`).
-3. *partition*: every chunk writes its points sorted by tile (own and halo copies).
-4. *tiles*: every tile gathers its points, sorted by global index, and runs the C++ entry point
-   (python/src/tiles.cpp), which verifies that the halo held every neighbourhood the own points
-   depend on; a tile that fails is run again with twice the halo, read straight from the
-   input, up to three times, then refused.
+3. *partition*: every chunk writes its points sorted by tile (own and halo copies) as raw
+   records (index, owner, rank among the chunk's points of the same owner, position...), one
+   C++ pass (``tile_partition``); there are at least as many chunks as workers.
+4. *tiles*: every tile gathers its points, sorted by global index, and runs one C++ call on
+   them (python/src/tiles.cpp; for normals and fans ``pointcloud/tile_pipeline.h``, the
+   pipeline of ``pointfan fans``: Morton order, the k' candidates of every tile point, rings
+   only where they can reach the own points, MST orientation over those, deduplicated fans),
+   with as many threads as the worker's machine has cores per Dask thread. The k'-th candidate
+   distances say whether the halo held every neighbourhood the own points depend on; a tile
+   that fails is run again with twice the halo, read straight from the input, up to three
+   times, then refused. A tile keeps compact results: per own point, in index order, its
+   normal and piece label (normals, fans) or its position (smooth); its halo points with exact
+   normals, with their rows in their owners' results; its triangles as the output's face
+   records, grouped by piece; its kept points (reduce).
 5. *orientation* (normals, fans): each tile's normals are MST-oriented inside the tile; every
    tile compares its normals on the halo points whose neighbourhoods it has exactly with their
    owners' normals, and the client solves the small global problem: a maximum spanning tree
@@ -29,9 +40,12 @@ a shared file system on a cluster, and only small summaries through the schedule
    disagreements|, whose root is the piece holding the highest point (seeded +z, as on one
    machine), and flips whole pieces. No spanning tree over all points is built.
 6. *write*: the workers write one binary PLY file, under a temporary name then renamed:
-   vertices at their global index, one task per range of the input's chunks gathering every
-   tile's slice of that range (so each writes one contiguous block); faces (and reduced
-   points) one task per tile at offsets from the tile counts.
+   vertices at their global index, one task per chunk writing one contiguous block (positions
+   and colours read from the same byte range of the input, normals or smoothed positions from
+   each tile's contiguous rows for that chunk, flipped per piece); faces one task per tile,
+   its records copied into the output at the offset from the tile counts (by the kernel,
+   ``os.copy_file_range``, and turned where their piece is flipped); reduced points one task
+   per tile.
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
@@ -41,7 +55,9 @@ points are left; only own points are output, so a tile never removes a point it 
 and tiles stay independent. Its output lists the kept points tile by tile.
 
 Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
-counts, halo sizes and the seconds per stage.
+counts, halo sizes, the seconds per stage and, per stage, the tasks' wall and CPU seconds
+(``stages.tiles.task_seconds_sum`` is the tile stage's worker-seconds; each tile's
+``cpp_seconds`` and ``python_seconds`` break it down).
 
 On a cluster (``--scheduler``, docs/cluster.md) every worker is checked before the first task:
 one that cannot import pointfan, or does not see the input, the work folder or the output's

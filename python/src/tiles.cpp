@@ -24,6 +24,7 @@
 #include "pointcloud/fans.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood.h"
+#include "pointcloud/neighbourhood_where.h"
 #include "pointcloud/normals.h"
 #include "pointcloud/orientation.h"
 #include "pointcloud/reduction.h"
@@ -194,10 +195,6 @@ std::size_t ownNotExact(const Tile& t, const std::vector<std::uint8_t>& exact) {
   for (std::size_t i = 0; i < exact.size(); ++i)
     if (t.own[i] && !exact[i]) ++failures;
   return failures;
-}
-
-int candidateCount(const NeighbourhoodOptions& o) {
-  return o.candidates > 0 ? o.candidates : 3 * o.k;
 }
 
 /// The one-call pipeline of pointcloud/tile_pipeline.h on a tile, as the driver's dict.
@@ -534,12 +531,19 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
-          const auto exact = verifyTile(t, candidateCount(options.neighbourhood), threads).exact;
-          secondsVerification = secondsSince(start);
-          start = std::chrono::steady_clock::now();
-          const Neighbourhoods nbh =
-              computeNeighbourhoods(t.cloud.positions, options.neighbourhood);
+          // Every point's k'-th distance comes with its neighbourhood: the halo check costs no
+          // search of its own (verifyTile's kNN queries were more than the rings on small tiles).
+          std::vector<double> kth;
+          const Neighbourhoods nbh = computeNeighbourhoodsWhere(
+              KnnIndex(t.cloud.positions, threads), t.cloud.positions, options.neighbourhood,
+              [](std::uint32_t, double) { return true; }, kth);
           secondsNeighbourhoods = secondsSince(start);
+          start = std::chrono::steady_clock::now();
+          std::vector<std::uint8_t> exact(t.cloud.size());
+          for (std::size_t i = 0; i < t.cloud.size(); ++i) {
+            const double outside = distanceToOutside(t.cloud.positions[i], t);
+            exact[i] = (std::isinf(outside) || kth[i] < outside) ? 1 : 0;
+          }
           // good[i] after s rounds: point i's position after s steps is the single-machine one.
           std::vector<std::uint8_t> good(t.cloud.size(), 1), next(t.cloud.size());
           for (int s = 0; s < steps; ++s) {
@@ -552,6 +556,7 @@ void registerTiles(py::module_& m) {
           }
           for (std::size_t i = 0; i < t.cloud.size(); ++i)
             if (t.own[i] && !good[i]) ++failures;
+          secondsVerification = secondsSince(start);
           r = smoothPointCloud(t.cloud, nbh, options);
         }
         py::dict out;

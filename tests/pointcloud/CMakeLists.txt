@@ -4,6 +4,7 @@
 foreach(t point_cloud atomic_file io ply_io off_io xyz_io pcd_io conf
           kd_tree knn mutable_knn parallel triangle_distance
           angle neighbourhood local_ring normals fans fan_distance sampling range_image
+          tile_pipeline
           smoothing
           information reduction hierarchy refinement
           editing spectrum csg

@@ -10,6 +10,7 @@ Run with Debian's interpreter, which sees Debian's numpy and Dask (a bare `pytho
 import glob
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -197,3 +198,63 @@ def test_halo_verification_widens_a_too_small_halo(dask_client, tmp_path):
     single = pointfan.normals(cloud).normals
     cosine = np.einsum("ij,ij->i", pointfan.read(out).normals, single)
     assert (np.abs(cosine) > SAME_NORMAL_COSINE).all()
+
+
+def _owner_oracle(tiles, positions):
+    """The owner of each point by box membership (cells are half-open, lo <= x < hi)."""
+    inside = np.all((positions[:, None, :] >= tiles.lo[None]) &
+                    (positions[:, None, :] < tiles.hi[None]), axis=2)
+    assert (inside.sum(axis=1) == 1).all()
+    return np.argmax(inside, axis=1)
+
+
+def test_the_partition_matches_box_membership():
+    """tile_partition (C++) against brute force: owner by box, rank by counting, halo copies
+    by the closed extended boxes, each tile's members own-then-halo and ascending."""
+    rng = np.random.default_rng(5)
+    positions = rng.random((4000, 3)) * [1.0, 2.0, 0.1]
+    positions[:50] = positions[50:100]  # duplicates, on both sides of a split or not
+    tiles = distributed.tiling.kd_split(positions[::3], 7)
+    halo = np.linspace(0.02, 0.08, len(tiles))
+    ext_lo, ext_hi = distributed.tiling.extended_boxes(tiles, halo)
+    part = pointfan._pointfan.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
+    owner = _owner_oracle(tiles, positions)
+    np.testing.assert_array_equal(part["owner"], owner)
+    np.testing.assert_array_equal(tiles.owner(positions), owner)
+    rank = np.array([np.count_nonzero(owner[:i] == owner[i]) for i in range(len(owner))])
+    np.testing.assert_array_equal(part["rank"], rank)
+    for t in range(len(tiles)):
+        own = np.flatnonzero(owner == t)
+        copies = np.flatnonzero(distributed.tiling.in_box(positions, ext_lo[t], ext_hi[t]) &
+                                (owner != t))
+        a, b = part["offsets"][t], part["offsets"][t + 1]
+        np.testing.assert_array_equal(part["members"][a:b], np.concatenate([own, copies]))
+        assert tuple(part["counts"][t]) == (len(own), len(copies))
+
+
+def test_a_tile_does_not_depend_on_its_thread_count(bunny_cloud):
+    """The one-call tile pipeline gives the same normals, pieces and face records on one thread
+    as on two (the core's rings, tree and fans do not depend on the thread count)."""
+    positions = bunny_cloud.positions
+    tiles = distributed.tiling.kd_split(positions[::10], BUNNY_TILES)
+    t, halo = 0, 0.04
+    lo, hi = tiles.lo[t] - halo, tiles.hi[t] + halo
+    inside = np.flatnonzero(distributed.tiling.in_box(positions, lo, hi))
+    own = tiles.owner(positions[inside]) == t
+    runs = [pointfan._pointfan.tile_fans(positions[inside], own, lo.tolist(), hi.tolist(),
+                                         tiles.lo[t].tolist(), tiles.hi[t].tolist(),
+                                         threads=threads, ids=inside)
+            for threads in (1, 2)]
+    assert runs[0]["halo_failures"] == 0 and len(runs[0]["faces"]) > 0
+    for name in ("normals", "labels", "exact", "computed", "faces", "piece_top"):
+        np.testing.assert_array_equal(runs[0][name], runs[1][name], err_msg=name)
+    assert runs[0]["face_runs"] == runs[1]["face_runs"]
+    # Rings only where they can reach the own points: fewer than all tile points here.
+    assert own.sum() <= runs[0]["computed"].sum() < len(inside)
+
+
+def test_tile_threads_share_the_cores_among_the_dask_threads(dask_client, tmp_path):
+    threads = distributed._check_workers(dask_client, [("folder", str(tmp_path))])
+    cores = len(os.sched_getaffinity(0))
+    dask_threads = sum(w["nthreads"] for w in dask_client.scheduler_info()["workers"].values())
+    assert threads == {socket.gethostname(): max(1, cores // dask_threads)}
