@@ -163,7 +163,8 @@ def main():
                     "single_threads1_seconds": one["seconds"]["total"],
                     "single_threads1_wall": wall1,
                     "single_threads1_cpu_seconds": cpu1,
-                    "tile_task_cpu_seconds": stage["task_cpu_seconds_sum"],
+                    # Absent from drivers before issue 21 (a run of an older build): NaN.
+                    "tile_task_cpu_seconds": stage.get("task_cpu_seconds_sum", math.nan),
                     "single_threads1_stages": one["seconds"],
                     "single_wall": wall_all,
                     "tiled_wall": tiled_wall,
@@ -173,7 +174,7 @@ def main():
                     "tile_task_seconds_per_point": stage["task_seconds_sum"] / points,
                     "single_threads1_seconds_per_point": one["seconds"]["total"] / points,
                     "tile_cpp_seconds": median_dict([t["cpp_seconds"] for t in index["tiles"]]),
-                    "tile_python_seconds": median_dict([t["python_seconds"]
+                    "tile_python_seconds": median_dict([t.get("python_seconds", {})
                                                         for t in index["tiles"]]),
                     "tile_seconds_median": statistics.median(t["seconds"]
                                                              for t in index["tiles"]),
