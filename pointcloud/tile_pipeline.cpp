@@ -107,8 +107,12 @@ TileFanResult computeTileFans(const std::vector<Eigen::Vector3d>& positions,
   // candidate ball reaches the own cell can have an own point in their rings, and only their
   // rings make triangles with an own corner. The rest of the halo is there to be found as
   // candidates: searched, for their k'-th distance (is the halo wide enough?), not ringed.
+  // Normals alone need no halo ring but those that can be compared with their owners' (the
+  // exact ones): an inexact halo ring would only be thrown away.
   auto wanted = [&](std::uint32_t s, double kth) {
-    return own[order[s]] != 0 || kth >= distanceToBox(sorted[s], options.own);
+    if (own[order[s]] != 0) return true;
+    if (kth < distanceToBox(sorted[s], options.own)) return false;
+    return options.fans || kth < distanceToOutside(sorted[s], options.extended);
   };
   std::vector<double> kth;
   Neighbourhoods nbh;

@@ -38,7 +38,8 @@ struct TileFanResult {
   /// are then those of the whole cloud.
   std::vector<std::uint8_t> exact;
   /// 1 where the ring was made: the own points, and the halo points whose candidate ball
-  /// reaches the own cell (only their rings can hold an own point).
+  /// reaches the own cell (only their rings can hold an own point; without fans only the exact
+  /// ones, which the driver compares with their owners' normals).
   std::vector<std::uint8_t> computed;
   std::vector<std::uint8_t> boundary;  ///< 1 where the ring does not close (or was not made)
   /// The connected piece of the ring graph among the computed points (the pieces were oriented
