@@ -1,10 +1,11 @@
 // Per-tile entry points of the distributed driver (python/pointfan/distributed.py).
 //
 // A tile is the points of one cell of the tiling ("own") plus every point within the halo
-// around it, sorted by global index, so that the kNN tie rule (smaller index first) and
-// therefore every neighbourhood ring is the same as on one machine wherever the tile holds the
-// whole neighbourhood. Each entry point computes on all tile points, returns results for the
-// caller to keep for its own points only, and verifies that the halo was wide enough:
+// around it, sorted by global index (the smallest local corner of a triangle is then its
+// smallest global one). Each entry point is one call on the tile alone (no global state):
+// normals and fans pointcloud::computeTileFans (tile_pipeline.h), smoothing and reduction the
+// core's operators on all tile points. It returns results for the caller to keep for its own
+// points only, and verifies that the halo was wide enough:
 //
 //   * a point is *exact* when the ball through its k'-th nearest tile point (k' = candidates
 //     of the angle criterion) lies strictly inside the tile's extended box (own box + halo):
@@ -15,6 +16,10 @@
 //     so that every triangle with an own corner is produced exactly as on one machine;
 //   * smoothing (S Jacobi steps) needs every point within S - 1 ring hops of an own point
 //     exact; reduction needs the own points' k-nearest balls inside the extended box.
+//
+// The k'-th distances come with the neighbourhoods (computeNeighbourhoodsWhere) for normals,
+// fans and smoothing, so the check costs no search of its own; reduction, whose rings are its
+// own, keeps verifyTile below.
 //
 // `halo_failures` counts the points that break the rule; the driver widens the halo and runs
 // the tile again when it is not 0.
