@@ -21,6 +21,11 @@ Reported per size, as medians over the rounds:
   (a) `tile_rate_ratio`: the tile stage's worker-seconds per point (the index's
       stages.tiles.task_seconds_sum / points) over `pointfan --threads 1 fans`' seconds per
       point (issue 21 wants at most 1.5);
+  (a'') `tile_rate_ratio_side_by_side`: the same against --workers one-thread processes run at
+      once (their mean wall time), the concurrency of the tile stage: on a shared Linux
+      machine the scheduler's autogroups give a session a share of the cores, so the two
+      workers of one job get together about what one process gets alone, and (a) then counts
+      the machine's load twice;
   (a') `tile_cpu_ratio`: the same in CPU seconds (the tile tasks' process_time against the
       one-thread process's user + system time), which a shared machine's load leaves alone;
   (b) `wall_ratio`: the tiled wall time over the single-machine wall time (at most 2 for
@@ -79,6 +84,27 @@ def single(pointfan_bin, path, out, threads, op="fans"):
     wall, cpu = time.perf_counter() - start, children_cpu() - cpu
     with open(figures) as f:
         return wall, cpu, json.load(f)
+
+
+def single_pair(pointfan_bin, path, out, op, workers):
+    """Mean wall seconds of `workers` one-thread `pointfan OP` processes run at once on the
+    same file: the one-thread rate under the concurrency of the tile stage, whose workers run
+    side by side (on a shared Linux machine the scheduler's autogroups give a session a share
+    of the cores, so two workers of one job get about what one process gets alone)."""
+    procs, start = [], time.perf_counter()
+    for w in range(workers):
+        procs.append(subprocess.Popen(
+            [pointfan_bin, "--quiet", "--threads", "1", op, path, "--out", f"{out}.{w}.ply"]
+            + SINGLE_OPTIONS[op], stdout=subprocess.DEVNULL))
+    ends = []
+    for p in procs:
+        p.wait()
+        ends.append(time.perf_counter() - start)
+        if p.returncode:
+            raise subprocess.CalledProcessError(p.returncode, p.args)
+    for w in range(workers):
+        os.remove(f"{out}.{w}.ply")
+    return statistics.mean(ends)
 
 
 def agreement(single_out, tiled_out):
@@ -153,6 +179,7 @@ def main():
             for r in range(args.rounds):
                 wall1, cpu1, one = single(pointfan_bin, path, single_out, 1, op)
                 wall_all, _, _ = single(pointfan_bin, path, single_out, 0, op)
+                pair = single_pair(pointfan_bin, path, single_out, op, args.workers)
                 t0 = time.perf_counter()
                 index = distributed.run(op, path, tiled_out, client=client,
                                         tile_points=math.ceil(points / tiles),
@@ -173,6 +200,7 @@ def main():
                                            for k, v in index["stages"].items()},
                     "tile_task_seconds_per_point": stage["task_seconds_sum"] / points,
                     "single_threads1_seconds_per_point": one["seconds"]["total"] / points,
+                    "single_threads1_side_by_side_wall": pair,
                     "tile_cpp_seconds": median_dict([t["cpp_seconds"] for t in index["tiles"]]),
                     "tile_python_seconds": median_dict([t.get("python_seconds", {})
                                                         for t in index["tiles"]]),
@@ -195,6 +223,11 @@ def main():
                 "single_threads1_seconds_per_point": med("single_threads1_seconds_per_point"),
                 "tile_rate_ratio": statistics.median(
                     r["tile_task_seconds_per_point"] / r["single_threads1_seconds_per_point"]
+                    for r in rounds),
+                # Against one-thread processes run side by side as the workers do (the
+                # process wall time, start and writing included).
+                "tile_rate_ratio_side_by_side": statistics.median(
+                    r["tile_task_seconds_per_point"] * points / r["single_threads1_side_by_side_wall"]
                     for r in rounds),
                 # The same in CPU seconds (the tile tasks' against the whole one-thread
                 # process's): what the work costs when the machine is shared.
@@ -242,7 +275,9 @@ def main():
         print(f"{r['op']}: {r['points']} points in {r['tiles']} tiles on {r['workers']} workers: "
               f"(a) tile stage {r['tile_seconds_per_point']:.3g} worker-s/point, pointfan "
               f"--threads 1 {r['op']} {r['single_threads1_seconds_per_point']:.3g} s/point: ratio "
-              f"{r['tile_rate_ratio']:.2f} (CPU seconds: {r['tile_cpu_ratio']:.2f}); (b) tiled {r['tiled_wall']:.2f} s, single "
+              f"{r['tile_rate_ratio']:.2f} (against {r['workers']} one-thread processes side by "
+              f"side: {r['tile_rate_ratio_side_by_side']:.2f}; CPU seconds: "
+              f"{r['tile_cpu_ratio']:.2f}); (b) tiled {r['tiled_wall']:.2f} s, single "
               f"{r['single_wall']:.2f} s: ratio {r['wall_ratio']:.2f}" + (
                   f"; triangles in common {r['agreement']['triangles_common_share']:.5f}, "
                   f"normals equal {r['agreement']['normals_equal_share']:.5f}"
