@@ -99,10 +99,14 @@ TEST(ThinPoints, KeptCandidatesAreSpreadAndCoverTheRest) {
     for (std::size_t j = 0; j < c.size(); ++j) {
       if (j == i || !candidates[j] || !keep[j]) continue;
       const double d = (c.positions[i] - c.positions[j]).norm();
-      if (keep[i]) EXPECT_GE(d, r) << i << " " << j;  // kept candidates are r apart
+      if (keep[i]) {
+        EXPECT_GE(d, r) << i << " " << j;  // kept candidates are r apart
+      }
       near = near || d < r;
     }
-    if (!keep[i]) EXPECT_TRUE(near) << i;  // every dropped one has a kept one within r
+    if (!keep[i]) {
+      EXPECT_TRUE(near) << i;  // every dropped one has a kept one within r
+    }
   }
 }
 
@@ -181,8 +185,12 @@ TEST(Merge, PlainConcatenationWithoutSmoothingOrReduction) {
   // The strip x in [0.5, 1] overlaps (plus a border of the overlap distance).
   for (std::size_t i = 0; i < r.cloud.size(); ++i) {
     const double x = r.cloud.positions[i].x();
-    if (x > 0.55 && x < 0.95) EXPECT_TRUE(r.overlap[i]) << x;
-    if (x < 0.45 || x > 1.05) EXPECT_FALSE(r.overlap[i]) << x;
+    if (x > 0.55 && x < 0.95) {
+      EXPECT_TRUE(r.overlap[i]) << x;
+    }
+    if (x < 0.45 || x > 1.05) {
+      EXPECT_FALSE(r.overlap[i]) << x;
+    }
   }
   EXPECT_EQ(std::size_t(std::count(r.overlap.begin(), r.overlap.end(), true)), r.overlapPoints);
 }
