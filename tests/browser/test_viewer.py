@@ -146,3 +146,28 @@ def test_printing_shows_no_viewer(page, fixtures):
     assert page.evaluate("getComputedStyle(document.querySelector('.pf-viewer-section')).display") == "none"
     page.send("Emulation.setEmulatedMedia", {"media": ""})
     assert page.evaluate("getComputedStyle(document.querySelector('.pf-viewer-section')).display") != "none"
+
+
+def test_a_camera_given_with_its_tilted_y_axis_orbits_about_the_world_axis(page, fixtures):
+    # The report passes eval::Camera's own y axis as up (tilted 15 degrees by the elevation). The
+    # view is the same with +y as up, and a horizontal drag turns about +y: the eye keeps its
+    # height and its distance to the target.
+    assert open_viewer(page, fixtures["page"]) is True
+    camera = dict(fixtures["camera"])
+    eye, target = np.array(camera["eye"]), np.array(camera["target"])
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    tilted = np.array([0.0, 1.0, 0.0]) - forward[1] * forward
+    camera["up"] = list(tilted / np.linalg.norm(tilted))
+    page.evaluate("pfViewer.setCamera(%s)" % json.dumps(camera))
+    placed = page.evaluate("pfViewer.getCameras()")[0]
+    assert np.allclose(placed["eye"], camera["eye"], atol=1e-9)
+    assert np.allclose(placed["up"], [0, 1, 0])
+    r = page.viewport_rect('canvas[data-model="fans"]')
+    page.drag(r["x"] + 0.3 * r["width"], r["y"] + 0.5 * r["height"], r["x"] + 0.7 * r["width"],
+              r["y"] + 0.5 * r["height"], steps=3)
+    wait_frames(page)
+    moved = page.evaluate("pfViewer.getCameras()")[0]
+    assert not np.allclose(moved["eye"], camera["eye"], atol=1e-3), "the drag turned the view"
+    assert abs(moved["eye"][1] - camera["eye"][1]) < 1e-9, "orbit about +y keeps the eye's height"
+    assert abs(np.linalg.norm(np.array(moved["eye"]) - target) - np.linalg.norm(eye - target)) < 1e-9
+    assert page.collect_errors() == []

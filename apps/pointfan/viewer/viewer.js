@@ -229,10 +229,27 @@
     placeCamera(json);
     renderNow();
   }
+  // OrbitControls turn the camera about its `up`. A camera given with its own tilted y axis as
+  // up (an orbit camera above the equator) would then orbit about a tilted axis: where a world
+  // axis gives the very same view (same up once made perpendicular to the view), orbit about it.
+  function orbitAxis(up, view) {
+    var f = view.clone().normalize();
+    var perp = function (v) { return v.clone().addScaledVector(f, -v.dot(f)).normalize(); };
+    var given = perp(up.clone().normalize());
+    // Every axis in the plane of the view and `up` gives that view: the one nearest `up` wins.
+    var best = null;
+    [[1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]].forEach(function (xyz) {
+      var a = new THREE.Vector3(xyz[0], xyz[1], xyz[2]);
+      if (Math.abs(a.dot(f)) > 0.99 || perp(a).dot(given) < 1 - 1e-12) return;
+      if (!best || a.dot(given) > best.dot(given)) best = a;
+    });
+    return best || up.clone().normalize();
+  }
+
   function placeCamera(json) {
     var eye = toLocal(json.eye);
     var look = toLocal(json.target);
-    var up = new THREE.Vector3(json.up[0], json.up[1], json.up[2]).normalize();
+    var up = orbitAxis(new THREE.Vector3(json.up[0], json.up[1], json.up[2]), look.clone().sub(eye));
     var upChanged = camera.up.distanceTo(up) > 1e-12;
     camera.up.copy(up);
     camera.position.copy(eye);
