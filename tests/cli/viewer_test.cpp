@@ -293,6 +293,51 @@ TEST_F(WriteViewer, RefusesBadInputAndLeavesNothing) {
   refused(one, "camera");
 }
 
+TEST_F(WriteViewer, OnePointDuplicatesCollinearAndNaN) {
+  pointcloud::TriangleMesh one;
+  one.vertices.positions = {{1.0, 2.0, 3.0}};
+  pointcloud::writePly(dir_ / "one.ply", one);
+  // 100 copies of one point, and a fan of degenerate triangles on a line.
+  pointcloud::TriangleMesh same;
+  same.vertices.positions.assign(100, Eigen::Vector3d(0.5, 0.5, 0.5));
+  pointcloud::writePly(dir_ / "same.ply", same);
+  pointcloud::TriangleMesh line;
+  for (int i = 0; i < 50; ++i) line.vertices.positions.push_back({double(i), 0.0, 0.0});
+  for (std::uint32_t i = 0; i + 2 < 50; ++i) line.faces.push_back({i, i + 1, i + 2});
+  pointcloud::writePly(dir_ / "line.ply", line);
+  cli::ViewerOptions options;
+  options.pointBudget = 10;
+  options.triangleBudget = 10;
+  const auto manifest = cli::writeViewer(dir_ / "out",
+                                         {{"one", dir_ / "one.ply", {}},
+                                          {"same", dir_ / "same.ply", {}},
+                                          {"line", dir_ / "line.ply", {}}},
+                                         kCamera, options);
+  const auto& m = manifest["models"];
+  EXPECT_EQ(m[0]["vertices"], 1);
+  EXPECT_EQ(m[0]["kind"], "points");
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(manifest["origin"][k], one.vertices.positions[0][k]);
+  // 100 copies over the budget of 10: one cluster, one point.
+  EXPECT_TRUE(m[1]["decimated"].get<bool>());
+  EXPECT_EQ(m[1]["vertices"], 1);
+  // 48 degenerate triangles over the budget of 10: clustered until at most 10 are left.
+  EXPECT_EQ(m[2]["faces_in"], 48);
+  EXPECT_LE(m[2]["faces"].get<std::size_t>(), 10u);
+  // A non-finite coordinate is refused by the reader, naming the file.
+  {
+    std::ofstream nan(dir_ / "nan.ply");
+    nan << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+           "property float z\nend_header\n0 0 0\nnan 1 2\n";
+  }
+  try {
+    cli::writeViewer(dir_ / "bad", {{"nan", dir_ / "nan.ply", {}}}, kCamera);
+    ADD_FAILURE() << "a NaN coordinate was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("nan.ply"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "bad" / "viewer"));
+}
+
 TEST_F(WriteViewer, RewritesAnEarlierViewer) {
   cli::writeViewer(dir_ / "out", models(), kCamera);
   const auto manifest =
