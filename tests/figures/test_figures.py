@@ -216,7 +216,8 @@ def test_each_fixture_figure_reaches_the_text():
              "distributed": (0, "total_s"), "table1": ("rows", 0, "seconds"),
              "baselines": ("rows", 0, "ours", "seconds_library"),
              "sweep": ("artifacts", "noise", "levels", 0, "methods", "fans", "fscore"),
-             "csg": ("cases", 1, "tree", "a_in_b", "wrong_beyond")}
+             "csg": ("cases", 1, "tree", "a_in_b", "wrong_beyond"),
+             "tiles": ("sizes", 0, "tile_rate_ratio")}
     for bench, path in cases.items():
         env = fixture(bench)
         before = figures.RENDERERS[bench](figures.Source(bench, env, "x"))
