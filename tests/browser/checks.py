@@ -74,7 +74,9 @@ def embree_vs_canvas(page, embree_png, name="fans"):
 def blank_images(page):
     """The images of the page that did not load or show one colour only (each one's screenshot,
     decoded by Chromium), as [src, why]."""
-    found = page.evaluate("[...document.images].map((i, k) => { i.dataset.pfIndex = k;"
+    # Folded sections (<details>) opened first, so that every picture is on the screen.
+    found = page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true);"
+                          "[...document.images].map((i, k) => { i.dataset.pfIndex = k;"
                           " return [k, i.currentSrc || i.src, i.complete && i.naturalWidth > 0]; })")
     bad = []
     for index, src, loaded in found:

@@ -9,6 +9,7 @@ import numpy as np
 
 import images
 from cdp import Browser
+from conftest import MESH, WRITE_VIEWER, run
 from checks import (MAX_CENTROID_PX, MIN_COVERAGE, MIN_MASK_IOU, MIN_SSIM, blank_images, cameras_agree,
                     canvas_pixels, embree_vs_canvas, open_viewer, wait_frames)
 
@@ -170,4 +171,20 @@ def test_a_camera_given_with_its_tilted_y_axis_orbits_about_the_world_axis(page,
     assert not np.allclose(moved["eye"], camera["eye"], atol=1e-3), "the drag turned the view"
     assert abs(moved["eye"][1] - camera["eye"][1]) < 1e-9, "orbit about +y keeps the eye's height"
     assert abs(np.linalg.norm(np.array(moved["eye"]) - target) - np.linalg.norm(eye - target)) < 1e-9
+    assert page.collect_errors() == []
+
+
+def test_seventeen_models_draw_sixteen_and_say_so(page, fixtures):
+    # Chromium keeps 16 WebGL contexts per page: the 17th model's cell says it is not drawn, the
+    # first 16 are (decimated to 2,000 triangles each, which the viewer's caption says).
+    out = fixtures["dir"] / "seventeen"
+    manifest = json.loads(run(WRITE_VIEWER, out, "-", "--triangle-budget", "2000",
+                              *[f"m{i}={MESH}" for i in range(17)]))
+    assert all(m["decimated"] and m["faces"] <= 2000 for m in manifest["models"])
+    assert open_viewer(page, (out / "viewer" / "index.html").as_uri()) is True
+    assert page.evaluate("document.querySelectorAll('.pf-viewer canvas').length") == 16
+    for name in ("m0", "m15"):
+        assert (canvas_pixels(page, name)[:, :, :3].max(axis=2) > 8).mean() > MIN_COVERAGE, name
+    assert "Not drawn" in page.evaluate("document.querySelector('[data-model=\"m16\"]').textContent")
+    assert "(decimated from 75,408)" in page.evaluate("document.querySelector('[data-model=\"m16\"]').textContent")
     assert page.collect_errors() == []

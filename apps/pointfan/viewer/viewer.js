@@ -162,6 +162,8 @@
   var views = [];
   var frame = 0;
 
+  // Chromium keeps 16 WebGL contexts per page and drops the oldest beyond (three.js then fails).
+  var MAX_VIEWS = 16;
   var cells = root.querySelectorAll('.pf-viewer-cell');
   for (var i = 0; i < manifest.models.length; ++i) {
     var info = manifest.models[i];
@@ -171,10 +173,23 @@
       holder.textContent = 'models/' + info.file + ' did not load.';
       continue;
     }
+    if (views.length >= MAX_VIEWS) {
+      holder.textContent = 'Not drawn: a browser page keeps at most ' + MAX_VIEWS + ' WebGL views ' +
+        '(the still images show this model).';
+      continue;
+    }
     var canvas = document.createElement('canvas');
     canvas.setAttribute('data-model', info.name);
     canvas.setAttribute('aria-label', '3D view of ' + info.name);
     holder.appendChild(canvas);
+    // Chromium keeps 16 WebGL contexts per page and drops the oldest beyond: say so in its cell.
+    canvas.addEventListener('webglcontextlost', function (event) {
+      event.preventDefault();
+      var note = document.createElement('p');
+      note.className = 'pf-viewer-lost';
+      note.textContent = 'This view was released by the browser (too many 3D views in one page).';
+      event.target.parentNode.appendChild(note);
+    });
     var renderer = new THREE.WebGLRenderer({ canvas: canvas, antialias: true });
     renderer.setPixelRatio(window.devicePixelRatio || 1);
     renderer.setClearColor(0x000000, 1);
