@@ -2,6 +2,8 @@
 // Pieces of the evaluation pages: the log-log timing plot (SVG), fitted exponents, HTML
 // escaping, the machine description, and the paper's Table 1 as printed.
 
+#include "apps/pointfan/html_escape.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
@@ -34,9 +36,6 @@ std::string svgPlotHeader(double width, double height, double titleX, const std:
 
 /// `v` printed with the printf `format`, or "-" when it is not finite.
 std::string formatNumber(double v, const char* format = "%.4g");
-
-/// `text` with &, <, >, " escaped for HTML.
-std::string htmlEscape(const std::string& text);
 
 /// CPU model, cores, memory, operating system, compiler and the versions of the libraries
 /// the program was built with (from the Debian package database where available).

@@ -1,5 +1,7 @@
 #include "apps/pointfan/viewer.h"
 
+#include "apps/pointfan/html_escape.h"
+
 #include "pointcloud/io.h"
 #include "pointcloud/progress.h"
 
@@ -329,29 +331,6 @@ double percentile(std::vector<float> values, double q) {
   return values[k];
 }
 
-std::string escapeHtml(const std::string& text) {
-  std::string out;
-  for (char ch : text) {
-    switch (ch) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += ch;
-    }
-  }
-  return out;
-}
-
 std::string withThousands(std::uint64_t n) {
   std::string digits = std::to_string(n);
   for (int i = int(digits.size()) - 3; i > 0; i -= 3) digits.insert(std::size_t(i), ",");
@@ -396,8 +375,8 @@ std::string viewerBlock(const nlohmann::json& manifest, const std::string& prefi
        << "<div class=\"pf-viewer-grid\">\n";
   for (const auto& model : manifest["models"]) {
     const std::string name = model["name"];
-    html << "<figure class=\"pf-viewer-cell\" data-model=\"" << escapeHtml(name)
-         << "\"><div class=\"pf-viewer-canvas\"></div><figcaption><b>" << escapeHtml(name)
+    html << "<figure class=\"pf-viewer-cell\" data-model=\"" << htmlEscape(name)
+         << "\"><div class=\"pf-viewer-canvas\"></div><figcaption><b>" << htmlEscape(name)
          << "</b>: " << countsText(model) << "</figcaption></figure>\n";
   }
   html << "</div>\n<div class=\"pf-viewer-legend\" hidden></div>\n"
@@ -407,7 +386,7 @@ std::string viewerBlock(const nlohmann::json& manifest, const std::string& prefi
   const auto& d = manifest["decimation"];
   html << "Models over " << withThousands(d["triangle_budget"].get<std::uint64_t>())
        << " triangles (" << withThousands(d["point_budget"].get<std::uint64_t>())
-       << " points without faces) are decimated for the browser by " << escapeHtml(d["method"])
+       << " points without faces) are decimated for the browser by " << htmlEscape(d["method"])
        << "; the counts are under each canvas.";
   if (!manifest["colour_scale"].is_null()) {
     html << " Distance colours: unsigned distance of each vertex to the reference (pointfan "

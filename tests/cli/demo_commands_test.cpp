@@ -22,18 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-nlohmann::json readJson(const fs::path& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
 // The text of each <table> of a page, tags removed, in order.
 std::vector<std::string> tablesText(const std::string& html) {
   std::vector<std::string> tables;
@@ -93,16 +81,6 @@ std::vector<std::vector<std::string>> htmlRows(const std::string& html, const st
     rows.push_back(cells);
   }
   return rows;
-}
-
-// The widest fixed width the page's markup and style sheet name, pixels (width="N",
-// width:Npx, max-width:Npx, minmax(N...)); the page must fit a 1280 px window.
-int widestFixedWidth(const std::string& html) {
-  int widest = 0;
-  const std::regex width(R"((?:width\s*[:=]\s*"?|minmax\()\s*(\d+)(?:px)?)");
-  for (std::sregex_iterator it(html.begin(), html.end(), width), end; it != end; ++it)
-    widest = std::max(widest, std::stoi((*it)[1].str()));
-  return widest;
 }
 
 class DemoCommand : public ::testing::Test {

@@ -20,13 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Whether `bytes` is a whole PNG file: the signature, an IHDR chunk with a non-zero size first
 // and an IEND chunk last.
 bool validPng(const std::string& bytes) {

@@ -19,28 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json readJson(const fs::path& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
-std::string readText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// The widest fixed width the page's markup and style sheet name, pixels (width="N",
-// width:Npx, max-width:Npx, min-width...); the page must fit a 1280 px window.
-int widestFixedWidth(const std::string& html) {
-  int widest = 0;
-  const std::regex width(R"((?:width\s*[:=]\s*"?|minmax\()\s*(\d+)(?:px)?)");
-  for (std::sregex_iterator it(html.begin(), html.end(), width), end; it != end; ++it)
-    widest = std::max(widest, std::stoi((*it)[1].str()));
-  return widest;
-}
-
 void writeText(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
 }

@@ -7,6 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <fstream>
+#include <regex>
+#include <sstream>
 #include <stdexcept>
 
 namespace pf::test {
@@ -70,6 +74,26 @@ nlohmann::json stdoutJson(const RunResult& r) {
     ADD_FAILURE() << "stdout is not JSON: " << e.what() << "\n" << r.out << "\n" << r.err;
     return nlohmann::json::object();
   }
+}
+
+nlohmann::json readJson(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+std::string readText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int widestFixedWidth(const std::string& html) {
+  int widest = 0;
+  const std::regex width(R"((?:width\s*[:=]\s*"?|minmax\()\s*(\d+)(?:px)?)");
+  for (std::sregex_iterator it(html.begin(), html.end(), width), end; it != end; ++it)
+    widest = std::max(widest, std::stoi((*it)[1].str()));
+  return widest;
 }
 
 }  // namespace pf::test

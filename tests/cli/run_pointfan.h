@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -24,5 +25,15 @@ RunResult runProgram(const std::string& program, const std::vector<std::string>&
 /// The JSON object the run printed on standard output; a test failure (and an empty object)
 /// when it is not JSON.
 nlohmann::json stdoutJson(const RunResult& r);
+
+/// The JSON in the file at `path` (throws what nlohmann::json::parse throws when it is not JSON).
+nlohmann::json readJson(const std::filesystem::path& path);
+
+/// The whole file at `path`, byte for byte ("" when it cannot be read).
+std::string readText(const std::filesystem::path& path);
+
+/// The widest fixed width, in pixels, that a page's markup and style sheet name (width="N",
+/// width:Npx, max-width:Npx, minmax(N...)): a page must fit a 1280 px window.
+int widestFixedWidth(const std::string& html);
 
 }  // namespace pf::test

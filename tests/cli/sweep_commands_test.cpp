@@ -15,11 +15,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json readJson(const fs::path& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
 TEST(SweepCommand, RunsTheLadderWritesPlotsAndResumes) {
   PF_REQUIRE_DATA(bunny, defaultData("meshes/bunny00.off"));
   TempDir dir;

@@ -15,11 +15,6 @@
 namespace pf::test {
 namespace {
 
-nlohmann::json readJson(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
 TEST(Table1Command, WritesTheTableThePlotAndTheMachine) {
   PF_REQUIRE_DATA(mesh, defaultData("meshes/bunny00.off"));
   TempDir dir;
