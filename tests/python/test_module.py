@@ -212,6 +212,20 @@ def test_reduction_keeps_the_asked_fraction_and_a_hierarchy_that_reinserts_all()
     np.testing.assert_allclose(level.positions, points[ids], atol=1e-9)
 
 
+def test_reduction_rings_are_named_and_both_kinds_reinsert_every_point():
+    points = fibonacci_sphere(1000)
+    cloud = pointfan.Cloud(points)
+    for rings in ("nearest", "angle"):
+        result = pointfan.reduce(cloud, keep=0.25, rings=rings)
+        assert result.rings == rings
+        assert result.points_out == 250
+        level, ids = result.hierarchy.reinsert(1000)
+        np.testing.assert_allclose(level.positions, points[ids], atol=1e-9)
+    with pytest.raises(pointfan.InputError) as error:
+        pointfan.reduce(cloud, keep=0.25, rings="knn")
+    assert str(error.value) == "rings = knn: must be angle or nearest"
+
+
 def test_sampling_is_repeatable_and_on_the_mesh():
     mesh = pointfan.Mesh(plane_grid(2, spacing=1.0), np.array([[0, 1, 3], [0, 3, 2]]))
     a = pointfan.sample(mesh, 500, seed=7)
