@@ -14,13 +14,13 @@
 
 #include "bench/bench_cli.h"
 #include "bench/bench_report.h"
+#include "bench/thread_limit.h"
 #include "pointcloud/csg.h"
 #include "pointcloud/io.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/sampling.h"
 #include "pointcloud/triangle_distance.h"
 
-#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -255,14 +255,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
-  std::unique_ptr<tbb::global_control> limit;
-  if (threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                  threads);
+  const pf::bench::ThreadLimit limit(threads);
   nlohmann::json out = pf::bench::reportHeader(repeat);
   out["order"] = "per case: tree_every_edge, tree, rays, repeated";
-  out["threads"] = {{"pointfan", tbb::global_control::active_value(
-                                     tbb::global_control::max_allowed_parallelism)}};
+  out["threads"] = {{"pointfan", pf::bench::ThreadLimit::active()}};
   auto count = [&](double n) { return std::size_t(std::llround(n * scale)); };
 
   std::vector<Case> cases;

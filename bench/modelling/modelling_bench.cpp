@@ -11,13 +11,13 @@
 
 #include "bench/bench_cli.h"
 #include "bench/bench_report.h"
+#include "bench/thread_limit.h"
 #include "pointcloud/csg.h"
 #include "pointcloud/editing.h"
 #include "pointcloud/hierarchy.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/spectrum.h"
 
-#include <oneapi/tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -91,14 +91,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   if (const int code = pf::bench::parseCommandLine(app, argc, argv); code >= 0) return code;
-  std::unique_ptr<tbb::global_control> limit;
-  if (threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                  threads);
+  const pf::bench::ThreadLimit limit(threads);
   nlohmann::json out = pf::bench::reportHeader(repeat);
   out["order"] = "edit, filter, CSG, repeated (no peer)";
-  out["threads"] = {{"pointfan", tbb::global_control::active_value(
-                                     tbb::global_control::max_allowed_parallelism)}};
+  out["threads"] = {{"pointfan", pf::bench::ThreadLimit::active()}};
   out["points"] = n;
   out["csg_points"] = m;
 

@@ -302,12 +302,12 @@ void registerAlgorithms(py::module_& m) {
   m.def(
       "reduce",
       [](const PointCloud& cloud, double keep, std::size_t points, py::object weights, int k,
-         double maxAngleDeg, py::object mask, bool recordDetails, int threads,
-         py::object progress, const std::string& rings) {
+         double maxAngleDeg, py::object mask, bool recordDetails, int threads, py::object progress,
+         const std::string& rings) {
         ReductionOptions options;
         options.weights = weightsFromPython(weights);
         options.k = k;
-        options.rings = parseReductionRings(rings);  // "rings = knn: must be angle or nearest"
+        options.rings = parseReductionRings(rings);     // "rings = knn: must be angle or nearest"
         options.maxAngle = maxAngleDeg * M_PI / 180.0;  // checked by the core, as for the rings
         options.targetPoints = points;
         options.keepFraction = keep;
