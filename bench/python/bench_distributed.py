@@ -1,12 +1,22 @@
 #!/usr/bin/python3
-"""Benchmark of `python3 -m pointfan.distributed fans` on generated terrains (issue 11).
+"""Benchmark of `python3 -m pointfan.distributed fans` on generated terrains (issues 11, 21).
 
 For each size: generates the cloud with scripts/generate_cloud.py (fixed seed; kept in
 --data-dir and reused), runs the tiled fans on a LocalCluster of --workers processes with
---memory-limit each, and reports total time, peak memory per worker, time per tile and the
-scheduler overhead per task (wall time x workers - task time, per task) from the run's JSON
-index. Ends with a table of the expected time for 10^9 points on 8, 32 and 128 workers from the
-largest run's per-point tile cost and per-task overhead (assumptions printed with it).
+--memory-limit each, and reports total time, per-stage seconds, peak memory per worker, time
+per tile and the scheduler overhead per task (wall time x workers - task time, per task) from
+the run's JSON index. Every size but the largest runs --repeat-small times (default 3) and its
+stages are the medians of those runs: on this shared virtual machine a 40-second run varies by
++-25 % from one run to the next, which the growth from the smaller size to the largest would
+otherwise carry. Before every run the page cache is dropped where this process may (root:
+/proc/sys/vm/drop_caches), so that every run starts with its input on disk, as the first run
+on a cluster would; `page_cache_dropped` says whether it was.
+
+Ends with the growth of every stage from each smaller size to the largest and a projection to
+10^9 points on 8, 32 and 128 workers from the largest run's measured rates, stage by stage:
+the tile stage as whole rounds of tiles (ceil(tiles / workers) times the median tile time,
+tiles of the same size as here), the other stages' worker-seconds per point spread over the
+workers, the measured scheduler overhead per task times the tasks per worker.
 
     PYTHONPATH=build/release/python /usr/bin/python3 bench/python/bench_distributed.py \
         --sizes 10000000,100000000 --data-dir /tmp/pf-bench --json out/bench/distributed.json
@@ -14,12 +24,25 @@ largest run's per-point tile cost and per-task overhead (assumptions printed wit
 
 import argparse
 import json
+import math
 import os
+import statistics
 import subprocess
 import sys
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def drop_page_cache():
+    """Writes back and drops the page cache; False when this process may not."""
+    try:
+        os.sync()
+        with open("/proc/sys/vm/drop_caches", "w") as f:
+            f.write("3\n")
+        return True
+    except OSError:
+        return False
 
 
 def run_size(points, args):
@@ -35,12 +58,14 @@ def run_size(points, args):
                "--workers", str(args.workers), "--memory-limit", args.memory_limit,
                "--tile-points", str(args.tile_points), "--work-dir", args.data_dir,
                "--index", index_path, "--quiet"]
+    dropped = drop_page_cache() if not args.keep_page_cache else False
     print(" ".join(command), file=sys.stderr)
     subprocess.run(command, check=True)
     with open(index_path) as f:
         index = json.load(f)
     if not args.keep_output:
         os.remove(out)
+    index["page_cache_dropped"] = dropped
     return index
 
 
@@ -62,18 +87,63 @@ def summarise(index):
         "task_seconds_per_point": sum(s["task_seconds_sum"] for s in stages.values()) /
                                   index["points"],
         "halo": index["halo"], "workers": index["workers"],
+        # Per stage: worker-seconds and CPU seconds per input point, tasks, the slowest task
+        # (what the projection needs stage by stage), and the tiles' own seconds.
+        "stages": {name: {"tasks": s["tasks"],
+                          "task_seconds_per_point": s["task_seconds_sum"] / index["points"],
+                          "task_cpu_seconds_per_point": s["task_cpu_seconds_sum"] /
+                                                        index["points"],
+                          "task_seconds_max": s["task_seconds_max"]}
+                   for name, s in stages.items()},
+        "tile_seconds": [t["seconds"] for t in tiles],
+        "tile_points": [t["own"] + t["halo_points"] for t in tiles],
+        "load_average_after": list(os.getloadavg()),
+        "page_cache_dropped": index["page_cache_dropped"],
     }
 
 
-def extrapolate(summary, tile_points, points=10 ** 9, workers=(8, 32, 128)):
+def combine(summaries):
+    """One size's runs: the run of median total time with, per stage, the median over the runs
+    of its seconds and of its worker-seconds per point; every run's stage seconds kept."""
+    ordered = sorted(summaries, key=lambda x: x["total_s"])
+    out = dict(ordered[len(ordered) // 2])
+    out["repeats"] = len(summaries)
+    out["runs_seconds"] = [x["seconds"] for x in summaries]
+    out["seconds"] = {name: statistics.median(x["seconds"][name] for x in summaries)
+                      for name in summaries[0]["seconds"]}
+    out["total_s"] = out["seconds"]["total"]
+    for name in out["stages"]:
+        out["stages"][name] = dict(out["stages"][name])
+        out["stages"][name]["task_seconds_per_point"] = statistics.median(
+            x["stages"][name]["task_seconds_per_point"] for x in summaries)
+    out["task_seconds_per_point"] = statistics.median(x["task_seconds_per_point"]
+                                                      for x in summaries)
+    out["tile_s_median"] = statistics.median(x["tile_s_median"] for x in summaries)
+    return out
+
+
+def growth(small, large):
+    """Per stage (and total): seconds at the large size over seconds at the small one."""
+    return {name: large["seconds"][name] / small["seconds"][name]
+            for name in large["seconds"] if small["seconds"].get(name, 0) > 0}
+
+
+def project(summary, points=10 ** 9, workers=(8, 32, 128)):
+    """Expected seconds for `points` on each worker count, from one run's measured rates (see
+    the module's text for the model): rows of (workers, tile stage, other stages, scheduler
+    overhead, total)."""
+    scale = points / summary["points"]
+    tiles = math.ceil(summary["tiles"] * scale)
     rows = []
     for w in workers:
-        tasks = summary["tasks"] / summary["points"] * points
-        mean_overhead = sum(summary["overhead_per_task_s"].values()) / max(
-            1, len(summary["overhead_per_task_s"]))
-        compute = summary["task_seconds_per_point"] * points / w
-        overhead = tasks * mean_overhead / w
-        rows.append((w, compute, overhead, compute + overhead))
+        tile_stage = math.ceil(tiles / w) * summary["tile_s_median"]
+        others = sum(st["task_seconds_per_point"] for name, st in summary["stages"].items()
+                     if name != "tiles") * points / w
+        overhead = sum(st["tasks"] * scale * summary["overhead_per_task_s"][name]
+                       for name, st in summary["stages"].items()) / w
+        rows.append({"workers": w, "tiles": tiles, "tile_stage_s": tile_stage,
+                     "other_stages_s": others, "overhead_s": overhead,
+                     "total_s": tile_stage + others + overhead})
     return rows
 
 
@@ -84,27 +154,43 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--memory-limit", default="4GiB")
     parser.add_argument("--tile-points", type=int, default=1_000_000)
+    parser.add_argument("--repeat-small", type=int, default=3,
+                        help="runs of every size but the largest (medians reported)")
     parser.add_argument("--keep-output", action="store_true")
+    parser.add_argument("--keep-page-cache", action="store_true",
+                        help="do not drop the page cache before each run")
     parser.add_argument("--json", help="write the summaries here")
     args = parser.parse_args()
     os.makedirs(args.data_dir, exist_ok=True)
+    sizes = [int(x) for x in args.sizes.split(",")]
     summaries = []
-    for size in (int(s) for s in args.sizes.split(",")):
-        summary = summarise(run_size(size, args))
-        summaries.append(summary)
-        print(json.dumps(summary, indent=1))
+    for size in sizes:
+        repeats = 1 if size == max(sizes) else max(1, args.repeat_small)
+        runs = [summarise(run_size(size, args)) for _ in range(repeats)]
+        summaries.append(combine(runs))
+        print(json.dumps({k: v for k, v in summaries[-1].items()
+                          if k not in ("tile_seconds", "tile_points")}, indent=1))
+    largest = summaries[-1]
+    for summary in summaries[:-1]:
+        summary["growth_to_largest"] = growth(summary, largest)
+    largest["projection_1e9"] = project(largest)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(summaries, f, indent=1)
-    largest = summaries[-1]
-    print("\nExpected time for 10^9 points (fans), from the largest run: worker-seconds per "
-          "point of all task stages and the measured overhead per task, both assumed constant "
-          "(perfect load balance, the shared file system as fast as the local disk, the "
-          "client's merge work O(tiles)):")
-    print("| workers | compute (s) | overhead (s) | total (s) |")
-    print("|---|---|---|---|")
-    for w, compute, overhead, total in extrapolate(largest, args.tile_points):
-        print(f"| {w} | {compute:.0f} | {overhead:.1f} | {total:.0f} |")
+    for summary in summaries[:-1]:
+        print(f"\nGrowth from {summary['points']} to {largest['points']} points "
+              f"({largest['points'] / summary['points']:.0f}x):")
+        for name, g in summary["growth_to_largest"].items():
+            print(f"  {name}: {g:.2f}x")
+    print("\nExpected time for 10^9 points (fans), from the largest run's rates: the tile stage as "
+          "whole rounds of tiles of this size, the other stages' worker-seconds per point and the "
+          "measured overhead per task spread over the workers (dedicated cores like this "
+          "machine's, a shared file system as fast as its disk):")
+    print("| workers | tiles | tile stage (s) | other stages (s) | overhead (s) | total (s) |")
+    print("|---|---|---|---|---|---|")
+    for r in largest["projection_1e9"]:
+        print(f"| {r['workers']} | {r['tiles']} | {r['tile_stage_s']:.0f} | "
+              f"{r['other_stages_s']:.1f} | {r['overhead_s']:.1f} | {r['total_s']:.0f} |")
 
 
 if __name__ == "__main__":

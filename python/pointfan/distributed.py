@@ -957,6 +957,14 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                  key=[f"tile-{run_key}-{t}" for t in order])
             summaries = _wait(client, futures, show_progress)
         stages.record("tiles", summaries, n_workers)
+        if not keep_work:
+            # Every tile has gathered its points (a retry reads the input itself): the partition
+            # files go now, not at the end, so that the page cache they hold (40 bytes a point
+            # and copy: 4.3 GB at 10^8 points) is free for the results and the output the
+            # write stage makes; deleted before being written back, they never reach the disk.
+            for i in range(len(chunk_list)):
+                with contextlib.suppress(FileNotFoundError):
+                    os.remove(_part_path(folder, i))
 
         flips, groups = {}, None
         if op in ("normals", "fans"):
