@@ -29,6 +29,7 @@ add_library(pointfan_pointcloud STATIC
   local_ring.cpp
   normals.cpp
   orientation.cpp
+  fan_cover.cpp
   fans.cpp
   fan_distance.cpp
   sampling.cpp

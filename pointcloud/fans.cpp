@@ -1,5 +1,6 @@
 #include "pointcloud/fans.h"
 
+#include "pointcloud/fan_cover.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
 
@@ -237,6 +238,19 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanTriangles fans =
       fanTriangles(normals.neighbourhoods, cloud.positions, options.normals.neighbourhood.threads);
   normals.neighbourhoods = Neighbourhoods();
+  result.trianglesBeforeCover = fans.triangles.size();
+  if (options.cover) {
+    // Still in Morton order: the stars the cover walks lie together in memory.
+    const auto coverStart = std::chrono::steady_clock::now();
+    FanCoverOptions coverOptions;
+    coverOptions.threads = options.normals.neighbourhood.threads;
+    FanCover cover = fanCover(cloud.positions, normals.normals, fans.triangles, coverOptions);
+    std::vector<Triangle>().swap(fans.triangles);
+    fans.triangles = std::move(cover.triangles);
+    result.coverDroppedByTwo = cover.droppedByTwo;
+    result.coverDroppedSlivers = cover.droppedSlivers;
+    result.secondsCover = secondsSince(coverStart);
+  }
   for (Triangle& t : fans.triangles)
     for (auto& corner : t) corner = order[corner];
   cloud.normals = std::move(normals.normals);

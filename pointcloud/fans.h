@@ -38,24 +38,34 @@ FanTriangles fanTriangles(const Neighbourhoods& neighbourhoods,
 /// Options of computeFans.
 struct FanOptions {
   NormalOptions normals;  ///< neighbourhoods (k, angle limit, threads, progress) and orientation
+  /// Leave out the fan triangles whose area better fan triangles cover (fanCover: the same
+  /// rendered surface with a median 2.7 n triangles instead of 5.2 n on CGAL's demo meshes at
+  /// k = 8, but at 10^6 points computeFans takes about 3.5 times as long); false (the default)
+  /// keeps every distinct fan triangle, the paper's fans as they are.
+  bool cover = false;
 };
 
 /// The triangulated point cloud.
 struct FanResult {
   /// The points (with every attribute they came with, e.g. colours) and their oriented normals
-  /// as vertices; the deduplicated fan triangles as faces.
+  /// as vertices; the deduplicated fan triangles (with `cover`, those fanCover keeps) as faces.
   TriangleMesh mesh;
   std::size_t trianglesBeforeDedup = 0;
-  std::size_t boundaryPoints = 0;    ///< points whose ring does not close
-  std::size_t components = 0;        ///< connected components oriented separately
-  double secondsNeighbourhoods = 0;  ///< kNN, plane fits and angle criterion
-  double secondsNormals = 0;         ///< taking the plane normals over (fits are in neighbourhoods)
-  double secondsOrientation = 0;     ///< spanning tree, propagation, ring alignment
-  double secondsFans = 0;            ///< fans and deduplication
+  std::size_t trianglesBeforeCover = 0;  ///< distinct fan triangles (the faces without `cover`)
+  std::size_t coverDroppedByTwo = 0;     ///< of those fanCover dropped: quads' other diagonal
+  std::size_t coverDroppedSlivers = 0;   ///< of those fanCover dropped: slivers (see FanCover)
+  std::size_t boundaryPoints = 0;        ///< points whose ring does not close
+  std::size_t components = 0;            ///< connected components oriented separately
+  double secondsNeighbourhoods = 0;      ///< kNN, plane fits and angle criterion
+  double secondsNormals = 0;      ///< taking the plane normals over (fits are in neighbourhoods)
+  double secondsOrientation = 0;  ///< spanning tree, propagation, ring alignment
+  double secondsFans = 0;         ///< fans and deduplication (and the cover, if any)
+  double secondsCover = 0;        ///< of secondsFans: fanCover
 };
 
 /// Neighbourhoods, oriented normals and deduplicated fans of a cloud (Linsen 2001, Section 3),
-/// collinear triangles left out.
+/// collinear triangles left out, and with `options.cover` those whose area better fan
+/// triangles cover (fanCover; rings, normals and boundary flags are the same either way).
 /// The cloud is taken by value so that a caller done with it can move it in: its positions then
 /// become the mesh's vertices without a copy (10^6 points are 24 MB). Existing normals are
 /// replaced by the computed ones. Throws InputError, before any work, for options that

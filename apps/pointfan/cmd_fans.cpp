@@ -18,11 +18,14 @@ struct FansArgs {
   std::string input;
   std::string out;
   bool ascii = false;
+  bool cover = false;
+  bool allFans = false;
 };
 
 int runFans(const FansArgs& a, Cli& cli) {
   pointcloud::FanOptions options;
   options.normals.neighbourhood = neighbourhoodOptions(a.nb, cli);  // first, as in smooth
+  options.cover = a.cover && !a.allFans;
   requireInputAndOutput(a.input, a.out);
   cli.declareOutput(a.out);
   pointcloud::PointCloud cloud = cli.timed("read", [&] { return cli.read(a.input); }).mesh.vertices;
@@ -32,6 +35,7 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.time("normals", r.secondsNormals);
   cli.time("orientation", r.secondsOrientation);
   cli.time("fans", r.secondsFans);
+  if (options.cover) cli.time("cover", r.secondsCover);
   pointcloud::WriteOptions w;
   w.ascii = a.ascii;
   w.progress = cli.progress();
@@ -41,12 +45,21 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.json["points"] = points;
   cli.json["triangles"] = r.mesh.faces.size();
   cli.json["triangles_before_dedup"] = r.trianglesBeforeDedup;
+  cli.json["triangles_before_cover"] = r.trianglesBeforeCover;
+  cli.json["cover"] = options.cover;
+  if (options.cover) {
+    cli.json["cover_dropped"] = r.trianglesBeforeCover - r.mesh.faces.size();
+    cli.json["cover_dropped_by_two"] = r.coverDroppedByTwo;
+    cli.json["cover_dropped_slivers"] = r.coverDroppedSlivers;
+  }
+  cli.json["triangles_per_point"] = points > 0 ? double(r.mesh.faces.size()) / double(points) : 0.0;
   cli.json["boundary_points"] = r.boundaryPoints;
   cli.json["components"] = r.components;
   cli.json["peak_rss_bytes"] = peakResidentBytes();
   cli.out() << a.out << ": " << points << " points, " << r.mesh.faces.size() << " triangles ("
-            << r.trianglesBeforeDedup << " before removing duplicates), " << r.boundaryPoints
-            << " boundary points, " << r.components << " components\n";
+            << r.trianglesBeforeDedup << " before removing duplicates, " << r.trianglesBeforeCover
+            << " before removing covered ones), " << r.boundaryPoints << " boundary points, "
+            << r.components << " components\n";
   return kOk;
 }
 
@@ -63,6 +76,14 @@ void add_fans_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--out", a->out, "Output mesh (.ply, .off)")->required();
   addNeighbourhoodOptions(*cmd, a->nb);
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
+  CLI::Option* cover = cmd->add_flag(
+      "--cover", a->cover,
+      "Leave out the fan triangles whose area better fan triangles already cover (near a "
+      "triangulation: about half the triangles for the same picture, but about 3.5 times the "
+      "time at 10^6 points)");
+  cmd->add_flag("--all-fans", a->allFans,
+                "Keep every distinct fan triangle, as the paper does (the default)")
+      ->excludes(cover);
   cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runFans(*a, cli); }); });
 }
 

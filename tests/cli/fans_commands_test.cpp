@@ -46,6 +46,49 @@ TEST(FansCommand, WritesAMeshWithNormalsAndTheFigures) {
     EXPECT_GT(m.vertices.normals[i].dot(s.normals[i]), 0.0f) << "oriented outward";
 }
 
+// --cover leaves out the fan triangles that better ones cover (pointcloud/fan_cover.h); the
+// default, and --all-fans, keep every distinct fan triangle, from the same rings.
+TEST(FansCommand, CoverLeavesOutCoveredTrianglesAndAllFansKeepsThem) {
+  TempDir dir;
+  // Evenly sampled (a uniformly random sample keeps about 3.3 n: its fans overlap in more ways).
+  pointcloud::writePly(dir / "in.ply", fibonacciSphere(3000));
+  auto run = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args{"fans",   (dir / "in.ply").string(),
+                                  "--out",  (dir / (name + ".ply")).string(),
+                                  "--json", "-"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return parseJson(runPointfan(args));
+  };
+  const auto near = run("near", {"--cover"});
+  const auto all = run("all", {"--all-fans"});
+  const auto plain = run("plain", {});
+  EXPECT_EQ(near["cover"], true);
+  EXPECT_EQ(all["cover"], false);
+  EXPECT_EQ(plain["cover"], false);
+  EXPECT_EQ(plain["triangles"], all["triangles"]) << "the paper's fans are the default";
+  constexpr double kMaxTrianglesPerPoint = 3.0;  // the bound, met on an even sampling
+  EXPECT_LE(near["triangles_per_point"].get<double>(), kMaxTrianglesPerPoint);
+  EXPECT_EQ(all["triangles"], near["triangles_before_cover"]);
+  EXPECT_EQ(all["triangles"], all["triangles_before_cover"]);
+  EXPECT_EQ(near["cover_dropped"].get<std::size_t>() + near["triangles"].get<std::size_t>(),
+            all["triangles"].get<std::size_t>());
+  EXPECT_GT(near["cover_dropped"].get<std::size_t>(), 0u);
+  EXPECT_FALSE(all.contains("cover_dropped"));
+  EXPECT_TRUE(near["seconds"].contains("cover"));
+  EXPECT_EQ(all["boundary_points"], near["boundary_points"]);
+  EXPECT_EQ(all["triangles_before_dedup"], near["triangles_before_dedup"]);
+  const auto nearMesh = pointcloud::readMesh(dir / "near.ply");
+  const auto allMesh = pointcloud::readMesh(dir / "all.ply");
+  EXPECT_EQ(allMesh.faces.size(), all["triangles"].get<std::size_t>());
+  EXPECT_EQ(nearMesh.faces.size(), near["triangles"].get<std::size_t>());
+  EXPECT_EQ(nearMesh.vertices.normals, allMesh.vertices.normals) << "the same normals";
+  // Both at once is a usage error.
+  const RunResult both = runPointfan({"fans", (dir / "in.ply").string(), "--out",
+                                      (dir / "both.ply").string(), "--cover", "--all-fans"});
+  EXPECT_EQ(both.exitCode, 2) << both.err;
+  EXPECT_FALSE(fs::exists(dir / "both.ply"));
+}
+
 TEST(NormalsCommand, OrientsByMstOrTowardsAGivenScanner) {
   TempDir dir;
   pointcloud::writePly(dir / "grid.ply", planeGrid(12, 12));
