@@ -43,6 +43,7 @@ add_library(pointfan_pointcloud STATIC
   # Section 6: editing, spectrum filters, CSG
   editing.cpp
   spectrum.cpp
+  normal_fairing.cpp
   triangle_bvh.cpp
   cell_grid.cpp
   inside_outside.cpp

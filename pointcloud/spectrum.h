@@ -61,10 +61,16 @@ MultiresolutionHierarchy filterSpectrum(const MultiresolutionHierarchy& hierarch
 /// placed at its original base point p'_o = p_o - F_o d, moved with its ring by the convex
 /// combination (weights max(gamma_i, 0), normalised) of the ring members' displacements, not at
 /// sum gamma_i q_i of the filtered ring, whose weights of both signs amplify those displacements
-/// level after level; its displacement from p_o is limited to the largest detail the filter
-/// removes. Records with a gain other than 0 are reinserted as the paper does (p' of the
-/// filtered ring plus F_f (gain d)); a record whose gain is 1 and whose ring did not move stays
-/// exactly at its original position. Tested on a bumpy sphere at 1, 2, 5 and 10 %.
+/// level after level. Such points lie on the chords of their rings, so a run of removed details
+/// forms facets kinked at the scale of the coarser level: once the run is reinserted, its points
+/// are faired along their normals (fairAlongNormals, normal_fairing.h) with every other point
+/// present fixed, for ~ (coarser spacing / finer spacing)^2 iterations. Every removed point's
+/// displacement from p_o is then limited to the largest detail the filter removes. Records with
+/// a gain other than 0 are reinserted as the paper does (p' of the filtered ring plus
+/// F_f (gain d)) and never faired; a record whose gain is 1 and whose ring did not move stays
+/// exactly at its original position. Tested on a bumpy sphere at 1, 2, 5 and 10 % (no point
+/// farther than the largest removed detail, roughness and radial spread below the input's),
+/// a bumpy torus and a plane.
 LevelCloud filteredCloud(const MultiresolutionHierarchy& hierarchy, const SpectrumFilter& filter);
 
 }  // namespace pf::pointcloud

@@ -7,7 +7,7 @@ foreach(t point_cloud atomic_file io ply_io off_io xyz_io pcd_io conf
           tile_pipeline
           smoothing
           information reduction hierarchy refinement
-          editing spectrum csg
+          editing spectrum normal_fairing csg
           degenerate)
   pf_add_test(pointcloud_${t}_test SOURCES ${t}_test.cpp LIBS pf::pointcloud TBB::tbb)
 endforeach()

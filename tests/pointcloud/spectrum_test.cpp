@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -178,7 +179,8 @@ TEST_F(BumpySphere, StopBandLeavesTheFinestDetails) {
 // 1 %, low-passed at 1, 2, 5 and 10 %. (1) No point moves farther from its original than the
 // largest detail removed (the details of the records finer than the level); (2) the roughness
 // (RMS distance of each point to the least-squares plane of itself and its 8 nearest input
-// neighbours, the same ids before and after) does not grow.
+// neighbours, the same ids before and after) does not grow; (3) nor does the radial spread;
+// (4) the mean radius is kept.
 PointCloud bumpySphere60k() {
   PointCloud c = test::sphere(60000, 1.0, Eigen::Vector3d::Zero(), 61);
   for (auto& p : c.positions)
@@ -204,13 +206,57 @@ double roughness(const std::vector<Eigen::Vector3d>& p, const KnnGraph& near) {
   return std::sqrt(sum / double(p.size()));
 }
 
-// Radial spread: RMS of |p| about its mean.
-double radialSpread(const std::vector<Eigen::Vector3d>& p) {
-  double mean = 0.0, sum = 0.0;
-  for (const auto& x : p) mean += x.norm();
-  mean /= double(p.size());
-  for (const auto& x : p) sum += (x.norm() - mean) * (x.norm() - mean);
-  return std::sqrt(sum / double(p.size()));
+// RMS of a per-point measure about its mean, and the mean.
+struct Spread {
+  double mean = 0, rms = 0;
+};
+template <typename F>
+Spread spread(const std::vector<Eigen::Vector3d>& p, F&& measure) {
+  Spread s;
+  for (const auto& x : p) s.mean += measure(x);
+  s.mean /= double(p.size());
+  for (const auto& x : p) s.rms += std::pow(measure(x) - s.mean, 2);
+  s.rms = std::sqrt(s.rms / double(p.size()));
+  return s;
+}
+Spread radialSpread(const std::vector<Eigen::Vector3d>& p) {
+  return spread(p, [](const Eigen::Vector3d& x) { return x.norm(); });
+}
+
+// The same over the points a low pass at `level` keeps (the coarse level and the records whose
+// gain is 1), at their input positions: the values a low pass interpolates.
+template <typename F>
+Spread keptSpread(const PointCloud& cloud, const MultiresolutionHierarchy& h, double level,
+                  F&& measure) {
+  const std::vector<double> gains = spectrumGains(h, lowPassFilter(level));
+  std::vector<Eigen::Vector3d> kept;
+  for (std::uint32_t id : h.coarseIds) kept.push_back(cloud.positions[id]);
+  for (std::size_t r = 0; r < h.records(); ++r)
+    if (gains[r] != 0.0) kept.push_back(cloud.positions[h.recordIds[r]]);
+  return spread(kept, measure);
+}
+
+// Rounding of the reinsertion (a few ulps per level) against details of ~1e-3 and more.
+constexpr double kRounding = 1e-9;
+
+// What a low pass at `level` did to `cloud` (its hierarchy h; `near` = the 8 nearest of the
+// input points): the largest removed detail, the farthest a point moved, the roughness.
+struct LowPassFigures {
+  double largest = 0, farthest = 0, roughness = 0;
+  LevelCloud low;
+};
+LowPassFigures lowPass(const PointCloud& cloud, const MultiresolutionHierarchy& h, double level,
+                       const KnnGraph& near) {
+  LowPassFigures f;
+  const std::vector<double> gains = spectrumGains(h, lowPassFilter(level));
+  for (std::size_t r = 0; r < h.records(); ++r)
+    if (gains[r] == 0.0) f.largest = std::max(f.largest, h.details[r].norm());
+  f.low = filteredCloud(h, lowPassFilter(level));
+  EXPECT_EQ(f.low.cloud.size(), cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    f.farthest = std::max(f.farthest, (f.low.cloud.positions[i] - cloud.positions[i]).norm());
+  f.roughness = roughness(f.low.cloud.positions, near);
+  return f;
 }
 
 TEST(SpectrumStability, LowPassOfABumpySphereStaysNearAndSmoothsAtEveryLevel) {
@@ -222,20 +268,15 @@ TEST(SpectrumStability, LowPassOfABumpySphereStaysNearAndSmoothsAtEveryLevel) {
   const KnnIndex index(cloud.positions);
   const KnnGraph near = index.allNearest(8);
   const double roughIn = roughness(cloud.positions, near);
-  // Rounding of the reinsertion (a few ulps per level) against details of ~1e-3 and more.
-  constexpr double kRounding = 1e-9;
+  const Spread in = radialSpread(cloud.positions);
+  // The mean radius: the low pass takes away bumps of mean ~0, the chords between the points
+  // kept sag inside (0.0019 at 1 % without the fairing of spectrum.cpp) and the points kept sit
+  // outside (the reduction keeps the bumps' extremes: 0.0016 at 1 %); the fairing lies between,
+  // within a tenth of the high bumps' amplitude.
+  constexpr double kMeanRadius = 0.1 * kHighAmplitude;
   for (double level : {0.01, 0.02, 0.05, 0.1}) {
-    const std::vector<double> gains = spectrumGains(h, lowPassFilter(level));
-    double largest = 0.0;
-    for (std::size_t r = 0; r < h.records(); ++r)
-      if (gains[r] == 0.0) largest = std::max(largest, h.details[r].norm());
-    ASSERT_GT(largest, 0.0);
-    const LevelCloud low = filteredCloud(h, lowPassFilter(level));
-    ASSERT_EQ(low.cloud.size(), cloud.size());
-    double farthest = 0.0;
-    for (std::size_t i = 0; i < cloud.size(); ++i)
-      farthest = std::max(farthest, (low.cloud.positions[i] - cloud.positions[i]).norm());
-    const double rough = roughness(low.cloud.positions, near);
+    const LowPassFigures f = lowPass(cloud, h, level, near);
+    ASSERT_GT(f.largest, 0.0);
     // The reinsertion as the paper writes it, p' = sum gamma_i q_i of the filtered ring, for
     // the record (and the report): it throws points off the surface.
     const MultiresolutionHierarchy zeroed = filterSpectrum(h, lowPassFilter(level));
@@ -244,23 +285,122 @@ TEST(SpectrumStability, LowPassOfABumpySphereStaysNearAndSmoothsAtEveryLevel) {
     for (std::size_t i = 0; i < cloud.size(); ++i)
       paperFarthest =
           std::max(paperFarthest, (paper.cloud.positions[i] - cloud.positions[i]).norm());
-    const std::string figures = "level " + std::to_string(level) + ": largest detail " +
-                                std::to_string(largest) + ", farthest " + std::to_string(farthest) +
-                                " (paper's reinsertion " + std::to_string(paperFarthest) +
-                                "), roughness " + std::to_string(roughIn) + " -> " +
-                                std::to_string(rough) + " (paper's reinsertion " +
-                                std::to_string(roughness(paper.cloud.positions, near)) + ")";
-    const double spread = radialSpread(low.cloud.positions);
-    std::cout << figures << ", radial spread " << radialSpread(cloud.positions) << " -> " << spread
-              << " (paper's reinsertion " << radialSpread(paper.cloud.positions) << ")\n";
-    EXPECT_LE(farthest, largest + kRounding) << figures;
-    // Smoother than the input: the radial spread (the bumps and the noise of the reinsertion
-    // about the mean radius) does not grow; the paper's reinsertion grows it at 1 and 2 %.
-    EXPECT_LE(spread, radialSpread(cloud.positions)) << figures;
-    // The plane-fit roughness does grow (0.00024 -> 0.00038 at 10 %, 0.00067 at 1 %): the
-    // detail-less points lie on the chords between the kept points, which stand out of them by
-    // the sag of the coarse rings. No worse than the paper's reinsertion, which grows it more.
-    EXPECT_LE(rough, roughness(paper.cloud.positions, near)) << figures;
+    const Spread out = radialSpread(f.low.cloud.positions);
+    const std::string figures =
+        "level " + std::to_string(level) + ": largest detail " + std::to_string(f.largest) +
+        ", farthest " + std::to_string(f.farthest) + " (paper's reinsertion " +
+        std::to_string(paperFarthest) + "), roughness " + std::to_string(roughIn) + " -> " +
+        std::to_string(f.roughness) + " (paper's reinsertion " +
+        std::to_string(roughness(paper.cloud.positions, near)) + "), radial spread " +
+        std::to_string(in.rms) + " -> " + std::to_string(out.rms) + " (paper's reinsertion " +
+        std::to_string(radialSpread(paper.cloud.positions).rms) + "), mean radius " +
+        std::to_string(in.mean) + " -> " + std::to_string(out.mean);
+    std::cout << figures << "\n";
+    EXPECT_LE(f.farthest, f.largest + kRounding) << figures;
+    // Smoother than the input at both scales: the plane fits of 9 points and the radial spread
+    // (the bumps and the noise of the reinsertion about the mean radius); the paper's
+    // reinsertion grows both at 1 and 2 %.
+    EXPECT_LE(f.roughness, roughIn) << figures;
+    EXPECT_LE(out.rms, in.rms) << figures;
+    EXPECT_NEAR(out.mean, in.mean, kMeanRadius) << figures;
+  }
+}
+
+// The same on a torus (R = 1, r = 0.35) whose tube carries a bump of 8 wavelengths around the
+// tube and 40 along it (0.10-0.27 long, about the spacing of the 2 % level): the roughness
+// falls below the input's. The spread of the distance to the core circle cannot: the points
+// kept, fixed, sample the bump at the coarse spacing (aliased) and the reduction keeps its
+// extremes (at 2 % their spread is 0.0061 against the input's 0.0050), so the test asks that
+// the low pass does not overshoot them: spread and mean no farther than the points kept.
+TEST(SpectrumStability, LowPassOfABumpyTorusSmoothsBetweenTheKeptPoints) {
+  constexpr double kTube = 0.35, kBump = 0.01;
+  PointCloud cloud = test::torus(40000, 1.0, kTube, 41);
+  auto core = [](const Eigen::Vector3d& x) -> Eigen::Vector3d {
+    const Eigen::Vector3d ring = Eigen::Vector3d(x.x(), x.y(), 0.0).normalized();
+    return x - ring;
+  };
+  for (auto& x : cloud.positions) {
+    const Eigen::Vector3d d = core(x);
+    const Eigen::Vector3d ring = Eigen::Vector3d(x.x(), x.y(), 0.0).normalized();
+    const double theta = std::atan2(x.y(), x.x()), phi = std::atan2(d.z(), d.dot(ring));
+    x += kBump * std::sin(40 * theta) * std::sin(8 * phi) * d.normalized();
+  }
+  ReductionOptions o;
+  o.keepFraction = 0.01;
+  const MultiresolutionHierarchy h = reducePointCloud(cloud, o).hierarchy;
+  const KnnIndex index(cloud.positions);
+  const KnnGraph near = index.allNearest(8);
+  const double roughIn = roughness(cloud.positions, near);
+  auto tube = [&](const Eigen::Vector3d& x) { return core(x).norm(); };
+  const Spread in = spread(cloud.positions, tube);
+  for (double level : {0.02, 0.05}) {
+    const LowPassFigures f = lowPass(cloud, h, level, near);
+    const Spread out = spread(f.low.cloud.positions, tube);
+    const Spread kept = keptSpread(cloud, h, level, tube);
+    const std::string figures =
+        "level " + std::to_string(level) + ": roughness " + std::to_string(roughIn) + " -> " +
+        std::to_string(f.roughness) + ", tube spread " + std::to_string(in.rms) + " -> " +
+        std::to_string(out.rms) + " (kept points " + std::to_string(kept.rms) +
+        "), mean tube radius " + std::to_string(in.mean) + " -> " + std::to_string(out.mean) +
+        " (kept points " + std::to_string(kept.mean) + ")";
+    std::cout << figures << "\n";
+    EXPECT_LE(f.farthest, f.largest + kRounding) << figures;
+    EXPECT_LE(f.roughness, roughIn) << figures;
+    EXPECT_LE(out.rms, std::max(in.rms, kept.rms)) << figures;
+    EXPECT_LE(std::abs(out.mean - in.mean), std::abs(kept.mean - in.mean) + 0.1 * kBump)
+        << figures;  // 0.1 kBump: as kMeanRadius of the sphere
+  }
+}
+
+// A plane stays a plane: random points on z = 0 low-passed at any level stay on it (the
+// reinsertion moves detail-less points within the plane, the fairing along the normals does
+// not move them), and a noisy plane comes out smoother, not beyond its kept points and no
+// higher or lower on average.
+TEST(SpectrumStability, APlaneStaysAPlaneAndANoisyOneSmooths) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PointCloud plane;
+  for (int i = 0; i < 20000; ++i) plane.positions.emplace_back(u(rng), u(rng), 0.0);
+  ReductionOptions o;
+  o.keepFraction = 0.02;
+  // Rounding of the frames and of the fairing's normals, against a unit square.
+  constexpr double kFlat = 1e-12;
+  {
+    const MultiresolutionHierarchy h = reducePointCloud(plane, o).hierarchy;
+    for (double level : {0.02, 0.1, 0.5}) {
+      const LevelCloud low = filteredCloud(h, lowPassFilter(level));
+      for (std::size_t i = 0; i < low.cloud.size(); ++i)
+        ASSERT_LT(std::abs(low.cloud.positions[i].z()), kFlat) << level << " " << i;
+    }
+  }
+  constexpr double kNoise = 1e-3;  // spacing ~0.007
+  std::normal_distribution<double> noise(0.0, kNoise);
+  PointCloud noisy = plane;
+  for (auto& x : noisy.positions) x.z() = noise(rng);
+  const MultiresolutionHierarchy h = reducePointCloud(noisy, o).hierarchy;
+  const KnnIndex index(noisy.positions);
+  const KnnGraph near = index.allNearest(8);
+  auto height = [](const Eigen::Vector3d& x) { return x.z(); };
+  const Spread in = spread(noisy.positions, height);
+  const double roughIn = roughness(noisy.positions, near);
+  for (double level : {0.02, 0.05, 0.1}) {
+    const LowPassFigures f = lowPass(noisy, h, level, near);
+    const Spread out = spread(f.low.cloud.positions, height);
+    const Spread kept = keptSpread(noisy, h, level, height);
+    const std::string figures =
+        "level " + std::to_string(level) + ": roughness " + std::to_string(roughIn) + " -> " +
+        std::to_string(f.roughness) + ", height RMS " + std::to_string(in.rms) + " -> " +
+        std::to_string(out.rms) + " (kept points " + std::to_string(kept.rms) + "), mean " +
+        std::to_string(in.mean) + " -> " + std::to_string(out.mean);
+    std::cout << figures << "\n";
+    EXPECT_LE(f.farthest, f.largest + kRounding) << figures;
+    // Much smoother (the noise is what the plane fits see), and no higher than the points kept:
+    // the reduction keeps the noise's extremes (their height RMS is 1.6 times the input's at
+    // 2 %), so the heights' RMS of the result lies between the input's and theirs.
+    EXPECT_LE(f.roughness, 0.5 * roughIn) << figures;
+    EXPECT_LE(out.rms, kept.rms) << figures;
+    // The mean height: the noise's mean over the kept points, which stay, is ~kNoise/sqrt(400).
+    EXPECT_NEAR(out.mean, in.mean, 0.2 * kNoise) << figures;
   }
 }
 
