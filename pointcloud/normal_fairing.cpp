@@ -138,20 +138,44 @@ NormalFairingResult fairAlongNormals(std::vector<Eigen::Vector3d>& positions,
                      std::to_string(positions.size()) + " points");
   NormalFairingResult result;
   const std::size_t n = positions.size();
-  std::vector<std::int64_t> freeIndex(n, -1);  // column of each movable point
-  for (std::size_t i = 0; i < n; ++i)
-    if (movable[i]) freeIndex[i] = std::int64_t(result.movable++);
+  for (std::uint8_t m : movable) result.movable += m ? 1 : 0;
   if (n < 3 || result.movable == 0 || options.neighbours < 1) return result;
   const int threads = options.threads;
 
-  const KnnGraph g = KnnIndex(positions, threads)
-                         .allNearest(std::min<int>(options.neighbours, int(n) - 1), {threads, {}});
+  // Everything below runs in the kd-tree's Morton order (points near in space near in memory),
+  // slot s holding point order[s]: at 10^6 points the loops over neighbours in the caller's
+  // order (spectrum.cpp gives them by level) waited on memory.
+  std::vector<std::uint32_t> order;
+  std::vector<Eigen::Vector3d> pts(n);
+  std::vector<std::uint8_t> mov(n);
+  KnnGraph g;
+  {
+    const KnnIndex index(positions, threads);
+    const KnnGraph byPoint =
+        index.allNearest(std::min<int>(options.neighbours, int(n) - 1), {threads, {}});
+    order = index.order();
+    std::vector<std::uint32_t> slot(n);
+    for (std::size_t x = 0; x < n; ++x) slot[order[x]] = std::uint32_t(x);
+    g.k = byPoint.k;
+    g.indices.resize(byPoint.indices.size());
+    const std::size_t kk = std::size_t(g.k);
+    parallelFor(n, threads, [&](std::size_t x) {
+      const std::size_t i = order[x];
+      pts[x] = positions[i];
+      mov[x] = movable[i];
+      for (std::size_t y = 0; y < kk; ++y)
+        g.indices[x * kk + y] = slot[byPoint.indices[i * kk + y]];
+    });
+  }
   const int k = g.k;
+  std::vector<std::int64_t> freeIndex(n, -1);  // column of each movable point
+  for (std::size_t i = 0, f = 0; i < n; ++i)
+    if (mov[i]) freeIndex[i] = std::int64_t(f++);
   std::vector<Eigen::Vector3d> normals(n);
   std::vector<float> weights(n * std::size_t(k));
   parallelFor(n, threads, [&](std::size_t i) {
-    normals[i] = planeNormal(positions, i, g);
-    laplacianWeights(positions, i, normals[i], g, weights.data() + i * std::size_t(k));
+    normals[i] = planeNormal(pts, i, g);
+    laplacianWeights(pts, i, normals[i], g, weights.data() + i * std::size_t(k));
   });
 
   // The rows: the points whose Laplacian involves a movable point (the others are constant).
@@ -159,15 +183,15 @@ NormalFairingResult fairAlongNormals(std::vector<Eigen::Vector3d>& positions,
   // n_i . (sum_j w_ij (p_j + t_j n_j) - p_i - t_i n_i) = c_i + sum_j w_ij (n_i . n_j) t_j - t_i.
   std::vector<std::uint32_t> rows;
   for (std::size_t i = 0; i < n; ++i) {
-    bool involved = movable[i] != 0;
-    for (int x = 0; x < k && !involved; ++x) involved = movable[g.indices[i * k + x]] != 0;
+    bool involved = mov[i] != 0;
+    for (int x = 0; x < k && !involved; ++x) involved = mov[g.indices[i * k + x]] != 0;
     if (involved) rows.push_back(std::uint32_t(i));
   }
   SparseRows b;
   b.start.assign(rows.size() + 1, 0);
   for (std::size_t r = 0; r < rows.size(); ++r) {
-    std::size_t count = movable[rows[r]] ? 1 : 0;
-    for (int x = 0; x < k; ++x) count += movable[g.indices[rows[r] * std::size_t(k) + x]] ? 1 : 0;
+    std::size_t count = mov[rows[r]] ? 1 : 0;
+    for (int x = 0; x < k; ++x) count += mov[g.indices[rows[r] * std::size_t(k) + x]] ? 1 : 0;
     b.start[r + 1] = b.start[r] + count;
   }
   b.column.resize(b.start.back());
@@ -177,7 +201,7 @@ NormalFairingResult fairAlongNormals(std::vector<Eigen::Vector3d>& positions,
     const std::size_t i = rows[r];
     const std::uint32_t* nb = g.indices.data() + i * std::size_t(k);
     std::size_t e = b.start[r];
-    if (movable[i]) {
+    if (mov[i]) {
       b.column[e] = std::uint32_t(freeIndex[i]);
       b.value[e++] = -1.0f;
     }
@@ -185,8 +209,8 @@ NormalFairingResult fairAlongNormals(std::vector<Eigen::Vector3d>& positions,
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int x = 0; x < k; ++x) {
       const std::uint32_t j = nb[x];
-      mean += double(w[x]) * (positions[j] - positions[i]);
-      if (!movable[j]) continue;
+      mean += double(w[x]) * (pts[j] - pts[i]);
+      if (!mov[j]) continue;
       b.column[e] = std::uint32_t(freeIndex[j]);
       b.value[e++] = float(double(w[x]) * normals[i].dot(normals[j]));
     }
@@ -218,7 +242,7 @@ NormalFairingResult fairAlongNormals(std::vector<Eigen::Vector3d>& positions,
   }
   result.energyAfter = dot(residual, residual);
   for (std::size_t i = 0; i < n; ++i)
-    if (movable[i]) positions[i] += t[std::size_t(freeIndex[i])] * normals[i];
+    if (mov[i]) positions[order[i]] += t[std::size_t(freeIndex[i])] * normals[i];
   return result;
 }
 

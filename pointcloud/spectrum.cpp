@@ -25,6 +25,17 @@ namespace {
 constexpr double kFairingIterationsPerRatio = 1.0;
 constexpr double kMaxFairingIterations = 200;
 
+// detailFrame(ring) without its axes: the origin, computed as detailFrame computes it, which
+// is all detailBasePoint reads.
+DetailFrame ringCentroid(const std::vector<Eigen::Vector3d>& ring) {
+  DetailFrame f;
+  if (ring.empty()) return f;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  for (const auto& q : ring) origin += q - ring[0];
+  f.origin = ring[0] + origin / double(ring.size());
+  return f;
+}
+
 void checkLevel(double level, const char* name) {
   if (!(level >= 0 && level <= 1))
     throw InputError(std::string("spectrum filter: level ") + name + " = " + std::to_string(level) +
@@ -102,7 +113,12 @@ LevelCloud filteredCloud(const MultiresolutionHierarchy& h, const SpectrumFilter
   LevelCloud out = reinsert(h, h.coarse.size() + h.records());
   const std::vector<Eigen::Vector3d> original = out.cloud.positions;
   std::vector<Eigen::Vector3d>& pos = out.cloud.positions;  // filtered, in reinsertion order
+  // Ids ascend without repeats, so when the last is size - 1 (every point of the original is
+  // present, the usual case) a point's slot is its id: no search (the binary searches of the
+  // rings took a third of a low pass at 10^6 points).
+  const bool slotIsId = !out.ids.empty() && std::size_t(out.ids.back()) + 1 == out.ids.size();
   auto slotOf = [&](std::uint32_t id) {
+    if (slotIsId) return std::size_t(id);
     return std::size_t(std::lower_bound(out.ids.begin(), out.ids.end(), id) - out.ids.begin());
   };
   // The largest detail the filter removes: no removed point moves farther than it.
@@ -194,7 +210,9 @@ LevelCloud filteredCloud(const MultiresolutionHierarchy& h, const SpectrumFilter
       // farthest point moved 1.07 times the largest removed detail). The displacement is
       // limited to that detail, keeping its direction: a point loses at most what the filter
       // removes.
-      limit(s, shift - detailFrame(ringOriginal).axes * h.details[r]);
+      // (F_o d = p_o - p'_o with p'_o as reinsert() computed it: no eigen solve for F_o.)
+      limit(s, shift + (detailBasePoint(ringCentroid(ringOriginal), ringOriginal, gamma) -
+                        original[s]));
     }
     // The last record of a run of removed details (in reinsertion order): fair the run.
     if (gains[r] == 0.0 && (r == 0 || gains[r - 1] != 0.0)) fairRun(r);

@@ -64,9 +64,10 @@ Amplitudes amplitudes(const PointCloud& c) {
   return {x[0], x[1]};
 }
 
-// Zeroed details put points at p' = sum gamma_i q_i of their rings, inside the convex sphere by
-// the ring's sag (~ (1.5 spacing)^2 / 2 = 1.4e-3 for the finest rings, spacing 0.035): the mean
-// radius is kept to that.
+// Zeroed details put points on the chords of their rings, inside the convex sphere by the
+// ring's sag (~ (1.5 spacing)^2 / 2 = 1.4e-3 for the finest rings, spacing 0.035); the fairing
+// of filteredCloud lifts them towards the points kept, which the reduction chose among the
+// bumps' extremes, outside by about as much: the mean radius is kept to that.
 constexpr double kSag = 2e-3;
 
 class BumpySphere : public ::testing::Test {
@@ -133,10 +134,10 @@ TEST_F(BumpySphere, LowPassRemovesHighFrequenciesAndKeepsTheMeanRadius) {
   const Amplitudes a = amplitudes(low.cloud);
   // The 500 points of the 5 % level cannot carry a wavelength of 0.3 (spacing 0.16): most of
   // the high pattern goes, while the low one, resolved by the coarse level, stays. (The stable
-  // reinsertion of filteredCloud moves a removed point with the convex weights of its ring
-  // rather than the geometric ones, which leaves 0.56 of the high amplitude here where the
-  // paper's reinsertion left under 0.5.)
-  EXPECT_LT(a.high, 0.6 * kHighAmplitude);
+  // reinsertion of filteredCloud left 0.56 of the high amplitude on the chords of the kept
+  // points, the paper's reinsertion under 0.5; with the fairing of the detail-less points 0.26
+  // is left, aliased in the points kept.)
+  EXPECT_LT(a.high, 0.4 * kHighAmplitude);
   EXPECT_GT(a.low, 0.9 * kLowAmplitude);
   EXPECT_NEAR(meanRadius(low.cloud), meanRadius(*cloud_), kSag);
 }
