@@ -115,7 +115,7 @@ LevelCloud filteredCloud(const MultiresolutionHierarchy& h, const SpectrumFilter
   std::vector<Eigen::Vector3d>& pos = out.cloud.positions;  // filtered, in reinsertion order
   // Ids ascend without repeats, so when the last is size - 1 (every point of the original is
   // present, the usual case) a point's slot is its id: no search (the binary searches of the
-  // rings took a third of a low pass at 10^6 points).
+  // rings' members took about a quarter of the CPU time of a low pass at 10^6 points).
   const bool slotIsId = !out.ids.empty() && std::size_t(out.ids.back()) + 1 == out.ids.size();
   auto slotOf = [&](std::uint32_t id) {
     if (slotIsId) return std::size_t(id);
@@ -139,7 +139,8 @@ LevelCloud filteredCloud(const MultiresolutionHierarchy& h, const SpectrumFilter
   // tessellation). Once a run is reinserted, its points are therefore faired along their
   // normals with every other point present fixed (normal_fairing.h: the thin-plate minimiser
   // between the fixed points reproduces quadrics, so it neither shrinks nor slides), and the
-  // displacement limit is applied after. Points with a gain other than 0 are never moved by it.
+  // displacement limit is applied after (roughness 0.00012 at 1 %, 0.00021 at 10 %). Points
+  // with a gain other than 0 are never moved by it.
   auto fairRun = [&](std::size_t first) {
     std::vector<std::size_t> slots;  // the points present once record `first` is reinserted
     slots.reserve(h.coarse.size() + h.records() - first);
