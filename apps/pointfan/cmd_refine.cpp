@@ -23,6 +23,7 @@ struct RefineArgs {
   double factor = -1;  // unset
   std::string weights = "d=1,p=1,c=1,u=1,colour=1";
   int k = 8;
+  std::string rings = pointcloud::ringsName(pointcloud::RefinementOptions{}.rings);
   bool ascii = false;
 };
 
@@ -76,6 +77,7 @@ int refineByFactor(const RefineArgs& a, Cli& cli) {
   pointcloud::RefinementOptions o;
   o.factor = a.factor;
   o.k = a.k;
+  o.rings = pointcloud::parseReductionRings(a.rings);  // "rings = knn: must be angle or nearest"
   o.weights = pointcloud::parseInformationWeights(a.weights);
   o.progress = cli.progress();
   const pointcloud::PointCloud cloud =
@@ -85,15 +87,19 @@ int refineByFactor(const RefineArgs& a, Cli& cli) {
                      " points; refinement needs at least 3");
   const auto r = cli.timed("refinement", [&] { return pointcloud::refinePointCloud(cloud, o); });
   cli.timed("write", [&] {
-    pointcloud::writeFile(
-        a.out, pointcloud::TriangleMesh{r.cloud, {}},
-        writeOptions(a, cli, "pointfan refine factor=" + std::to_string(a.factor)));
+    pointcloud::writeFile(a.out, pointcloud::TriangleMesh{r.cloud, {}},
+                          writeOptions(a, cli,
+                                       "pointfan refine factor=" + std::to_string(a.factor) +
+                                           " rings=" + pointcloud::ringsName(o.rings)));
   });
   cli.json["points_in"] = cloud.size();
   cli.json["points_out"] = r.cloud.size();
   cli.json["inserted"] = r.inserted;
   cli.json["retired"] = r.retired;
   cli.json["factor"] = a.factor;
+  cli.json["rings"] = pointcloud::ringsName(o.rings);
+  cli.json["ring_updates"] = r.ringUpdates;
+  cli.json["information_updates"] = r.informationUpdates;
   cli.out() << a.out << ": " << r.cloud.size() << " points (" << cloud.size() << " + " << r.inserted
             << " inserted)\n";
   return kOk;
@@ -126,6 +132,11 @@ void add_refine_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--weights", a->weights, "With --factor: weights of the information content")
       ->capture_default_str();
   cmd->add_option("--k", a->k, "With --factor: neighbours per point")->capture_default_str();
+  cmd->add_option("--rings", a->rings,
+                  "With --factor: neighbourhoods of M and of the inserted points: angle (Section "
+                  "3's angle criterion over the 3k nearest, as `pointfan fans` chooses them; also "
+                  "around a point whose k nearest lie on one side) or nearest (the k nearest)")
+      ->capture_default_str();
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
   cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runRefine(*a, cli); }); });
 }

@@ -51,7 +51,7 @@ __all__ = [
     "DEFAULT_ITERATIONS", "DEFAULT_K", "DEFAULT_MAX_ANGLE_DEG", "MAX_CANDIDATES", "MAX_K",
     "MIN_K", "TAUBIN_LAMBDA", "TAUBIN_MU",
     "distance_to_fans", "fans", "knn", "nearest_distances", "normals", "parse_weights",
-    "read", "read_file", "read_hierarchy", "read_mesh", "reduce", "sample", "smooth",
+    "read", "read_file", "read_hierarchy", "read_mesh", "reduce", "refine", "sample", "smooth",
     "write", "write_hierarchy",
 ]
 
@@ -144,6 +144,21 @@ def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, 
                                      max_angle_deg=max_angle_deg, mask=mask,
                                      record_details=record_details, threads=threads,
                                      progress=progress, rings=rings))
+
+
+def refine(cloud, *, factor=2.0, weights=None, k=8, max_angle_deg=90.0, rings="angle",
+           progress=None):
+    """Section 5.3 refinement without details (``pointfan refine IN --factor F``).
+
+    Inserts points where the information content is highest until ``factor`` (1 to 10) times
+    the points are present; the input points come first, unchanged. ``rings``: ``"angle"``
+    (Section 3) or ``"nearest"`` (the k nearest), as ``--rings``. Returns a :class:`Result` with
+    ``cloud``, ``points_in``, ``points_out``, ``inserted``, ``retired``, ``rings`` and
+    ``seconds``.
+    """
+    return Result(**_pointfan.refine(cloud, factor=factor, weights=weights, k=k,
+                                     max_angle_deg=max_angle_deg, rings=rings,
+                                     progress=progress))
 
 
 def distance_to_fans(points, cloud, *, k=8, search_points=8, threads=0):

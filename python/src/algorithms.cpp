@@ -11,12 +11,14 @@
 #include "pointcloud/knn.h"
 #include "pointcloud/normals.h"
 #include "pointcloud/reduction.h"
+#include "pointcloud/refinement.h"
 #include "pointcloud/sampling.h"
 #include "pointcloud/smoothing.h"
 
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <chrono>
 #include <sstream>
 
 namespace pf::python {
@@ -350,6 +352,46 @@ void registerAlgorithms(py::module_& m) {
       "`points` (or the fraction `keep`) remain; records the hierarchy when record_details. "
       "rings: 'angle' (Section 3's angle criterion over the 3k nearest) or 'nearest' (the k "
       "nearest), as `pointfan reduce --rings`.");
+
+  m.def(
+      "refine",
+      [](const PointCloud& cloud, double factor, py::object weights, int k, double maxAngleDeg,
+         const std::string& rings, py::object progress) {
+        RefinementOptions options;
+        options.factor = factor;
+        options.weights = weightsFromPython(weights);
+        options.k = k;
+        options.maxAngle = maxAngleDeg * M_PI / 180.0;
+        options.rings = parseReductionRings(rings);  // "rings = knn: must be angle or nearest"
+        options.progress = makeProgress(progress);
+        RefinementResult r;
+        const auto start = std::chrono::steady_clock::now();
+        {
+          py::gil_scoped_release release;
+          r = refinePointCloud(cloud, options);
+        }
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        py::dict out;
+        out["points_in"] = cloud.size();
+        out["points_out"] = r.cloud.size();
+        out["cloud"] = std::move(r.cloud);
+        out["inserted"] = r.inserted;
+        out["retired"] = r.retired;
+        out["rings"] = ringsName(options.rings);
+        out["ring_updates"] = r.ringUpdates;
+        out["information_updates"] = r.informationUpdates;
+        out["seconds"] = secondsDict({{"refinement", seconds}});
+        return out;
+      },
+      py::arg("cloud"), py::arg("factor") = RefinementOptions{}.factor,
+      py::arg("weights") = py::none(), py::arg("k") = RefinementOptions{}.k,
+      py::arg("max_angle_deg") = defaultMaxAngleDeg(),
+      py::arg("rings") = ringsName(RefinementOptions{}.rings), py::arg("progress") = py::none(),
+      "Section 5.3 refinement without details: inserts points where the information content is "
+      "highest until factor times the points are present (the input points first, unchanged). "
+      "rings: 'angle' (Section 3's angle criterion over the 3k nearest) or 'nearest' (the k "
+      "nearest), as `pointfan refine --rings`.");
 
   m.def("parse_weights", [](const std::string& text) {
     const InformationWeights w = parseInformationWeights(text);

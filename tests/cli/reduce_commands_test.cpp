@@ -4,6 +4,7 @@
 #include "tests/cli/run_pointfan.h"
 
 #include "pointcloud/io.h"
+#include "pointcloud/refinement.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -120,6 +121,40 @@ TEST_F(ReduceCommands, RefineByFactor) {
   EXPECT_EQ(j["points_out"], 6000);
   EXPECT_TRUE(j["seconds"].contains("total"));
   EXPECT_EQ(pointcloud::readPointCloud(dir_ / "dense.ply").size(), 6000u);
+}
+
+// refine --rings: the JSON and the PLY comment name the kind (the default is RefinementOptions'),
+// the kinds give different clouds, and a bad kind or a k too small for angle rings is a usage
+// error that leaves no output.
+TEST_F(ReduceCommands, RefineRingsAreNamedAndBadKindsRefused) {
+  const std::string in = (dir_ / "in.ply").string();
+  const auto def = runPointfan({"refine", in, "--factor", "2", "--out",
+                                (dir_ / "default.ply").string(), "--json", "-", "--quiet"});
+  ASSERT_EQ(def.exitCode, 0) << def.err;
+  EXPECT_EQ(jsonOf(def)["rings"], pointcloud::ringsName(pointcloud::RefinementOptions{}.rings));
+  for (const std::string rings : {"angle", "nearest"}) {
+    const auto r = runPointfan({"refine", in, "--factor", "2", "--rings", rings, "--out",
+                                (dir_ / (rings + ".ply")).string(), "--json", "-", "--quiet"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const auto j = jsonOf(r);
+    EXPECT_EQ(j["rings"], rings);
+    EXPECT_EQ(j["points_out"], 4000);
+    EXPECT_GT(j["ring_updates"].get<int>(), 2000);
+    const std::string text = readText(dir_ / (rings + ".ply"));
+    EXPECT_NE(text.find("rings=" + rings), std::string::npos);
+  }
+  EXPECT_NE(pointcloud::readPointCloud(dir_ / "angle.ply").positions,
+            pointcloud::readPointCloud(dir_ / "nearest.ply").positions);
+  const std::string out = (dir_ / "bad.ply").string();
+  const auto bad = runPointfan({"refine", in, "--factor", "2", "--rings", "knn", "--out", out});
+  expectUsageError(bad);
+  EXPECT_NE(bad.err.find("rings = knn: must be angle or nearest"), std::string::npos) << bad.err;
+  EXPECT_EQ(bad.err.find('\n'), bad.err.size() - 1) << "one line: " << bad.err;
+  const auto k =
+      runPointfan({"refine", in, "--factor", "2", "--rings", "angle", "--k", "2", "--out", out});
+  expectUsageError(k);
+  EXPECT_NE(k.err.find("with angle rings"), std::string::npos) << k.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 TEST_F(ReduceCommands, TruncatedHierarchyGivesACoarserLevelWithAWarning) {

@@ -226,6 +226,26 @@ def test_reduction_rings_are_named_and_both_kinds_reinsert_every_point():
     assert str(error.value) == "rings = knn: must be angle or nearest"
 
 
+def test_refinement_rings_are_named_and_both_kinds_insert_on_the_sphere():
+    points = fibonacci_sphere(400)
+    cloud = pointfan.Cloud(points)
+    for rings in ("nearest", "angle"):
+        result = pointfan.refine(cloud, factor=2.0, rings=rings)
+        assert result.rings == rings
+        assert result.points_in == 400 and result.points_out == 800 and result.inserted == 400
+        np.testing.assert_array_equal(result.cloud.positions[:400], points)
+        # Spacing h ~ sqrt(4 pi / 400) = 0.18: a point in a chord triangle lies at most
+        # h^2 / 2 = 0.016 below the unit sphere, and the normal move only brings it closer.
+        radii = np.linalg.norm(result.cloud.positions[400:], axis=1)
+        assert np.abs(radii - 1.0).max() < 0.016
+    # The wrapper's default is the core's (RefinementOptions::rings).
+    assert pointfan.refine(cloud, factor=1.2).rings == \
+        pointfan._pointfan.refine(cloud, factor=1.2)["rings"]
+    with pytest.raises(pointfan.InputError) as error:
+        pointfan.refine(cloud, rings="knn")
+    assert str(error.value) == "rings = knn: must be angle or nearest"
+
+
 def test_sampling_is_repeatable_and_on_the_mesh():
     mesh = pointfan.Mesh(plane_grid(2, spacing=1.0), np.array([[0, 1, 3], [0, 3, 2]]))
     a = pointfan.sample(mesh, 500, seed=7)
