@@ -22,7 +22,36 @@ struct RefinementOptions {
   /// The neighbourhood of every point and of each inserted point (reduction.h ReductionRings,
   /// names and parsing shared with `reduce`): Angle = the Section 3 angle-criterion ring chosen
   /// from the 3k nearest present points (k >= kMinNeighbours), Nearest = the k nearest sorted by
-  /// angle in the plane of the 2k nearest.
+  /// angle in the plane of the 2k nearest. The angle rings by default, chosen by measuring both
+  /// (`pointfan refine IN --factor F --rings R`, k = 8; against the reference surface S: rms =
+  /// RMS distance of the inserted points to S; cover = mean distance from 300,000 samples of S
+  /// (those within 5 input spacings of the input) to the nearest point of the result, the
+  /// input's own in brackets; spread = 95th percentile / median of the result's nearest-neighbour
+  /// distances; CPU seconds of the whole process; 2026-12-20):
+  ///
+  ///   input (points), S                 factor  rings    rms      cover              spread  CPU s
+  ///   bunny00.off vertices (37,706),    2       nearest  9.54e-5  2.85e-3 (3.96e-3)  1.60    2.2
+  ///     bunny00.off                     2       angle    1.44e-4  2.39e-3            1.46    3.2
+  ///                                     4       nearest  8.13e-5  2.44e-3            1.92    7.8
+  ///                                     4       angle    1.33e-4  1.70e-3            1.50    12.9
+  ///   armadillo.off vertices (26,002),  2       nearest  0.0624   0.408 (0.522)      1.56    2.1
+  ///     armadillo.off                   2       angle    0.103    0.374              1.48    2.9
+  ///                                     4       nearest  0.0494   0.343              1.92    6.6
+  ///                                     4       angle    0.0863   0.271              1.54    8.7
+  ///   bun000.ply scan (40,256),         2       nearest  1.64e-4  4.34e-4 (4.98e-4)  1.46    3.2
+  ///     bun_zipper.ply                  2       angle    2.14e-4  3.79e-4            1.43    4.1
+  ///                                     4       nearest  1.41e-4  4.02e-4            1.94    8.3
+  ///                                     4       angle    1.74e-4  3.27e-4            1.51    11.6
+  ///
+  /// The angle rings put their inserted points 1.2-1.8 times farther from S (their triangles p q
+  /// r are larger: the ring reaches across the gaps the k nearest leave, the paper's Figure 1),
+  /// but cover S better (cover 8-30 % lower than the nearest rings', its 95th percentile 16-51 %
+  /// lower) and spread the points more evenly (1.43-1.54 against 1.46-1.94): the k nearest keep
+  /// inserting where points already crowd (at factor 4 the median spacing of their result is
+  /// 0.65-0.67 of the angle rings'). rms + cover is lower with the angle rings in five of the six
+  /// cases (armadillo at 2: +1.5 %). They take 1.3-1.7 times the CPU time. Refinement is to fill
+  /// the surface, so the angle rings are the default. (The loop before both kinds: the nearest
+  /// rings' rms and cover within 1 %, spread within 4 %, 2.0-3.3 times their CPU time.)
   ReductionRings rings = ReductionRings::Angle;
   ProgressCallback progress;  ///< stage "refinement"
 };
