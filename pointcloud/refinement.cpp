@@ -60,7 +60,7 @@ class ReachGrid {
     double cell = cell_;
     while (cell < 2 * r && level + 1 < kLevels) cell *= 2, ++level;
     if (!(cell >= 2 * r)) {  // too large for any level, or not finite
-      everywhere_.push_back({centre, std::numeric_limits<double>::infinity(), id});
+      everywhere_.push_back({centre, std::numeric_limits<float>::infinity(), id});
       return;
     }
     levels_ |= std::uint64_t(1) << level;
@@ -68,7 +68,7 @@ class ReachGrid {
     for (std::int64_t x = index(lo.x(), cell); x <= index(hi.x(), cell); ++x)
       for (std::int64_t y = index(lo.y(), cell); y <= index(hi.y(), cell); ++y)
         for (std::int64_t z = index(lo.z(), cell); z <= index(hi.z(), cell); ++z)
-          cells_[Key{x, y, z, level}].push_back({centre, r * r, id});
+          cells_[Key{x, y, z, level}].push_back({centre, squareUp(r), id});
   }
   // f(id) for every ball as registered that holds q (a superset of the balls as they are now),
   // each once.
@@ -81,7 +81,7 @@ class ReachGrid {
           cells_.find(Key{index(q.x(), cell), index(q.y(), cell), index(q.z(), cell), level});
       if (it != cells_.end())
         for (const Ball& b : it->second)
-          if ((b.centre - q).squaredNorm() <= b.radius2) f(b.id);
+          if ((b.centre - q).squaredNorm() <= double(b.radius2)) f(b.id);
     }
     for (const Ball& b : everywhere_) f(b.id);
   }
@@ -92,9 +92,14 @@ class ReachGrid {
   // array (the points' positions, one cache miss each, had been a fifth of the loop).
   struct Ball {
     Eigen::Vector3d centre;
-    double radius2;
+    float radius2;  // rounded up (32 bytes a ball, not 40)
     std::uint32_t id;
   };
+  static float squareUp(double r) {
+    const double r2 = r * r;
+    const float f = float(r2);
+    return double(f) >= r2 ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
+  }
   struct Key {
     std::int64_t x, y, z;
     int level;
