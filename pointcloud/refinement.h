@@ -42,16 +42,20 @@ struct RefinementOptions {
   ///     bun_zipper.ply                  2       angle    2.14e-4  3.79e-4            1.43    4.1
   ///                                     4       nearest  1.41e-4  4.02e-4            1.94    8.3
   ///                                     4       angle    1.74e-4  3.27e-4            1.51    11.6
+  ///   bunny00.off sampled, 4,000 random 10      nearest  1.63e-3  8.89e-3 (1.21e-2)  2.20    1.9
+  ///     points (Figure 11), bunny00.off 10      angle    3.34e-3  4.07e-3            1.62    3.3
   ///
-  /// The angle rings put their inserted points 1.2-1.8 times farther from S (their triangles p q
+  /// The angle rings put their inserted points 1.2-2.1 times farther from S (their triangles p q
   /// r are larger: the ring reaches across the gaps the k nearest leave, the paper's Figure 1),
-  /// but cover S better (cover 8-30 % lower than the nearest rings', its 95th percentile 16-51 %
-  /// lower) and spread the points more evenly (1.43-1.54 against 1.46-1.94): the k nearest keep
+  /// but cover S better (cover 8-54 % lower than the nearest rings', its 95th percentile 16-67 %
+  /// lower) and spread the points more evenly (1.43-1.62 against 1.46-2.20): the k nearest keep
   /// inserting where points already crowd (at factor 4 the median spacing of their result is
-  /// 0.65-0.67 of the angle rings'). rms + cover is lower with the angle rings in five of the six
-  /// cases (armadillo at 2: +1.5 %). They take 1.3-1.7 times the CPU time. Refinement is to fill
-  /// the surface, so the angle rings are the default. (The loop before both kinds: the nearest
-  /// rings' rms and cover within 1 %, spread within 4 %, 2.0-3.3 times their CPU time.)
+  /// 0.65-0.67 of the angle rings'), and on the random sampling of Figure 11 they leave its holes
+  /// open (95th percentile of cover 2.2e-2, the input's 2.4e-2; angle rings 7.2e-3). rms + cover
+  /// is lower with the angle rings in six of the seven cases (armadillo at 2: +1.5 %). They take
+  /// 1.3-1.8 times the CPU time. Refinement is to fill the surface: the angle rings are the
+  /// default. (The loop before both kinds: the nearest rings' rms and cover within 1 %, spread
+  /// within 4 %, 2.0-3.3 times their CPU time.)
   ReductionRings rings = ReductionRings::Angle;
   ProgressCallback progress;  ///< stage "refinement"
 };
