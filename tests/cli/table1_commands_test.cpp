@@ -76,10 +76,16 @@ TEST(Table1Command, EveryBaselineAtBothSettingsTimedByItsLibraryCallsAlone) {
       wrapper += steps[own].get<double>();
     }
     EXPECT_GT(wrapper, 0.0);
-    // The process computed the library's calls and the wrapper's steps (and reading the
-    // options): never less than their sum.
-    EXPECT_LE(row["seconds"].get<double>() + wrapper, row["seconds_computing"].get<double>() + 1e-6)
-        << method;
+    // Each process computed its library calls and its wrapper's steps (and read the options):
+    // never less than their sum. Per run: the row's seconds_computing is the median over the
+    // runs on its own, which may come from another run than the steps (the median run's).
+    for (const auto& run : row["runs"]) {
+      double own = 0;
+      for (const char* step : {"conversion", "spacing", "cleanup"})
+        own += run["steps"][step].get<double>();
+      EXPECT_LE(run["seconds"].get<double>() + own, run["seconds_computing"].get<double>() + 1e-6)
+          << method;
+    }
     EXPECT_TRUE(row.contains("parameters")) << method;
   }
   EXPECT_EQ(lines, (std::set<std::string>{"fans", "cgal-delaunay defaults", "cgal-delaunay matched",
