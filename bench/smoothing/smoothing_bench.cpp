@@ -162,10 +162,9 @@ int main(int argc, char** argv) {
     std::map<std::string, std::map<std::string, std::vector<double>>> times;
     for (int rep = 0; rep < args.repeat; ++rep) {
       const bool first = rep == 0;
-      for (auto [name, op] :
-           {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
-            std::pair{"geometric", pf::pointcloud::SmoothingOperator::Geometric},
-            std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
+      for (auto [name, op] : {std::pair{"linsen", pf::pointcloud::SmoothingOperator::Linsen},
+                              std::pair{"geometric", pf::pointcloud::SmoothingOperator::Geometric},
+                              std::pair{"taubin", pf::pointcloud::SmoothingOperator::Taubin}}) {
         pf::pointcloud::SmoothingOptions o = args.ours;
         o.op = op;
         o.iterations = args.iterations;

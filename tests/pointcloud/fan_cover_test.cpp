@@ -22,13 +22,9 @@
 namespace pf::pointcloud {
 namespace {
 
-using Key = std::array<std::uint32_t, 3>;
+using Key = test::TriangleKey;
 
-Key sortedKey(const Triangle& t) {
-  Key k{t[0], t[1], t[2]};
-  std::sort(k.begin(), k.end());
-  return k;
-}
+using test::sortedKey;
 
 std::set<std::uint32_t> usedPoints(const std::vector<Triangle>& triangles) {
   std::set<std::uint32_t> used;

@@ -18,13 +18,9 @@
 namespace pf::pointcloud {
 namespace {
 
-using Key = std::array<std::uint32_t, 3>;
+using Key = test::TriangleKey;
 
-Key sortedKey(const Triangle& t) {
-  Key k{t[0], t[1], t[2]};
-  std::sort(k.begin(), k.end());
-  return k;
-}
+using test::sortedKey;
 
 // Oracle: every fan triangle of every point, as a set of sorted keys, and the total count.
 std::pair<std::set<Key>, std::size_t> allFanTriangles(const Neighbourhoods& nb) {

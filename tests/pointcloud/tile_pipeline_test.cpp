@@ -7,6 +7,7 @@
 #include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood_where.h"
 #include "pointcloud/progress.h"
+#include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
 
@@ -19,18 +20,14 @@
 namespace pf::pointcloud {
 namespace {
 
-using Key = std::array<std::uint32_t, 3>;
+using Key = test::TriangleKey;
 
 /// Normals of the same candidates fitted in the same order: equal up to float rounding.
 constexpr double kSameNormalCosine = 1.0 - 1e-6;
 /// A halo of this many mean spacings holds two candidate balls (k' = 24) of every own point.
 constexpr double kWideHaloSpacings = 12.0;
 
-Key sortedKey(const Triangle& t) {
-  Key k{t[0], t[1], t[2]};
-  std::sort(k.begin(), k.end());
-  return k;
-}
+using test::sortedKey;
 
 /// A wavy height field of n random points over the unit square (fixed seed).
 std::vector<Eigen::Vector3d> terrain(std::size_t n, unsigned seed) {

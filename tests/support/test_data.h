@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -69,5 +71,14 @@ pointcloud::PointCloud bumpySurface(std::size_t n, std::uint64_t seed);
 /// Squared distance evaluated as dx*dx + dy*dy + dz*dz, left to right: the arithmetic of the
 /// core's kd-tree (pointcloud/kd_tree.h), so that brute force agrees with it bit for bit.
 double squaredLeftToRight(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+/// A triangle's corners in ascending order: the same key for every rotation and orientation of
+/// it (the sets of triangles the fan tests compare).
+using TriangleKey = std::array<std::uint32_t, 3>;
+inline TriangleKey sortedKey(const pointcloud::Triangle& t) {
+  TriangleKey k{t[0], t[1], t[2]};
+  std::sort(k.begin(), k.end());
+  return k;
+}
 
 }  // namespace pf::test
