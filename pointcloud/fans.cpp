@@ -245,8 +245,7 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
     FanCoverOptions coverOptions;
     coverOptions.threads = options.normals.neighbourhood.threads;
     FanCover cover = fanCover(cloud.positions, normals.normals, fans.triangles, coverOptions);
-    std::vector<Triangle>().swap(fans.triangles);
-    fans.triangles = std::move(cover.triangles);
+    fans.triangles = std::move(cover.triangles);  // frees the full fans' storage
     result.coverDroppedByTwo = cover.droppedByTwo;
     result.coverDroppedSlivers = cover.droppedSlivers;
     result.secondsCover = secondsSince(coverStart);

@@ -112,8 +112,8 @@ def combine(summaries):
     out["seconds"] = {name: statistics.median(x["seconds"][name] for x in summaries)
                       for name in summaries[0]["seconds"]}
     out["total_s"] = out["seconds"]["total"]
+    out["stages"] = {name: dict(stage) for name, stage in out["stages"].items()}  # not the run's
     for name in out["stages"]:
-        out["stages"][name] = dict(out["stages"][name])
         out["stages"][name]["task_seconds_per_point"] = statistics.median(
             x["stages"][name]["task_seconds_per_point"] for x in summaries)
     out["task_seconds_per_point"] = statistics.median(x["task_seconds_per_point"]
