@@ -187,17 +187,15 @@ def _record_dtype(layout):
     return np.dtype(fields)
 
 
-def _records(layout, ids, owner, rank, positions, normals, colors):
-    out = np.empty(len(ids), dtype=_record_dtype(layout))
-    out["id"] = ids
-    out["owner"] = owner
-    out["rank"] = rank
-    out["pos"] = positions
-    if normals is not None:
-        out["normal"] = normals
-    if colors is not None:
-        out["color"] = colors
-    return out
+def _records(layout, start, members, owner, rank, positions, normals, colors):
+    """The records of the chunk's points `members` (indices into the chunk's arrays, the chunk
+    starting at vertex `start`), assembled by the core in one pass."""
+    import pointfan._pointfan as core
+
+    raw = core.tile_records(start, members, owner, rank, positions,
+                            normals=normals if layout.has_normals else None,
+                            colors=colors if layout.has_colors else None)
+    return raw.view(_record_dtype(layout))
 
 
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
@@ -210,10 +208,8 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
     part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
-    members = part["members"]
-    data = _records(layout, start + members, part["owner"][members], part["rank"][members],
-                    positions[members], None if normals is None else normals[members],
-                    None if colors is None else colors[members])
+    data = _records(layout, start, part["members"], part["owner"], part["rank"], positions,
+                    normals, colors)
     # Raw records (no header to parse): a tile reads its slice of every chunk at its offset.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
@@ -253,10 +249,7 @@ def _gather_direct(t, layout, chunk_list, tiles, ext_lo, ext_hi):
         part = core.tile_partition(positions, tiles.nodes, tiles.lo, tiles.hi)
         owner, rank = part["owner"], part["rank"]
         inside = np.flatnonzero(tiling.in_box(positions, ext_lo, ext_hi))
-        parts.append(_records(layout, start + inside, owner[inside], rank[inside],
-                              positions[inside],
-                              None if normals is None else normals[inside],
-                              None if colors is None else colors[inside]))
+        parts.append(_records(layout, start, inside, owner, rank, positions, normals, colors))
     data = np.concatenate(parts)
     return data[np.argsort(data["id"], kind="stable")]
 
@@ -418,6 +411,20 @@ def _compare_tile(t, folder):
     return info
 
 
+def _flush(path):
+    """Waits until the file's written pages are on the disk (fdatasync). Every write task ends
+    with it: the output is renamed into place only once it is durable (a temporary renamed before
+    its data reached the disk can be an empty file after a crash), and the stage is charged the
+    disk time of what it writes at every size, not only once the dirty pages pass the kernel's
+    limits (without it, 10^7 points' 1.1 GB of output stayed in the page cache after the stage
+    and 10^8 points' 11 GB did not: the stage grew 24.6x for 10 times the points)."""
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        os.fdatasync(fd)
+    finally:
+        os.close(fd)
+
+
 def _write_rows(out_layout, first, rows):
     """rows as vertices first .. first + len(rows) - 1 of the output, in one write of their
     byte range (out_layout: the layout of the output's header, read back by the core)."""
@@ -472,6 +479,7 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     else:
         _fill_rows(rows, positions, values, colors)
     _write_rows(out_layout, first, rows)
+    _flush(out_layout.path)
     return _task_info(start_time, cpu_start)
 
 
@@ -508,6 +516,7 @@ def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out
         rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
         _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
         _write_rows(out_layout, vertex_offset, rows)
+        _flush(out_layout.path)
     if op == "fans" and face_runs:
         # The faces follow the vertex records; every face of the output is a triangle record.
         size = _FACE_DTYPE.itemsize
@@ -525,6 +534,7 @@ def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out
                 else:
                     _copy_range(source, destination, done * size, n * size, start + done * size)
                 done += n
+            os.fdatasync(destination)
         finally:
             os.close(source)
             os.close(destination)
@@ -993,6 +1003,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             with open(tmp_output, "wb") as f:
                 f.write(header)
                 f.truncate(size)
+                f.flush()
+                os.fdatasync(f.fileno())
             out_layout = tiling.ply_layout(tmp_output)
             assert out_layout.record_size == vertex_dtype.itemsize, (out_layout, vertex_dtype)
             futures = []
@@ -1014,6 +1026,13 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                       key=[f"write-{run_key}-{t}" for t in order])
             writes = _wait(client, futures, show_progress)
             os.replace(tmp_output, output_path)
+            # The rename itself on the disk too (the folder's entry).
+            with contextlib.suppress(OSError):
+                folder_fd = os.open(out_dir, os.O_RDONLY)
+                try:
+                    os.fsync(folder_fd)
+                finally:
+                    os.close(folder_fd)
         stages.record("write", writes, n_workers)
 
         seconds = dict(stages.seconds)

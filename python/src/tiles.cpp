@@ -320,6 +320,29 @@ struct KdNodes {
     if (x < r[1] + reach) near(p, reach, std::size_t(r[2]), visit);
     if (x >= r[1] - reach) near(p, reach, std::size_t(r[3]), visit);
   }
+
+  /// owner(p), and in `leaves` every leaf near(p, reach) visits, found in one descent.
+  std::int32_t ownerAndNear(const Eigen::Vector3d& p, double reach,
+                            std::vector<std::int32_t>& leaves) const {
+    std::int32_t found = -1;
+    descend(p, reach, 0, true, found, leaves);
+    return found;
+  }
+
+ private:
+  void descend(const Eigen::Vector3d& p, double reach, std::size_t node, bool onPath,
+               std::int32_t& found, std::vector<std::int32_t>& leaves) const {
+    const auto& r = rows[node];
+    if (r[0] < 0) {
+      if (onPath) found = std::int32_t(r[2]);
+      leaves.push_back(std::int32_t(r[2]));
+      return;
+    }
+    const double x = p[int(r[0])];
+    const bool left = x < r[1];  // owner()'s rule
+    if (x < r[1] + reach) descend(p, reach, std::size_t(r[2]), onPath && left, found, leaves);
+    if (x >= r[1] - reach) descend(p, reach, std::size_t(r[3]), onPath && !left, found, leaves);
+  }
 };
 
 KdNodes kdNodes(const py::handle& nodes) {
@@ -423,14 +446,6 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           std::vector<std::vector<std::int64_t>> halo(tiles);
-          for (std::size_t i = 0; i < n; ++i) {
-            const std::int32_t t = kd.owner(points[i]);
-            if (t < 0 || std::size_t(t) >= tiles)
-              throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
-                               std::to_string(tiles));
-            owner[i] = t;
-            rank[i] = std::uint32_t(counts[2 * std::size_t(t)]++);
-          }
           // The halo copies: the tiles whose extended box holds the point, found by walking the
           // split with the largest margin of any tile's extended box beyond its cell.
           double margin = 0;
@@ -461,16 +476,26 @@ void registerTiles(py::module_& m) {
                   margin = std::max(margin, hi[t][a] - cellHi[t][a]);
               }
           }
+          // Owner and nearby leaves in one descent (two, the owner's and near()'s, took 0.33 s
+          // per chunk of 2 x 10^6 points at 100 tiles, a third of the partition task).
+          std::vector<std::int32_t> near;
           for (std::size_t i = 0; i < n; ++i) {
             const Eigen::Vector3d& p = points[i];
-            kd.near(p, margin, 0, [&](std::int32_t t) {
-              if (t == owner[i] || t < 0 || std::size_t(t) >= tiles) return;
-              const auto& l = lo[std::size_t(t)];
-              const auto& h = hi[std::size_t(t)];
+            near.clear();
+            const std::int32_t t = kd.ownerAndNear(p, margin, near);
+            if (t < 0 || std::size_t(t) >= tiles)
+              throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
+                               std::to_string(tiles));
+            owner[i] = t;
+            rank[i] = std::uint32_t(counts[2 * std::size_t(t)]++);
+            for (const std::int32_t u : near) {
+              if (u == t || u < 0 || std::size_t(u) >= tiles) continue;
+              const auto& l = lo[std::size_t(u)];
+              const auto& h = hi[std::size_t(u)];
               if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() &&
                   p.y() <= h.y() && p.z() <= h.z())
-                halo[std::size_t(t)].push_back(std::int64_t(i));
-            });
+                halo[std::size_t(u)].push_back(std::int64_t(i));
+            }
           }
           // Members: per tile its own points, then its halo copies, each ascending.
           std::vector<std::int64_t> cursor(tiles);
@@ -500,6 +525,68 @@ void registerTiles(py::module_& m) {
       "points, halo copies), offsets (T + 1,) and members: for each tile its own points, then "
       "the other tiles' points inside its closed extended box [ext_lo[t], ext_hi[t]], each "
       "ascending (indices into positions).");
+
+  m.def(
+      "tile_records",
+      [](std::int64_t start, py::object members, py::object owner, py::object rank,
+         py::object positions, py::object normals, py::object colors) {
+        using Index = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
+        const auto m = Index::ensure(members);
+        const auto o =
+            py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(owner);
+        const auto r =
+            py::array_t<std::uint32_t, py::array::c_style | py::array::forcecast>::ensure(rank);
+        const auto p =
+            py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions);
+        if (!m || !o || !r || !p || m.ndim() != 1 || o.ndim() != 1 || r.ndim() != 1 ||
+            p.ndim() != 2 || p.shape(1) != 3)
+          throw InputError("tile_records: members (m,), owner (n,), rank (n,), positions (n, 3)");
+        const auto n = static_cast<std::size_t>(p.shape(0));
+        if (std::size_t(o.shape(0)) != n || std::size_t(r.shape(0)) != n)
+          throw InputError("tile_records: owner and rank need one entry per position");
+        using Float = py::array_t<float, py::array::c_style | py::array::forcecast>;
+        Float nrm, col;
+        const auto extra = [n](const py::object& a, Float& out, const char* what) {
+          if (a.is_none()) return false;
+          out = Float::ensure(a);
+          if (!out || out.ndim() != 2 || out.shape(1) != 3 || std::size_t(out.shape(0)) != n)
+            throw InputError(std::string("tile_records: ") + what + " must be (n, 3)");
+          return true;
+        };
+        const bool hasNormals = extra(normals, nrm, "normals");
+        const bool hasColors = extra(colors, col, "colors");
+        // The record of distributed._record_dtype, packed: id int64, owner int32, rank uint32,
+        // pos 3 x float64, then normal and colour 3 x float32 where the input has them.
+        const std::size_t size = 40 + (hasNormals ? 12 : 0) + (hasColors ? 12 : 0);
+        const auto count = static_cast<std::size_t>(m.shape(0));
+        py::array_t<std::uint8_t> out(py::ssize_t(count * size));
+        {
+          py::gil_scoped_release release;
+          const std::int64_t* idx = m.data();
+          std::uint8_t* dst = out.mutable_data();
+          for (std::size_t j = 0; j < count; ++j, dst += size) {
+            const std::int64_t i = idx[j];
+            if (i < 0 || std::size_t(i) >= n)
+              throw InputError("tile_records: member " + std::to_string(i) + " out of range");
+            const std::int64_t id = start + i;
+            std::memcpy(dst, &id, 8);
+            std::memcpy(dst + 8, o.data() + i, 4);
+            std::memcpy(dst + 12, r.data() + i, 4);
+            std::memcpy(dst + 16, p.data() + 3 * i, 24);
+            std::size_t at = 40;
+            if (hasNormals) std::memcpy(dst + at, nrm.data() + 3 * i, 12), at += 12;
+            if (hasColors) std::memcpy(dst + at, col.data() + 3 * i, 12);
+          }
+        }
+        return out;
+      },
+      py::arg("start"), py::arg("members"), py::arg("owner"), py::arg("rank"), py::arg("positions"),
+      py::arg("normals") = py::none(), py::arg("colors") = py::none(),
+      "The partition's raw records of the points `members` (indices into the chunk's arrays) "
+      "in that order, as bytes (m * record size,) uint8 to view as the driver's record dtype: "
+      "id (start + index) int64, owner int32, rank uint32, pos 3 x float64, then normal and "
+      "colour 3 x float32 when given. One pass in C++: assembling them field by field in NumPy "
+      "took 0.25-0.55 s per chunk of 2 x 10^6 points, this about 0.03 s.");
 
   m.def(
       "tile_smooth",

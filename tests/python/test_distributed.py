@@ -232,6 +232,41 @@ def test_the_partition_matches_box_membership():
         assert tuple(part["counts"][t]) == (len(own), len(copies))
 
 
+@pytest.mark.parametrize("normals,colors", [(False, False), (True, False), (True, True)])
+def test_the_partition_records_hold_each_member_s_fields(normals, colors):
+    """tile_records (C++, one pass) against the fields set one by one: every member's global
+    index, owner, rank, position and (where the input has them) normal and colour, in the
+    members' order, at the offsets of the driver's record dtype."""
+    rng = np.random.default_rng(8)
+    n, start = 3000, 7_000_000_000  # a start beyond 2^32: ids stay int64
+    positions = rng.random((n, 3))
+    nrm = rng.standard_normal((n, 3)).astype(np.float32) if normals else None
+    col = rng.random((n, 3)).astype(np.float32) if colors else None
+    tiles = distributed.tiling.kd_split(positions[::3], 5)
+    ext_lo, ext_hi = distributed.tiling.extended_boxes(tiles, 0.05)
+    part = pointfan._pointfan.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
+    members = part["members"]
+    assert len(members) > n  # halo copies: some points twice
+
+    class Layout:
+        has_normals, has_colors = normals, colors
+
+    records = distributed._records(Layout, start, members, part["owner"], part["rank"],
+                                   positions, nrm, col)
+    assert records.dtype == distributed._record_dtype(Layout) and len(records) == len(members)
+    np.testing.assert_array_equal(records["id"], start + members)
+    np.testing.assert_array_equal(records["owner"], part["owner"][members])
+    np.testing.assert_array_equal(records["rank"], part["rank"][members])
+    np.testing.assert_array_equal(records["pos"], positions[members])
+    if normals:
+        np.testing.assert_array_equal(records["normal"], nrm[members])
+    if colors:
+        np.testing.assert_array_equal(records["color"], col[members])
+    with pytest.raises(pointfan.InputError, match="out of range"):
+        distributed._records(Layout, start, np.array([n]), part["owner"], part["rank"],
+                             positions, nrm, col)
+
+
 def test_a_tile_does_not_depend_on_its_thread_count(bunny_cloud):
     """The one-call tile pipeline gives the same normals, pieces and face records on one thread
     as on two (the core's rings, tree and fans do not depend on the thread count)."""
