@@ -411,16 +411,30 @@ def _compare_tile(t, folder):
     return info
 
 
-def _flush(path):
-    """Waits until the file's written pages are on the disk (fdatasync). Every write task ends
-    with it: the output is renamed into place only once it is durable (a temporary renamed before
-    its data reached the disk can be an empty file after a crash), and the stage is charged the
-    disk time of what it writes at every size, not only once the dirty pages pass the kernel's
-    limits (without it, 10^7 points' 1.1 GB of output stayed in the page cache after the stage
-    and 10^8 points' 11 GB did not: the stage grew 24.6x for 10 times the points)."""
-    fd = os.open(path, os.O_WRONLY)
+def _flush(fd, offset, length):
+    """Waits until the open file's written pages are on the disk (fdatasync), then drops the
+    byte range offset .. offset + length - 1 (now clean) from the page cache. Every write task
+    ends with it. The output is renamed into place only once it is durable (a temporary renamed
+    before its data reached the disk can be an empty file after a crash), and the stage is
+    charged the disk time of what it writes at every size, not only once the dirty pages pass
+    the kernel's limits: without it 10^7 points' 1.1 GB of output stayed in the page cache after
+    the stage and 10^8 points' 11 GB did not, so the stage grew 24.6x for 10 times the points.
+    Dropping the written range keeps the cache for what the other write tasks still read (the
+    input's positions, the tiles' normals and faces)."""
+    os.fdatasync(fd)
+    with contextlib.suppress(OSError, AttributeError):
+        os.posix_fadvise(fd, offset, length, os.POSIX_FADV_DONTNEED)
+
+
+def _vertex_bytes(out_layout, first, count):
+    """(offset, length) in the output of vertices first .. first + count - 1."""
+    return out_layout.offset + first * out_layout.record_size, count * out_layout.record_size
+
+
+def _flush_vertices(out_layout, first, count):
+    fd = os.open(out_layout.path, os.O_WRONLY)
     try:
-        os.fdatasync(fd)
+        _flush(fd, *_vertex_bytes(out_layout, first, count))
     finally:
         os.close(fd)
 
@@ -479,7 +493,7 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     else:
         _fill_rows(rows, positions, values, colors)
     _write_rows(out_layout, first, rows)
-    _flush(out_layout.path)
+    _flush_vertices(out_layout, first, count)
     return _task_info(start_time, cpu_start)
 
 
@@ -505,18 +519,24 @@ def _copy_range(source, destination, at, length, offset):
 
 
 def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out_layout,
-                vertex_dtype):
+                vertex_dtype, keep_work=False):
     """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
     (fans, from its face records: copied as they are, and the runs of flipped pieces turned);
-    the vertices of the other operators go through _write_vertex_range."""
+    the vertices of the other operators go through _write_vertex_range. A tile's face records
+    are deleted once they are on the disk in the output (unless keep_work), so that their page
+    cache (13 bytes a triangle, 7.8 GB at 10^8 points) is free for the rest of the stage; a
+    marker written before says so to a run of this task again (its worker died after the copy)."""
     start_time, cpu_start = time.perf_counter(), time.process_time()
+    copied = _tile_path(folder, t, "faces.copied")
+    if op == "fans" and os.path.exists(copied):
+        return _task_info(start_time, cpu_start)
     if op == "reduce":
         with np.load(_tile_path(folder, t, "done.npz")) as f:
             arrays = {name: f[name] for name in f.files}
         rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
         _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
         _write_rows(out_layout, vertex_offset, rows)
-        _flush(out_layout.path)
+        _flush_vertices(out_layout, vertex_offset, len(rows))
     if op == "fans" and face_runs:
         # The faces follow the vertex records; every face of the output is a triangle record.
         size = _FACE_DTYPE.itemsize
@@ -534,10 +554,13 @@ def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out
                 else:
                     _copy_range(source, destination, done * size, n * size, start + done * size)
                 done += n
-            os.fdatasync(destination)
+            _flush(destination, start, done * size)
         finally:
             os.close(source)
             os.close(destination)
+        if not keep_work:
+            open(copied, "wb").close()
+            os.remove(_tile_path(folder, t, "faces.bin"))
     return _task_info(start_time, cpu_start)
 
 
@@ -1022,7 +1045,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                       [sorted(flips.get(t, ())) for t in order],
                                       [summaries[t].get("face_runs", []) for t in order], op=op,
                                       folder=folder, out_layout=out_layout,
-                                      vertex_dtype=vertex_dtype,
+                                      vertex_dtype=vertex_dtype, keep_work=keep_work,
                                       key=[f"write-{run_key}-{t}" for t in order])
             writes = _wait(client, futures, show_progress)
             os.replace(tmp_output, output_path)
