@@ -187,15 +187,16 @@ def _record_dtype(layout):
     return np.dtype(fields)
 
 
-def _records(layout, start, members, owner, rank, positions, normals, colors):
+def _records(layout, start, members, owner, rank, positions, normals, colors, path=None):
     """The records of the chunk's points `members` (indices into the chunk's arrays, the chunk
-    starting at vertex `start`), assembled by the core in one pass."""
+    starting at vertex `start`), assembled by the core in one pass; with `path` written to that
+    file instead (returns None)."""
     import pointfan._pointfan as core
 
     raw = core.tile_records(start, members, owner, rank, positions,
                             normals=normals if layout.has_normals else None,
-                            colors=colors if layout.has_colors else None)
-    return raw.view(_record_dtype(layout))
+                            colors=colors if layout.has_colors else None, path=path)
+    return None if path is not None else raw.view(_record_dtype(layout))
 
 
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
@@ -208,12 +209,11 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
     part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
-    data = _records(layout, start, part["members"], part["owner"], part["rank"], positions,
-                    normals, colors)
     # Raw records (no header to parse): a tile reads its slice of every chunk at its offset.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
-    data.tofile(tmp)
+    _records(layout, start, part["members"], part["owner"], part["rank"], positions, normals,
+             colors, path=tmp)
     os.replace(tmp, path)
     info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]

@@ -40,12 +40,16 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <numeric>
+#include <stdexcept>
 #include <unordered_map>
 
 namespace pf::python {
@@ -529,7 +533,7 @@ void registerTiles(py::module_& m) {
   m.def(
       "tile_records",
       [](std::int64_t start, py::object members, py::object owner, py::object rank,
-         py::object positions, py::object normals, py::object colors) {
+         py::object positions, py::object normals, py::object colors, py::object path) {
         using Index = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
         const auto m = Index::ensure(members);
         const auto o =
@@ -559,12 +563,9 @@ void registerTiles(py::module_& m) {
         // pos 3 x float64, then normal and colour 3 x float32 where the input has them.
         const std::size_t size = 40 + (hasNormals ? 12 : 0) + (hasColors ? 12 : 0);
         const auto count = static_cast<std::size_t>(m.shape(0));
-        py::array_t<std::uint8_t> out(py::ssize_t(count * size));
-        {
-          py::gil_scoped_release release;
-          const std::int64_t* idx = m.data();
-          std::uint8_t* dst = out.mutable_data();
-          for (std::size_t j = 0; j < count; ++j, dst += size) {
+        const std::int64_t* idx = m.data();
+        const auto fill = [&](std::uint8_t* dst, std::size_t j0, std::size_t j1) {
+          for (std::size_t j = j0; j < j1; ++j, dst += size) {
             const std::int64_t i = idx[j];
             if (i < 0 || std::size_t(i) >= n)
               throw InputError("tile_records: member " + std::to_string(i) + " out of range");
@@ -577,16 +578,44 @@ void registerTiles(py::module_& m) {
             if (hasNormals) std::memcpy(dst + at, nrm.data() + 3 * i, 12), at += 12;
             if (hasColors) std::memcpy(dst + at, col.data() + 3 * i, 12);
           }
+        };
+        if (path.is_none()) {
+          py::array_t<std::uint8_t> out(py::ssize_t(count * size));
+          std::uint8_t* dst = out.mutable_data();
+          py::gil_scoped_release release;
+          fill(dst, 0, count);
+          return py::object(std::move(out));
         }
-        return out;
+        // Straight to the file through one small buffer: a fresh array of a chunk's records
+        // (80 MB) cost 0.25 s of page faults per chunk in a long-lived worker, more than
+        // filling it (0.07 s).
+        const std::string file = py::str(path);
+        {
+          py::gil_scoped_release release;
+          std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(file.c_str(), "wb"),
+                                                            &std::fclose);
+          if (!f) throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+          constexpr std::size_t kBlock = 16384;
+          std::vector<std::uint8_t> buffer(kBlock * size);
+          for (std::size_t j = 0; j < count; j += kBlock) {
+            const std::size_t e = std::min(count, j + kBlock);
+            fill(buffer.data(), j, e);
+            if (std::fwrite(buffer.data(), size, e - j, f.get()) != e - j)
+              throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+          }
+          if (std::fclose(f.release()) != 0)
+            throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+        }
+        return py::object(py::none());
       },
       py::arg("start"), py::arg("members"), py::arg("owner"), py::arg("rank"), py::arg("positions"),
-      py::arg("normals") = py::none(), py::arg("colors") = py::none(),
+      py::arg("normals") = py::none(), py::arg("colors") = py::none(), py::arg("path") = py::none(),
       "The partition's raw records of the points `members` (indices into the chunk's arrays) "
       "in that order, as bytes (m * record size,) uint8 to view as the driver's record dtype: "
       "id (start + index) int64, owner int32, rank uint32, pos 3 x float64, then normal and "
-      "colour 3 x float32 when given. One pass in C++: assembling them field by field in NumPy "
-      "took 0.25-0.55 s per chunk of 2 x 10^6 points, this about 0.03 s.");
+      "colour 3 x float32 when given; with `path`, written to that file instead (returns None). "
+      "One pass in C++: assembling them field by field in NumPy took 0.25-0.55 s per chunk of 2 "
+      "x 10^6 points, this 0.07 s.");
 
   m.def(
       "tile_smooth",

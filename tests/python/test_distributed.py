@@ -233,7 +233,7 @@ def test_the_partition_matches_box_membership():
 
 
 @pytest.mark.parametrize("normals,colors", [(False, False), (True, False), (True, True)])
-def test_the_partition_records_hold_each_member_s_fields(normals, colors):
+def test_the_partition_records_hold_each_member_s_fields(normals, colors, tmp_path):
     """tile_records (C++, one pass) against the fields set one by one: every member's global
     index, owner, rank, position and (where the input has them) normal and colour, in the
     members' order, at the offsets of the driver's record dtype."""
@@ -262,6 +262,12 @@ def test_the_partition_records_hold_each_member_s_fields(normals, colors):
         np.testing.assert_array_equal(records["normal"], nrm[members])
     if colors:
         np.testing.assert_array_equal(records["color"], col[members])
+    # Written straight to a file (the partition task's way), through blocks of 16,384
+    # records: the same bytes.
+    path = tmp_path / "records.bin"
+    assert distributed._records(Layout, start, members, part["owner"], part["rank"], positions,
+                                nrm, col, path=str(path)) is None
+    assert path.read_bytes() == records.tobytes()
     with pytest.raises(pointfan.InputError, match="out of range"):
         distributed._records(Layout, start, np.array([n]), part["owner"], part["rank"],
                              positions, nrm, col)
