@@ -8,7 +8,9 @@ per tile and the scheduler overhead per task (wall time x workers - task time, p
 the run's JSON index. Every size but the largest runs --repeat-small times (default 3) and its
 stages are the medians of those runs: on this shared virtual machine a 40-second run varies by
 +-25 % from one run to the next, which the growth from the smaller size to the largest would
-otherwise carry. Before every run the page cache is dropped where this process may (root:
+otherwise carry. After each size's runs, the disk's own time to write as many bytes as the
+output (``disk_write_s``: write and fdatasync, page cache dropped; the floor of the write stage,
+which flushes its output). Before every run the page cache is dropped where this process may (root:
 /proc/sys/vm/drop_caches), so that every run starts with its input on disk, as the first run
 on a cluster would; `page_cache_dropped` says whether it was.
 
@@ -45,6 +47,27 @@ def drop_page_cache():
         return False
 
 
+def disk_write_seconds(folder, size, block=1 << 26):
+    """Seconds to write `size` bytes (random, in blocks of 64 MiB) to a new file in `folder`
+    and fdatasync it, the page cache dropped before: what the disk itself needs for an output of
+    that size, measured in the same run as the write stage it bounds."""
+    drop_page_cache()
+    data = os.urandom(block)
+    path = os.path.join(folder, f".disk-write-{os.getpid()}.bin")
+    start = time.perf_counter()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        done = 0
+        while done < size:
+            done += os.write(fd, data[:min(block, size - done)])
+        os.fdatasync(fd)
+    finally:
+        os.close(fd)
+        seconds = time.perf_counter() - start
+        os.remove(path)
+    return seconds
+
+
 def run_size(points, args):
     data = os.path.join(args.data_dir, f"terrain-{points}.ply")
     if not os.path.exists(data):
@@ -63,6 +86,7 @@ def run_size(points, args):
     subprocess.run(command, check=True)
     with open(index_path) as f:
         index = json.load(f)
+    index["output_bytes"] = os.path.getsize(out)
     if not args.keep_output:
         os.remove(out)
     index["page_cache_dropped"] = dropped
@@ -99,6 +123,7 @@ def summarise(index):
         "tile_points": [t["own"] + t["halo_points"] for t in tiles],
         "load_average_after": list(os.getloadavg()),
         "page_cache_dropped": index["page_cache_dropped"],
+        "output_bytes": index["output_bytes"],
     }
 
 
@@ -168,6 +193,14 @@ def main():
         repeats = 1 if size == max(sizes) else max(1, args.repeat_small)
         runs = [summarise(run_size(size, args)) for _ in range(repeats)]
         summaries.append(combine(runs))
+        # The disk's own time for the output's bytes (write + fdatasync), as often as the runs:
+        # the write stage flushes its output, so this is its floor at this size.
+        disk = [disk_write_seconds(args.data_dir, summaries[-1]["output_bytes"])
+                for _ in range(repeats)]
+        summaries[-1]["disk_write_s"] = statistics.median(disk)
+        summaries[-1]["disk_write_runs_s"] = disk
+        summaries[-1]["write_over_disk"] = (summaries[-1]["seconds"]["write"] /
+                                            summaries[-1]["disk_write_s"])
         print(json.dumps({k: v for k, v in summaries[-1].items()
                           if k not in ("tile_seconds", "tile_points")}, indent=1))
     largest = summaries[-1]
@@ -182,6 +215,9 @@ def main():
               f"({largest['points'] / summary['points']:.0f}x):")
         for name, g in summary["growth_to_largest"].items():
             print(f"  {name}: {g:.2f}x")
+        print(f"  the disk's own time for the outputs' bytes: "
+              f"{largest['disk_write_s'] / summary['disk_write_s']:.2f}x "
+              f"({summary['disk_write_s']:.2f} s -> {largest['disk_write_s']:.2f} s)")
     print("\nExpected time for 10^9 points (fans), from the largest run's rates: the tile stage as "
           "whole rounds of tiles of this size, the other stages' worker-seconds per point and the "
           "measured overhead per task spread over the workers (dedicated cores like this "
