@@ -299,3 +299,42 @@ def test_tile_threads_share_the_cores_among_the_dask_threads(dask_client, tmp_pa
     cores = len(os.sched_getaffinity(0))
     dask_threads = sum(w["nthreads"] for w in dask_client.scheduler_info()["workers"].values())
     assert threads == {socket.gethostname(): max(1, cores // dask_threads)}
+
+
+@pytest.mark.parametrize("flipped", [False, True])
+def test_a_tile_s_faces_copied_once_survive_a_rerun_of_the_write_task(tmp_path, flipped):
+    """The write task copies a tile's face records into the output (turned where the piece is
+    flipped), flushes them, marks the tile copied and deletes its records; run again (its worker
+    died after the copy), it leaves the output as it was."""
+    class Layout:
+        has_normals, has_colors = False, False
+
+    vertex_dtype = distributed._vertex_dtype("fans", Layout)
+    faces = np.zeros(3, dtype=distributed._FACE_DTYPE)
+    faces["n"] = 3
+    faces["v"] = [[0, 1, 2], [1, 3, 2], [2, 3, 4]]
+    folder = tmp_path / "work"
+    folder.mkdir()
+    faces.tofile(distributed._tile_path(str(folder), 0, "faces.bin"))
+    out = tmp_path / "out.ply"
+    header = distributed._ply_header(vertex_dtype, 5, 4)
+    with open(out, "wb") as f:
+        f.write(header)
+        f.truncate(len(header) + 5 * vertex_dtype.itemsize + 4 * distributed._FACE_DTYPE.itemsize)
+    layout = distributed.tiling.ply_layout(str(out))
+    # The tile's faces come after one face of another tile (face_offset 1), in two pieces.
+    args = dict(t=0, vertex_offset=0, face_offset=1, flips=[7] if flipped else [],
+                face_runs=[(3, 1), (7, 2)], op="fans", folder=str(folder), out_layout=layout,
+                vertex_dtype=vertex_dtype)
+    distributed._write_tile(**args)
+    start = len(header) + 5 * vertex_dtype.itemsize
+    written = np.fromfile(out, dtype=distributed._FACE_DTYPE, count=4, offset=start)
+    expected = faces.copy()
+    if flipped:
+        expected["v"][1:] = expected["v"][1:][:, [0, 2, 1]]
+    np.testing.assert_array_equal(written[1:], expected)
+    assert written[0]["n"] == 0  # the other tile's place is left alone
+    assert not os.path.exists(distributed._tile_path(str(folder), 0, "faces.bin"))
+    before = out.read_bytes()
+    distributed._write_tile(**args)
+    assert out.read_bytes() == before
