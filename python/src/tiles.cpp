@@ -324,29 +324,6 @@ struct KdNodes {
     if (x < r[1] + reach) near(p, reach, std::size_t(r[2]), visit);
     if (x >= r[1] - reach) near(p, reach, std::size_t(r[3]), visit);
   }
-
-  /// owner(p), and in `leaves` every leaf near(p, reach) visits, found in one descent.
-  std::int32_t ownerAndNear(const Eigen::Vector3d& p, double reach,
-                            std::vector<std::int32_t>& leaves) const {
-    std::int32_t found = -1;
-    descend(p, reach, 0, true, found, leaves);
-    return found;
-  }
-
- private:
-  void descend(const Eigen::Vector3d& p, double reach, std::size_t node, bool onPath,
-               std::int32_t& found, std::vector<std::int32_t>& leaves) const {
-    const auto& r = rows[node];
-    if (r[0] < 0) {
-      if (onPath) found = std::int32_t(r[2]);
-      leaves.push_back(std::int32_t(r[2]));
-      return;
-    }
-    const double x = p[int(r[0])];
-    const bool left = x < r[1];  // owner()'s rule
-    if (x < r[1] + reach) descend(p, reach, std::size_t(r[2]), onPath && left, found, leaves);
-    if (x >= r[1] - reach) descend(p, reach, std::size_t(r[3]), onPath && !left, found, leaves);
-  }
 };
 
 KdNodes kdNodes(const py::handle& nodes) {
@@ -453,9 +430,9 @@ void registerTiles(py::module_& m) {
           // The halo copies: the tiles whose extended box holds the point, found by walking the
           // split with the largest margin of any tile's extended box beyond its cell.
           double margin = 0;
+          std::vector<Eigen::Vector3d> cellLo(tiles, Eigen::Vector3d::Constant(-HUGE_VAL)),
+              cellHi(tiles, Eigen::Vector3d::Constant(HUGE_VAL));
           {
-            std::vector<Eigen::Vector3d> cellLo(tiles, Eigen::Vector3d::Constant(-HUGE_VAL)),
-                cellHi(tiles, Eigen::Vector3d::Constant(HUGE_VAL));
             std::function<void(std::size_t, Eigen::Vector3d, Eigen::Vector3d)> walk =
                 [&](std::size_t node, Eigen::Vector3d l, Eigen::Vector3d h) {
                   const auto& r = kd.rows[node];
@@ -480,18 +457,25 @@ void registerTiles(py::module_& m) {
                   margin = std::max(margin, hi[t][a] - cellHi[t][a]);
               }
           }
-          // Owner and nearby leaves in one descent (two, the owner's and near()'s, took 0.33 s
-          // per chunk of 2 x 10^6 points at 100 tiles, a third of the partition task).
+          // Only a point within the margin of its own cell's faces can lie in another tile's
+          // extended box (the cells tile space, and every extended box reaches at most the
+          // margin beyond its cell): the halo walk runs for those alone, a few per cent of the
+          // points. Walking every point (in one descent with its owner's) took 0.20 s per chunk
+          // of 2 x 10^6 terrain points at 100 tiles, two descents 0.33 s.
           std::vector<std::int32_t> near;
           for (std::size_t i = 0; i < n; ++i) {
             const Eigen::Vector3d& p = points[i];
-            near.clear();
-            const std::int32_t t = kd.ownerAndNear(p, margin, near);
+            const std::int32_t t = kd.owner(p);
             if (t < 0 || std::size_t(t) >= tiles)
               throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
                                std::to_string(tiles));
             owner[i] = t;
             rank[i] = std::uint32_t(counts[2 * std::size_t(t)]++);
+            const Eigen::Vector3d inside =
+                (p - cellLo[std::size_t(t)]).cwiseMin(cellHi[std::size_t(t)] - p);
+            if (inside.minCoeff() > margin) continue;
+            near.clear();
+            kd.near(p, margin, 0, [&](std::int32_t u) { near.push_back(u); });
             for (const std::int32_t u : near) {
               if (u == t || u < 0 || std::size_t(u) >= tiles) continue;
               const auto& l = lo[std::size_t(u)];
