@@ -44,8 +44,10 @@ a shared file system on a cluster, and only small summaries through the schedule
    and colours read from the same byte range of the input, normals or smoothed positions from
    each tile's contiguous rows for that chunk, flipped per piece); faces one task per tile,
    its records copied into the output at the offset from the tile counts (by the kernel,
-   ``os.copy_file_range``, and turned where their piece is flipped); reduced points one task
-   per tile.
+   ``os.copy_file_range``, and turned where their piece is flipped), its records deleted once
+   copied; reduced points one task per tile. Every write task ends with fdatasync of what it
+   wrote (the output is on the disk before it is renamed into place, and the stage is charged
+   the disk's time at every size) and drops those pages from the page cache.
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
