@@ -34,7 +34,9 @@ Reported per size, as medians over the rounds:
   (gather, the C++ call by its parts, results) and the equality of the outputs: triangles (as
   vertex sets) and normals (cosine > 0.999) in common with the single-machine output (fans). With --ops also normals, smooth (the CLI's defaults:
 10 iterations) and reduce (keep 0.1) against their commands, the rate figures only (their
-outputs are checked by tests/python/test_distributed.py). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
+outputs are checked by tests/python/test_distributed.py); --other-ops runs further operators on
+--other-sizes only (scripts/bench tiles: normals, smooth and reduce on 170,000 points in 8
+tiles). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
 included) on the first size. JSON on --out, a summary on stdout.
 """
 
@@ -148,6 +150,11 @@ def main():
     parser.add_argument("--ops", default="fans",
                         help="operators, comma separated (fans, normals, smooth, reduce; the "
                         "acceptance figures are those of fans)")
+    parser.add_argument("--other-ops", default="",
+                        help="operators run on --other-sizes only, comma separated (for example "
+                        "normals,smooth,reduce: every operator's tile rate, at one size)")
+    parser.add_argument("--other-sizes", default="170000:8",
+                        help="points:tiles of --other-ops (default 170000:8)")
     parser.add_argument("--out", help="JSON file")
     args = parser.parse_args()
 
@@ -170,7 +177,10 @@ def main():
     cluster_start = time.perf_counter() - start
     results = []
     try:
-        for op, (points, tiles) in [(op, size) for op in args.ops.split(",") for size in sizes]:
+        other_sizes = [tuple(int(x) for x in s.split(":")) for s in args.other_sizes.split(",")]
+        runs = [(op, size) for op in args.ops.split(",") for size in sizes]
+        runs += [(op, size) for op in args.other_ops.split(",") if op for size in other_sizes]
+        for op, (points, tiles) in runs:
             path = os.path.join(args.data_dir, f"bunny-{points}.ply")
             sample(pointfan_bin, args.mesh, points, path)
             single_out = os.path.join(args.data_dir, f"single-{op}-{points}.ply")
