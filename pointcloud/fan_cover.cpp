@@ -2,11 +2,14 @@
 
 #include "pointcloud/progress.h"
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -80,127 +83,165 @@ Stars starsOf(std::size_t n, const std::vector<Triangle>& triangles) {
   return s;
 }
 
-// A triangle (a, first, second) seen from its corner a, projected along a's normal with a at
-// the origin; `first` -> `second` counter-clockwise when usable.
-struct Corner {
-  std::uint32_t slot;
-  Eigen::Vector2d p1, p2;
-  std::uint32_t first, second;
-  double from, to;  // pseudo-angles of p1 and p2
-  double tol;       // how near a line a point counts as on it, for lines through p1 and p2
-  bool usable;
+// A point of a star other than its centre a, projected along a's normal with a at the origin.
+// Each is projected once however many of the star's triangles it is a corner of (the same
+// arithmetic as per triangle, so the same doubles).
+struct StarPoint {
+  std::uint32_t id;
+  Eigen::Vector3d d;      // x[id] - x[a]
+  Eigen::Vector2d p;      // d in a's tangent frame
+  double squared = 0;     // |p|^2 (the second pass)
+  double angle = 0;       // pseudoAngle(p) (the second pass)
+  std::uint32_t arc = 0;  // the arc counter-clockwise after p's direction (numberArcs)
 };
 
-class StarView {
- public:
-  StarView(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3f>& normals,
-           const std::vector<Triangle>& triangles, const Stars& stars)
-      : x_(x), normals_(normals), triangles_(triangles), stars_(stars) {}
+constexpr std::uint32_t kNoPoint = ~std::uint32_t(0);
 
-  void build(std::uint32_t a, std::vector<Corner>& out) const {
-    out.clear();
-    const Eigen::Vector3d n = normals_[a].cast<double>().normalized();
-    const Eigen::Vector3d e1 =
-        (std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
-            .cross(n)
-            .normalized();
-    const Eigen::Vector3d e2 = n.cross(e1);
-    const Eigen::Vector3d& xa = x_[a];
+// The star of one point: its distinct points, and per triangle at it the slot and the local
+// indices of the triangle's other two corners (in the triangle's order). `local` maps a point
+// index to its place in `points` (kNoPoint elsewhere), n entries per thread, reset after use.
+class Star {
+ public:
+  Star(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3f>& normals,
+       const std::vector<Triangle>& triangles, const Stars& stars)
+      : x_(x),
+        normals_(normals),
+        triangles_(triangles),
+        stars_(stars),
+        local_(x.size(), kNoPoint) {}
+
+  // Gathers the star of a; `full` also fills the squared norms and pseudo-angles.
+  void build(std::uint32_t a, bool full) {
+    for (const StarPoint& q : points) local_[q.id] = kNoPoint;
+    points.clear();
+    px.clear();
+    py.clear();
+    corners.clear();
+    n_ = normals_[a].cast<double>().normalized();
+    e1_ = (std::abs(n_.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+              .cross(n_)
+              .normalized();
+    e2_ = n_.cross(e1_);
+    a_ = a;
     for (std::uint32_t i = stars_.offsets[a]; i < stars_.offsets[a + 1]; ++i) {
       const std::uint32_t slot = stars_.slots[i];
       const Triangle& t = triangles_[slot / 3];
       const std::uint32_t j = slot % 3;
-      Corner c;
-      c.slot = slot;
-      c.first = t[(j + 1) % 3];
-      c.second = t[(j + 2) % 3];
-      const Eigen::Vector3d du = x_[c.first] - xa, dv = x_[c.second] - xa;
-      c.p1 = {du.dot(e1), du.dot(e2)};
-      c.p2 = {dv.dot(e1), dv.dot(e2)};
-      const Eigen::Vector3d facing = du.cross(dv);
-      const double along = facing.dot(n);
-      c.usable = cross(c.p1, c.p2) > 0 && along > 0 &&
-                 along * along > kMinFacingCosine * kMinFacingCosine * facing.squaredNorm();
-      c.tol = kOnLine * (c.p1.squaredNorm() + c.p2.squaredNorm());
-      c.from = pseudoAngle(c.p1);
-      c.to = pseudoAngle(c.p2);
-      out.push_back(c);
+      const std::uint32_t first = local(t[(j + 1) % 3], full);
+      corners.push_back({slot, first, local(t[(j + 2) % 3], full)});
     }
   }
 
+  const Eigen::Vector3d& normal() const { return n_; }
+
+  std::vector<StarPoint> points;
+  std::vector<double> px, py;  // the points' p, apart (for loops the compiler vectorises)
+  struct Slot {
+    std::uint32_t slot, first, second;  // first and second: into points
+  };
+  std::vector<Slot> corners;
+
  private:
+  std::uint32_t local(std::uint32_t id, bool full) {
+    if (local_[id] != kNoPoint) return local_[id];
+    StarPoint q;
+    q.id = id;
+    q.d = x_[id] - x_[a_];
+    q.p = {q.d.dot(e1_), q.d.dot(e2_)};
+    if (full) {
+      q.squared = q.p.squaredNorm();
+      q.angle = pseudoAngle(q.p);
+    }
+    local_[id] = std::uint32_t(points.size());
+    points.push_back(q);
+    px.push_back(q.p.x());
+    py.push_back(q.p.y());
+    return local_[id];
+  }
+
   const std::vector<Eigen::Vector3d>& x_;
   const std::vector<Eigen::Vector3f>& normals_;
   const std::vector<Triangle>& triangles_;
   const Stars& stars_;
+  std::vector<std::uint32_t> local_;
+  Eigen::Vector3d n_, e1_, e2_;
+  std::uint32_t a_ = 0;
 };
 
-// The distinct points of a star other than its centre, with their projections.
-struct StarPoint {
-  std::uint32_t id;
-  Eigen::Vector2d p;
-};
-
-void starPoints(const std::vector<Corner>& star, std::vector<StarPoint>& out) {
-  out.clear();
-  auto add = [&](std::uint32_t id, const Eigen::Vector2d& p) {
-    for (const StarPoint& q : out)
-      if (q.id == id) return;
-    out.push_back({id, p});
-  };
-  for (const Corner& c : star) {
-    add(c.first, c.p1);
-    add(c.second, c.p2);
-  }
-}
-
-// Star points strictly inside the circumcircle of the corner's triangle (a at the origin),
-// capped at kMaxCornerCount.
-std::uint32_t pointsInCircle(const Corner& c, const std::vector<StarPoint>& points) {
-  const double d = 2 * cross(c.p1, c.p2);
-  const double s1 = c.p1.squaredNorm(), s2 = c.p2.squaredNorm();
-  const Eigen::Vector2d centre((c.p2.y() * s1 - c.p1.y() * s2) / d,
-                               (c.p1.x() * s2 - c.p2.x() * s1) / d);
+// Star points strictly inside the circumcircle of the triangle (a, p1, p2), a at the origin,
+// other than p1 and p2 (local indices i1, i2), capped at kMaxCornerCount. All are tested and
+// p1's and p2's own results taken back out, which keeps the loop free of branches.
+std::uint32_t pointsInCircle(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, std::uint32_t i1,
+                             std::uint32_t i2, const std::vector<double>& px,
+                             const std::vector<double>& py) {
+  const double d = 2 * cross(p1, p2);
+  const double s1 = p1.squaredNorm(), s2 = p2.squaredNorm();
+  const Eigen::Vector2d centre((p2.y() * s1 - p1.y() * s2) / d, (p1.x() * s2 - p2.x() * s1) / d);
   const double limit = centre.squaredNorm() * (1 - kCircleMargin);
-  std::uint32_t inside = 0;
-  for (const StarPoint& q : points)
-    if (q.id != c.first && q.id != c.second && (q.p - centre).squaredNorm() < limit) ++inside;
-  return std::min(inside, kMaxCornerCount);
+  const double cx = centre.x(), cy = centre.y();
+  // (q - centre).squaredNorm() < limit, written out.
+  auto inside = [&](double qx, double qy) {
+    const double dx = qx - cx, dy = qy - cy;
+    return dx * dx + dy * dy < limit;
+  };
+  std::uint32_t count = 0;
+  for (std::size_t k = 0; k < px.size(); ++k) count += inside(px[k], py[k]);
+  count -= inside(px[i1], py[i1]) + inside(px[i2], py[i2]);
+  return std::min(count, kMaxCornerCount);
 }
+
+// A triangle (a, first, second) at its corner a, projected; `first` -> `second`
+// counter-clockwise.
+struct Corner {
+  Eigen::Vector2d p1, p2;
+  double from, to;     // pseudo-angles of p1 and p2
+  double tol;          // how near a line a point counts as on it, for lines through p1 and p2
+  std::uint64_t arcs;  // the star's angular arcs the sector spans (all when there are too many)
+};
 
 struct Piece {
   double lo, hi;
 };
 
-// Whether t's sector (a, first, second) is the union of the sectors of better triangles at a
-// whose far edges lie beyond (or on) t's far edge; `used` = pieces the cover took.
-bool coveredAt(const Corner& t, const Corner* better, const Corner* betterEnd,
-               std::vector<Piece>& pieces, int& used) {
+// Whether t's sector (a, first, second) is the union of the sectors of better usable triangles
+// at a whose far edges lie beyond (or on) t's far edge; `used` = pieces the cover took. The
+// better ones are `usable[i]` for the bits i of `candidates` (in rank order), or all of
+// `usable` when `all`; the others give no piece (the caller's choice).
+bool coveredAt(const Corner& t, const std::vector<Corner>& usable, bool all,
+               std::uint64_t candidates, std::vector<Piece>& pieces, int& used) {
   const double length = offset(t.to, t.from);
   const double tolT = t.tol;
   // A point of the cover's far edge at least as far out as t's far edge.
   auto beyondT = [&](const Eigen::Vector2d& w) { return orient(t.p1, t.p2, w) <= tolT; };
   pieces.clear();
-  for (const Corner* sp = better; sp != betterEnd; ++sp) {
-    const Corner& s = *sp;
-    if (!s.usable) continue;
+  std::uint64_t pieceArcs = 0;  // the arcs of the triangles that gave pieces
+  auto consider = [&](const Corner& s) {
     const double s0 = offset(s.from, t.from), s1 = offset(s.to, t.from);
-    if (s0 == s1) continue;
+    if (s0 == s1) return;
     const double tolS = s.tol;
     // t's ray through w meets s's far edge beyond t's far edge: w lies on a's side of it.
     auto insideS = [&](const Eigen::Vector2d& w) { return orient(s.p1, s.p2, w) >= -tolS; };
     if (s0 < s1) {
-      if (s0 >= length) continue;
+      if (s0 >= length) return;
       const bool endsInside = s1 < length;
       if (beyondT(s.p1) && (endsInside ? beyondT(s.p2) : insideS(t.p2)))
-        pieces.push_back({s0, endsInside ? s1 : length});
+        pieces.push_back({s0, endsInside ? s1 : length}), pieceArcs |= s.arcs;
     } else {  // through t's first ray: [s0, 4) and [0, s1]
       const bool endsInside = s1 < length;
       if (s1 > 0 && insideS(t.p1) && (endsInside ? beyondT(s.p2) : insideS(t.p2)))
-        pieces.push_back({0.0, endsInside ? s1 : length});
-      if (s0 < length && beyondT(s.p1) && insideS(t.p2)) pieces.push_back({s0, length});
+        pieces.push_back({0.0, endsInside ? s1 : length}), pieceArcs |= s.arcs;
+      if (s0 < length && beyondT(s.p1) && insideS(t.p2))
+        pieces.push_back({s0, length}), pieceArcs |= s.arcs;
     }
+  };
+  if (all) {
+    for (const Corner& s : usable) consider(s);
+  } else {
+    for (std::uint64_t bits = candidates; bits != 0; bits &= bits - 1)
+      consider(usable[std::size_t(__builtin_ctzll(bits))]);
   }
+  // An arc of t in no piece's triangle is a gap (a piece spans whole arcs).
+  if ((pieceArcs & t.arcs) != t.arcs) return false;
   std::sort(pieces.begin(), pieces.end(),
             [](const Piece& p, const Piece& q) { return p.lo < q.lo; });
   double reach = 0;
@@ -216,8 +257,66 @@ bool coveredAt(const Corner& t, const Corner* better, const Corner* betterEnd,
   return false;
 }
 
+// Pseudo-angles closer than this are one direction for the arcs (far below any angle between
+// two points of a star, far above the rounding of coveredAt's offsets, about 1e-15): the arcs
+// then only rule out covers that coveredAt would refuse as well.
+constexpr double kSameDirection = 1e-12;
+constexpr std::uint32_t kMaxArcs = 64;
+
+// Numbers the star's directions counter-clockwise (pseudo-angles within kSameDirection of the
+// previous one join it) and gives every point its arc: the gap after its direction. Returns
+// the number of arcs.
+std::uint32_t numberArcs(std::vector<StarPoint>& points,
+                         std::vector<std::pair<double, std::uint32_t>>& byAngle) {
+  byAngle.clear();
+  for (std::uint32_t k = 0; k < points.size(); ++k) byAngle.push_back({points[k].angle, k});
+  std::sort(byAngle.begin(), byAngle.end());
+  std::uint32_t arc = 0;
+  for (std::size_t k = 0; k < byAngle.size(); ++k) {
+    if (k > 0 && byAngle[k].first - byAngle[k - 1].first > kSameDirection) ++arc;
+    points[byAngle[k].second].arc = arc;
+  }
+  std::uint32_t arcs = arc + 1;
+  // The last direction and the first (across angle 0 = 4) may be one too.
+  if (arcs > 1 && byAngle.front().first + 4 - byAngle.back().first <= kSameDirection) {
+    for (std::size_t k = byAngle.size(); k-- > 0 && points[byAngle[k].second].arc == arc;)
+      points[byAngle[k].second].arc = 0;
+    --arcs;
+  }
+  return arcs;
+}
+
+// The arcs from direction `from` counter-clockwise to direction `to`.
+std::uint64_t arcsBetween(std::uint32_t from, std::uint32_t to, std::uint32_t arcs) {
+  auto below = [](std::uint32_t k) {
+    return k >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << k) - 1;
+  };
+  if (from <= to) return below(to) & ~below(from);
+  return below(arcs) & ~(below(from) & ~below(to));
+}
+
 // Per-corner flags of the second pass.
 constexpr std::uint8_t kCovered = 1, kCoveredByTwo = 2, kBestAtPoint = 4;
+
+// What the order "better" reads of a triangle: the float bits of its longest edge's squared
+// length, which edge that is, and per corner the star points inside its circumcircle.
+struct RankParts {
+  std::uint32_t longestBits;
+  std::uint8_t longest;
+  std::uint8_t inCircle[3];
+};
+
+// A triangle's place in the order "better": its rank (points in circumcircles, at most 189,
+// then the float bits of the longest edge's squared length: 40 bits), packed with the corner's
+// position in its star into one integer; among equal ranks, the longest edge's vertices, then
+// the input index.
+constexpr int kAtBits = 24;
+constexpr std::uint64_t kAtMask = (std::uint64_t(1) << kAtBits) - 1;
+struct Tie {
+  std::uint64_t edge;
+  std::uint32_t index;
+  bool operator<(const Tie& o) const { return edge != o.edge ? edge < o.edge : index < o.index; }
+};
 
 }  // namespace
 
@@ -235,114 +334,210 @@ FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
                          " of a triangle is not one of " + std::to_string(n) + " points");
   FanCover result;
   if (count == 0) return result;
-  const Stars stars = starsOf(n, triangles);
-  const StarView view(x, normals, triangles, stars);
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  const Stars stars = starsOf(n, triangles);
   constexpr std::size_t kGrain = 1024;
+  tbb::enumerable_thread_specific<Star> starOfThread(
+      [&] { return Star(x, normals, triangles, stars); });
 
-  // Pass 1, per point: for each triangle at it, the star points inside its circumcircle.
-  std::vector<std::uint8_t> corner(3 * count, 0);
+  // Pass 1, per point: for each triangle at it, the star points inside its circumcircle; and,
+  // at its first corner, each triangle's longest edge (lengths taken from the smaller to the
+  // larger index, so that two triangles over one edge see the same float).
+  std::vector<RankParts> parts(count);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const auto& range) {
-      std::vector<Corner> star;
-      std::vector<StarPoint> points;
+      Star& star = starOfThread.local();
       for (std::size_t a = range.begin(); a != range.end(); ++a) {
-        view.build(std::uint32_t(a), star);
-        starPoints(star, points);
-        for (const Corner& c : star)
-          if (cross(c.p1, c.p2) > 0) corner[c.slot] = std::uint8_t(pointsInCircle(c, points));
-      }
-    });
-  });
-
-  // The rank of every triangle: its points in circumcircles, then its longest edge (lengths
-  // taken from the smaller to the larger index, so that two triangles over one edge see the
-  // same float), as one sortable integer; ties by that edge's vertices, then the index.
-  std::vector<std::uint64_t> rank(count);
-  std::vector<std::uint8_t> longest(count);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 1 << 14), [&](const auto& range) {
-      for (std::size_t i = range.begin(); i != range.end(); ++i) {
-        const Triangle& t = triangles[i];
-        float best = -1;
-        std::uint64_t bestKey = 0;
-        for (std::uint8_t e = 0; e < 3; ++e) {
-          const std::uint32_t lo = std::min(t[e], t[(e + 1) % 3]),
-                              hi = std::max(t[e], t[(e + 1) % 3]);
-          const float l2 = float((x[hi] - x[lo]).squaredNorm());
-          const std::uint64_t key = (std::uint64_t(lo) << 32) | hi;
-          if (l2 > best || (l2 == best && key < bestKey)) {
-            best = l2;
-            bestKey = key;
-            longest[i] = e;
+        star.build(std::uint32_t(a), false);
+        for (const Star::Slot& c : star.corners) {
+          const std::uint32_t slot = c.slot;
+          RankParts& r = parts[slot / 3];
+          const Eigen::Vector2d& p1 = star.points[c.first].p;
+          const Eigen::Vector2d& p2 = star.points[c.second].p;
+          r.inCircle[slot % 3] =
+              cross(p1, p2) > 0
+                  ? std::uint8_t(pointsInCircle(p1, p2, c.first, c.second, star.px, star.py))
+                  : 0;
+          if (slot % 3 != 0) continue;
+          const Triangle& t = triangles[slot / 3];
+          float best = -1;
+          std::uint64_t bestKey = 0;
+          for (std::uint8_t e = 0; e < 3; ++e) {
+            const std::uint32_t lo = std::min(t[e], t[(e + 1) % 3]),
+                                hi = std::max(t[e], t[(e + 1) % 3]);
+            const float l2 = float((x[hi] - x[lo]).squaredNorm());
+            const std::uint64_t key = (std::uint64_t(lo) << 32) | hi;
+            if (l2 > best || (l2 == best && key < bestKey)) {
+              best = l2;
+              bestKey = key;
+              r.longest = e;
+            }
           }
+          std::memcpy(&r.longestBits, &best, sizeof best);  // positive: sorts as its value
         }
-        std::uint32_t bits;
-        std::memcpy(&bits, &best, sizeof bits);  // a positive float's bits sort as its value
-        const std::uint64_t inCircles =
-            std::uint64_t(corner[3 * i]) + corner[3 * i + 1] + corner[3 * i + 2];
-        rank[i] = (inCircles << 32) | bits;
       }
     });
   });
-  auto edgeKey = [&](std::size_t i) {
-    const Triangle& t = triangles[i];
-    const std::uint32_t a = t[longest[i]], b = t[(longest[i] + 1) % 3];
-    return (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
-  };
-  auto better = [&](std::size_t i, std::size_t j) {
-    if (rank[i] != rank[j]) return rank[i] < rank[j];
-    const std::uint64_t ki = edgeKey(i), kj = edgeKey(j);
-    if (ki != kj) return ki < kj;
-    return i < j;
-  };
 
   // Pass 2, per point: which triangles at it are covered there by better ones, and its best.
-  std::fill(corner.begin(), corner.end(), 0);
+  // Each slot is written by its point's thread only; the other corners' flags are read, so
+  // that a triangle already kept (best at a point) or covered by two (all its flags can say)
+  // is not tried again: the flags' union, all that is used, comes out the same.
+  std::vector<std::atomic<std::uint8_t>> flags(3 * count);
+  auto mark = [&](std::uint32_t slot, std::uint8_t f) {
+    flags[slot].store(flags[slot].load(std::memory_order_relaxed) | f, std::memory_order_relaxed);
+  };
+  auto flagsOf = [&](std::size_t i) {
+    return flags[3 * i].load(std::memory_order_relaxed) |
+           flags[3 * i + 1].load(std::memory_order_relaxed) |
+           flags[3 * i + 2].load(std::memory_order_relaxed);
+  };
+  auto settled = [&](std::size_t i) {
+    const int f = flagsOf(i);
+    return (f & kBestAtPoint) || (f & (kCovered | kCoveredByTwo)) == (kCovered | kCoveredByTwo);
+  };
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const auto& range) {
-      std::vector<Corner> star;
+      Star& star = starOfThread.local();
+      std::vector<std::uint64_t> order;  // rank << kAtBits | position in the star
+      std::vector<Tie> ties;             // per position in the star
+      std::vector<Corner> usable;
       std::vector<Piece> pieces;
+      std::vector<std::pair<double, std::uint32_t>> byAngle;
+      std::array<std::uint64_t, kMaxArcs> spanning, startsIn, endsIn;
       for (std::size_t a = range.begin(); a != range.end(); ++a) {
-        view.build(std::uint32_t(a), star);
-        if (star.empty()) continue;
-        // Best first: a triangle's possible covers are the ones before it.
-        std::sort(star.begin(), star.end(),
-                  [&](const Corner& p, const Corner& q) { return better(p.slot / 3, q.slot / 3); });
-        corner[star[0].slot] |= kBestAtPoint;
-        for (std::size_t i = 1; i < star.size(); ++i) {
-          const Corner& c = star[i];
-          if (!c.usable) continue;
+        star.build(std::uint32_t(a), true);
+        const std::size_t size = star.corners.size();
+        if (size == 0) continue;
+        if (size > kAtMask)
+          throw InputError("fan cover: point " + std::to_string(a) + " is a corner of " +
+                           std::to_string(size) + " triangles (at most " + std::to_string(kAtMask) +
+                           ")");
+        order.clear();
+        ties.clear();
+        for (std::size_t i = 0; i < size; ++i) {
+          const std::uint32_t ti = star.corners[i].slot / 3;
+          const Triangle& t = triangles[ti];
+          const RankParts& r = parts[ti];
+          const std::uint64_t circles =
+              std::uint64_t(r.inCircle[0]) + r.inCircle[1] + r.inCircle[2];
+          const std::uint32_t u = t[r.longest], v = t[(r.longest + 1) % 3];
+          order.push_back((((circles << 32) | r.longestBits) << kAtBits) | i);
+          ties.push_back({(std::uint64_t(std::min(u, v)) << 32) | std::max(u, v), ti});
+        }
+        // Best first: a triangle's possible covers are the usable ones before it. Sorted by
+        // rank, then runs of one rank by their ties.
+        std::sort(order.begin(), order.end());
+        for (std::size_t k = 0; k + 1 < size;) {
+          std::size_t end = k + 1;
+          while (end < size && (order[end] >> kAtBits) == (order[k] >> kAtBits)) ++end;
+          if (end - k > 1)
+            std::sort(order.begin() + k, order.begin() + end,
+                      [&](std::uint64_t p, std::uint64_t q) {
+                        return ties[p & kAtMask] < ties[q & kAtMask];
+                      });
+          k = end;
+        }
+        mark(star.corners[order[0] & kAtMask].slot, kBestAtPoint);
+        const std::uint32_t arcs = numberArcs(star.points, byAngle);
+        usable.clear();
+        std::uint64_t reached = 0;  // the arcs of the usable triangles so far
+        // Per arc, the usable triangles so far that span it, and those that span none (within
+        // one direction): the candidates for a cover, while there are at most 64 of both
+        // (else every usable one is a candidate).
+        const bool byArc = arcs <= kMaxArcs;
+        if (byArc) {
+          std::fill(spanning.begin(), spanning.begin() + arcs, 0);
+          std::fill(startsIn.begin(), startsIn.begin() + arcs, 0);
+          std::fill(endsIn.begin(), endsIn.begin() + arcs, 0);
+        }
+        std::uint64_t spanningNone = 0;
+        const Eigen::Vector3d& normal = star.normal();
+        for (std::size_t k = 0; k < order.size(); ++k) {
+          const Star::Slot& corner = star.corners[order[k] & kAtMask];
+          const StarPoint &q1 = star.points[corner.first], &q2 = star.points[corner.second];
+          const Eigen::Vector3d facing = q1.d.cross(q2.d);
+          const double along = facing.dot(normal);
+          if (!(cross(q1.p, q2.p) > 0 && along > 0 &&
+                along * along > kMinFacingCosine * kMinFacingCosine * facing.squaredNorm()))
+            continue;
+          const Corner c{q1.p,
+                         q2.p,
+                         q1.angle,
+                         q2.angle,
+                         kOnLine * (q1.squared + q2.squared),
+                         byArc ? arcsBetween(q1.arc, q2.arc, arcs) : ~std::uint64_t(0)};
           int used = 0;
-          if (coveredAt(c, star.data(), star.data() + i, pieces, used))
-            corner[c.slot] |= std::uint8_t(kCovered | (used == 2 ? kCoveredByTwo : 0));
+          // A cover spans every arc t spans (it may lie in one direction only, the arcs then say
+          // nothing).
+          if (k > 0 && (reached & c.arcs) == c.arcs && !settled(corner.slot / 3)) {
+            const bool all = !byArc || usable.size() > 64 || c.arcs == 0;
+            // Also those that end in the direction t starts in, or start in the one it ends in:
+            // they may overlap t by less than kSameDirection (and fill such a gap).
+            std::uint64_t candidates = spanningNone;
+            if (!all) candidates |= endsIn[q1.arc] | startsIn[q2.arc];
+            if (!all)
+              for (std::uint64_t bits = c.arcs; bits != 0; bits &= bits - 1)
+                candidates |= spanning[std::size_t(__builtin_ctzll(bits))];
+            if (coveredAt(c, usable, all, candidates, pieces, used))
+              mark(corner.slot, std::uint8_t(kCovered | (used == 2 ? kCoveredByTwo : 0)));
+          }
+          if (byArc && usable.size() < 64) {
+            const std::uint64_t bit = std::uint64_t(1) << usable.size();
+            if (c.arcs == 0) spanningNone |= bit;
+            startsIn[q1.arc] |= bit;
+            endsIn[q2.arc] |= bit;
+            for (std::uint64_t bits = c.arcs; bits != 0; bits &= bits - 1)
+              spanning[std::size_t(__builtin_ctzll(bits))] |= bit;
+          }
+          usable.push_back(c);
+          reached |= c.arcs;
         }
       }
     });
   });
 
+  // Kept: best at one of its corners, or covered at none; written out in input order.
   auto kept = [&](std::size_t i) {
-    const std::uint8_t f = corner[3 * i] | corner[3 * i + 1] | corner[3 * i + 2];
+    const int f = flagsOf(i);
     return (f & kBestAtPoint) || !(f & kCovered);
   };
-  std::size_t keptCount = 0;
-  for (std::size_t i = 0; i < count; ++i) keptCount += kept(i);
-  result.triangles.reserve(keptCount);
-  for (std::size_t i = 0; i < count; ++i) {
-    if (kept(i)) {
-      result.triangles.push_back(triangles[i]);
-      continue;
-    }
-    const std::uint8_t f = corner[3 * i] | corner[3 * i + 1] | corner[3 * i + 2];
-    ++result.dropped;
-    if (f & kCoveredByTwo) ++result.droppedByTwo;
-    const Triangle& t = triangles[i];
-    double l[3];
-    for (int e = 0; e < 3; ++e) l[e] = (x[t[(e + 1) % 3]] - x[t[e]]).norm();
-    std::sort(l, l + 3);
-    const double twiceArea = (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
-    if (twiceArea < kSliverSine * l[1] * l[2]) ++result.droppedSlivers;
-  }
+  constexpr std::size_t kBlock = 1 << 15;
+  const std::size_t blocks = (count + kBlock - 1) / kBlock;
+  std::vector<std::size_t> keptBefore(blocks + 1, 0), byTwo(blocks, 0), slivers(blocks, 0);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
+          if (kept(i)) {
+            ++keptBefore[b + 1];
+            continue;
+          }
+          if (flagsOf(i) & kCoveredByTwo) ++byTwo[b];
+          const Triangle& t = triangles[i];
+          double l[3];
+          for (int e = 0; e < 3; ++e) l[e] = (x[t[(e + 1) % 3]] - x[t[e]]).norm();
+          std::sort(l, l + 3);
+          const double twiceArea = (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
+          if (twiceArea < kSliverSine * l[1] * l[2]) ++slivers[b];
+        }
+      }
+    });
+  });
+  std::partial_sum(keptBefore.begin(), keptBefore.end(), keptBefore.begin());
+  result.triangles.resize(keptBefore[blocks]);
+  result.dropped = count - keptBefore[blocks];
+  result.droppedByTwo = std::accumulate(byTwo.begin(), byTwo.end(), std::size_t{0});
+  result.droppedSlivers = std::accumulate(slivers.begin(), slivers.end(), std::size_t{0});
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        Triangle* out = result.triangles.data() + keptBefore[b];
+        for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i)
+          if (kept(i)) *out++ = triangles[i];
+      }
+    });
+  });
   return result;
 }
 

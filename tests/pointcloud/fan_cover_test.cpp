@@ -11,13 +11,17 @@
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>
 #include <initializer_list>
 #include <iostream>
+#include <map>
+#include <random>
 #include <set>
 #include <string>
+#include <tuple>
 
 namespace pf::pointcloud {
 namespace {
@@ -182,6 +186,203 @@ TEST(FanCover, ResultDoesNotDependOnThreads) {
   two.threads = 2;
   EXPECT_EQ(fanCover(c.positions, f.normals.normals, f.all.triangles, one).triangles,
             fanCover(c.positions, f.normals.normals, f.all.triangles, two).triangles);
+}
+
+// The definition in fan_cover.h computed plainly, as the first implementation did (every
+// better usable triangle at a corner tried as a cover, no arcs, no skipping of triangles
+// already decided): the oracle of the fast path.
+namespace plain {
+
+double cross(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+  return p.x() * q.y() - p.y() * q.x();
+}
+double orient(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& r) {
+  return cross(q - p, r - p);
+}
+double pseudoAngle(const Eigen::Vector2d& p) {
+  const double s = std::abs(p.x()) + std::abs(p.y());
+  if (s == 0) return 0;
+  const double c = p.x() / s;
+  return p.y() >= 0 ? 1 - c : 3 + c;
+}
+double offset(double angle, double base) {
+  const double d = angle - base;
+  return d < 0 ? d + 4 : d;
+}
+
+struct Corner {
+  std::uint32_t triangle, first, second;
+  Eigen::Vector2d p1, p2;
+  double from, to, tol;
+  bool usable;
+};
+
+// The triangles at a, projected along a's normal (the constants are fan_cover.cpp's).
+std::vector<Corner> star(std::uint32_t a, const std::vector<Eigen::Vector3d>& x,
+                         const std::vector<Eigen::Vector3f>& normals,
+                         const std::vector<Triangle>& triangles) {
+  const Eigen::Vector3d n = normals[a].cast<double>().normalized();
+  const Eigen::Vector3d e1 =
+      (std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+          .cross(n)
+          .normalized();
+  const Eigen::Vector3d e2 = n.cross(e1);
+  std::vector<Corner> out;
+  for (std::uint32_t t = 0; t < triangles.size(); ++t)
+    for (int j = 0; j < 3; ++j) {
+      if (triangles[t][j] != a) continue;
+      Corner c;
+      c.triangle = t;
+      c.first = triangles[t][(j + 1) % 3];
+      c.second = triangles[t][(j + 2) % 3];
+      const Eigen::Vector3d du = x[c.first] - x[a], dv = x[c.second] - x[a];
+      c.p1 = {du.dot(e1), du.dot(e2)};
+      c.p2 = {dv.dot(e1), dv.dot(e2)};
+      const Eigen::Vector3d facing = du.cross(dv);
+      const double along = facing.dot(n);
+      c.usable = cross(c.p1, c.p2) > 0 && along > 0 && along * along > 0.25 * facing.squaredNorm();
+      c.tol = 1e-9 * (c.p1.squaredNorm() + c.p2.squaredNorm());
+      c.from = pseudoAngle(c.p1);
+      c.to = pseudoAngle(c.p2);
+      out.push_back(c);
+    }
+  return out;
+}
+
+bool coveredAt(const Corner& t, const std::vector<Corner>& better, int& used) {
+  const double length = offset(t.to, t.from);
+  auto beyondT = [&](const Eigen::Vector2d& w) { return orient(t.p1, t.p2, w) <= t.tol; };
+  std::vector<std::pair<double, double>> pieces;
+  for (const Corner& s : better) {
+    if (!s.usable) continue;
+    const double s0 = offset(s.from, t.from), s1 = offset(s.to, t.from);
+    if (s0 == s1) continue;
+    auto insideS = [&](const Eigen::Vector2d& w) { return orient(s.p1, s.p2, w) >= -s.tol; };
+    const bool endsInside = s1 < length;
+    if (s0 < s1) {
+      if (s0 >= length) continue;
+      if (beyondT(s.p1) && (endsInside ? beyondT(s.p2) : insideS(t.p2)))
+        pieces.push_back({s0, endsInside ? s1 : length});
+    } else {
+      if (s1 > 0 && insideS(t.p1) && (endsInside ? beyondT(s.p2) : insideS(t.p2)))
+        pieces.push_back({0.0, endsInside ? s1 : length});
+      if (s0 < length && beyondT(s.p1) && insideS(t.p2)) pieces.push_back({s0, length});
+    }
+  }
+  std::stable_sort(pieces.begin(), pieces.end(),
+                   [](const auto& p, const auto& q) { return p.first < q.first; });
+  double reach = 0;
+  used = 0;
+  for (const auto& [lo, hi] : pieces) {
+    if (lo > reach) return false;
+    if (hi > reach) {
+      reach = hi;
+      ++used;
+      if (reach >= length) return true;
+    }
+  }
+  return false;
+}
+
+FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
+                  const std::vector<Eigen::Vector3f>& normals,
+                  const std::vector<Triangle>& triangles) {
+  const std::size_t count = triangles.size();
+  std::vector<std::vector<Corner>> stars(x.size());
+  for (std::uint32_t a = 0; a < x.size(); ++a) stars[a] = star(a, x, normals, triangles);
+  // Star points inside each corner's circumcircle (1 % margin, at most 63), summed per triangle.
+  std::vector<std::uint64_t> circles(count, 0);
+  for (const auto& s : stars)
+    for (const Corner& c : s) {
+      if (cross(c.p1, c.p2) <= 0) continue;
+      const double d = 2 * cross(c.p1, c.p2);
+      const double s1 = c.p1.squaredNorm(), s2 = c.p2.squaredNorm();
+      const Eigen::Vector2d centre((c.p2.y() * s1 - c.p1.y() * s2) / d,
+                                   (c.p1.x() * s2 - c.p2.x() * s1) / d);
+      std::map<std::uint32_t, Eigen::Vector2d> points;
+      for (const Corner& q : s) points.emplace(q.first, q.p1), points.emplace(q.second, q.p2);
+      std::uint64_t inside = 0;
+      for (const auto& [id, p] : points)
+        if (id != c.first && id != c.second &&
+            (p - centre).squaredNorm() < centre.squaredNorm() * (1 - (1.0 - 0.99 * 0.99)))
+          ++inside;
+      circles[c.triangle] += std::min<std::uint64_t>(inside, 63);
+    }
+  // Better: fewer points in circumcircles, shorter longest edge (float, smaller index first),
+  // that edge's vertices, the index.
+  using Key = std::tuple<std::uint64_t, float, std::uint64_t, std::uint32_t>;
+  std::vector<Key> key(count);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const Triangle& t = triangles[i];
+    float best = -1;
+    std::uint64_t edge = 0;
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t lo = std::min(t[e], t[(e + 1) % 3]), hi = std::max(t[e], t[(e + 1) % 3]);
+      const float l2 = float((x[hi] - x[lo]).squaredNorm());
+      const std::uint64_t k = (std::uint64_t(lo) << 32) | hi;
+      if (l2 > best || (l2 == best && k < edge)) best = l2, edge = k;
+    }
+    key[i] = {circles[i], best, edge, i};
+  }
+  std::vector<bool> best(count, false), covered(count, false), byTwo(count, false);
+  for (auto& s : stars) {
+    if (s.empty()) continue;
+    std::sort(s.begin(), s.end(),
+              [&](const Corner& p, const Corner& q) { return key[p.triangle] < key[q.triangle]; });
+    best[s[0].triangle] = true;
+    for (std::size_t i = 1; i < s.size(); ++i) {
+      int used = 0;
+      if (s[i].usable && coveredAt(s[i], std::vector<Corner>(s.begin(), s.begin() + i), used)) {
+        covered[s[i].triangle] = true;
+        if (used == 2) byTwo[s[i].triangle] = true;
+      }
+    }
+  }
+  FanCover result;
+  for (std::uint32_t i = 0; i < count; ++i) {
+    if (best[i] || !covered[i]) {
+      result.triangles.push_back(triangles[i]);
+      continue;
+    }
+    ++result.dropped;
+    result.droppedByTwo += byTwo[i];
+  }
+  return result;
+}
+
+}  // namespace plain
+
+// The fast path (arcs that rule covers out, only triangles that share an arc tried, triangles
+// already decided not tried again) against the plain definition: the same triangles and the
+// same counts, on random samplings, on a grid (star points in exactly the same directions),
+// on that grid moved by 1e-13 of its spacing (directions a rounding apart), and on CGAL meshes
+// whose vertices lie on lines and circles (prim.off: a sector overlapping another by 1.6e-14
+// of a turn fills a gap there, which a first version of the arcs missed).
+TEST(FanCover, EqualsThePlainDefinition) {
+  std::vector<std::pair<std::string, PointCloud>> clouds{
+      {"torus", test::torus(1500, 1.0, 0.4, 5)},
+      {"sphere", test::sphere(1500, 1.0, Eigen::Vector3d::Zero(), 6)},
+      {"grid", test::planeGrid(20, 20)}};
+  PointCloud jittered = test::planeGrid(20, 20);
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> tiny(-1e-13, 1e-13);
+  for (auto& p : jittered.positions) p += Eigen::Vector3d(tiny(random), tiny(random), 0);
+  clouds.emplace_back("jittered grid", jittered);
+  for (const char* name : {"prim.off", "torus_quad.off", "mask_cone.off"}) {
+    if (const auto path = test::defaultData(std::string("meshes/") + name))
+      clouds.emplace_back(name, readMesh(*path).vertices);
+    else
+      std::cout << "[ SKIPPED  ] " << name << " not in the default data\n";
+  }
+  for (const auto& [name, cloud] : clouds) {
+    const Fans f = fansOf(cloud);
+    const FanCover fast = fanCover(cloud.positions, f.normals.normals, f.all.triangles);
+    const FanCover oracle = plain::fanCover(cloud.positions, f.normals.normals, f.all.triangles);
+    EXPECT_GT(oracle.dropped, 0u) << name;
+    EXPECT_EQ(fast.triangles, oracle.triangles) << name;
+    EXPECT_EQ(fast.dropped, oracle.dropped) << name;
+    EXPECT_EQ(fast.droppedByTwo, oracle.droppedByTwo) << name;
+  }
 }
 
 // A closed triangulation of n points has 2 n - 4 triangles (Euler); the paper's fans have
