@@ -265,15 +265,21 @@ constexpr std::uint32_t kMaxArcs = 64;
 
 // Numbers the star's directions counter-clockwise (pseudo-angles within kSameDirection of the
 // previous one join it) and gives every point its arc: the gap after its direction. Returns
-// the number of arcs.
+// the number of arcs; `mixed` gets the directions (below 64) that join different
+// pseudo-angles, where one sector may overlap another by less than kSameDirection.
 std::uint32_t numberArcs(std::vector<StarPoint>& points,
-                         std::vector<std::pair<double, std::uint32_t>>& byAngle) {
+                         std::vector<std::pair<double, std::uint32_t>>& byAngle,
+                         std::uint64_t& mixed) {
+  mixed = 0;
   byAngle.clear();
   for (std::uint32_t k = 0; k < points.size(); ++k) byAngle.push_back({points[k].angle, k});
   std::sort(byAngle.begin(), byAngle.end());
   std::uint32_t arc = 0;
   for (std::size_t k = 0; k < byAngle.size(); ++k) {
-    if (k > 0 && byAngle[k].first - byAngle[k - 1].first > kSameDirection) ++arc;
+    if (k > 0 && byAngle[k].first - byAngle[k - 1].first > kSameDirection)
+      ++arc;
+    else if (k > 0 && byAngle[k].first != byAngle[k - 1].first && arc < 64)
+      mixed |= std::uint64_t(1) << arc;
     points[byAngle[k].second].arc = arc;
   }
   std::uint32_t arcs = arc + 1;
@@ -281,6 +287,9 @@ std::uint32_t numberArcs(std::vector<StarPoint>& points,
   if (arcs > 1 && byAngle.front().first + 4 - byAngle.back().first <= kSameDirection) {
     for (std::size_t k = byAngle.size(); k-- > 0 && points[byAngle[k].second].arc == arc;)
       points[byAngle[k].second].arc = 0;
+    // Group `arc` is gone; the first now joins values near 4 and near 0.
+    if (arc < 64) mixed &= ~(std::uint64_t(1) << arc);
+    mixed |= 1;
     --arcs;
   }
   return arcs;
@@ -439,7 +448,8 @@ FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
           k = end;
         }
         mark(star.corners[order[0] & kAtMask].slot, kBestAtPoint);
-        const std::uint32_t arcs = numberArcs(star.points, byAngle);
+        std::uint64_t mixed = 0;  // directions that join different pseudo-angles
+        const std::uint32_t arcs = numberArcs(star.points, byAngle, mixed);
         usable.clear();
         std::uint64_t reached = 0;  // the arcs of the usable triangles so far
         // Per arc, the usable triangles so far that span it, and those that span none (within
@@ -475,7 +485,8 @@ FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
             // Also those that end in the direction t starts in, or start in the one it ends in:
             // they may overlap t by less than kSameDirection (and fill such a gap).
             std::uint64_t candidates = spanningNone;
-            if (!all) candidates |= endsIn[q1.arc] | startsIn[q2.arc];
+            if (!all && (mixed >> q1.arc & 1)) candidates |= endsIn[q1.arc];
+            if (!all && (mixed >> q2.arc & 1)) candidates |= startsIn[q2.arc];
             if (!all)
               for (std::uint64_t bits = c.arcs; bits != 0; bits &= bits - 1)
                 candidates |= spanning[std::size_t(__builtin_ctzll(bits))];
