@@ -40,8 +40,8 @@ struct FanOptions {
   NormalOptions normals;  ///< neighbourhoods (k, angle limit, threads, progress) and orientation
   /// Leave out the fan triangles whose area better fan triangles cover (fanCover: the same
   /// rendered surface with a median 2.7 n triangles instead of 5.2 n on CGAL's demo meshes at
-  /// k = 8, but at 10^6 points computeFans takes about 3.5 times as long); false (the default)
-  /// keeps every distinct fan triangle, the paper's fans as they are.
+  /// k = 8, but `pointfan fans` on 10^6 bunny points takes about twice as long); false (the
+  /// default) keeps every distinct fan triangle, the paper's fans as they are.
   bool cover = false;
 };
 

@@ -79,7 +79,7 @@ void add_fans_command(CLI::App& app, Cli& cli) {
   CLI::Option* cover = cmd->add_flag(
       "--cover", a->cover,
       "Leave out the fan triangles whose area better fan triangles already cover (near a "
-      "triangulation: about half the triangles for the same picture, but about 3.5 times the "
+      "triangulation: about half the triangles for the same picture, but about twice the "
       "time at 10^6 points)");
   cmd->add_flag("--all-fans", a->allFans,
                 "Keep every distinct fan triangle, as the paper does (the default)")
