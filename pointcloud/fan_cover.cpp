@@ -7,6 +7,10 @@
 #include <tbb/task_arena.h>
 #include <Eigen/Geometry>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -185,8 +189,26 @@ std::uint32_t pointsInCircle(const Eigen::Vector2d& p1, const Eigen::Vector2d& p
     return dx * dx + dy * dy < limit;
   };
   std::uint32_t count = 0;
-  for (std::size_t k = 0; k < px.size(); ++k) count += inside(px[k], py[k]);
-  count -= inside(px[i1], py[i1]) + inside(px[i2], py[i2]);
+  std::size_t k = 0;
+#ifdef __SSE2__
+  // Two points at a time, the same operations per point (no fused multiply-add).
+  const __m128d vx = _mm_set1_pd(cx), vy = _mm_set1_pd(cy), vlimit = _mm_set1_pd(limit);
+  __m128i inCount = _mm_setzero_si128();
+  for (; k + 2 <= px.size(); k += 2) {
+    const __m128d dx = _mm_sub_pd(_mm_loadu_pd(&px[k]), vx);
+    const __m128d dy = _mm_sub_pd(_mm_loadu_pd(&py[k]), vy);
+    const __m128d d2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
+    inCount = _mm_sub_epi64(inCount, _mm_castpd_si128(_mm_cmplt_pd(d2, vlimit)));  // -1 each
+  }
+  std::uint64_t lanes[2];
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(lanes), inCount);
+  count = std::uint32_t(lanes[0] + lanes[1]);
+#endif
+  for (; k < px.size(); ++k) count += inside(px[k], py[k]);
+  // p1 and p2 lie on the circle, far outside the margin: these are 0 but for a wild centre
+  // (and the same test either way, there being no fused multiply-add in the build).
+  const std::uint32_t own = inside(px[i1], py[i1]) + inside(px[i2], py[i2]);
+  count = count > own ? count - own : 0;
   return std::min(count, kMaxCornerCount);
 }
 
