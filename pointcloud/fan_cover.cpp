@@ -139,7 +139,7 @@ class Star {
   const Eigen::Vector3d& normal() const { return n_; }
 
   std::vector<StarPoint> points;
-  std::vector<double> px, py;  // the points' p, apart (for loops the compiler vectorises)
+  std::vector<double> px, py;  // the points' p, apart (pointsInCircle reads two at a time)
   struct Slot {
     std::uint32_t slot, first, second;  // first and second: into points
   };
