@@ -39,6 +39,7 @@ add_library(pointfan_pointcloud STATIC
   # Section 5: information, reduction, hierarchy, refinement
   information.cpp
   reduction.cpp
+  reduction_options.cpp
   hierarchy.cpp
   refinement.cpp
   # Section 6: editing, spectrum filters, CSG

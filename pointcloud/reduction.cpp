@@ -10,6 +10,7 @@
 #include "pointcloud/mutable_knn.h"
 #include "pointcloud/neighbourhood.h"
 #include "pointcloud/parallel.h"
+#include "pointcloud/reduction_workers.h"
 #include "pointcloud/smoothing.h"
 
 #include <Eigen/Geometry>
@@ -19,7 +20,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <system_error>
 #include <thread>
@@ -38,233 +38,10 @@ struct LessInformation {
 };
 using InformationQueue = IndexedHeap<double, LessInformation>;
 
-// The reverse rings: for each point q, the points whose ring holds q. Up to `perPoint` of them
-// live in one flat array (in the reduction's Morton order, so the lists one deletion touches lie
-// near each other in memory; as one std::vector each, their headers and blocks were a cache
-// miss apiece, the largest share of the loop's own time in perf), longer lists in an overflow
-// vector of their point. Removal moves the last entry into the gap, as before, so every list
-// keeps the order it had.
-class ReverseRings {
- public:
-  void reset(std::size_t n, std::size_t perPoint) {
-    cap_ = std::max<std::size_t>(perPoint, 1);
-    data_.assign(n * cap_, 0);
-    count_.assign(n, 0);
-    spill_.assign(n, kNone);
-    overflow_.clear();
-  }
-  IndexRange of(std::uint32_t q) const {
-    if (spill_[q] != kNone) {
-      const auto& v = overflow_[spill_[q]];
-      return {v.data(), v.data() + v.size()};
-    }
-    const std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
-    return {first, first + count_[q]};
-  }
-  void push(std::uint32_t q, std::uint32_t a) {
-    if (spill_[q] != kNone) {
-      overflow_[spill_[q]].push_back(a);
-      return;
-    }
-    std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
-    if (count_[q] < cap_) {
-      first[count_[q]++] = a;
-      return;
-    }
-    spill_[q] = std::uint32_t(overflow_.size());
-    overflow_.emplace_back(first, first + count_[q]);
-    overflow_.back().push_back(a);
-  }
-  // Removes the first `a` of q's list (the last entry takes its place).
-  void erase(std::uint32_t q, std::uint32_t a) {
-    if (spill_[q] != kNone) {
-      auto& v = overflow_[spill_[q]];
-      const auto it = std::find(v.begin(), v.end(), a);
-      if (it != v.end()) {
-        *it = v.back();
-        v.pop_back();
-      }
-      return;
-    }
-    std::uint32_t* first = data_.data() + std::size_t(q) * cap_;
-    for (std::uint32_t j = 0; j < count_[q]; ++j)
-      if (first[j] == a) {
-        first[j] = first[--count_[q]];
-        return;
-      }
-  }
-  void clear(std::uint32_t q) {
-    if (spill_[q] != kNone)
-      overflow_[spill_[q]].clear();
-    else
-      count_[q] = 0;
-  }
+using reduction_detail::RefillAhead;
+using reduction_detail::ReverseRings;
 
- private:
-  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::size_t cap_ = 1;
-  std::vector<std::uint32_t> data_;   // cap_ per point
-  std::vector<std::uint32_t> count_;  // entries of data_ used
-  std::vector<std::uint32_t> spill_;  // index into overflow_, or kNone
-  std::vector<std::vector<std::uint32_t>> overflow_;
-};
-
-// Candidate lists refilled ahead of need, on a second thread. A point's cached list is asked
-// for again (request) when only a few of its members are left, and the answer (the point's
-// nearest present points, from MutableKnn::nearestConcurrently: the loop's own kd-tree, whose
-// rebuilds it shares) is put in place by the loop (drain) when it beats what the point has by
-// then. Why: the loop's own refills, when a list runs out, were a fifth of its time at 10^6
-// points (some 5 us each, 200,000 of them).
-//
-// The answer is exact whenever it arrives: it lists the nearest points of a set S between the
-// points present when the search ended and those present when it began (a point deleted
-// meanwhile may or may not be in it). Points are only deleted, so every point present later is
-// in S, and the present members of the answer, in its order, are the nearest present points
-// then, as with any cached list (Reducer::computeRing). Nothing else is shared: positions are
-// not written during the loop, the deleted flags are written and read atomically, and the two
-// queues hand over their entries with release and acquire.
-class RefillAhead {
- public:
-  RefillAhead(const std::vector<Eigen::Vector3d>& positions, const std::vector<char>& deleted,
-              const MutableKnn& knn, std::size_t listSize)
-      : positions_(positions),
-        deleted_(deleted),
-        knn_(knn),
-        listSize_(listSize),
-        answers_(kQueue * (listSize + 2)) {
-    thread_ = std::thread([this] { serve(); });
-  }
-  ~RefillAhead() {
-    stop_.store(true, std::memory_order_release);
-    thread_.join();
-  }
-  RefillAhead(const RefillAhead&) = delete;
-  RefillAhead& operator=(const RefillAhead&) = delete;
-
-  /// Asks for point i's list; false when the queue is full.
-  bool request(std::uint32_t i) {
-    const std::uint32_t tail = requestTail_.load(std::memory_order_relaxed);
-    if (tail - requestHead_.load(std::memory_order_acquire) == kQueue) return false;
-    requests_[tail % kQueue] = i;
-    requestTail_.store(tail + 1, std::memory_order_release);
-    return true;
-  }
-  /// Runs body(j) for every j in [0, n) on this thread and the server's, returning when all are
-  /// done; body must be safe to run at once for distinct j. Items are claimed one at a time
-  /// from one atomic word (job, count, next), so a server busy with a refill simply leaves
-  /// them all to this thread. Small jobs run here alone (two items are not worth a hand-over).
-  template <typename F>
-  void split(std::uint32_t n, F& body) {
-    if (n < kMinSplit || n > kClaimMask) {
-      for (std::uint32_t j = 0; j < n; ++j) body(j);
-      return;
-    }
-    job_ = [](void* f, std::uint32_t j) { (*static_cast<F*>(f))(j); };
-    jobBody_ = &body;
-    jobDone_.store(0, std::memory_order_relaxed);
-    jobId_ = (jobId_ + 1) & kJobMask;
-    claim_.store((std::uint64_t(jobId_) << 40) | (std::uint64_t(n) << 20),
-                 std::memory_order_release);
-    std::uint32_t mine = 0, j = 0;
-    while (claimItem(j)) body(j), ++mine;
-    // The server may have been descheduled inside an item (a loaded machine): yield then.
-    for (std::uint32_t spins = 1; jobDone_.load(std::memory_order_acquire) + mine < n; ++spins) {
-      if (spins % 256 == 0) std::this_thread::yield();
-#if defined(__x86_64__) || defined(__i386__)
-      __builtin_ia32_pause();
-#endif
-    }
-  }
-  /// install(point, ids, count) for every answer that has arrived.
-  template <typename F>
-  void drain(F&& install) {
-    const std::uint32_t tail = answerTail_.load(std::memory_order_acquire);
-    std::uint32_t head = answerHead_.load(std::memory_order_relaxed);
-    for (; head != tail; ++head) {
-      const std::uint32_t* slot = answers_.data() + std::size_t(head % kQueue) * (listSize_ + 2);
-      install(slot[0], slot + 2, slot[1]);
-    }
-    answerHead_.store(head, std::memory_order_release);
-  }
-
- private:
-  static constexpr std::uint32_t kQueue = 4096;
-  static constexpr std::uint32_t kMinSplit = 4;
-  static constexpr std::uint64_t kClaimMask = (1u << 20) - 1;  // items per job, next item
-  static constexpr std::uint32_t kJobMask = (1u << 24) - 1;
-
-  // Claims the next item of the current job (the word holds job id, count and next item, so a
-  // claim can never take an item of a job that has ended, whose items are all claimed).
-  bool claimItem(std::uint32_t& j) {
-    std::uint64_t v = claim_.load(std::memory_order_acquire);
-    for (;;) {
-      const std::uint64_t n = (v >> 20) & kClaimMask, next = v & kClaimMask;
-      if (next >= n) return false;
-      if (claim_.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel,
-                                       std::memory_order_acquire)) {
-        j = std::uint32_t(next);
-        return true;
-      }
-    }
-  }
-
-  void serve() {
-    std::vector<std::uint32_t> found;
-    std::uint32_t idle = 0;
-    for (;;) {
-      // Shared work first: the loop waits for it.
-      std::uint32_t item = 0;
-      if (claimItem(item)) {
-        job_(jobBody_, item);
-        jobDone_.fetch_add(1, std::memory_order_release);
-        idle = 0;
-        continue;
-      }
-      const std::uint32_t head = requestHead_.load(std::memory_order_relaxed);
-      if (head == requestTail_.load(std::memory_order_acquire)) {
-        if (stop_.load(std::memory_order_acquire)) return;
-        if (++idle % 64 == 0) std::this_thread::yield();
-#if defined(__x86_64__) || defined(__i386__)
-        __builtin_ia32_pause();
-#endif
-        continue;
-      }
-      const std::uint32_t i = requests_[head % kQueue];
-      requestHead_.store(head + 1, std::memory_order_release);
-      knn_.nearestConcurrently(positions_[i], listSize_, i, deleted_.data(), found);
-      // Wait for room (the loop drains at every deletion).
-      const std::uint32_t tail = answerTail_.load(std::memory_order_relaxed);
-      while (tail - answerHead_.load(std::memory_order_acquire) == kQueue) {
-        if (stop_.load(std::memory_order_acquire)) return;
-        std::this_thread::yield();
-      }
-      std::uint32_t* slot = answers_.data() + std::size_t(tail % kQueue) * (listSize_ + 2);
-      slot[0] = i;
-      slot[1] = std::uint32_t(found.size());
-      std::copy(found.begin(), found.end(), slot + 2);
-      answerTail_.store(tail + 1, std::memory_order_release);
-    }
-  }
-
-  const std::vector<Eigen::Vector3d>& positions_;
-  const std::vector<char>& deleted_;
-  const MutableKnn& knn_;
-  const std::size_t listSize_;
-  std::uint32_t requests_[kQueue];
-  std::vector<std::uint32_t> answers_;  // kQueue slots of (point, count, listSize ids)
-  alignas(64) std::atomic<std::uint32_t> requestHead_{0};
-  alignas(64) std::atomic<std::uint32_t> requestTail_{0};
-  alignas(64) std::atomic<std::uint32_t> answerHead_{0};
-  alignas(64) std::atomic<std::uint32_t> answerTail_{0};
-  alignas(64) std::atomic<bool> stop_{false};
-  // The shared job: written before claim_ is stored, read by the server after a claim.
-  void (*job_)(void*, std::uint32_t) = nullptr;
-  void* jobBody_ = nullptr;
-  std::uint32_t jobId_ = 0;
-  alignas(64) std::atomic<std::uint64_t> claim_{0};
-  alignas(64) std::atomic<std::uint32_t> jobDone_{0};
-  std::thread thread_;
-};
+using reduction_detail::Speculation;
 
 class Reducer {
  public:
@@ -402,17 +179,55 @@ class Reducer {
     const InformationTerms t =
         informationTermsOf(pos_[i], normals_[i], ring(i), pos_, normals_,
                            useColour_ ? &colors_[i] : nullptr, useColour_ ? &colors_ : nullptr);
+    return informationFrom(t, i, ring(i));
+  }
+  // information(b) for member j of a batch: the rings and normals of its affected points are
+  // the speculated ones (slot_[q] names q's slot where mark_[q] == j).
+  double speculatedInformation(const Speculation& s, std::uint32_t j, std::uint32_t b) const {
+    thread_local std::vector<Eigen::Vector3d> pts, nrm;
+    thread_local std::vector<Eigen::Vector3f> col;
+    auto own = [&](std::uint32_t q) { return mark_[q] == j && slot_[q] != kNoSlot; };
+    IndexRange ids = ring(b);
+    Eigen::Vector3d n = normals_[b];
+    if (own(b)) {
+      const std::uint32_t* first = s.rings.data() + std::size_t(slot_[b]) * ringCap_;
+      ids = {first, first + s.ringLens[slot_[b]]};
+      n = s.normals[slot_[b]];
+    }
+    pts.clear();
+    nrm.clear();
+    col.clear();
+    for (std::uint32_t q : ids) {
+      pts.push_back(pos_[q]);
+      nrm.push_back(own(q) ? s.normals[slot_[q]] : normals_[q]);
+      if (useColour_) col.push_back(colors_[q]);
+    }
+    // The same arithmetic as information(): informationTerms is informationTermsOf over copies.
+    const InformationTerms t = informationTerms(
+        pos_[b], n, pts, nrm, useColour_ ? &colors_[b] : nullptr, useColour_ ? &col : nullptr);
+    return informationFrom(t, b, ids);
+  }
+  double informationFrom(const InformationTerms& t, std::uint32_t i, IndexRange ringOfI) const {
     const double m = t.total(opt_.weights);
     if (opt_.redundancyRadius > 0) {
       // Not redundant (no ring member within the radius): never deleted, sorted last.
       const double r2 = opt_.redundancyRadius * opt_.redundancyRadius;
       bool close = false;
-      for (std::uint32_t q : ring(i)) close = close || (pos_[q] - pos_[i]).squaredNorm() <= r2;
+      for (std::uint32_t q : ringOfI) close = close || (pos_[q] - pos_[i]).squaredNorm() <= r2;
       if (!close) return std::numeric_limits<double>::infinity();
     }
     return m;
   }
-  void recordDetail(std::uint32_t id, MultiresolutionHierarchy& h);
+  void recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
+    thread_local std::vector<float> gamma;
+    Eigen::Vector3d detail;
+    detailOf(id, gamma, detail);
+    appendRecord(id, gamma, detail, h);
+  }
+  void detailOf(std::uint32_t id, std::vector<float>& gamma, Eigen::Vector3d& detail) const;
+  void appendRecord(std::uint32_t id, const std::vector<float>& gamma,
+                    const Eigen::Vector3d& detail, MultiresolutionHierarchy& h) const;
+  void speculate(std::uint32_t j);
 
   const PointCloud& cloud_;
   const ReductionOptions& opt_;
@@ -443,13 +258,18 @@ class Reducer {
   // that the candidate filter of computeRing tests a byte inline instead of calling out.
   std::vector<char> deleted_;
   std::size_t presentCount_ = 0;
+  // Batches (run()): the members, mark_[p] = the member whose update set U holds p (kNoSlot:
+  // none), slot_[a] = a's slot among its member's affected points.
+  static constexpr std::uint32_t kNoSlot = std::numeric_limits<std::uint32_t>::max();
+  std::vector<Speculation> spec_;
+  std::vector<std::uint32_t> mark_, slot_;
 };
 
-void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
+void Reducer::detailOf(std::uint32_t id, std::vector<float>& gamma, Eigen::Vector3d& detail) const {
   thread_local std::vector<Eigen::Vector3d> ring;
   ring.clear();
   for (std::uint32_t q : this->ring(id)) ring.push_back(pos_[q]);
-  std::vector<float> gamma(ring.size());
+  gamma.assign(ring.size(), 0.0f);
   if (!ring.empty()) {
     const RingWeights w = linsenWeights(pos_[id], ring, closed_[id] != 0);
     bool usable = w.gamma.size() == ring.size();
@@ -462,18 +282,131 @@ void Reducer::recordDetail(std::uint32_t id, MultiresolutionHierarchy& h) {
   const DetailFrame frame = detailFrame(ring);
   const Eigen::Vector3d base =
       ring.empty() ? frame.origin : detailBasePoint(frame, ring, gamma.data());
+  detail = frame.axes.transpose() * (pos_[id] - base);
+}
+
+void Reducer::appendRecord(std::uint32_t id, const std::vector<float>& gamma,
+                           const Eigen::Vector3d& detail, MultiresolutionHierarchy& h) const {
   const std::uint32_t input = perm_[id];
   h.recordIds.push_back(input);
   h.recordClosed.push_back(closed_[id] ? 1 : 0);
   for (std::uint32_t q : this->ring(id)) h.ringIds.push_back(perm_[q]);
   h.ringOffsets.push_back(h.ringIds.size());
   h.gammas.insert(h.gammas.end(), gamma.begin(), gamma.end());
-  h.details.push_back(frame.axes.transpose() * (pos_[id] - base));
+  h.details.push_back(detail);
   if (cloud_.hasNormals()) h.recordNormals.push_back(cloud_.normals[input]);
   if (cloud_.hasColors()) h.recordColors.push_back(cloud_.colors[input]);
   if (cloud_.hasScanIds()) h.recordScanIds.push_back(cloud_.scanIds[input]);
   for (std::size_t f = 0; f < cloud_.scalars.size(); ++f)
     h.recordScalars[f].push_back(cloud_.scalars[f].values[input]);
+}
+
+// Member j of a batch from the state at the batch's start, as the one-at-a-time order would
+// compute it after members 0 .. j-1 (see run()): the new rings of the points whose ring held
+// del, M of the points around them, del's detail record. Reads the shared state and writes
+// only spec_[j], so the members run on both threads at once.
+void Reducer::speculate(std::uint32_t j) {
+  Speculation& s = spec_[j];
+  s.valid = true;
+  s.last = false;
+  const std::size_t want = setSize_;  // batches run only while many more points are present
+  const std::size_t m = s.affected.size();
+  s.rings.resize(m * ringCap_);
+  s.ringLens.resize(m);
+  s.normals.resize(m);
+  s.closed.resize(m);
+  s.lists.resize(m * candidatesPerPoint_);
+  s.listLens.resize(m);
+  thread_local std::vector<std::uint32_t> found, members;
+  thread_local LocalRing r;
+  // Everything a member reads is far apart in memory and cold (the members lie apart by
+  // construction): it is asked for in a few waves of independent loads rather than met one
+  // miss at a time (the loads of positions and normals were half of this function's own time
+  // in perf at 170,000 points before).
+  for (std::uint32_t a : s.affected) {
+    __builtin_prefetch(candidates_.data() + std::size_t(a) * candidatesPerPoint_);
+    __builtin_prefetch(&candidateCount_[a]);
+    __builtin_prefetch(ringIds_.data() + std::size_t(a) * ringCap_);
+  }
+  for (std::uint32_t b : s.update) {
+    __builtin_prefetch(ringIds_.data() + std::size_t(b) * ringCap_);
+    __builtin_prefetch(&ringLen_[b]);
+    __builtin_prefetch(&normals_[b]);
+    __builtin_prefetch(&pos_[b]);
+  }
+  for (std::uint32_t a : s.affected) {
+    const std::uint32_t* cached = candidates_.data() + std::size_t(a) * candidatesPerPoint_;
+    for (std::uint32_t c = 0; c < candidateCount_[a]; ++c) {
+      __builtin_prefetch(&deleted_[cached[c]]);
+      __builtin_prefetch(&pos_[cached[c]]);
+      __builtin_prefetch(&mark_[cached[c]]);
+    }
+  }
+  for (std::uint32_t b : s.update)
+    for (std::uint32_t q : ring(b)) {
+      __builtin_prefetch(&pos_[q]);
+      __builtin_prefetch(&normals_[q]);
+      __builtin_prefetch(&mark_[q]);
+      __builtin_prefetch(&slot_[q]);
+    }
+  // An earlier member of this batch: deleted before j in the one-at-a-time order.
+  auto earlier = [&](std::uint32_t q) {
+    const std::uint32_t mq = mark_[q];
+    return mq != kNoSlot && mq < j && spec_[mq].del == q;
+  };
+  for (std::size_t idx = 0; idx < m; ++idx) {
+    const std::uint32_t a = s.affected[idx];
+    const std::uint32_t* cached = candidates_.data() + std::size_t(a) * candidatesPerPoint_;
+    std::uint32_t* list = s.lists.data() + idx * candidatesPerPoint_;
+    std::uint32_t kept = 0;
+    for (std::uint32_t c = 0; c < candidateCount_[a]; ++c)
+      if (!deleted_[cached[c]] && cached[c] != s.del) list[kept++] = cached[c];
+    if (kept < want) {
+      // The tree holds the batch's members still: the answer, without del, is the list of the
+      // present points at j's turn as computeRing would find it unless an earlier member lies
+      // among its first `want` (checked below).
+      knn_->nearest(pos_[a], candidatesPerPoint_, a, found);
+      kept = 0;
+      for (std::uint32_t q : found)
+        if (q != s.del) list[kept++] = q;
+      if (kept < want) {
+        s.valid = false;
+        return;
+      }
+    }
+    s.listLens[idx] = kept;
+    // The ring is the first `want` present candidates; an earlier member among them would be
+    // gone at j's turn. Beyond them it changes nothing.
+    for (std::size_t t = 0; t < want; ++t)
+      if (earlier(list[t])) {
+        s.valid = false;
+        return;
+      }
+    members.assign(list, list + want);
+    sortRingInto(pos_, a, members, opt_.maxAngle, SIZE_MAX, r);
+    std::copy(r.ids.begin(), r.ids.end(), s.rings.data() + idx * ringCap_);
+    s.ringLens[idx] = std::uint32_t(r.ids.size());
+    s.normals[idx] = r.normal;
+    s.closed[idx] = r.closed;
+    // A member a ring gains must lie outside the other members' update sets: then M of the
+    // points around it is unchanged by them (an earlier one: j is not valid; a later one: the
+    // batch ends with j).
+    const IndexRange old = ring(a);
+    for (std::uint32_t q : r.ids) {
+      if (std::find(old.begin(), old.end(), q) != old.end()) continue;
+      const std::uint32_t mq = mark_[q];
+      if (mq == kNoSlot || mq == j) continue;
+      if (mq < j) {
+        s.valid = false;
+        return;
+      }
+      s.last = true;
+    }
+  }
+  s.keys.resize(s.update.size());
+  for (std::size_t u = 0; u < s.update.size(); ++u)
+    s.keys[u] = speculatedInformation(s, j, s.update[u]);
+  if (opt_.recordDetails) detailOf(s.del, s.gamma, s.detail);
 }
 
 ReductionResult Reducer::run() {
@@ -594,11 +527,138 @@ ReductionResult Reducer::run() {
   constexpr std::uint32_t kAskAhead = 2;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
-  // With a redundancy radius the keys are kept in `info` too: the loop ends at the first point
+  // The keys are kept in `info` too. With a redundancy radius the loop ends at the first point
   // that is not redundant (key +inf), since every point after it in the queue is not either.
   const bool redundancyLimit = opt_.redundancyRadius > 0;
+  const LessInformation before{perm_.data()};
+  // Batches of deletions, with the nearest rings on two threads: the next kBatch points of the
+  // queue whose update sets U (the point, the points whose ring holds it, and the points whose
+  // ring holds one of those) do not meet are computed at once, each from the state at the
+  // batch's start (speculate), on both threads, and committed in the queue's order for as long
+  // as that is the one-at-a-time result: a member is committed only while it is still the least
+  // entry of the queue (the M values its predecessors set may undercut it) and its rings did not
+  // read what a predecessor changed (speculate checks). Why: in the one-at-a-time loop the
+  // second thread took under a fifth of the rings and M (a deletion's 9 rings and 25 M values are
+  // too small to share: the hand-overs' atomic words were a fifth of the loop's own time in
+  // perf), and the main thread did nearly all the work; a batch's members are coarse items
+  // (some 10 us each) shared with no per-item contention, and at 170,000 points only 1.4 % of the
+  // deletions follow within 4 of a deletion whose U they meet, so batches rarely break early.
+  constexpr std::uint32_t kBatch = 16;
+  const bool batching = ahead && !angle_;
+  std::vector<std::uint32_t> marked;  // the points mark_ names, to clear it after a batch
+  if (batching) {
+    spec_.resize(kBatch);
+    mark_.assign(n_, kNoSlot);
+    slot_.assign(n_, kNoSlot);
+  }
+  auto speculateMember = [&](std::uint32_t j) { speculate(j); };
+  // Commits member s: the state after deleting s.del, as the one-at-a-time step below leaves it.
+  auto commit = [&](const Speculation& s) {
+    const std::uint32_t del = s.del;
+    if (opt_.recordDetails) appendRecord(del, s.gamma, s.detail, h);
+    __atomic_store_n(&deleted_[del], char(1), __ATOMIC_RELAXED);  // RefillAhead reads it
+    --presentCount_;
+    result.deletionOrder.push_back(perm_[del]);
+    knn_->remove(del);
+    for (std::uint32_t q : ring(del)) reverse_.erase(q, del);
+    reverse_.clear(del);
+    ringLen_[del] = 0;
+    for (std::size_t idx = 0; idx < s.affected.size(); ++idx) {
+      const std::uint32_t a = s.affected[idx];
+      const IndexRange was = ring(a);
+      oldRing.assign(was.begin(), was.end());
+      const std::uint32_t* newRing = s.rings.data() + idx * ringCap_;
+      std::copy(newRing, newRing + s.ringLens[idx], ringIds_.data() + std::size_t(a) * ringCap_);
+      ringLen_[a] = s.ringLens[idx];
+      normals_[a] = s.normals[idx];
+      closed_[a] = s.closed[idx];
+      const std::uint32_t* list = s.lists.data() + idx * candidatesPerPoint_;
+      std::copy(list, list + s.listLens[idx],
+                candidates_.data() + std::size_t(a) * candidatesPerPoint_);
+      candidateCount_[a] = s.listLens[idx];
+      if (!requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
+          candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
+        requested[a] = 1;
+      const IndexRange now = ring(a);
+      for (std::uint32_t q : oldRing)
+        if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
+      for (std::uint32_t q : now)
+        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
+    }
+    result.ringUpdates += s.affected.size();
+    for (std::size_t u = 0; u < s.update.size(); ++u) {
+      queue.set(s.update[u], s.keys[u]);
+      info[s.update[u]] = s.keys[u];
+    }
+    result.informationUpdates += s.update.size();
+    if (result.deletionOrder.size() % kProgressEvery == 0)
+      reportProgress(opt_.progress, "reduction",
+                     double(result.deletionOrder.size()) / double(toDelete));
+  };
+  // One batch; returns how many of its members were committed (0: take one step alone).
+  auto runBatch = [&]() -> std::size_t {
+    ahead->drain(install);
+    std::uint32_t count = 0;
+    marked.clear();
+    while (count < kBatch && result.deletionOrder.size() + count < toDelete && !queue.empty()) {
+      const std::uint32_t d = queue.top();
+      if (redundancyLimit && std::isinf(info[d])) break;
+      const IndexRange rev = reverse_.of(d);
+      bool apart = mark_[d] == kNoSlot;
+      for (auto a = rev.begin(); apart && a != rev.end(); ++a) {
+        apart = mark_[*a] == kNoSlot;
+        for (std::uint32_t b : reverse_.of(*a)) apart = apart && mark_[b] == kNoSlot;
+      }
+      if (!apart) break;
+      queue.pop();
+      Speculation& s = spec_[count];
+      s.del = d;
+      s.affected.assign(rev.begin(), rev.end());
+      s.update.clear();
+      auto take = [&](std::uint32_t p) {
+        if (mark_[p] == count) return;
+        mark_[p] = count;
+        marked.push_back(p);
+        if (p != d && deletable[p] && !deleted_[p]) s.update.push_back(p);
+      };
+      take(d);
+      for (std::size_t idx = 0; idx < s.affected.size(); ++idx) {
+        take(s.affected[idx]);
+        slot_[s.affected[idx]] = std::uint32_t(idx);
+      }
+      for (std::uint32_t a : s.affected)
+        for (std::uint32_t b : reverse_.of(a)) take(b);
+      ++count;
+    }
+    ahead->split(count, speculateMember);
+    // The heap entries the commits move, fetched at once (see the one-at-a-time step).
+    for (std::uint32_t j = 0; j < count; ++j)
+      for (std::uint32_t b : spec_[j].update) queue.prefetch(b);
+    std::uint32_t committed = 0;
+    for (; committed < count; ++committed) {
+      const Speculation& s = spec_[committed];
+      if (!s.valid) break;
+      if (committed > 0 && !queue.empty() &&
+          !before({info[s.del], s.del}, {info[queue.top()], queue.top()}))
+        break;
+      commit(s);
+      ++result.batchedDeletions;
+      if (s.last) {
+        ++committed;
+        break;
+      }
+    }
+
+    for (std::uint32_t j = committed; j < count; ++j) queue.set(spec_[j].del, info[spec_[j].del]);
+    for (std::uint32_t p : marked) mark_[p] = kNoSlot;
+    for (std::uint32_t j = 0; j < count; ++j)
+      for (std::uint32_t a : spec_[j].affected) slot_[a] = kNoSlot;
+    return committed;
+  };
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {
     if (redundancyLimit && std::isinf(info[queue.top()])) break;
+    // Batches while every member's ring has its full size (want = setSize_ in speculate).
+    if (batching && presentCount_ > 2 * (kBatch + setSize_ + 2) && runBatch() > 0) continue;
     const std::uint32_t del = queue.pop();
     if (ahead) ahead->drain(install);
     if (opt_.recordDetails) recordDetail(del, h);
@@ -688,8 +748,7 @@ ReductionResult Reducer::run() {
     else
       for (HeapEntry<double>& e : fresh) e.key = information(e.point);
     for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
-    if (redundancyLimit)
-      for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;
+    for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;  // batches read the keys
     result.informationUpdates += fresh.size();
     affected.clear();
     if (result.deletionOrder.size() % kProgressEvery == 0)
@@ -716,34 +775,6 @@ ReductionResult Reducer::run() {
 }
 
 }  // namespace
-
-void validate(const ReductionOptions& options) {
-  // The words of the command line (--k, --keep) and the Python module (k, keep, max_angle_deg).
-  if (options.k < 1 || options.k > kMaxReductionNeighbours)
-    throw InputError("k = " + std::to_string(options.k) + ": must be 1 to " +
-                     std::to_string(kMaxReductionNeighbours));
-  if (options.targetPoints == 0 && !(options.keepFraction > 0 && options.keepFraction <= 1)) {
-    std::ostringstream keep;  // 6 significant digits: 1.5, not 1.500000
-    keep << options.keepFraction;
-    throw InputError("keep = " + keep.str() + ": must be in (0, 1]");
-  }
-  if (options.rings == ReductionRings::Angle &&
-      (options.k < kMinNeighbours || options.k > kMaxAngleRingNeighbours))
-    throw InputError("k = " + std::to_string(options.k) + ": must be " +
-                     std::to_string(kMinNeighbours) + " to " +
-                     std::to_string(kMaxAngleRingNeighbours) + " with angle rings");
-  validateMaxAngle(options.maxAngle);  // the rule of the Section 3 rings (neighbourhood.h)
-}
-
-const char* ringsName(ReductionRings rings) {
-  return rings == ReductionRings::Angle ? "angle" : "nearest";
-}
-
-ReductionRings parseReductionRings(const std::string& name) {
-  if (name == "angle") return ReductionRings::Angle;
-  if (name == "nearest") return ReductionRings::Nearest;
-  throw InputError("rings = " + name + ": must be angle or nearest");
-}
 
 ReductionResult reducePointCloud(const PointCloud& cloud, const ReductionOptions& options) {
   validate(options);

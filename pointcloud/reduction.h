@@ -116,6 +116,9 @@ struct ReductionResult {
   /// Queue entries skipped as outdated: always 0 since the queue holds each point once and
   /// moves it when its M changes (kept for the Python module's "stale_entries").
   std::size_t staleEntries = 0;
+  /// Deletions committed from batches computed ahead on two threads (nearest rings, two or more
+  /// threads); the result is the one-at-a-time one all the same.
+  std::size_t batchedDeletions = 0;
   std::size_t treeRebuilds = 0;      ///< kd-tree builds
   double secondsNeighbourhoods = 0;  ///< initial rings, normals and M
   double secondsReduction = 0;       ///< the deletion loop
