@@ -105,6 +105,86 @@ TEST(Reduction, OneThreadOrTwoGiveTheSameResult) {
     }
 }
 
+// Every recorded field of two results, bit for bit.
+void expectSameResult(const ReductionResult& a, const ReductionResult& b) {
+  EXPECT_EQ(a.deletionOrder, b.deletionOrder);
+  EXPECT_EQ(a.keptIds, b.keptIds);
+  EXPECT_EQ(a.ringUpdates, b.ringUpdates);
+  EXPECT_EQ(a.informationUpdates, b.informationUpdates);
+  const MultiresolutionHierarchy &ha = a.hierarchy, &hb = b.hierarchy;
+  EXPECT_EQ(ha.recordIds, hb.recordIds);
+  EXPECT_EQ(ha.recordClosed, hb.recordClosed);
+  EXPECT_EQ(ha.ringOffsets, hb.ringOffsets);
+  EXPECT_EQ(ha.ringIds, hb.ringIds);
+  EXPECT_EQ(ha.gammas, hb.gammas);  // float ==: bit for bit but for NaN, which never occurs
+  ASSERT_EQ(ha.details.size(), hb.details.size());
+  for (std::size_t i = 0; i < ha.details.size(); ++i)
+    ASSERT_EQ(ha.details[i], hb.details[i]) << "record " << i;
+}
+
+// The batches of the two-thread loop (deletions computed ahead, committed in the queue's order)
+// against the one-at-a-time loop of one thread: the same deletions, rings, weights and detail
+// vectors, with colours, a mask and a redundancy radius too, and the batches did carry the run.
+TEST(Reduction, BatchesEqualTheOneAtATimeOrder) {
+  PointCloud c = test::bumpySurface(12000, 21);
+  for (std::size_t i = 0; i < 50; ++i) c.positions.push_back(c.positions[7 * i]);  // duplicates
+  for (std::size_t i = 0; i < c.size(); ++i)
+    c.colors.emplace_back(float(i % 5 == 0), 0.5f, c.positions[i].y() > 0.5 ? 1.0f : 0.0f);
+  for (int variant = 0; variant < 3; ++variant) {
+    SCOPED_TRACE(variant);
+    ReductionOptions opt;
+    opt.keepFraction = 0.1;
+    if (variant == 1) {
+      opt.mask.assign(c.size(), true);
+      for (std::size_t i = 0; i < c.size(); i += 3) opt.mask[i] = false;
+    }
+    if (variant == 2) opt.redundancyRadius = 0.006;  // about the spacing: stops early
+    opt.threads = 1;
+    const auto one = reducePointCloud(c, opt);
+    opt.threads = 2;
+    const auto two = reducePointCloud(c, opt);
+    expectSameResult(one, two);
+    EXPECT_EQ(one.batchedDeletions, 0u);
+    if (variant == 2) EXPECT_LT(two.deletionOrder.size(), c.size() - c.size() / 10);  // stopped
+    // Most deletions came from batches (the rest: batches cut short, the last few points).
+    EXPECT_GT(two.batchedDeletions, two.deletionOrder.size() / 2);
+  }
+}
+
+// Batches against the brute-force reference, down to where the loop leaves them (fewer than
+// 2 (16 + k + 2) points present), with the rings each deleted point had: those of the brute
+// force at its step.
+TEST(Reduction, BatchedOrderAndRingsEqualBruteForce) {
+  PointCloud c = test::bumpySurface(260, 8);
+  c.positions.push_back(c.positions[3]);  // a duplicate
+  ReductionOptions opt;
+  opt.threads = 2;
+  opt.targetPoints = 40;
+  const auto fast = reducePointCloud(c, opt);
+  ASSERT_EQ(fast.deletionOrder.size(), c.size() - 40);
+  EXPECT_GT(fast.batchedDeletions, 0u);
+  EXPECT_EQ(fast.deletionOrder, bruteForceOrder(c, opt, c.size() - 40));
+  // The ring recorded with each deletion is the brute-force one (k nearest present, by angle).
+  std::vector<bool> alive(c.size(), true);
+  const auto& h = fast.hierarchy;
+  for (std::size_t r = 0; r < h.recordIds.size(); ++r) {
+    const std::uint32_t d = h.recordIds[r];
+    std::vector<std::pair<double, std::uint32_t>> byDistance;
+    for (std::uint32_t j = 0; j < c.size(); ++j)
+      if (alive[j] && j != d)
+        byDistance.emplace_back(test::squaredLeftToRight(c.positions[d], c.positions[j]), j);
+    std::sort(byDistance.begin(), byDistance.end());
+    std::vector<std::uint32_t> nearest;
+    for (std::size_t j = 0; j < std::size_t(opt.k); ++j) nearest.push_back(byDistance[j].second);
+    const LocalRing ring = sortRing(c.positions, d, nearest, opt.maxAngle);
+    const std::vector<std::uint32_t> recorded(
+        h.ringIds.begin() + std::ptrdiff_t(h.ringOffsets[r]),
+        h.ringIds.begin() + std::ptrdiff_t(h.ringOffsets[r + 1]));
+    ASSERT_EQ(recorded, ring.ids) << "record " << r;
+    alive[d] = false;
+  }
+}
+
 TEST(Reduction, QueueOrderEqualsBruteForceRecomputation) {
   PointCloud c = test::bumpySurface(160, 1);
   c.positions.push_back(c.positions[10]);  // a duplicate
