@@ -182,24 +182,24 @@ class Reducer {
     return informationFrom(t, i, ring(i));
   }
   // information(b) for member j of a batch: the rings and normals of its affected points are
-  // the speculated ones (slot_[q] names q's slot where mark_[q] == j).
+  // the speculated ones (marks_[q].slot names q's slot where marks_[q].member == j).
   double speculatedInformation(const Speculation& s, std::uint32_t j, std::uint32_t b) const {
     thread_local std::vector<Eigen::Vector3d> pts, nrm;
     thread_local std::vector<Eigen::Vector3f> col;
-    auto own = [&](std::uint32_t q) { return mark_[q] == j && slot_[q] != kNoSlot; };
+    auto own = [&](std::uint32_t q) { return marks_[q].member == j && marks_[q].slot != kNoSlot; };
     IndexRange ids = ring(b);
     Eigen::Vector3d n = normals_[b];
     if (own(b)) {
-      const std::uint32_t* first = s.rings.data() + std::size_t(slot_[b]) * ringCap_;
-      ids = {first, first + s.ringLens[slot_[b]]};
-      n = s.normals[slot_[b]];
+      const std::uint32_t* first = s.rings.data() + std::size_t(marks_[b].slot) * ringCap_;
+      ids = {first, first + s.ringLens[marks_[b].slot]};
+      n = s.normals[marks_[b].slot];
     }
     pts.clear();
     nrm.clear();
     col.clear();
     for (std::uint32_t q : ids) {
       pts.push_back(pos_[q]);
-      nrm.push_back(own(q) ? s.normals[slot_[q]] : normals_[q]);
+      nrm.push_back(own(q) ? s.normals[marks_[q].slot] : normals_[q]);
       if (useColour_) col.push_back(colors_[q]);
     }
     // The same arithmetic as information(): informationTerms is informationTermsOf over copies.
@@ -258,11 +258,16 @@ class Reducer {
   // that the candidate filter of computeRing tests a byte inline instead of calling out.
   std::vector<char> deleted_;
   std::size_t presentCount_ = 0;
-  // Batches (run()): the members, mark_[p] = the member whose update set U holds p (kNoSlot:
-  // none), slot_[a] = a's slot among its member's affected points.
+  // Batches (run()): the members, marks_[p].member = the member whose update set U holds p
+  // (kNoSlot: none), marks_[a].slot = a's slot among its member's affected points.
   static constexpr std::uint32_t kNoSlot = std::numeric_limits<std::uint32_t>::max();
   std::vector<Speculation> spec_;
-  std::vector<std::uint32_t> mark_, slot_;
+  // Both in one entry: a batch member reads them together, one cache miss per point.
+  struct Mark {
+    std::uint32_t member = kNoSlot;
+    std::uint32_t slot = kNoSlot;
+  };
+  std::vector<Mark> marks_;
 };
 
 void Reducer::detailOf(std::uint32_t id, std::vector<float>& gamma, Eigen::Vector3d& detail) const {
@@ -339,19 +344,18 @@ void Reducer::speculate(std::uint32_t j) {
     for (std::uint32_t c = 0; c < candidateCount_[a]; ++c) {
       __builtin_prefetch(&deleted_[cached[c]]);
       __builtin_prefetch(&pos_[cached[c]]);
-      __builtin_prefetch(&mark_[cached[c]]);
+      __builtin_prefetch(&marks_[cached[c]]);
     }
   }
   for (std::uint32_t b : s.update)
     for (std::uint32_t q : ring(b)) {
       __builtin_prefetch(&pos_[q]);
       __builtin_prefetch(&normals_[q]);
-      __builtin_prefetch(&mark_[q]);
-      __builtin_prefetch(&slot_[q]);
+      __builtin_prefetch(&marks_[q]);
     }
   // An earlier member of this batch: deleted before j in the one-at-a-time order.
   auto earlier = [&](std::uint32_t q) {
-    const std::uint32_t mq = mark_[q];
+    const std::uint32_t mq = marks_[q].member;
     return mq != kNoSlot && mq < j && spec_[mq].del == q;
   };
   for (std::size_t idx = 0; idx < m; ++idx) {
@@ -394,7 +398,7 @@ void Reducer::speculate(std::uint32_t j) {
     const IndexRange old = ring(a);
     for (std::uint32_t q : r.ids) {
       if (std::find(old.begin(), old.end(), q) != old.end()) continue;
-      const std::uint32_t mq = mark_[q];
+      const std::uint32_t mq = marks_[q].member;
       if (mq == kNoSlot || mq == j) continue;
       if (mq < j) {
         s.valid = false;
@@ -545,11 +549,10 @@ ReductionResult Reducer::run() {
   // deletions follow within 4 of a deletion whose U they meet, so batches rarely break early.
   constexpr std::uint32_t kBatch = 16;
   const bool batching = ahead && !angle_;
-  std::vector<std::uint32_t> marked;  // the points mark_ names, to clear it after a batch
+  std::vector<std::uint32_t> marked;  // the points marks_ names, to clear after a batch
   if (batching) {
     spec_.resize(kBatch);
-    mark_.assign(n_, kNoSlot);
-    slot_.assign(n_, kNoSlot);
+    marks_.assign(n_, Mark{});
   }
   auto speculateMember = [&](std::uint32_t j) { speculate(j); };
   // Commits member s: the state after deleting s.del, as the one-at-a-time step below leaves it.
@@ -604,10 +607,10 @@ ReductionResult Reducer::run() {
       const std::uint32_t d = queue.top();
       if (redundancyLimit && std::isinf(info[d])) break;
       const IndexRange rev = reverse_.of(d);
-      bool apart = mark_[d] == kNoSlot;
+      bool apart = marks_[d].member == kNoSlot;
       for (auto a = rev.begin(); apart && a != rev.end(); ++a) {
-        apart = mark_[*a] == kNoSlot;
-        for (std::uint32_t b : reverse_.of(*a)) apart = apart && mark_[b] == kNoSlot;
+        apart = marks_[*a].member == kNoSlot;
+        for (std::uint32_t b : reverse_.of(*a)) apart = apart && marks_[b].member == kNoSlot;
       }
       if (!apart) break;
       queue.pop();
@@ -616,15 +619,15 @@ ReductionResult Reducer::run() {
       s.affected.assign(rev.begin(), rev.end());
       s.update.clear();
       auto take = [&](std::uint32_t p) {
-        if (mark_[p] == count) return;
-        mark_[p] = count;
+        if (marks_[p].member == count) return;
+        marks_[p].member = count;
         marked.push_back(p);
         if (p != d && deletable[p] && !deleted_[p]) s.update.push_back(p);
       };
       take(d);
       for (std::size_t idx = 0; idx < s.affected.size(); ++idx) {
         take(s.affected[idx]);
-        slot_[s.affected[idx]] = std::uint32_t(idx);
+        marks_[s.affected[idx]].slot = std::uint32_t(idx);
       }
       for (std::uint32_t a : s.affected)
         for (std::uint32_t b : reverse_.of(a)) take(b);
@@ -650,9 +653,9 @@ ReductionResult Reducer::run() {
     }
 
     for (std::uint32_t j = committed; j < count; ++j) queue.set(spec_[j].del, info[spec_[j].del]);
-    for (std::uint32_t p : marked) mark_[p] = kNoSlot;
+    for (std::uint32_t p : marked) marks_[p].member = kNoSlot;
     for (std::uint32_t j = 0; j < count; ++j)
-      for (std::uint32_t a : spec_[j].affected) slot_[a] = kNoSlot;
+      for (std::uint32_t a : spec_[j].affected) marks_[a].slot = kNoSlot;
     return committed;
   };
   while (result.deletionOrder.size() < toDelete && !queue.empty()) {

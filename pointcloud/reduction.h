@@ -91,7 +91,9 @@ struct ReductionOptions {
   bool recordDetails = true;  ///< build the hierarchy (detail vectors, Section 5.2)
   /// Threads, 0 = all cores (of the enclosing task arena): the initial neighbourhoods use them
   /// all; with two or more the deletion loop also keeps a second thread busy (the kd-tree's
-  /// rebuilds, candidate lists refilled ahead). The result is the same for every count.
+  /// rebuilds, candidate lists refilled ahead, and with nearest rings batches of deletions
+  /// computed ahead on both threads, committed in the queue's order). The result is the same
+  /// for every count.
   int threads = 0;
   ProgressCallback progress;  ///< stages "neighbourhoods", "reduction"
 };
