@@ -531,8 +531,8 @@ ReductionResult Reducer::run() {
   constexpr std::uint32_t kAskAhead = 2;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
-  // The keys are kept in `info` too. With a redundancy radius the loop ends at the first point
-  // that is not redundant (key +inf), since every point after it in the queue is not either.
+  // The keys are kept in `info` too where read. With a redundancy radius the loop ends at the first
+  // point that is not redundant (key +inf), since every point after it in the queue is not either.
   const bool redundancyLimit = opt_.redundancyRadius > 0;
   const LessInformation before{perm_.data()};
   // Batches of deletions, with the nearest rings on two threads: the next kBatch points of the
@@ -751,7 +751,10 @@ ReductionResult Reducer::run() {
     else
       for (HeapEntry<double>& e : fresh) e.key = information(e.point);
     for (const HeapEntry<double>& e : fresh) queue.set(e.point, e.key);
-    for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;  // batches read the keys
+    // Batches and the redundancy limit read the keys; elsewhere the writes (a cache miss
+    // apiece) are left out.
+    if (batching || redundancyLimit)
+      for (const HeapEntry<double>& e : fresh) info[e.point] = e.key;
     result.informationUpdates += fresh.size();
     affected.clear();
     if (result.deletionOrder.size() % kProgressEvery == 0)

@@ -145,7 +145,9 @@ TEST(Reduction, BatchesEqualTheOneAtATimeOrder) {
     const auto two = reducePointCloud(c, opt);
     expectSameResult(one, two);
     EXPECT_EQ(one.batchedDeletions, 0u);
-    if (variant == 2) EXPECT_LT(two.deletionOrder.size(), c.size() - c.size() / 10);  // stopped
+    if (variant == 2) {
+      EXPECT_LT(two.deletionOrder.size(), c.size() - c.size() / 10);  // stopped early
+    }
     // Most deletions came from batches (the rest: batches cut short, the last few points).
     EXPECT_GT(two.batchedDeletions, two.deletionOrder.size() / 2);
   }
