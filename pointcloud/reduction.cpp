@@ -306,10 +306,9 @@ void Reducer::appendRecord(std::uint32_t id, const std::vector<float>& gamma,
     h.recordScalars[f].push_back(cloud_.scalars[f].values[input]);
 }
 
-// Member j of a batch from the state at the batch's start, as the one-at-a-time order would
-// compute it after members 0 .. j-1 (see run()): the new rings of the points whose ring held
-// del, M of the points around them, del's detail record. Reads the shared state and writes
-// only spec_[j], so the members run on both threads at once.
+// Member j of a batch from the state at the batch's start, as the one-at-a-time order computes
+// it after members 0 .. j-1 (see run()): the new rings of the points whose ring held del, M
+// around them, del's detail record. Writes only spec_[j]: members run on both threads at once.
 void Reducer::speculate(std::uint32_t j) {
   Speculation& s = spec_[j];
   s.valid = true;
@@ -324,10 +323,9 @@ void Reducer::speculate(std::uint32_t j) {
   s.listLens.resize(m);
   thread_local std::vector<std::uint32_t> found, members;
   thread_local LocalRing r;
-  // Everything a member reads is far apart in memory and cold (the members lie apart by
-  // construction): it is asked for in a few waves of independent loads rather than met one
-  // miss at a time (the loads of positions and normals were half of this function's own time
-  // in perf at 170,000 points before).
+  // What a member reads is cold (members lie apart by construction): asked for in waves of
+  // independent loads, not met one miss at a time (the loads of positions and normals were
+  // half of this function's own time in perf at 170,000 points; then 21.5 -> 12.9 % of all).
   for (std::uint32_t a : s.affected) {
     __builtin_prefetch(candidates_.data() + std::size_t(a) * candidatesPerPoint_);
     __builtin_prefetch(&candidateCount_[a]);
@@ -531,8 +529,8 @@ ReductionResult Reducer::run() {
   constexpr std::uint32_t kAskAhead = 2;
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
-  // The keys are kept in `info` too where read. With a redundancy radius the loop ends at the first
-  // point that is not redundant (key +inf), since every point after it in the queue is not either.
+  // Keys also in `info` where read; with a redundancy radius the loop ends at the first point
+  // not redundant (key +inf): no point after it in the queue is either.
   const bool redundancyLimit = opt_.redundancyRadius > 0;
   const LessInformation before{perm_.data()};
   // Batches of deletions, with the nearest rings on two threads: the next kBatch points of the
@@ -545,8 +543,10 @@ ReductionResult Reducer::run() {
   // second thread took under a fifth of the rings and M (a deletion's 9 rings and 25 M values are
   // too small to share: the hand-overs' atomic words were a fifth of the loop's own time in
   // perf), and the main thread did nearly all the work; a batch's members are coarse items
-  // (some 10 us each) shared with no per-item contention, and at 170,000 points only 1.4 % of the
-  // deletions follow within 4 of a deletion whose U they meet, so batches rarely break early.
+  // (some 10 us each) shared with no per-item contention, and batches rarely break early (14.4
+  // deletions per batch at 170,000 points). Measured (--keep 0.1, bunny samples, medians of 3,
+  // idle machine): 10^6 points 13.0 s against 16.8 s, 170,000 1.82 s against 2.39 s (whole
+  // process; under load see Speculation in reduction_workers.h).
   constexpr std::uint32_t kBatch = 16;
   const bool batching = ahead && !angle_;
   std::vector<std::uint32_t> marked;  // the points marks_ names, to clear after a batch
