@@ -91,7 +91,9 @@ struct ReductionOptions {
   bool recordDetails = true;  ///< build the hierarchy (detail vectors, Section 5.2)
   /// Threads, 0 = all cores (of the enclosing task arena): the initial neighbourhoods use them
   /// all; with two or more the deletion loop also keeps a second thread busy (the kd-tree's
-  /// rebuilds, candidate lists refilled ahead). The result is the same for every count.
+  /// rebuilds, candidate lists refilled ahead, and with nearest rings batches of deletions
+  /// computed ahead on both threads, committed in the queue's order). The result is the same
+  /// for every count.
   int threads = 0;
   ProgressCallback progress;  ///< stages "neighbourhoods", "reduction"
 };
@@ -116,6 +118,9 @@ struct ReductionResult {
   /// Queue entries skipped as outdated: always 0 since the queue holds each point once and
   /// moves it when its M changes (kept for the Python module's "stale_entries").
   std::size_t staleEntries = 0;
+  /// Deletions committed from batches computed ahead on two threads (nearest rings, two or more
+  /// threads); the result is the one-at-a-time one all the same.
+  std::size_t batchedDeletions = 0;
   std::size_t treeRebuilds = 0;      ///< kd-tree builds
   double secondsNeighbourhoods = 0;  ///< initial rings, normals and M
   double secondsReduction = 0;       ///< the deletion loop
