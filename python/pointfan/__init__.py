@@ -137,8 +137,9 @@ def reduce(cloud, *, keep=0.5, points=0, weights=None, k=8, max_angle_deg=90.0, 
     of least information content first. ``weights``: ``"d=1,p=1,c=1,u=1,colour=1"`` or a dict.
     ``rings``: ``"angle"`` (Section 3) or ``"nearest"`` (the k nearest), as ``--rings``.
     Returns a :class:`Result` with ``cloud``, ``points_in``, ``points_out``, ``kept_ids``,
-    ``deletion_order``, ``hierarchy`` (a :class:`Hierarchy`, when ``record_details``) and
-    ``seconds``.
+    ``deletion_order``, ``hierarchy`` (a :class:`Hierarchy`, when ``record_details``),
+    ``batched_deletions`` (deletions computed ahead in batches on two threads and committed in
+    the queue's order: the result is the one-thread one all the same) and ``seconds``.
     """
     return Result(**_pointfan.reduce(cloud, keep=keep, points=points, weights=weights, k=k,
                                      max_angle_deg=max_angle_deg, mask=mask,

@@ -339,6 +339,7 @@ void registerAlgorithms(py::module_& m) {
         out["information_updates"] = r.informationUpdates;
         out["stale_entries"] = r.staleEntries;
         out["tree_rebuilds"] = r.treeRebuilds;
+        out["batched_deletions"] = r.batchedDeletions;
         out["seconds"] = secondsDict(
             {{"neighbourhoods", r.secondsNeighbourhoods}, {"reduction", r.secondsReduction}});
         return out;

@@ -212,6 +212,28 @@ def test_reduction_keeps_the_asked_fraction_and_a_hierarchy_that_reinserts_all()
     np.testing.assert_allclose(level.positions, points[ids], atol=1e-9)
 
 
+def test_reduction_on_two_threads_batches_deletions_and_keeps_the_one_thread_order():
+    """The batched deletion loop (two threads, nearest rings) commits in the queue's order:
+    the same deletions, kept points and details as one thread, most of them from batches."""
+    rng = np.random.default_rng(11)
+    points = fibonacci_sphere(6000) + rng.normal(scale=0.002, size=(6000, 3))
+    cloud = pointfan.Cloud(points)
+    one = pointfan.reduce(cloud, keep=0.1, threads=1)
+    two = pointfan.reduce(cloud, keep=0.1, threads=2)
+    np.testing.assert_array_equal(one.deletion_order, two.deletion_order)
+    np.testing.assert_array_equal(one.kept_ids, two.kept_ids)
+    np.testing.assert_array_equal(one.cloud.positions, two.cloud.positions)
+    level_one, ids_one = one.hierarchy.reinsert(6000)
+    level_two, ids_two = two.hierarchy.reinsert(6000)
+    np.testing.assert_array_equal(ids_one, ids_two)
+    np.testing.assert_array_equal(level_one.positions, level_two.positions)
+    assert one.batched_deletions == 0
+    # Batches need a second thread to hand members to: on a one-core machine the loop keeps
+    # to one at a time (the result is the same either way, asserted above).
+    if len(os.sched_getaffinity(0)) >= 2:
+        assert two.batched_deletions > len(two.deletion_order) // 2
+
+
 def test_reduction_rings_are_named_and_both_kinds_reinsert_every_point():
     points = fibonacci_sphere(1000)
     cloud = pointfan.Cloud(points)
