@@ -527,6 +527,18 @@ ReductionResult Reducer::run() {
   };
   // Asked for once a list is down to this many present members beyond the ring's.
   constexpr std::uint32_t kAskAhead = 2;
+  // After point a's ring changed from oldRing (del deleted): a refill asked ahead where its list
+  // runs low, and the reverse lists moved to the new ring (both deletion steps).
+  auto relink = [&](std::uint32_t a, std::uint32_t del) {
+    if (ahead && !requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
+        candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
+      requested[a] = 1;
+    const IndexRange now = ring(a);
+    for (std::uint32_t q : oldRing)
+      if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
+    for (std::uint32_t q : now)
+      if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
+  };
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
   // Keys also in `info` where read; with a redundancy radius the loop ends at the first point
@@ -579,14 +591,7 @@ ReductionResult Reducer::run() {
       std::copy(list, list + s.listLens[idx],
                 candidates_.data() + std::size_t(a) * candidatesPerPoint_);
       candidateCount_[a] = s.listLens[idx];
-      if (!requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
-          candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
-        requested[a] = 1;
-      const IndexRange now = ring(a);
-      for (std::uint32_t q : oldRing)
-        if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
-      for (std::uint32_t q : now)
-        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
+      relink(a, del);
     }
     result.ringUpdates += s.affected.size();
     for (std::size_t u = 0; u < s.update.size(); ++u) {
@@ -709,14 +714,7 @@ ReductionResult Reducer::run() {
       // The new set is the old one without del and, unless it shrank (fewer points than k' + 1
       // left), with the next nearest present point, which ranks after all the old ones.
       if (angle_ && setLen_[a] == oldSet) reverseCandidates_.push(candidateSet(a)[oldSet - 1], a);
-      if (ahead && !requested[a] && candidateCount_[a] <= ringSize() + kAskAhead &&
-          candidateCount_[a] + 1 < presentCount_ && ahead->request(a))
-        requested[a] = 1;
-      const IndexRange now = ring(a);
-      for (std::uint32_t q : oldRing)
-        if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
-      for (std::uint32_t q : now)
-        if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
+      relink(a, del);
     }
     result.ringUpdates += affected.size();
     // M of a point depends on its ring and on its neighbours' normals: the affected points and
