@@ -42,12 +42,18 @@ a shared file system on a cluster, and only small summaries through the schedule
 6. *write*: the workers write one binary PLY file, under a temporary name then renamed:
    vertices at their global index, one task per chunk writing one contiguous block (positions
    and colours read from the same byte range of the input, normals or smoothed positions from
-   each tile's contiguous rows for that chunk, flipped per piece); faces one task per tile,
-   its records copied into the output at the offset from the tile counts (by the kernel,
-   ``os.copy_file_range``, and turned where their piece is flipped), its records deleted once
-   copied; reduced points one task per tile. Every write task ends with fdatasync of what it
-   wrote (the output is on the disk before it is renamed into place, and the stage is charged
-   the disk's time at every size) and drops those pages from the page cache.
+   each tile's contiguous rows for that chunk, flipped per piece); reduced points one task per
+   tile. The faces (fans) do not wait for this stage: as soon as every tile before a tile is
+   done, its face offset in the output is known, and a task (ahead of the tiles still queued)
+   copies its face records there by the kernel (``os.copy_file_range``) while they are still in
+   the page cache, starts their write-back and deletes the records, so that they never reach
+   the disk themselves and the disk writes the faces while the tiles compute; the header is
+   written last, its length fixed in advance (the face count's digits padded in its comment
+   line). After the orientation, the runs of flipped pieces are turned in place (from a copy of
+   the originals, so that a task run again gives the same bytes). Every task of the stage ends
+   with fdatasync (the output, faces included, is on the disk before it is renamed into place,
+   and the stage is charged what the disk has still to write) and drops those pages from the
+   page cache.
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
@@ -520,50 +526,111 @@ def _copy_range(source, destination, at, length, offset):
         done += len(block)
 
 
-def _write_tile(t, vertex_offset, face_offset, flips, face_runs, op, folder, out_layout,
-                vertex_dtype, keep_work=False):
-    """A tile's contiguous parts of the output: its kept points (reduce) or its triangles
-    (fans, from its face records: copied as they are, and the runs of flipped pieces turned);
-    the vertices of the other operators go through _write_vertex_range. A tile's face records
-    are deleted once they are on the disk in the output (unless keep_work), so that their page
-    cache (13 bytes a triangle, 7.8 GB at 10^8 points) is free for the rest of the stage; a
-    marker written before says so to a run of this task again (its worker died after the copy)."""
+def _write_tile(t, vertex_offset, folder, out_layout, vertex_dtype):
+    """A reduced tile's kept points: the contiguous block of the output's vertices from
+    vertex_offset (the output lists them tile by tile)."""
+    start_time, cpu_start = time.perf_counter(), time.process_time()
+    with np.load(_tile_path(folder, t, "done.npz")) as f:
+        arrays = {name: f[name] for name in f.files}
+    rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
+    _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
+    _write_rows(out_layout, vertex_offset, rows)
+    _flush_vertices(out_layout, vertex_offset, len(rows))
+    return _task_info(start_time, cpu_start)
+
+
+def _face_start(out_layout, face_offset):
+    """Byte offset in the output of face record `face_offset` (the faces follow the vertex
+    records; every face of the output is a triangle record)."""
+    return (out_layout.offset + out_layout.count * out_layout.record_size +
+            face_offset * _FACE_DTYPE.itemsize)
+
+
+def _copy_faces(t, face_offset, triangles, folder, out_layout, keep_work=False):
+    """Tile t's face records into the output from face `face_offset`, as the tile wrote them
+    (the runs of the pieces the orientation flips are turned later, _flip_faces). Runs as soon
+    as the tiles before t are done, while the records are still in the page cache: their
+    write-back is started here but not waited for (this worker has tiles to compute; the write
+    stage's fdatasync waits for what is left), and the records are deleted, their pages before
+    they reach the disk. A marker written before says so to a run of this task again (its worker
+    died after the copy)."""
     start_time, cpu_start = time.perf_counter(), time.process_time()
     copied = _tile_path(folder, t, "faces.copied")
-    if op == "fans" and os.path.exists(copied):
+    if triangles == 0 or os.path.exists(copied):
         return _task_info(start_time, cpu_start)
-    if op == "reduce":
-        with np.load(_tile_path(folder, t, "done.npz")) as f:
-            arrays = {name: f[name] for name in f.files}
-        rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
-        _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
-        _write_rows(out_layout, vertex_offset, rows)
-        _flush_vertices(out_layout, vertex_offset, len(rows))
-    if op == "fans" and face_runs:
-        # The faces follow the vertex records; every face of the output is a triangle record.
-        size = _FACE_DTYPE.itemsize
-        start = out_layout.offset + out_layout.count * out_layout.record_size + face_offset * size
-        source = os.open(_tile_path(folder, t, "faces.bin"), os.O_RDONLY)
+    start, length = _face_start(out_layout, face_offset), triangles * _FACE_DTYPE.itemsize
+    source = os.open(_tile_path(folder, t, "faces.bin"), os.O_RDONLY)
+    try:
         destination = os.open(out_layout.path, os.O_WRONLY)
         try:
-            done = 0
-            for label, n in face_runs:
-                if label in flips:
-                    block = np.fromfile(_tile_path(folder, t, "faces.bin"), dtype=_FACE_DTYPE,
-                                        count=n, offset=done * size)
-                    block["v"] = block["v"][:, [0, 2, 1]]
-                    os.pwrite(destination, block.tobytes(), start + done * size)
-                else:
-                    _copy_range(source, destination, done * size, n * size, start + done * size)
-                done += n
-            _flush(destination, start, done * size)
+            _copy_range(source, destination, 0, length, start)
+            # POSIX_FADV_DONTNEED starts the write-back of the dirty range (asynchronously) and
+            # drops what is clean already.
+            with contextlib.suppress(OSError, AttributeError):
+                os.posix_fadvise(destination, start, length, os.POSIX_FADV_DONTNEED)
         finally:
-            os.close(source)
             os.close(destination)
-        if not keep_work:
-            open(copied, "wb").close()
-            os.remove(_tile_path(folder, t, "faces.bin"))
+    finally:
+        os.close(source)
+    if not keep_work:
+        open(copied, "wb").close()
+        os.remove(_tile_path(folder, t, "faces.bin"))
     return _task_info(start_time, cpu_start)
+
+
+def _flip_faces(t, face_offset, flips, face_runs, folder, out_layout):
+    """Turns, in the output, tile t's face runs of the flipped pieces `flips` (labels), copied
+    there unturned by _copy_faces. The originals of those runs are saved first (under a
+    temporary name, then renamed) and the turned records always made from them, so that a run of
+    this task again (its worker died) gives the same bytes, never turns them back."""
+    start_time, cpu_start = time.perf_counter(), time.process_time()
+    size, flips = _FACE_DTYPE.itemsize, set(flips)
+    runs, done = [], 0
+    for label, n in face_runs:
+        if label in flips and n:
+            runs.append((done, n))
+        done += n
+    if runs:
+        saved = _tile_path(folder, t, "faces.unturned.npy")
+        fd = os.open(out_layout.path, os.O_RDWR)
+        try:
+            if not os.path.exists(saved):
+                blocks = [np.frombuffer(os.pread(fd, n * size, _face_start(out_layout,
+                                                                          face_offset + at)),
+                                        dtype=_FACE_DTYPE) for at, n in runs]
+                _atomic_npy(saved, np.concatenate(blocks))
+            originals = np.load(saved)
+            used = 0
+            for at, n in runs:
+                block = originals[used:used + n].copy()
+                used += n
+                block["v"] = block["v"][:, [0, 2, 1]]
+                os.pwrite(fd, block.tobytes(), _face_start(out_layout, face_offset + at))
+            _flush(fd, _face_start(out_layout, face_offset), done * size)
+        finally:
+            os.close(fd)
+    return _task_info(start_time, cpu_start)
+
+
+class _FaceCopier:
+    """During the tiles stage (fans): as tiles finish, the copies of the face records of every
+    tile whose predecessors are all done (its face offset is then known), submitted ahead of
+    the tiles still waiting (priority)."""
+
+    def __init__(self, client, folder, out_layout, keep_work, run_key):
+        self.client, self.folder, self.out_layout = client, folder, out_layout
+        self.keep_work, self.run_key = keep_work, run_key
+        self.triangles, self.offsets, self.futures = {}, [0], []
+
+    def finished(self, t, summary):
+        self.triangles[t] = int(summary.get("triangles", 0))
+        while len(self.offsets) - 1 in self.triangles:
+            u = len(self.offsets) - 1
+            self.futures.append(self.client.submit(
+                _copy_faces, u, self.offsets[-1], self.triangles[u], folder=self.folder,
+                out_layout=self.out_layout, keep_work=self.keep_work, priority=10,
+                key=f"copy-faces-{self.run_key}-{u}"))
+            self.offsets.append(self.offsets[-1] + self.triangles[u])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -634,21 +701,36 @@ def _vertex_dtype(op, layout):
     return np.dtype(fields)
 
 
+#: Digits reserved for the face count in the header of a fans output: its face records can go
+#: into the output before the count is known (written last over a header of the same length).
+_FACE_COUNT_DIGITS = 19
+_COMMENT = "comment written by pointfan.distributed"
+
+
 def _ply_header(vertex_dtype, vertices, faces):
     """The output's header, written by the core (pointcloud/ply_header.h) as pointfan.write
-    writes one: the vertex properties of vertex_dtype and, unless faces is None, a face list."""
+    writes one: the vertex properties of vertex_dtype and, unless faces is None, a face list.
+    With faces its length does not depend on the face count (below 10^19): the comment line is
+    padded with spaces for the digits the count does not use."""
     types = {"<f8": "double", "<f4": "float", "|u1": "uchar"}
     properties = [(name, types[vertex_dtype[name].str]) for name in vertex_dtype.names]
-    return tiling.ply_header(vertices, properties, faces=faces,
-                             comments=["comment written by pointfan.distributed"])
+    comment = _COMMENT
+    if faces is not None:
+        digits = len(str(int(faces)))
+        if digits > _FACE_COUNT_DIGITS:
+            raise TilingError(f"{faces} faces: more than a PLY header here has room for")
+        comment += " " * (_FACE_COUNT_DIGITS - digits)
+    return tiling.ply_header(vertices, properties, faces=faces, comments=[comment])
 
 
-def _wait(client, futures, show):
+def _wait(client, futures, show, on_finished=None):
     """The results of a stage's futures. The tasks of a worker that dies are run again on the
     others (Dask's default); when none is left for WORKER_WAIT seconds (a worker that cannot
     import pointfan closes as it receives its first task; others run out of memory) the run
     stops with a ClusterError instead of waiting forever. When a task fails, the others are
-    cancelled: a shared cluster does not go on with a job that has failed."""
+    cancelled: a shared cluster does not go on with a job that has failed. With on_finished,
+    on_finished(i, result) is called once for every future i as soon as it is done, in the
+    order they finish."""
     import threading
 
     from distributed import progress, wait
@@ -660,10 +742,25 @@ def _wait(client, futures, show):
                 bar = threading.Thread(target=progress, args=(futures,), daemon=True)
                 bar.start()
             alone_since = None
+            reported = set()
+
+            def report():
+                for i, f in enumerate(futures):
+                    if i not in reported and f.status == "finished":
+                        reported.add(i)
+                        on_finished(i, f.result())
+
             while True:
                 try:
-                    wait(futures, timeout=WATCH_SECONDS)
-                    break
+                    if on_finished is None:
+                        wait(futures, timeout=WATCH_SECONDS)
+                        break
+                    pending = [f for i, f in enumerate(futures) if i not in reported]
+                    if pending:
+                        wait(pending, timeout=WATCH_SECONDS, return_when="FIRST_COMPLETED")
+                    report()
+                    if len(reported) == len(futures):
+                        break
                 except TimeoutError:
                     pass
                 if any(f.status == "error" for f in futures):
@@ -984,13 +1081,25 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                   "threads": threads, "operator": operator, "iterations": iterations,
                   "lambda_": lambda_, "mu": mu, "boundary": boundary, "keep": keep,
                   "weights": weights, "output": ("colors",) if layout.has_colors else ()}
+        vertex_dtype = _vertex_dtype(op, layout)
+        copier = None
+        if op == "fans":
+            # The output is made now, its header's length fixed (the face count is written last):
+            # every tile's faces go into it as soon as the tiles before it are done.
+            with open(tmp_output, "wb") as f:
+                f.write(_ply_header(vertex_dtype, layout.count, 0))
+                f.truncate(f.tell() + layout.count * vertex_dtype.itemsize)
+            out_layout = tiling.ply_layout(tmp_output)
+            assert out_layout.record_size == vertex_dtype.itemsize, (out_layout, vertex_dtype)
+            copier = _FaceCopier(client, folder, out_layout, keep_work, run_key)
         with stages.stage("tiles"):
             order = list(range(len(tiles)))
             futures = client.map(_process_tile, order, op=op, layout=layout,
                                  chunk_list=chunk_list, tiles=tiles, halo=halo, folder=folder,
                                  params=params, tables=tables,
                                  key=[f"tile-{run_key}-{t}" for t in order])
-            summaries = _wait(client, futures, show_progress)
+            summaries = _wait(client, futures, show_progress,
+                              on_finished=copier.finished if copier else None)
         stages.record("tiles", summaries, n_workers)
         if not keep_work:
             # Every tile has gathered its points (a retry reads the input itself): the partition
@@ -1012,7 +1121,6 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             stages.record("orientation", compares, n_workers)
 
         with stages.stage("write"):
-            vertex_dtype = _vertex_dtype(op, layout)
             if op == "reduce":
                 counts = [s["kept"] for s in summaries]
             else:
@@ -1025,13 +1133,12 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             header = _ply_header(vertex_dtype, vertex_count, faces)
             size = len(header) + vertex_count * vertex_dtype.itemsize + (
                 (faces or 0) * _FACE_DTYPE.itemsize)
-            with open(tmp_output, "wb") as f:
-                f.write(header)
-                f.truncate(size)
-                f.flush()
-                os.fdatasync(f.fileno())
-            out_layout = tiling.ply_layout(tmp_output)
-            assert out_layout.record_size == vertex_dtype.itemsize, (out_layout, vertex_dtype)
+            if op != "fans":
+                with open(tmp_output, "wb") as f:
+                    f.write(header)
+                    f.truncate(size)
+                out_layout = tiling.ply_layout(tmp_output)
+                assert out_layout.record_size == vertex_dtype.itemsize, (out_layout, vertex_dtype)
             futures = []
             if op != "reduce":
                 flip_lists = {t: sorted(v) for t, v in flips.items() if v}
@@ -1041,15 +1148,39 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                                       vertex_dtype=vertex_dtype, tables=tables,
                                       key=[f"write-vertices-{run_key}-{i}"
                                            for i in range(len(chunk_list))])
-            if op in ("reduce", "fans"):
+            if op == "reduce":
                 futures += client.map(_write_tile, order, [int(vertex_offsets[t]) for t in order],
-                                      [int(face_offsets[t]) for t in order],
-                                      [sorted(flips.get(t, ())) for t in order],
-                                      [summaries[t].get("face_runs", []) for t in order], op=op,
                                       folder=folder, out_layout=out_layout,
-                                      vertex_dtype=vertex_dtype, keep_work=keep_work,
+                                      vertex_dtype=vertex_dtype,
                                       key=[f"write-{run_key}-{t}" for t in order])
+            copies = []
+            if op == "fans":
+                # The last tiles' copies (the others ran during the tiles stage), then the
+                # flipped pieces' runs turned in place.
+                assert [int(x) for x in copier.offsets] == [int(x) for x in face_offsets]
+                copies = _wait(client, copier.futures, show_progress)
+                turned = [t for t in order if flips.get(t)]
+                futures += client.map(_flip_faces, turned,
+                                      [int(face_offsets[t]) for t in turned],
+                                      [sorted(flips[t]) for t in turned],
+                                      [summaries[t].get("face_runs", []) for t in turned],
+                                      folder=folder, out_layout=out_layout,
+                                      key=[f"flip-faces-{run_key}-{t}" for t in turned])
             writes = _wait(client, futures, show_progress)
+            with open(tmp_output, "r+b") as f:
+                if op == "fans":
+                    # The header with the face count, as long as the one written before.
+                    if len(header) != out_layout.offset:
+                        raise AssertionError(f"header of {len(header)} bytes where "
+                                             f"{out_layout.offset} were reserved")
+                    f.write(header)
+                    f.truncate(size)
+                f.flush()
+                # What the copies started writing back and the header: on the disk before
+                # the rename (the tasks synced their own writes).
+                os.fdatasync(f.fileno())
+                with contextlib.suppress(OSError, AttributeError):
+                    os.posix_fadvise(f.fileno(), 0, 0, os.POSIX_FADV_DONTNEED)
             os.replace(tmp_output, output_path)
             # The rename itself on the disk too (the folder's entry).
             with contextlib.suppress(OSError):
@@ -1058,12 +1189,14 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                     os.fsync(folder_fd)
                 finally:
                     os.close(folder_fd)
+        if copies:
+            stages.record("copy_faces", copies, n_workers)
         stages.record("write", writes, n_workers)
 
         seconds = dict(stages.seconds)
         seconds["total"] = time.perf_counter() - total_start
         peak = {}
-        for infos in (scans, partitions, summaries, writes):
+        for infos in (scans, partitions, summaries, copies, writes):
             for i in infos:
                 key = f"{i['host']}:{i['pid']}"
                 peak[key] = max(peak.get(key, 0), int(i["max_rss"]))

@@ -142,45 +142,17 @@ class KdTiles:
 
 def kd_split(sample, tiles):
     """Splits space into ``tiles`` boxes holding about equal shares of ``sample`` (m, 3):
-    recursive bisection at the quantile ``floor(t / 2) / t`` of the longest axis of the box's
-    sample points. Needs at least one sample point."""
-    sample = np.asarray(sample, dtype=np.float64)
-    inf = np.full(3, np.inf)
-    lo_list, hi_list, nodes = [], [], []
-
-    def build(points, lo, hi, t):
-        me = len(nodes)
-        nodes.append([-1.0, 0.0, 0.0, 0.0])
-        if t == 1 or len(points) < 2:
-            # A box with no sample points left to split keeps the remaining tiles merged.
-            nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
-            lo_list.append(lo.copy())
-            hi_list.append(hi.copy())
-            return me
-        extent = points.max(axis=0) - points.min(axis=0)
-        axis = int(np.argmax(extent))
-        left_t = t // 2
-        value = float(np.quantile(points[:, axis], left_t / t))
-        left_mask = points[:, axis] < value
-        if not left_mask.any() or left_mask.all():
-            value = float(np.median(points[:, axis]))
-            left_mask = points[:, axis] < value
-            if not left_mask.any():  # all equal along the axis: nothing to split on
-                nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
-                lo_list.append(lo.copy())
-                hi_list.append(hi.copy())
-                return me
-        left_hi = hi.copy()
-        left_hi[axis] = value
-        right_lo = lo.copy()
-        right_lo[axis] = value
-        left = build(points[left_mask], lo, left_hi, left_t)
-        right = build(points[~left_mask], right_lo, hi, t - left_t)
-        nodes[me] = [float(axis), value, float(left), float(right)]
-        return me
-
-    build(sample, -inf, inf, int(tiles))
-    return KdTiles(lo_list, hi_list, nodes)
+    recursive bisection at the quantile ``floor(t / 2) / t`` (np.quantile, linear) of the
+    longest axis of the box's sample points, x < value going left; where that leaves one side
+    empty, at the median; a box with fewer than two sample points, or all of them equal along
+    the axis, keeps its remaining tiles merged. Needs at least one sample point. Computed by the
+    core (``tile_split``), the split values as NumPy gives them."""
+    sample = np.ascontiguousarray(sample, dtype=np.float64)
+    if sample.ndim != 2 or sample.shape[1] != 3 or len(sample) == 0:
+        raise TilingError("kd_split: the sample must be (m, 3) with m > 0")
+    with _as_tiling_error():
+        nodes, lo, hi = _pointfan.tile_split(sample, int(tiles))
+    return KdTiles(lo, hi, nodes)
 
 
 def extended_boxes(tiles, halo):
@@ -225,6 +197,9 @@ def merge_neighbour_distances(parts, k):
     arrays), without the first (the query point itself, found at distance 0 in its chunk):
     (q, k) distances to the k nearest other points."""
     stacked = np.concatenate(parts, axis=1)
+    if stacked.shape[1] > k + 1:
+        # The k + 1 smallest first (linear in the chunks), then only those sorted.
+        stacked = np.partition(stacked, k, axis=1)[:, :k + 1]
     stacked.sort(axis=1)
     return stacked[:, 1:k + 1]
 

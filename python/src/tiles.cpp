@@ -342,6 +342,95 @@ KdNodes kdNodes(const py::handle& nodes) {
   return kd;
 }
 
+/// pointfan.tiling.kd_split in one pass per level (see its docs): the split values as NumPy's
+/// quantile and median give them, to the bit (the linear interpolation of numpy 1.24's
+/// _lerp, two order statistics found by nth_element). In Python (a mask and two copies of the
+/// sample per node, np.quantile's own copy and partition) it took 107 ms for 220,000 sample
+/// points and 100 tiles, 14x its time at a tenth of the points; this takes a few ms.
+struct KdSplit {
+  std::vector<std::array<double, 4>> nodes;
+  std::vector<Box> lo, hi;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> values;
+
+  /// The k-th and (k+1)-th smallest of values[0, m) (k + 1 < m), reordering them.
+  std::pair<double, double> orderPair(std::size_t m, std::size_t k) {
+    std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(k),
+                     values.begin() + std::ptrdiff_t(m));
+    const double a = values[k];
+    const double b = *std::min_element(values.begin() + std::ptrdiff_t(k + 1),
+                                       values.begin() + std::ptrdiff_t(m));
+    return {a, b};
+  }
+
+  std::size_t leaf(std::size_t me, const Box& l, const Box& h) {
+    nodes[me] = {-1.0, 0.0, double(lo.size()), 0.0};
+    lo.push_back(l);
+    hi.push_back(h);
+    return me;
+  }
+
+  std::size_t build(std::size_t b, std::size_t e, const Box& l, const Box& h, long t) {
+    const std::size_t me = nodes.size();
+    nodes.push_back({-1.0, 0.0, 0.0, 0.0});
+    const std::size_t m = e - b;
+    if (t == 1 || m < 2) return leaf(me, l, h);
+    Eigen::Vector3d mn = points[b], mx = points[b];
+    for (std::size_t i = b + 1; i < e; ++i) {
+      mn = mn.cwiseMin(points[i]);
+      mx = mx.cwiseMax(points[i]);
+    }
+    const Eigen::Vector3d extent = mx - mn;
+    int axis = 0;  // the first largest, as np.argmax
+    for (int a = 1; a < 3; ++a)
+      if (extent[a] > extent[axis]) axis = a;
+    const long leftT = t / 2;
+    const auto column = [&] {
+      values.resize(m);
+      for (std::size_t i = 0; i < m; ++i) values[i] = points[b + i][axis];
+    };
+    const auto countLeft = [&](double v) {
+      std::size_t n = 0;
+      for (std::size_t i = b; i < e; ++i) n += points[i][axis] < v;
+      return n;
+    };
+    // np.quantile(column, leftT / t), method linear.
+    const double q = double(leftT) / double(t);
+    const double virtualIndex = double(m - 1) * q;
+    const double previous = std::floor(virtualIndex);
+    const double gamma = virtualIndex - previous;
+    column();
+    const auto [x0, x1] = orderPair(m, std::size_t(previous));
+    const double diff = x1 - x0;
+    double value = x0 + diff * gamma;
+    if (gamma >= 0.5) value = x1 - diff * (1 - gamma);
+    std::size_t nLeft = countLeft(value);
+    if (nLeft == 0 || nLeft == m) {
+      // np.median(column): the middle value, or the mean of the two middle ones.
+      column();
+      if (m % 2 == 1) {
+        std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(m / 2), values.end());
+        value = values[m / 2];
+      } else {
+        const auto [a, c] = orderPair(m, m / 2 - 1);
+        value = (a + c) / 2.0;
+      }
+      nLeft = countLeft(value);
+      if (nLeft == 0) return leaf(me, l, h);  // all equal along the axis: nothing to split on
+    }
+    // The order within a box changes no split value: an unstable partition will do.
+    std::partition(points.begin() + std::ptrdiff_t(b), points.begin() + std::ptrdiff_t(e),
+                   [&](const Eigen::Vector3d& p) { return p[axis] < value; });
+    Box leftHi = h, rightLo = l;
+    leftHi[std::size_t(axis)] = value;
+    rightLo[std::size_t(axis)] = value;
+    const std::size_t left = build(b, b + nLeft, l, leftHi, leftT);
+    const std::size_t right = build(b + nLeft, e, rightLo, h, t - leftT);
+    nodes[me] = {double(axis), value, double(left), double(right)};
+    return me;
+  }
+};
+
 }  // namespace
 
 void registerTiles(py::module_& m) {
@@ -395,6 +484,27 @@ void registerTiles(py::module_& m) {
                    "[(piece, triangles)] in that order.") +
        kTileArgs)
           .c_str());
+
+  m.def(
+      "tile_split",
+      [](py::object sample, long tiles) {
+        if (tiles < 1) throw InputError("tile_split: tiles must be at least 1");
+        KdSplit split;
+        split.points = rowsFromNumpy<double>(sample, "sample");
+        if (split.points.empty()) throw InputError("tile_split: needs at least one sample point");
+        {
+          py::gil_scoped_release release;
+          const Box inf{HUGE_VAL, HUGE_VAL, HUGE_VAL};
+          split.build(0, split.points.size(), {-inf[0], -inf[1], -inf[2]}, inf, tiles);
+        }
+        const auto t = static_cast<py::ssize_t>(split.lo.size());
+        const auto k = static_cast<py::ssize_t>(split.nodes.size());
+        return py::make_tuple(moveToNumpy<double>(std::move(split.nodes), {k, 4}),
+                              moveToNumpy<double>(std::move(split.lo), {t, 3}),
+                              moveToNumpy<double>(std::move(split.hi), {t, 3}));
+      },
+      py::arg("sample"), py::arg("tiles"),
+      "The kd split of pointfan.tiling.kd_split: (nodes (k, 4), lo (T, 3), hi (T, 3)) float64.");
 
   m.def(
       "tile_owner",

@@ -200,6 +200,63 @@ def test_halo_verification_widens_a_too_small_halo(dask_client, tmp_path):
     assert (np.abs(cosine) > SAME_NORMAL_COSINE).all()
 
 
+def _kd_split_plainly(sample, tiles):
+    """kd_split's definition written out in NumPy (as pointfan.tiling did it before the core
+    took it over): (nodes, lo, hi)."""
+    lo_list, hi_list, nodes = [], [], []
+
+    def build(points, lo, hi, t):
+        me = len(nodes)
+        nodes.append(None)
+        if t == 1 or len(points) < 2:
+            nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
+            lo_list.append(lo.copy())
+            hi_list.append(hi.copy())
+            return me
+        axis = int(np.argmax(points.max(axis=0) - points.min(axis=0)))
+        left_t = t // 2
+        value = float(np.quantile(points[:, axis], left_t / t))
+        left = points[:, axis] < value
+        if not left.any() or left.all():
+            value = float(np.median(points[:, axis]))
+            left = points[:, axis] < value
+            if not left.any():
+                nodes[me] = [-1.0, 0.0, float(len(lo_list)), 0.0]
+                lo_list.append(lo.copy())
+                hi_list.append(hi.copy())
+                return me
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[axis] = right_lo[axis] = value
+        a = build(points[left], lo, left_hi, left_t)
+        b = build(points[~left], right_lo, hi, t - left_t)
+        nodes[me] = [float(axis), value, float(a), float(b)]
+        return me
+
+    inf = np.full(3, np.inf)
+    build(np.asarray(sample, dtype=np.float64), -inf, inf, tiles)
+    return np.array(nodes), np.array(lo_list), np.array(hi_list)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "terrain", "ties", "few"])
+def test_the_kd_split_equals_its_plain_definition(kind):
+    """The core's kd split (tile_split) gives the split values, tree and boxes of the NumPy
+    definition bit for bit: uniform points, a flat terrain, integer coordinates with many ties
+    (the median fallback and boxes that cannot be split), fewer points than tiles."""
+    rng = np.random.default_rng(11)
+    sample = {"uniform": lambda: rng.random((5000, 3)),
+              "terrain": lambda: rng.random((20000, 3)) * [1000.0, 700.0, 3.0],
+              "ties": lambda: rng.integers(0, 4, (3000, 3)).astype(float),
+              "few": lambda: rng.random((5, 3))}[kind]()
+    for tiles in (1, 2, 3, 7, 10, 64, 100, 129):
+        got = distributed.tiling.kd_split(sample, tiles)
+        nodes, lo, hi = _kd_split_plainly(sample, tiles)
+        np.testing.assert_array_equal(got.nodes, nodes)
+        np.testing.assert_array_equal(got.lo, lo)
+        np.testing.assert_array_equal(got.hi, hi)
+    with pytest.raises(ValueError):
+        distributed.tiling.kd_split(np.empty((0, 3)), 4)
+
+
 def _owner_oracle(tiles, positions):
     """The owner of each point by box membership (cells are half-open, lo <= x < hi)."""
     inside = np.all((positions[:, None, :] >= tiles.lo[None]) &
@@ -302,10 +359,11 @@ def test_tile_threads_share_the_cores_among_the_dask_threads(dask_client, tmp_pa
 
 
 @pytest.mark.parametrize("flipped", [False, True])
-def test_a_tile_s_faces_copied_once_survive_a_rerun_of_the_write_task(tmp_path, flipped):
-    """The write task copies a tile's face records into the output (turned where the piece is
-    flipped), flushes them, marks the tile copied and deletes its records; run again (its worker
-    died after the copy), it leaves the output as it was."""
+def test_a_tile_s_faces_copied_and_turned_once_survive_reruns(tmp_path, flipped):
+    """The copy task puts a tile's face records into the output at its face offset, marks the
+    tile copied and deletes its records; the flip task turns the runs of the flipped pieces in
+    place. Each run again (its worker died after it) leaves the output as it was: the copy does
+    not copy twice, the flip does not turn back."""
     class Layout:
         has_normals, has_colors = False, False
 
@@ -317,16 +375,19 @@ def test_a_tile_s_faces_copied_once_survive_a_rerun_of_the_write_task(tmp_path, 
     folder.mkdir()
     faces.tofile(distributed._tile_path(str(folder), 0, "faces.bin"))
     out = tmp_path / "out.ply"
-    header = distributed._ply_header(vertex_dtype, 5, 4)
+    header = distributed._ply_header(vertex_dtype, 5, 0)
     with open(out, "wb") as f:
         f.write(header)
-        f.truncate(len(header) + 5 * vertex_dtype.itemsize + 4 * distributed._FACE_DTYPE.itemsize)
+        f.truncate(len(header) + 5 * vertex_dtype.itemsize)
     layout = distributed.tiling.ply_layout(str(out))
     # The tile's faces come after one face of another tile (face_offset 1), in two pieces.
-    args = dict(t=0, vertex_offset=0, face_offset=1, flips=[7] if flipped else [],
-                face_runs=[(3, 1), (7, 2)], op="fans", folder=str(folder), out_layout=layout,
-                vertex_dtype=vertex_dtype)
-    distributed._write_tile(**args)
+    copy = dict(t=0, face_offset=1, triangles=3, folder=str(folder), out_layout=layout)
+    flip = dict(t=0, face_offset=1, flips=[7] if flipped else [], face_runs=[(3, 1), (7, 2)],
+                folder=str(folder), out_layout=layout)
+    distributed._copy_faces(**copy)
+    assert not os.path.exists(distributed._tile_path(str(folder), 0, "faces.bin"))
+    distributed._copy_faces(**copy)
+    distributed._flip_faces(**flip)
     start = len(header) + 5 * vertex_dtype.itemsize
     written = np.fromfile(out, dtype=distributed._FACE_DTYPE, count=4, offset=start)
     expected = faces.copy()
@@ -334,7 +395,10 @@ def test_a_tile_s_faces_copied_once_survive_a_rerun_of_the_write_task(tmp_path, 
         expected["v"][1:] = expected["v"][1:][:, [0, 2, 1]]
     np.testing.assert_array_equal(written[1:], expected)
     assert written[0]["n"] == 0  # the other tile's place is left alone
-    assert not os.path.exists(distributed._tile_path(str(folder), 0, "faces.bin"))
     before = out.read_bytes()
-    distributed._write_tile(**args)
+    distributed._flip_faces(**flip)
+    distributed._copy_faces(**copy)
     assert out.read_bytes() == before
+    # The header with the count is as long as the one the faces were placed after.
+    assert len(distributed._ply_header(vertex_dtype, 5, 4)) == len(header)
+    assert len(distributed._ply_header(vertex_dtype, 5, 10 ** 18)) == len(header)
