@@ -50,10 +50,11 @@ a shared file system on a cluster, and only small summaries through the schedule
    the disk themselves and the disk writes the faces while the tiles compute; the header is
    written last, its length fixed in advance (the face count's digits padded in its comment
    line). After the orientation, the runs of flipped pieces are turned in place (from a copy of
-   the originals, so that a task run again gives the same bytes). Every task of the stage ends
-   with fdatasync (the output, faces included, is on the disk before it is renamed into place,
-   and the stage is charged what the disk has still to write) and drops those pages from the
-   page cache.
+   the originals, so that a task run again gives the same bytes). Every write task starts the
+   write-back of what it wrote and drops those pages from the page cache without waiting for
+   the disk; the driver's fdatasync of the output at the end waits for the rest (the output,
+   faces included, is on the disk before it is renamed into place, and the stage is charged
+   what the disk has still to write).
 
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
@@ -419,17 +420,19 @@ def _compare_tile(t, folder):
     return info
 
 
-def _flush(fd, offset, length):
-    """Waits until the open file's written pages are on the disk (fdatasync), then drops the
-    byte range offset .. offset + length - 1 (now clean) from the page cache. Every write task
-    ends with it. The output is renamed into place only once it is durable (a temporary renamed
-    before its data reached the disk can be an empty file after a crash), and the stage is
-    charged the disk time of what it writes at every size, not only once the dirty pages pass
-    the kernel's limits: without it 10^7 points' 1.1 GB of output stayed in the page cache after
+def _write_back(fd, offset, length):
+    """Starts the write-back of the open file's byte range offset .. offset + length - 1 and
+    drops what of it is clean already from the page cache (posix_fadvise DONTNEED: dirty pages
+    are queued for the disk, not waited for). Every write task ends with it, so that the disk
+    writes while the workers go on computing (a task waiting for its own fdatasync left its
+    core idle for the disk's time); the driver's one fdatasync of the output at the end of the
+    stage waits for what is left. The output is renamed into place only after that (a temporary
+    renamed before its data reached the disk can be an empty file after a crash), and the stage
+    is charged the disk's time at every size, not only once the dirty pages pass the kernel's
+    limits: without the fdatasync 10^7 points' 1.1 GB of output stayed in the page cache after
     the stage and 10^8 points' 11 GB did not, so the stage grew 24.6x for 10 times the points.
-    Dropping the written range keeps the cache for what the other write tasks still read (the
-    input's positions, the tiles' normals and faces)."""
-    os.fdatasync(fd)
+    Dropping the written range keeps the cache for what the other tasks still read (the input's
+    positions, the tiles' normals and faces)."""
     with contextlib.suppress(OSError, AttributeError):
         os.posix_fadvise(fd, offset, length, os.POSIX_FADV_DONTNEED)
 
@@ -439,10 +442,10 @@ def _vertex_bytes(out_layout, first, count):
     return out_layout.offset + first * out_layout.record_size, count * out_layout.record_size
 
 
-def _flush_vertices(out_layout, first, count):
+def _write_back_vertices(out_layout, first, count):
     fd = os.open(out_layout.path, os.O_WRONLY)
     try:
-        _flush(fd, *_vertex_bytes(out_layout, first, count))
+        _write_back(fd, *_vertex_bytes(out_layout, first, count))
     finally:
         os.close(fd)
 
@@ -479,9 +482,10 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     start_time, cpu_start = time.perf_counter(), time.process_time()
     first, count = chunk
     positions, _, colors = tiling.read_columns(layout, first, count)
-    owner = tiles.owner(positions)
-    by_owner = np.argsort(owner, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(tiles)))])
+    import pointfan._pointfan as core
+
+    groups = core.tile_groups(positions, tiles.nodes, len(tiles))
+    by_owner, starts = groups["order"], groups["starts"]
     column = "positions" if op == "smooth" else "normals"
     values = np.empty((count, 3), dtype=np.float64 if op == "smooth" else np.float32)
     for t in range(len(tiles)):
@@ -501,7 +505,7 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     else:
         _fill_rows(rows, positions, values, colors)
     _write_rows(out_layout, first, rows)
-    _flush_vertices(out_layout, first, count)
+    _write_back_vertices(out_layout, first, count)
     return _task_info(start_time, cpu_start)
 
 
@@ -535,7 +539,7 @@ def _write_tile(t, vertex_offset, folder, out_layout, vertex_dtype):
     rows = np.empty(len(arrays["positions"]), dtype=vertex_dtype)
     _fill_rows(rows, arrays["positions"], arrays.get("normals"), arrays.get("colors"))
     _write_rows(out_layout, vertex_offset, rows)
-    _flush_vertices(out_layout, vertex_offset, len(rows))
+    _write_back_vertices(out_layout, vertex_offset, len(rows))
     return _task_info(start_time, cpu_start)
 
 
@@ -564,10 +568,7 @@ def _copy_faces(t, face_offset, triangles, folder, out_layout, keep_work=False):
         destination = os.open(out_layout.path, os.O_WRONLY)
         try:
             _copy_range(source, destination, 0, length, start)
-            # POSIX_FADV_DONTNEED starts the write-back of the dirty range (asynchronously) and
-            # drops what is clean already.
-            with contextlib.suppress(OSError, AttributeError):
-                os.posix_fadvise(destination, start, length, os.POSIX_FADV_DONTNEED)
+            _write_back(destination, start, length)
         finally:
             os.close(destination)
     finally:
@@ -606,7 +607,7 @@ def _flip_faces(t, face_offset, flips, face_runs, folder, out_layout):
                 used += n
                 block["v"] = block["v"][:, [0, 2, 1]]
                 os.pwrite(fd, block.tobytes(), _face_start(out_layout, face_offset + at))
-            _flush(fd, _face_start(out_layout, face_offset), done * size)
+            _write_back(fd, _face_start(out_layout, face_offset), done * size)
         finally:
             os.close(fd)
     return _task_info(start_time, cpu_start)
@@ -1176,8 +1177,9 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                     f.write(header)
                     f.truncate(size)
                 f.flush()
-                # What the copies started writing back and the header: on the disk before
-                # the rename (the tasks synced their own writes).
+                # Everything the tasks wrote (their write-back started) and the header: on
+                # the disk before the rename. (On a network file system each worker's close
+                # already sent its writes to the server.)
                 os.fdatasync(f.fileno())
                 with contextlib.suppress(OSError, AttributeError):
                     os.posix_fadvise(f.fileno(), 0, 0, os.POSIX_FADV_DONTNEED)

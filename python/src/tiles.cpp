@@ -301,6 +301,11 @@ py::dict tileFans(const py::object& positions, const py::object& own, const Box&
 /// leaves with axis -1 and the tile in `left`; x < value goes left.
 struct KdNodes {
   std::vector<std::array<double, 4>> rows;
+  // The same tree for owners(): per node its axis, value and two children (left, right), a
+  // leaf being a node whose children are itself, so that every point takes `depth` steps.
+  std::vector<std::int32_t> axis, kids, tile;
+  std::vector<double> value;
+  int depth = 0;
 
   std::int32_t owner(const Eigen::Vector3d& p) const {
     std::size_t node = 0;
@@ -309,6 +314,59 @@ struct KdNodes {
       node = std::size_t(p[int(r[0])] < r[1] ? r[2] : r[3]);
     }
     return std::int32_t(rows[node][2]);
+  }
+
+  /// Fills axis, kids, tile, value and depth from rows (checked by kdNodes).
+  void flatten() {
+    const std::size_t m = rows.size();
+    axis.assign(m, 0);
+    kids.assign(2 * m, 0);
+    tile.assign(m, -1);
+    value.assign(m, 0.0);
+    std::vector<std::pair<std::size_t, int>> stack{{0, 0}};
+    std::vector<std::uint8_t> seen(m, 0);
+    depth = 0;
+    while (!stack.empty()) {
+      const auto [node, d] = stack.back();
+      stack.pop_back();
+      if (seen[node]++) throw InputError("tile nodes: a node is reached twice (not a tree)");
+      const auto& r = rows[node];
+      if (r[0] < 0) {
+        kids[2 * node] = kids[2 * node + 1] = std::int32_t(node);
+        tile[node] = std::int32_t(r[2]);
+        depth = std::max(depth, d);
+        continue;
+      }
+      axis[node] = std::int32_t(r[0]);
+      value[node] = r[1];
+      kids[2 * node] = std::int32_t(r[2]);
+      kids[2 * node + 1] = std::int32_t(r[3]);
+      stack.push_back({std::size_t(r[2]), d + 1});
+      stack.push_back({std::size_t(r[3]), d + 1});
+    }
+  }
+
+  /// owner(p[i]) for i < n into out, eight points at a time through the same number of steps:
+  /// no branch on the way down, and eight independent chains of loads for the core to overlap.
+  /// One point at a time (owner) took 73 ns a point at 100 tiles, most of tile_partition's
+  /// time and a third of a write task's.
+  void owners(const Eigen::Vector3d* p, std::size_t n, std::int32_t* out) const {
+    constexpr std::size_t kLanes = 8;
+    std::size_t i = 0;
+    const auto step = [&](std::int32_t k, const Eigen::Vector3d& q) {
+      return kids[2 * std::size_t(k) + !(q[axis[std::size_t(k)]] < value[std::size_t(k)])];
+    };
+    for (; i + kLanes <= n; i += kLanes) {
+      std::int32_t node[kLanes] = {};
+      for (int d = 0; d < depth; ++d)
+        for (std::size_t j = 0; j < kLanes; ++j) node[j] = step(node[j], p[i + j]);
+      for (std::size_t j = 0; j < kLanes; ++j) out[i + j] = tile[std::size_t(node[j])];
+    }
+    for (; i < n; ++i) {
+      std::int32_t node = 0;
+      for (int d = 0; d < depth; ++d) node = step(node, p[i]);
+      out[i] = tile[std::size_t(node)];
+    }
   }
 
   /// Calls visit(t) for every leaf whose region lies within `reach` of p along every split on
@@ -339,6 +397,7 @@ KdNodes kdNodes(const py::handle& nodes) {
     if (r[0] >= 3 || (r[0] >= 0 && (!(r[2] > 0 && r[2] < m) || !(r[3] > 0 && r[3] < m))) ||
         (r[0] < 0 && r[2] < 0))
       throw InputError("tile nodes: a row does not describe a kd split");
+  kd.flatten();
   return kd;
 }
 
@@ -514,13 +573,48 @@ void registerTiles(py::module_& m) {
         std::vector<std::int32_t> owner(points.size());
         {
           py::gil_scoped_release release;
-          for (std::size_t i = 0; i < points.size(); ++i) owner[i] = kd.owner(points[i]);
+          kd.owners(points.data(), points.size(), owner.data());
         }
         return moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(points.size())});
       },
       py::arg("positions"), py::arg("nodes"),
       "The tile owning each position (n,) int32 under the kd split `nodes` ((m, 4) rows axis, "
       "value, left, right; leaves: axis -1, tile in left; x < value goes left).");
+
+  m.def(
+      "tile_groups",
+      [](py::object positions, py::object nodes, long tiles) {
+        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const KdNodes kd = kdNodes(nodes);
+        if (tiles < 1) throw InputError("tile_groups: tiles must be at least 1");
+        const std::size_t n = points.size(), t = std::size_t(tiles);
+        std::vector<std::int32_t> owner(n);
+        std::vector<std::int64_t> order(n), starts(t + 1, 0);
+        {
+          py::gil_scoped_release release;
+          kd.owners(points.data(), n, owner.data());
+          for (const std::int32_t u : owner) {
+            if (u < 0 || std::size_t(u) >= t)
+              throw InputError("tile nodes: a leaf names tile " + std::to_string(u) + " of " +
+                               std::to_string(t));
+            ++starts[std::size_t(u) + 1];
+          }
+          for (std::size_t u = 0; u < t; ++u) starts[u + 1] += starts[u];
+          std::vector<std::int64_t> cursor(starts.begin(), starts.end() - 1);
+          for (std::size_t i = 0; i < n; ++i)
+            order[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
+        }
+        py::dict out;
+        out["owner"] = moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(n)});
+        out["order"] = moveToNumpy<std::int64_t>(std::move(order), {py::ssize_t(n)});
+        out["starts"] = moveToNumpy<std::int64_t>(std::move(starts), {py::ssize_t(t + 1)});
+        return out;
+      },
+      py::arg("positions"), py::arg("nodes"), py::arg("tiles"),
+      "The positions grouped by owning tile, by a counting sort: owner (n,) int32 (tile_owner), "
+      "order (n,) int64 (the indices by owner, ascending within a tile: "
+      "np.argsort(owner, kind='stable')) and starts (T + 1,) int64 (tile u's indices are "
+      "order[starts[u]:starts[u + 1]]).");
 
   m.def(
       "tile_partition",
@@ -573,9 +667,10 @@ void registerTiles(py::module_& m) {
           // points. Walking every point (in one descent with its owner's) took 0.20 s per chunk
           // of 2 x 10^6 terrain points at 100 tiles, two descents 0.33 s.
           std::vector<std::int32_t> near;
+          kd.owners(points.data(), n, owner.data());
           for (std::size_t i = 0; i < n; ++i) {
             const Eigen::Vector3d& p = points[i];
-            const std::int32_t t = kd.owner(p);
+            const std::int32_t t = owner[i];
             if (t < 0 || std::size_t(t) >= tiles)
               throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
                                std::to_string(tiles));
