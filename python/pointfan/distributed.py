@@ -475,36 +475,27 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     """Vertices first .. first + count - 1 of the output (which keeps the input's order) as one
     contiguous block: positions and colours read from the same range of the input, the
     normals (or smoothed positions) from each tile's rows for this chunk, a contiguous run of
-    its results (the chunk's own points of a tile follow its own points of the chunks before).
+    its results (the chunk's own points of a tile follow its own points of the chunks before),
+    assembled and written by the core in one pass (``tile_vertices``).
 
     Written per range of the output, not per tile: a tile's points are scattered over the whole
     vertex array, so writes per tile touch every page of it once per tile."""
+    import pointfan._pointfan as core
+
     start_time, cpu_start = time.perf_counter(), time.process_time()
     first, count = chunk
     positions, _, colors = tiling.read_columns(layout, first, count)
-    import pointfan._pointfan as core
-
-    groups = core.tile_groups(positions, tiles.nodes, len(tiles))
-    by_owner, starts = groups["order"], groups["starts"]
     column = "positions" if op == "smooth" else "normals"
-    values = np.empty((count, 3), dtype=np.float64 if op == "smooth" else np.float32)
-    for t in range(len(tiles)):
-        a, b = int(starts[t]), int(starts[t + 1])
-        if a == b:
-            continue
-        row = int(tables["own_before"][index, t])
-        block = np.load(_tile_path(folder, t, f"{column}.npy"), mmap_mode="r")[row:row + b - a]
-        if op in ("normals", "fans") and flips.get(t):
-            labels = np.load(_tile_path(folder, t, "labels.npy"), mmap_mode="r")[row:row + b - a]
-            sign = np.where(np.isin(labels, flips[t]), -1.0, 1.0).astype(np.float32)
-            block = block * sign[:, None]
-        values[by_owner[a:b]] = block
-    rows = np.empty(count, dtype=vertex_dtype)
-    if op == "smooth":
-        _fill_rows(rows, values, None, colors)
-    else:
-        _fill_rows(rows, positions, values, colors)
-    _write_rows(out_layout, first, rows)
+    present = tables["own_counts"][index] > 0
+    values = [np.load(_tile_path(folder, t, f"{column}.npy"), mmap_mode="r") if present[t]
+              else None for t in range(len(tiles))]
+    labels = [np.load(_tile_path(folder, t, "labels.npy"), mmap_mode="r")
+              if present[t] and op in ("normals", "fans") and flips.get(t) else None
+              for t in range(len(tiles))]
+    core.tile_vertices(out_layout.path, _vertex_bytes(out_layout, first, count)[0], positions,
+                       colors if "red" in vertex_dtype.names else None, tiles.nodes, values,
+                       tables["own_before"][index], labels,
+                       [list(flips.get(t, ())) for t in range(len(tiles))], vertex_dtype.itemsize)
     _write_back_vertices(out_layout, first, count)
     return _task_info(start_time, cpu_start)
 
@@ -1077,6 +1068,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         own_counts = np.array([p["counts"][:, 0] for p in partitions], dtype=np.int64)
         tables = {"chunk_points": chunk_list[0][1],
                   "own_before": np.cumsum(own_counts, axis=0) - own_counts,
+                  "own_counts": own_counts,
                   "parts": np.array([p["offsets"] for p in partitions], dtype=np.int64)}
         params = {"k": k, "candidates": candidates, "max_angle_deg": max_angle_deg,
                   "threads": threads, "operator": operator, "iterations": iterations,

@@ -38,6 +38,9 @@
 
 #include <pybind11/stl.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -615,6 +618,140 @@ void registerTiles(py::module_& m) {
       "order (n,) int64 (the indices by owner, ascending within a tile: "
       "np.argsort(owner, kind='stable')) and starts (T + 1,) int64 (tile u's indices are "
       "order[starts[u]:starts[u + 1]]).");
+
+  m.def(
+      "tile_vertices",
+      [](const std::string& path, std::int64_t offset, py::object positions, py::object colors,
+         py::object nodes, py::list values, py::object rows, py::list labels, py::list flips,
+         std::int64_t recordSize) {
+        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const KdNodes kd = kdNodes(nodes);
+        const std::size_t n = points.size(), tiles = values.size();
+        using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
+        using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+        using I32 = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>;
+        const auto first = py::array_t<std::int64_t, py::array::c_style |
+                                                         py::array::forcecast>::ensure(rows);
+        if (!first || first.ndim() != 1 || std::size_t(first.shape(0)) != tiles ||
+            labels.size() != tiles || flips.size() != tiles)
+          throw InputError("tile_vertices: values, rows, labels and flips need one entry per tile");
+        F32 col;
+        const bool hasColors = !colors.is_none();
+        if (hasColors) {
+          col = F32::ensure(colors);
+          if (!col || col.ndim() != 2 || col.shape(1) != 3 || std::size_t(col.shape(0)) != n)
+            throw InputError("tile_vertices: colors must be (n, 3)");
+        }
+        // Per tile: its rows (float32 normals or float64 positions), labels and flipped labels.
+        std::vector<F32> normalRows(tiles);
+        std::vector<F64> positionRows(tiles);
+        std::vector<I32> labelRows(tiles);
+        std::vector<std::uint8_t> hasLabels(tiles, 0), hasValues(tiles, 0);
+        std::vector<std::vector<std::int32_t>> flipped(tiles);
+        bool smoothed = false, any = false;
+        for (std::size_t t = 0; t < tiles; ++t) {
+          if (values[t].is_none()) continue;
+          const auto a = py::array::ensure(values[t]);
+          if (!a || a.ndim() != 2 || a.shape(1) != 3)
+            throw InputError("tile_vertices: every tile's values must be (m, 3)");
+          const bool isDouble = a.dtype().is(py::dtype::of<double>());
+          if (any && isDouble != smoothed)
+            throw InputError("tile_vertices: the tiles' values mix float32 and float64");
+          any = true;
+          smoothed = isDouble;
+          if (smoothed)
+            positionRows[t] = F64::ensure(a);
+          else
+            normalRows[t] = F32::ensure(a);
+          hasValues[t] = 1;
+          if (!labels[t].is_none()) {
+            hasLabels[t] = 1;
+            labelRows[t] = I32::ensure(labels[t]);
+            if (!labelRows[t] || labelRows[t].ndim() != 1 ||
+                labelRows[t].shape(0) != a.shape(0))
+              throw InputError("tile_vertices: a tile's labels must be (m,) like its values");
+          }
+          for (const auto& f : flips[t]) flipped[t].push_back(f.cast<std::int32_t>());
+        }
+        const std::size_t size = 24 + (smoothed ? 0 : 12) + (hasColors ? 3 : 0);
+        if (std::int64_t(size) != recordSize)
+          throw InputError("tile_vertices: records of " + std::to_string(size) +
+                           " bytes, the output's have " + std::to_string(recordSize));
+        std::vector<std::int32_t> owner(n);
+        {
+          py::gil_scoped_release release;
+          kd.owners(points.data(), n, owner.data());
+          std::vector<std::int64_t> next(tiles);
+          for (std::size_t t = 0; t < tiles; ++t) next[t] = first.data()[t];
+          const int fd = ::open(path.c_str(), O_WRONLY);
+          if (fd < 0) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+          const auto closeFd = std::unique_ptr<int, void (*)(int*)>(
+              new int(fd), [](int* f) { ::close(*f), delete f; });
+          constexpr std::size_t kBlock = 1 << 15;
+          std::vector<std::uint8_t> buffer(kBlock * size);
+          std::int64_t at = offset;
+          for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+            const std::size_t i1 = std::min(n, i0 + kBlock);
+            std::uint8_t* dst = buffer.data();
+            for (std::size_t i = i0; i < i1; ++i, dst += size) {
+              const auto t = std::size_t(owner[i]);
+              if (t >= tiles || !hasValues[t])
+                throw InputError("tile_vertices: vertex " + std::to_string(i) +
+                                 " of the chunk belongs to tile " + std::to_string(t) +
+                                 ", which has no values");
+              const std::int64_t r = next[t]++;
+              const py::ssize_t m = smoothed ? positionRows[t].shape(0) : normalRows[t].shape(0);
+              if (r < 0 || r >= m)
+                throw InputError("tile_vertices: tile " + std::to_string(t) + " has " +
+                                 std::to_string(m) + " rows, row " + std::to_string(r) +
+                                 " asked for");
+              if (smoothed) {
+                std::memcpy(dst, positionRows[t].data() + 3 * r, 24);
+              } else {
+                std::memcpy(dst, points[i].data(), 24);
+                float normal[3];
+                std::memcpy(normal, normalRows[t].data() + 3 * r, 12);
+                if (hasLabels[t] && !flipped[t].empty() &&
+                    std::find(flipped[t].begin(), flipped[t].end(), labelRows[t].data()[r]) !=
+                        flipped[t].end())
+                  for (float& c : normal) c = c * -1.0f;
+                std::memcpy(dst + 24, normal, 12);
+              }
+              if (hasColors) {
+                // np.clip(np.rint(colors * 255.0), 0, 255).astype(np.uint8), in float32.
+                std::uint8_t rgb[3];
+                for (int a = 0; a < 3; ++a) {
+                  const float v = std::nearbyint(col.data()[3 * i + std::size_t(a)] * 255.0f);
+                  rgb[a] = std::uint8_t(std::min(std::max(v, 0.0f), 255.0f));
+                }
+                std::memcpy(dst + size - 3, rgb, 3);
+              }
+            }
+            const std::size_t bytes = (i1 - i0) * size;
+            for (std::size_t done = 0; done < bytes;) {
+              const ssize_t w = ::pwrite(fd, buffer.data() + done, bytes - done, at + off_t(done));
+              if (w < 0) {
+                if (errno == EINTR) continue;
+                throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+              }
+              done += std::size_t(w);
+            }
+            at += std::int64_t(bytes);
+          }
+        }
+        return py::none();
+      },
+      py::arg("path"), py::arg("offset"), py::arg("positions"), py::arg("colors"),
+      py::arg("nodes"), py::arg("values"), py::arg("rows"), py::arg("labels"), py::arg("flips"),
+      py::arg("record_size"),
+      "A chunk's vertex records written to `path` from byte `offset` on, in the chunk's order: "
+      "for vertex i with owner tile t (under the kd split `nodes`), the next row of values[t] "
+      "from rows[t] on (float32 normals, turned where labels[t] of the row is in flips[t]; or "
+      "float64 smoothed positions, which then replace the position), the position (unless "
+      "smoothed) and the colour as uchar (np.clip(np.rint(c * 255), 0, 255)). Records of x, y, z "
+      "double, nx, ny, nz float (not when smoothed), red, green, blue uchar (with colours). "
+      "One pass through a small buffer: NumPy's field-by-field assembly of a chunk's fresh 72 MB "
+      "of records took 0.45 s a chunk of 2 x 10^6 points at 100 tiles.");
 
   m.def(
       "tile_partition",

@@ -407,3 +407,55 @@ def test_a_tile_s_faces_copied_and_turned_once_survive_reruns(tmp_path, flipped)
     # The header with the count is as long as the one the faces were placed after.
     assert len(distributed._ply_header(vertex_dtype, 5, 4)) == len(header)
     assert len(distributed._ply_header(vertex_dtype, 5, 10 ** 18)) == len(header)
+
+
+@pytest.mark.parametrize("op,colors", [("fans", False), ("fans", True), ("smooth", True)])
+def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, colors, tmp_path):
+    """tile_vertices (one pass in the core) writes what the NumPy assembly gives: per vertex in
+    the chunk's order the next row of its owner tile's results from the chunk's first row on,
+    normals turned for the flipped pieces, colours as rounded uchar, nothing outside the range."""
+    rng = np.random.default_rng(3)
+    n, first = 3000, 7
+    positions = rng.random((n, 3))
+    col = rng.random((n, 3)).astype(np.float32) if colors else None
+    if colors:
+        col[:3] = [[0.5 / 255, 1.5 / 255, 1.0], [0.0, 254.5 / 255, 2.5 / 255], [1.0, 1.0, 1.0]]
+    tiles = distributed.tiling.kd_split(positions[::2], 5)
+    owner = tiles.owner(positions)
+    counts = np.bincount(owner, minlength=len(tiles))
+    rows0 = rng.integers(0, 40, len(tiles))  # the chunks before this one
+    smooth = op == "smooth"
+    values = [(rng.random((rows0[t] + counts[t] + 5, 3)) if smooth else
+               rng.standard_normal((rows0[t] + counts[t] + 5, 3)).astype(np.float32))
+              for t in range(len(tiles))]
+    labels = [rng.integers(0, 3, len(v)).astype(np.int32) for v in values]
+    flips = [[1] if t % 2 else [] for t in range(len(tiles))]
+
+    class Layout:
+        has_normals, has_colors = False, colors
+
+    vertex_dtype = distributed._vertex_dtype(op, Layout)
+    expected = np.empty(n, dtype=vertex_dtype)
+    got_values = np.empty((n, 3), dtype=values[0].dtype)
+    for t in range(len(tiles)):
+        at = np.flatnonzero(owner == t)
+        block = values[t][rows0[t]:rows0[t] + len(at)].copy()
+        if not smooth:
+            turned = np.isin(labels[t][rows0[t]:rows0[t] + len(at)], flips[t])
+            block[turned] *= -1
+        got_values[at] = block
+    distributed._fill_rows(expected, got_values if smooth else positions,
+                           None if smooth else got_values, col)
+    out = tmp_path / "out.bin"
+    size = vertex_dtype.itemsize
+    out.write_bytes(b"\xab" * ((n + first + 3) * size))
+    pointfan._pointfan.tile_vertices(str(out), first * size, positions, col, tiles.nodes, values,
+                                     rows0, [None if smooth else x for x in labels], flips, size)
+    data = out.read_bytes()
+    assert data[first * size:(first + n) * size] == expected.tobytes()
+    assert data[:first * size] == b"\xab" * (first * size)
+    assert data[(first + n) * size:] == b"\xab" * (3 * size)
+    with pytest.raises(ValueError, match="rows"):
+        short = [v[:rows0[t] + max(0, counts[t] - 1)] for t, v in enumerate(values)]
+        pointfan._pointfan.tile_vertices(str(out), 0, positions, col, tiles.nodes, short, rows0,
+                                         [None] * len(tiles), flips, size)
