@@ -217,12 +217,12 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     start, count = chunk
     positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
-    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi)
     # Raw records (no header to parse): a tile reads its slice of every chunk at its offset.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
-    _records(layout, start, part["members"], part["owner"], part["rank"], positions, normals,
-             colors, path=tmp)
+    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi, start=start,
+                               normals=normals if layout.has_normals else None,
+                               colors=colors if layout.has_colors else None, path=tmp)
     os.replace(tmp, path)
     info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]

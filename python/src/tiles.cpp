@@ -755,19 +755,34 @@ void registerTiles(py::module_& m) {
 
   m.def(
       "tile_partition",
-      [](py::object positions, py::object nodes, py::object extLo, py::object extHi) {
+      [](py::object positions, py::object nodes, py::object extLo, py::object extHi,
+         std::int64_t start, py::object normals, py::object colors, py::object path) {
         const auto points = rowsFromNumpy<double>(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
         const auto lo = rowsFromNumpy<double>(extLo, "ext_lo");
         const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
         if (lo.size() != hi.size()) throw InputError("ext_lo, ext_hi: not one row per tile each");
         const std::size_t n = points.size(), tiles = lo.size();
+        using Float = py::array_t<float, py::array::c_style | py::array::forcecast>;
+        Float nrm, col;
+        const auto extra = [n](const py::object& a, Float& out, const char* what) {
+          if (a.is_none()) return false;
+          out = Float::ensure(a);
+          if (!out || out.ndim() != 2 || out.shape(1) != 3 || std::size_t(out.shape(0)) != n)
+            throw InputError(std::string("tile_partition: ") + what + " must be (n, 3)");
+          return true;
+        };
+        const bool hasNormals = extra(normals, nrm, "normals");
+        const bool hasColors = extra(colors, col, "colors");
+        const std::string file = path.is_none() ? std::string() : std::string(py::str(path));
         std::vector<std::int32_t> owner(n);
         std::vector<std::uint32_t> rank(n);
         std::vector<std::int64_t> counts(2 * tiles, 0), offsets(tiles + 1, 0), members;
         {
           py::gil_scoped_release release;
           std::vector<std::vector<std::int64_t>> halo(tiles);
+          // (point, tile) of every halo copy, by point: the file's writing order.
+          std::vector<std::pair<std::uint32_t, std::int32_t>> copies;
           // The halo copies: the tiles whose extended box holds the point, found by walking the
           // split with the largest margin of any tile's extended box beyond its cell.
           double margin = 0;
@@ -823,8 +838,10 @@ void registerTiles(py::module_& m) {
               const auto& l = lo[std::size_t(u)];
               const auto& h = hi[std::size_t(u)];
               if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() &&
-                  p.y() <= h.y() && p.z() <= h.z())
+                  p.y() <= h.y() && p.z() <= h.z()) {
                 halo[std::size_t(u)].push_back(std::int64_t(i));
+                copies.emplace_back(std::uint32_t(i), u);
+              }
             }
           }
           // Members: per tile its own points, then its halo copies, each ascending.
@@ -834,11 +851,72 @@ void registerTiles(py::module_& m) {
             offsets[t + 1] = offsets[t] + counts[2 * t] + counts[2 * t + 1];
             cursor[t] = offsets[t];
           }
-          members.resize(std::size_t(offsets[tiles]));
-          for (std::size_t i = 0; i < n; ++i)
-            members[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
-          for (std::size_t t = 0; t < tiles; ++t)
-            std::copy(halo[t].begin(), halo[t].end(), members.begin() + cursor[t]);
+          if (file.empty()) {
+            members.resize(std::size_t(offsets[tiles]));
+            for (std::size_t i = 0; i < n; ++i)
+              members[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
+            for (std::size_t t = 0; t < tiles; ++t)
+              std::copy(halo[t].begin(), halo[t].end(), members.begin() + cursor[t]);
+          } else {
+            // The records straight to the file, in the chunk's order: every point's record
+            // goes into the buffer of its owner's run (and of each halo run it is copied to),
+            // each run's buffer written at the run's place when full. The same bytes as
+            // tile_records of the members (each run ascending), but the points are read once
+            // in order: gathering them run by run read the chunk at random, 100 runs apart at
+            // 100 tiles.
+            const std::size_t size = 40 + (hasNormals ? 12 : 0) + (hasColors ? 12 : 0);
+            constexpr std::size_t kRun = 2048;  // records per run buffer
+            const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            if (fd < 0) throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+            const auto closeFd = std::unique_ptr<int, void (*)(int*)>(
+                new int(fd), [](int* f) { ::close(*f), delete f; });
+            // Runs 2t (own) and 2t + 1 (halo copies) of tile t: next record, records buffered.
+            std::vector<std::int64_t> place(2 * tiles);
+            std::vector<std::size_t> fill(2 * tiles, 0);
+            std::vector<std::uint8_t> buffers(2 * tiles * kRun * size);
+            for (std::size_t t = 0; t < tiles; ++t) {
+              place[2 * t] = offsets[t];
+              place[2 * t + 1] = offsets[t] + counts[2 * t];
+            }
+            const auto flushRun = [&](std::size_t r) {
+              const std::uint8_t* data = buffers.data() + r * kRun * size;
+              const std::size_t bytes = fill[r] * size;
+              const off_t at = off_t(place[r]) * off_t(size);
+              for (std::size_t done = 0; done < bytes;) {
+                const ssize_t w = ::pwrite(fd, data + done, bytes - done, at + off_t(done));
+                if (w < 0) {
+                  if (errno == EINTR) continue;
+                  throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+                }
+                done += std::size_t(w);
+              }
+              place[r] += std::int64_t(fill[r]);
+              fill[r] = 0;
+            };
+            const auto emit = [&](std::size_t r, std::size_t i) {
+              std::uint8_t* dst = buffers.data() + (r * kRun + fill[r]) * size;
+              const std::int64_t id = start + std::int64_t(i);
+              std::memcpy(dst, &id, 8);
+              std::memcpy(dst + 8, &owner[i], 4);
+              std::memcpy(dst + 12, &rank[i], 4);
+              std::memcpy(dst + 16, points[i].data(), 24);
+              std::size_t at = 40;
+              if (hasNormals) std::memcpy(dst + at, nrm.data() + 3 * i, 12), at += 12;
+              if (hasColors) std::memcpy(dst + at, col.data() + 3 * i, 12);
+              if (++fill[r] == kRun) flushRun(r);
+            };
+            std::size_t c = 0;
+            for (std::size_t i = 0; i < n; ++i) {
+              emit(2 * std::size_t(owner[i]), i);
+              for (; c < copies.size() && copies[c].first == i; ++c)
+                emit(2 * std::size_t(copies[c].second) + 1, i);
+            }
+            for (std::size_t r = 0; r < 2 * tiles; ++r)
+              if (fill[r]) flushRun(r);
+            // The file ends where the last run ends, also when that run is empty.
+            if (::ftruncate(fd, off_t(offsets[tiles]) * off_t(size)) != 0)
+              throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+          }
         }
         py::dict out;
         out["owner"] = moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(n)});
@@ -850,11 +928,14 @@ void registerTiles(py::module_& m) {
         return out;
       },
       py::arg("positions"), py::arg("nodes"), py::arg("ext_lo"), py::arg("ext_hi"),
+      py::arg("start") = 0, py::arg("normals") = py::none(), py::arg("colors") = py::none(),
+      py::arg("path") = py::none(),
       "One chunk's points sorted into tiles: owner (n,) int32 (tile_owner), rank (n,) uint32 "
       "(how many points before it in the chunk have the same owner), counts (T, 2) int64 (own "
       "points, halo copies), offsets (T + 1,) and members: for each tile its own points, then "
       "the other tiles' points inside its closed extended box [ext_lo[t], ext_hi[t]], each "
-      "ascending (indices into positions).");
+      "ascending (indices into positions). With `path`, the members' records (tile_records "
+      "with start, normals, colors) are written to that file instead and members is empty.");
 
   m.def(
       "tile_records",

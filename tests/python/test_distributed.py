@@ -330,6 +330,16 @@ def test_the_partition_records_hold_each_member_s_fields(normals, colors, tmp_pa
     assert distributed._records(Layout, start, members, part["owner"], part["rank"], positions,
                                 nrm, col, path=str(path)) is None
     assert path.read_bytes() == records.tobytes()
+    # The partition task's way: tile_partition writes them itself, in the chunk's order into
+    # each tile's runs (buffers of 256 records; 3000 points in 5 tiles fill several).
+    direct = tmp_path / "direct.bin"
+    written = pointfan._pointfan.tile_partition(positions, tiles.nodes, ext_lo, ext_hi,
+                                                start=start, normals=nrm, colors=col,
+                                                path=str(direct))
+    assert len(written["members"]) == 0
+    np.testing.assert_array_equal(written["offsets"], part["offsets"])
+    np.testing.assert_array_equal(written["counts"], part["counts"])
+    assert direct.read_bytes() == records.tobytes()
     with pytest.raises(pointfan.InputError, match="out of range"):
         distributed._records(Layout, start, np.array([n]), part["owner"], part["rank"],
                              positions, nrm, col)
