@@ -1005,8 +1005,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                 raise TilingError(f"{input_path}: has no points")
             chunk_list = tiling.chunk_ranges(layout.count, chunk_points)
             query_ids = tiling.query_indices(layout.count, HALO_QUERIES)
-            queries = np.concatenate([tiling.read_columns(layout, int(i), 1)[0]
-                                      for i in query_ids])
+            queries = tiling.read_positions_at(layout, query_ids)
             tiling.check_finite(queries, 0, input_path)
             n_tiles = tiling.tile_count(layout.count, tile_points)
 

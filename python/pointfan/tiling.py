@@ -96,6 +96,32 @@ def read_columns(layout, start, count):
         return layout.read(start, count)
 
 
+def read_positions_at(layout, indices):
+    """Positions float64 (n, 3) of the vertices ``indices``, each record read by itself
+    (pread) with the kernel's read-ahead turned off: a few hundred points spread over a large
+    file cost a few hundred small reads, not a read-ahead window each (through a mapping of the
+    whole file, 512 points of a 2.4 GB file took 1.6 s with a cold page cache, a tenth of that
+    for a tenth of the file)."""
+    dtype = record_dtype(layout)
+    indices = np.asarray(indices, dtype=np.int64)
+    if len(indices) and (indices.min() < 0 or indices.max() >= layout.count):
+        raise TilingError(f"{layout.path}: vertex index out of range")
+    raw = bytearray(len(indices) * layout.record_size)
+    fd = os.open(layout.path, os.O_RDONLY)
+    try:
+        with contextlib.suppress(OSError, AttributeError):
+            os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_RANDOM)
+        for j, i in enumerate(indices.tolist()):
+            record = os.pread(fd, layout.record_size, layout.offset + i * layout.record_size)
+            if len(record) != layout.record_size:
+                raise TilingError(f"{layout.path}: truncated at vertex {i}")
+            raw[j * layout.record_size:(j + 1) * layout.record_size] = record
+    finally:
+        os.close(fd)
+    records = np.frombuffer(bytes(raw), dtype=dtype)
+    return np.stack([records[name].astype(np.float64) for name in ("x", "y", "z")], axis=1)
+
+
 def write_records(layout, start, rows):
     """Writes ``rows`` (whole records of ``layout``, a contiguous structured array) over vertex
     records ``start, start + 1, ...`` of the existing file of ``layout``, in place."""

@@ -469,3 +469,32 @@ def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, co
         short = [v[:rows0[t] + max(0, counts[t] - 1)] for t, v in enumerate(values)]
         pointfan._pointfan.tile_vertices(str(out), 0, positions, col, tiles.nodes, short, rows0,
                                          [None] * len(tiles), flips, size)
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_query_points_read_one_by_one_equal_the_core_s_decoding(order, tmp_path):
+    """read_positions_at (one pread per record, no read-ahead) gives the positions the core's
+    reader decodes, for float32 records in either byte order with other properties between;
+    an index beyond the vertices is refused."""
+    rng = np.random.default_rng(4)
+    n = 500
+    dtype = np.dtype([("x", order + "f4"), ("red", "u1"), ("y", order + "f4"),
+                      ("z", order + "f4"), ("s", order + "f8")])
+    rows = np.zeros(n, dtype=dtype)
+    for name in ("x", "y", "z", "s"):
+        rows[name] = rng.standard_normal(n)
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    header = (f"ply\nformat {fmt} 1.0\nelement vertex {n}\nproperty float x\n"
+              "property uchar red\nproperty float y\nproperty float z\nproperty double s\n"
+              "end_header\n").encode()
+    path = tmp_path / "cloud.ply"
+    path.write_bytes(header + rows.tobytes())
+    layout = distributed.tiling.ply_layout(str(path))
+    ids = np.array([0, 3, 250, 499, 3])
+    got = distributed.tiling.read_positions_at(layout, ids)
+    expected = np.concatenate([distributed.tiling.read_columns(layout, int(i), 1)[0]
+                               for i in ids])
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got, expected)
+    with pytest.raises(ValueError, match="out of range"):
+        distributed.tiling.read_positions_at(layout, [n])
