@@ -5,10 +5,11 @@ For each size: generates the cloud with scripts/generate_cloud.py (fixed seed; k
 --data-dir and reused), runs the tiled fans on a LocalCluster of --workers processes with
 --memory-limit each, and reports total time, per-stage seconds, peak memory per worker, time
 per tile and the scheduler overhead per task (wall time x workers - task time, per task) from
-the run's JSON index. Every size but the largest runs --repeat-small times (default 3) and its
-stages are the medians of those runs: on this shared virtual machine a 40-second run varies by
-+-25 % from one run to the next, which the growth from the smaller size to the largest would
-otherwise carry. After each size's runs, the disk's own time to write as many bytes as the
+the run's JSON index. Every size but the largest runs --repeat-small times (default 3), the
+largest --repeat-large times (default 1), and a size's stages are the medians of its runs: on
+this shared virtual machine a run varies by +-25 % from one run to the next (the 10^8-point
+partition stage took 5.0 and 9.2 s in two runs an hour apart, with the same code), which the
+growth from the smaller size to the largest would otherwise carry. After each size's runs, the disk's own time to write as many bytes as the
 output (``disk_write_s``: write and fdatasync, page cache dropped; the floor of the write stage,
 which flushes its output). Before every run the page cache is dropped where this process may (root:
 /proc/sys/vm/drop_caches), so that every run starts with its input on disk, as the first run
@@ -179,6 +180,8 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--memory-limit", default="4GiB")
     parser.add_argument("--tile-points", type=int, default=1_000_000)
+    parser.add_argument("--repeat-large", type=int, default=1,
+                        help="runs of the largest size (medians reported)")
     parser.add_argument("--repeat-small", type=int, default=3,
                         help="runs of every size but the largest (medians reported)")
     parser.add_argument("--keep-output", action="store_true")
@@ -190,7 +193,7 @@ def main():
     sizes = [int(x) for x in args.sizes.split(",")]
     summaries = []
     for size in sizes:
-        repeats = 1 if size == max(sizes) else max(1, args.repeat_small)
+        repeats = max(1, args.repeat_large if size == max(sizes) else args.repeat_small)
         runs = [summarise(run_size(size, args)) for _ in range(repeats)]
         summaries.append(combine(runs))
         # The disk's own time for the output's bytes (write + fdatasync), as often as the runs:
