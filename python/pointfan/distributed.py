@@ -985,6 +985,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     folder = tempfile.mkdtemp(prefix="pointfan-work-", dir=base)
     tmp_output = os.path.join(out_dir, f".{os.path.basename(output_path)}.{uuid.uuid4().hex}.tmp")
     cluster = None
+    copier = None
     own_client = client is None
     stages = _Stages()
     try:
@@ -1231,6 +1232,11 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         os.replace(tmp_index, index_path)
         return index
     finally:
+        if copier is not None and copier.futures:
+            # A run that failed or was stopped during the tiles stage: no copy left running
+            # into the temporary output or reading the work folder removed below.
+            with contextlib.suppress(Exception):
+                client.cancel(copier.futures)
         with contextlib.suppress(FileNotFoundError):
             os.remove(tmp_output)
         if not keep_work:
