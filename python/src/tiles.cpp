@@ -310,15 +310,6 @@ struct KdNodes {
   std::vector<double> value;
   int depth = 0;
 
-  std::int32_t owner(const Eigen::Vector3d& p) const {
-    std::size_t node = 0;
-    while (rows[node][0] >= 0) {
-      const auto& r = rows[node];
-      node = std::size_t(p[int(r[0])] < r[1] ? r[2] : r[3]);
-    }
-    return std::int32_t(rows[node][2]);
-  }
-
   /// Fills axis, kids, tile, value and depth from rows (checked by kdNodes).
   void flatten() {
     const std::size_t m = rows.size();
@@ -349,10 +340,10 @@ struct KdNodes {
     }
   }
 
-  /// owner(p[i]) for i < n into out, eight points at a time through the same number of steps:
-  /// no branch on the way down, and eight independent chains of loads for the core to overlap.
-  /// One point at a time (owner) took 73 ns a point at 100 tiles, most of tile_partition's
-  /// time and a third of a write task's.
+  /// The tile owning p[i] for i < n (x < value goes left) into out, eight points at a time
+  /// through the same number of steps: no branch on the way down, and eight independent chains
+  /// of loads for the core to overlap. One point at a time, with a branch per level, took
+  /// 73 ns a point at 100 tiles, most of tile_partition's time and a third of a write task's.
   void owners(const Eigen::Vector3d* p, std::size_t n, std::int32_t* out) const {
     constexpr std::size_t kLanes = 8;
     std::size_t i = 0;
