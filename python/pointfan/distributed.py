@@ -739,8 +739,14 @@ def _wait(client, futures, show, on_finished=None):
             def report():
                 for i, f in enumerate(futures):
                     if i not in reported and f.status == "finished":
+                        try:
+                            # Bounded: a result whose worker has just died is computed again
+                            # (or the task fails), it does not come now.
+                            result = f.result(timeout=WATCH_SECONDS)
+                        except Exception:
+                            continue
                         reported.add(i)
-                        on_finished(i, f.result())
+                        on_finished(i, result)
 
             while True:
                 try:
