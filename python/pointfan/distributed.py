@@ -614,8 +614,27 @@ class _FaceCopier:
         self.keep_work, self.run_key = keep_work, run_key
         self.triangles, self.offsets, self.futures = {}, [0], []
 
-    def finished(self, t, summary):
-        self.triangles[t] = int(summary.get("triangles", 0))
+    def complete(self, summaries):
+        """After the tiles stage: the counts of the tiles finished() did not see from their
+        summaries, and the copies still to submit."""
+        for s in summaries:
+            self.triangles.setdefault(s["tile"], int(s.get("triangles", 0)))
+        self._submit()
+
+    def finished(self, t):
+        """Tile t is done: its triangle count from the size of its face records (written
+        before the tile's task returned); False while they are not to be seen."""
+        try:
+            size = os.path.getsize(_tile_path(self.folder, t, "faces.bin"))
+        except OSError:
+            return False
+        if size % _FACE_DTYPE.itemsize:
+            return False
+        self.triangles[t] = size // _FACE_DTYPE.itemsize
+        self._submit()
+        return True
+
+    def _submit(self):
         while len(self.offsets) - 1 in self.triangles:
             u = len(self.offsets) - 1
             self.futures.append(self.client.submit(
@@ -721,8 +740,8 @@ def _wait(client, futures, show, on_finished=None):
     import pointfan closes as it receives its first task; others run out of memory) the run
     stops with a ClusterError instead of waiting forever. When a task fails, the others are
     cancelled: a shared cluster does not go on with a job that has failed. With on_finished,
-    on_finished(i, result) is called once for every future i as soon as it is done, in the
-    order they finish."""
+    on_finished(i) is called for every future i as soon as it is done, in the order they
+    finish, until it returns True (it reads what it needs from the work folder)."""
     import threading
 
     from distributed import progress, wait
@@ -737,28 +756,22 @@ def _wait(client, futures, show, on_finished=None):
             reported = set()
 
             def report():
+                # No result is fetched here: one whose worker has just died would be computed
+                # again (or the task fail) while the driver waited, and Dask logs such a fetch.
                 for i, f in enumerate(futures):
-                    if i not in reported and f.status == "finished":
-                        try:
-                            # Bounded: a result whose worker has just died is computed again
-                            # (or the task fails), it does not come now.
-                            result = f.result(timeout=WATCH_SECONDS)
-                        except Exception:
-                            continue
+                    if i not in reported and f.status == "finished" and on_finished(i):
                         reported.add(i)
-                        on_finished(i, result)
 
             while True:
                 try:
                     if on_finished is None:
                         wait(futures, timeout=WATCH_SECONDS)
                         break
-                    pending = [f for i, f in enumerate(futures) if i not in reported]
-                    if pending:
-                        wait(pending, timeout=WATCH_SECONDS, return_when="FIRST_COMPLETED")
+                    pending = [f for f in futures if f.status != "finished"]
+                    if not pending:
+                        break  # (what on_finished has not taken the caller gets from the results)
+                    wait(pending, timeout=WATCH_SECONDS, return_when="FIRST_COMPLETED")
                     report()
-                    if len(reported) == len(futures):
-                        break
                 except TimeoutError:
                     pass
                 if any(f.status == "error" for f in futures):
@@ -1156,7 +1169,10 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             if op == "fans":
                 # The last tiles' copies (the others ran during the tiles stage), then the
                 # flipped pieces' runs turned in place.
-                assert [int(x) for x in copier.offsets] == [int(x) for x in face_offsets]
+                copier.complete(summaries)
+                if [int(x) for x in copier.offsets] != [int(x) for x in face_offsets]:
+                    raise ClusterError("the tiles' face records do not hold the triangles their "
+                                       "tasks reported (the work folder changed during the run?)")
                 copies = _wait(client, copier.futures, show_progress)
                 turned = [t for t in order if flips.get(t)]
                 futures += client.map(_flip_faces, turned,
