@@ -66,7 +66,8 @@ and tiles stay independent. Its output lists the kept points tile by tile.
 Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
 counts, halo sizes, the seconds per stage and, per stage, the tasks' wall and CPU seconds
 (``stages.tiles.task_seconds_sum`` is the tile stage's worker-seconds; each tile's
-``cpp_seconds`` and ``python_seconds`` break it down).
+``cpp_seconds`` and ``python_seconds`` break it down; ``stages.copy_faces`` are the face copies,
+which run during the tiles stage and have no seconds of their own).
 
 On a cluster (``--scheduler``, docs/cluster.md) every worker is checked before the first task:
 one that cannot import pointfan, or does not see the input, the work folder or the output's
