@@ -621,8 +621,8 @@ void registerTiles(py::module_& m) {
         using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
         using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
         using I32 = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>;
-        const auto first = py::array_t<std::int64_t, py::array::c_style |
-                                                         py::array::forcecast>::ensure(rows);
+        const auto first =
+            py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(rows);
         if (!first || first.ndim() != 1 || std::size_t(first.shape(0)) != tiles ||
             labels.size() != tiles || flips.size() != tiles)
           throw InputError("tile_vertices: values, rows, labels and flips need one entry per tile");
@@ -658,8 +658,7 @@ void registerTiles(py::module_& m) {
           if (!labels[t].is_none()) {
             hasLabels[t] = 1;
             labelRows[t] = I32::ensure(labels[t]);
-            if (!labelRows[t] || labelRows[t].ndim() != 1 ||
-                labelRows[t].shape(0) != a.shape(0))
+            if (!labelRows[t] || labelRows[t].ndim() != 1 || labelRows[t].shape(0) != a.shape(0))
               throw InputError("tile_vertices: a tile's labels must be (m,) like its values");
           }
           for (const auto& f : flips[t]) flipped[t].push_back(f.cast<std::int32_t>());
@@ -732,8 +731,8 @@ void registerTiles(py::module_& m) {
         }
         return py::none();
       },
-      py::arg("path"), py::arg("offset"), py::arg("positions"), py::arg("colors"),
-      py::arg("nodes"), py::arg("values"), py::arg("rows"), py::arg("labels"), py::arg("flips"),
+      py::arg("path"), py::arg("offset"), py::arg("positions"), py::arg("colors"), py::arg("nodes"),
+      py::arg("values"), py::arg("rows"), py::arg("labels"), py::arg("flips"),
       py::arg("record_size"),
       "A chunk's vertex records written to `path` from byte `offset` on, in the chunk's order: "
       "for vertex i with owner tile t (under the kd split `nodes`), the next row of values[t] "
