@@ -300,6 +300,58 @@ py::dict tileFans(const py::object& positions, const py::object& own, const Box&
   return out;
 }
 
+/// An optional (n, 3) float32 argument of `function` named `what`: false for None, else `out`
+/// holds it (checked).
+using FloatRows = py::array_t<float, py::array::c_style | py::array::forcecast>;
+bool optionalRows(const py::object& a, std::size_t n, const char* function, const char* what,
+                  FloatRows& out) {
+  if (a.is_none()) return false;
+  out = FloatRows::ensure(a);
+  if (!out || out.ndim() != 2 || out.shape(1) != 3 || std::size_t(out.shape(0)) != n)
+    throw InputError(std::string(function) + ": " + what + " must be (n, 3)");
+  return true;
+}
+
+/// The partition's record (distributed._record_dtype), packed: id int64, owner int32, rank
+/// uint32, pos 3 x float64, then normal and colour 3 x float32 where the input has them.
+std::size_t partitionRecordSize(bool normals, bool colors) {
+  return 40 + (normals ? 12 : 0) + (colors ? 12 : 0);
+}
+void fillPartitionRecord(std::uint8_t* dst, std::int64_t id, std::int32_t owner, std::uint32_t rank,
+                         const double* position, const float* normal, const float* colour) {
+  std::memcpy(dst, &id, 8);
+  std::memcpy(dst + 8, &owner, 4);
+  std::memcpy(dst + 12, &rank, 4);
+  std::memcpy(dst + 16, position, 24);
+  std::size_t at = 40;
+  if (normal) std::memcpy(dst + at, normal, 12), at += 12;
+  if (colour) std::memcpy(dst + at, colour, 12);
+}
+
+/// A file opened for writing, closed when it goes out of scope.
+struct OutputFile {
+  std::string path;
+  int fd = -1;
+  OutputFile(std::string file, int flags) : path(std::move(file)) {
+    fd = ::open(path.c_str(), flags, 0644);
+    if (fd < 0) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+  }
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+  ~OutputFile() { ::close(fd); }
+  /// All `bytes` of `data` at byte `offset`.
+  void writeAt(const std::uint8_t* data, std::size_t bytes, off_t offset) const {
+    for (std::size_t done = 0; done < bytes;) {
+      const ssize_t w = ::pwrite(fd, data + done, bytes - done, offset + off_t(done));
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+      }
+      done += std::size_t(w);
+    }
+  }
+};
+
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
 /// leaves with axis -1 and the tile in `left`; x < value goes left.
 struct KdNodes {
@@ -626,13 +678,8 @@ void registerTiles(py::module_& m) {
         if (!first || first.ndim() != 1 || std::size_t(first.shape(0)) != tiles ||
             labels.size() != tiles || flips.size() != tiles)
           throw InputError("tile_vertices: values, rows, labels and flips need one entry per tile");
-        F32 col;
-        const bool hasColors = !colors.is_none();
-        if (hasColors) {
-          col = F32::ensure(colors);
-          if (!col || col.ndim() != 2 || col.shape(1) != 3 || std::size_t(col.shape(0)) != n)
-            throw InputError("tile_vertices: colors must be (n, 3)");
-        }
+        FloatRows col;
+        const bool hasColors = optionalRows(colors, n, "tile_vertices", "colors", col);
         // Per tile: its rows (float32 normals or float64 positions), labels and flipped labels.
         std::vector<F32> normalRows(tiles);
         std::vector<F64> positionRows(tiles);
@@ -673,10 +720,7 @@ void registerTiles(py::module_& m) {
           kd.owners(points.data(), n, owner.data());
           std::vector<std::int64_t> next(tiles);
           for (std::size_t t = 0; t < tiles; ++t) next[t] = first.data()[t];
-          const int fd = ::open(path.c_str(), O_WRONLY);
-          if (fd < 0) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-          const auto closeFd = std::unique_ptr<int, void (*)(int*)>(
-              new int(fd), [](int* f) { ::close(*f), delete f; });
+          const OutputFile out(path, O_WRONLY);
           constexpr std::size_t kBlock = 1 << 15;
           std::vector<std::uint8_t> buffer(kBlock * size);
           std::int64_t at = offset;
@@ -718,14 +762,7 @@ void registerTiles(py::module_& m) {
               }
             }
             const std::size_t bytes = (i1 - i0) * size;
-            for (std::size_t done = 0; done < bytes;) {
-              const ssize_t w = ::pwrite(fd, buffer.data() + done, bytes - done, at + off_t(done));
-              if (w < 0) {
-                if (errno == EINTR) continue;
-                throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-              }
-              done += std::size_t(w);
-            }
+            out.writeAt(buffer.data(), bytes, off_t(at));
             at += std::int64_t(bytes);
           }
         }
@@ -753,17 +790,9 @@ void registerTiles(py::module_& m) {
         const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
         if (lo.size() != hi.size()) throw InputError("ext_lo, ext_hi: not one row per tile each");
         const std::size_t n = points.size(), tiles = lo.size();
-        using Float = py::array_t<float, py::array::c_style | py::array::forcecast>;
-        Float nrm, col;
-        const auto extra = [n](const py::object& a, Float& out, const char* what) {
-          if (a.is_none()) return false;
-          out = Float::ensure(a);
-          if (!out || out.ndim() != 2 || out.shape(1) != 3 || std::size_t(out.shape(0)) != n)
-            throw InputError(std::string("tile_partition: ") + what + " must be (n, 3)");
-          return true;
-        };
-        const bool hasNormals = extra(normals, nrm, "normals");
-        const bool hasColors = extra(colors, col, "colors");
+        FloatRows nrm, col;
+        const bool hasNormals = optionalRows(normals, n, "tile_partition", "normals", nrm);
+        const bool hasColors = optionalRows(colors, n, "tile_partition", "colors", col);
         const std::string file = path.is_none() ? std::string() : std::string(py::str(path));
         std::vector<std::int32_t> owner(n);
         std::vector<std::uint32_t> rank(n);
@@ -854,12 +883,9 @@ void registerTiles(py::module_& m) {
             // tile_records of the members (each run ascending), but the points are read once
             // in order: gathering them run by run read the chunk at random, 100 runs apart at
             // 100 tiles.
-            const std::size_t size = 40 + (hasNormals ? 12 : 0) + (hasColors ? 12 : 0);
+            const std::size_t size = partitionRecordSize(hasNormals, hasColors);
             constexpr std::size_t kRun = 2048;  // records per run buffer
-            const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-            if (fd < 0) throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-            const auto closeFd = std::unique_ptr<int, void (*)(int*)>(
-                new int(fd), [](int* f) { ::close(*f), delete f; });
+            const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
             // Runs 2t (own) and 2t + 1 (halo copies) of tile t: next record, records buffered.
             std::vector<std::int64_t> place(2 * tiles);
             std::vector<std::size_t> fill(2 * tiles, 0);
@@ -869,30 +895,16 @@ void registerTiles(py::module_& m) {
               place[2 * t + 1] = offsets[t] + counts[2 * t];
             }
             const auto flushRun = [&](std::size_t r) {
-              const std::uint8_t* data = buffers.data() + r * kRun * size;
-              const std::size_t bytes = fill[r] * size;
-              const off_t at = off_t(place[r]) * off_t(size);
-              for (std::size_t done = 0; done < bytes;) {
-                const ssize_t w = ::pwrite(fd, data + done, bytes - done, at + off_t(done));
-                if (w < 0) {
-                  if (errno == EINTR) continue;
-                  throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-                }
-                done += std::size_t(w);
-              }
+              out.writeAt(buffers.data() + r * kRun * size, fill[r] * size,
+                          off_t(place[r]) * off_t(size));
               place[r] += std::int64_t(fill[r]);
               fill[r] = 0;
             };
             const auto emit = [&](std::size_t r, std::size_t i) {
-              std::uint8_t* dst = buffers.data() + (r * kRun + fill[r]) * size;
-              const std::int64_t id = start + std::int64_t(i);
-              std::memcpy(dst, &id, 8);
-              std::memcpy(dst + 8, &owner[i], 4);
-              std::memcpy(dst + 12, &rank[i], 4);
-              std::memcpy(dst + 16, points[i].data(), 24);
-              std::size_t at = 40;
-              if (hasNormals) std::memcpy(dst + at, nrm.data() + 3 * i, 12), at += 12;
-              if (hasColors) std::memcpy(dst + at, col.data() + 3 * i, 12);
+              fillPartitionRecord(buffers.data() + (r * kRun + fill[r]) * size,
+                                  start + std::int64_t(i), owner[i], rank[i], points[i].data(),
+                                  hasNormals ? nrm.data() + 3 * i : nullptr,
+                                  hasColors ? col.data() + 3 * i : nullptr);
               if (++fill[r] == kRun) flushRun(r);
             };
             std::size_t c = 0;
@@ -904,7 +916,7 @@ void registerTiles(py::module_& m) {
             for (std::size_t r = 0; r < 2 * tiles; ++r)
               if (fill[r]) flushRun(r);
             // The file ends where the last run ends, also when that run is empty.
-            if (::ftruncate(fd, off_t(offsets[tiles]) * off_t(size)) != 0)
+            if (::ftruncate(out.fd, off_t(offsets[tiles]) * off_t(size)) != 0)
               throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
           }
         }
@@ -945,20 +957,10 @@ void registerTiles(py::module_& m) {
         const auto n = static_cast<std::size_t>(p.shape(0));
         if (std::size_t(o.shape(0)) != n || std::size_t(r.shape(0)) != n)
           throw InputError("tile_records: owner and rank need one entry per position");
-        using Float = py::array_t<float, py::array::c_style | py::array::forcecast>;
-        Float nrm, col;
-        const auto extra = [n](const py::object& a, Float& out, const char* what) {
-          if (a.is_none()) return false;
-          out = Float::ensure(a);
-          if (!out || out.ndim() != 2 || out.shape(1) != 3 || std::size_t(out.shape(0)) != n)
-            throw InputError(std::string("tile_records: ") + what + " must be (n, 3)");
-          return true;
-        };
-        const bool hasNormals = extra(normals, nrm, "normals");
-        const bool hasColors = extra(colors, col, "colors");
-        // The record of distributed._record_dtype, packed: id int64, owner int32, rank uint32,
-        // pos 3 x float64, then normal and colour 3 x float32 where the input has them.
-        const std::size_t size = 40 + (hasNormals ? 12 : 0) + (hasColors ? 12 : 0);
+        FloatRows nrm, col;
+        const bool hasNormals = optionalRows(normals, n, "tile_records", "normals", nrm);
+        const bool hasColors = optionalRows(colors, n, "tile_records", "colors", col);
+        const std::size_t size = partitionRecordSize(hasNormals, hasColors);
         const auto count = static_cast<std::size_t>(m.shape(0));
         const std::int64_t* idx = m.data();
         const auto fill = [&](std::uint8_t* dst, std::size_t j0, std::size_t j1) {
@@ -966,14 +968,9 @@ void registerTiles(py::module_& m) {
             const std::int64_t i = idx[j];
             if (i < 0 || std::size_t(i) >= n)
               throw InputError("tile_records: member " + std::to_string(i) + " out of range");
-            const std::int64_t id = start + i;
-            std::memcpy(dst, &id, 8);
-            std::memcpy(dst + 8, o.data() + i, 4);
-            std::memcpy(dst + 12, r.data() + i, 4);
-            std::memcpy(dst + 16, p.data() + 3 * i, 24);
-            std::size_t at = 40;
-            if (hasNormals) std::memcpy(dst + at, nrm.data() + 3 * i, 12), at += 12;
-            if (hasColors) std::memcpy(dst + at, col.data() + 3 * i, 12);
+            fillPartitionRecord(dst, start + i, o.data()[i], r.data()[i], p.data() + 3 * i,
+                                hasNormals ? nrm.data() + 3 * i : nullptr,
+                                hasColors ? col.data() + 3 * i : nullptr);
           }
         };
         if (path.is_none()) {
