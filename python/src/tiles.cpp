@@ -628,41 +628,6 @@ void registerTiles(py::module_& m) {
       "value, left, right; leaves: axis -1, tile in left; x < value goes left).");
 
   m.def(
-      "tile_groups",
-      [](py::object positions, py::object nodes, long tiles) {
-        const auto points = rowsFromNumpy<double>(positions, "positions");
-        const KdNodes kd = kdNodes(nodes);
-        if (tiles < 1) throw InputError("tile_groups: tiles must be at least 1");
-        const std::size_t n = points.size(), t = std::size_t(tiles);
-        std::vector<std::int32_t> owner(n);
-        std::vector<std::int64_t> order(n), starts(t + 1, 0);
-        {
-          py::gil_scoped_release release;
-          kd.owners(points.data(), n, owner.data());
-          for (const std::int32_t u : owner) {
-            if (u < 0 || std::size_t(u) >= t)
-              throw InputError("tile nodes: a leaf names tile " + std::to_string(u) + " of " +
-                               std::to_string(t));
-            ++starts[std::size_t(u) + 1];
-          }
-          for (std::size_t u = 0; u < t; ++u) starts[u + 1] += starts[u];
-          std::vector<std::int64_t> cursor(starts.begin(), starts.end() - 1);
-          for (std::size_t i = 0; i < n; ++i)
-            order[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
-        }
-        py::dict out;
-        out["owner"] = moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(n)});
-        out["order"] = moveToNumpy<std::int64_t>(std::move(order), {py::ssize_t(n)});
-        out["starts"] = moveToNumpy<std::int64_t>(std::move(starts), {py::ssize_t(t + 1)});
-        return out;
-      },
-      py::arg("positions"), py::arg("nodes"), py::arg("tiles"),
-      "The positions grouped by owning tile, by a counting sort: owner (n,) int32 (tile_owner), "
-      "order (n,) int64 (the indices by owner, ascending within a tile: "
-      "np.argsort(owner, kind='stable')) and starts (T + 1,) int64 (tile u's indices are "
-      "order[starts[u]:starts[u + 1]]).");
-
-  m.def(
       "tile_vertices",
       [](const std::string& path, std::int64_t offset, py::object positions, py::object colors,
          py::object nodes, py::list values, py::object rows, py::list labels, py::list flips,

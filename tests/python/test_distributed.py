@@ -278,11 +278,6 @@ def test_the_partition_matches_box_membership():
     owner = _owner_oracle(tiles, positions)
     np.testing.assert_array_equal(part["owner"], owner)
     np.testing.assert_array_equal(tiles.owner(positions), owner)
-    groups = pointfan._pointfan.tile_groups(positions, tiles.nodes, len(tiles))
-    np.testing.assert_array_equal(groups["owner"], owner)
-    np.testing.assert_array_equal(groups["order"], np.argsort(owner, kind="stable"))
-    np.testing.assert_array_equal(groups["starts"], np.concatenate(
-        [[0], np.cumsum(np.bincount(owner, minlength=len(tiles)))]))
     rank = np.array([np.count_nonzero(owner[:i] == owner[i]) for i in range(len(owner))])
     np.testing.assert_array_equal(part["rank"], rank)
     for t in range(len(tiles)):
