@@ -20,9 +20,11 @@ a shared file system on a cluster, and only small summaries through the schedule
    points each, the exact k-th and k'-th neighbour distances of the query points, and from
    their 99 % quantile the halo the operator needs (:func:`pointfan.tiling.halo_width`).
 3. *partition*: every chunk writes its points sorted by tile (own and halo copies) as raw
-   records (index, owner, rank among the chunk's points of the same owner, position...), one
-   C++ pass (``tile_partition``); there are at least as many chunks as workers.
-4. *tiles*: every tile gathers its points, sorted by global index, and runs one C++ call on
+   records, one C++ pass (``tile_partition``): an own point's index in the chunk and its
+   position (and normal, colour), a halo copy's also its owner and its rank among the chunk's
+   points of the same owner; there are at least as many chunks as workers.
+4. *tiles*: every tile gathers its points (``tile_gather``: its block of every chunk's file,
+   merged in order, so sorted by global index without a sort) and runs one C++ call on
    them (python/src/tiles.cpp; for normals and fans ``pointcloud/tile_pipeline.h``, the
    pipeline of ``pointfan fans``: Morton order, the k' candidates of every tile point, rings
    only where they can reach the own points, MST orientation over those, deduplicated fans),
@@ -197,37 +199,36 @@ def _record_dtype(layout):
     return np.dtype(fields)
 
 
-def _records(layout, start, members, owner, rank, positions, normals, colors, path=None):
+def _records(layout, start, members, owner, rank, positions, normals, colors):
     """The records of the chunk's points `members` (indices into the chunk's arrays, the chunk
-    starting at vertex `start`), assembled by the core in one pass; with `path` written to that
-    file instead (returns None)."""
+    starting at vertex `start`), assembled by the core in one pass."""
     import pointfan._pointfan as core
 
     raw = core.tile_records(start, members, owner, rank, positions,
                             normals=normals if layout.has_normals else None,
-                            colors=colors if layout.has_colors else None, path=path)
-    return None if path is not None else raw.view(_record_dtype(layout))
+                            colors=colors if layout.has_colors else None)
+    return raw.view(_record_dtype(layout))
 
 
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     """Writes the chunk's points sorted by tile (each tile's own points, then its halo copies)
-    as raw records; returns the counts per tile and the record offsets."""
+    as raw records; returns the counts per tile and each tile's byte range in the file."""
     import pointfan._pointfan as core
 
     start_time, cpu_start = time.perf_counter(), time.process_time()
     start, count = chunk
     positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
-    # Raw records (no header to parse): a tile reads its slice of every chunk at its offset.
+    # Raw records (no header to parse): a tile reads its block of every chunk's file.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
-    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi, start=start,
+    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi,
                                normals=normals if layout.has_normals else None,
                                colors=colors if layout.has_colors else None, path=tmp)
     os.replace(tmp, path)
     info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]
-    info["offsets"] = part["offsets"]
+    info["offsets"] = part["bytes"]
     return info
 
 
@@ -236,15 +237,17 @@ def _part_path(folder, index):
 
 
 def _gather_partitions(t, layout, tables, folder):
-    dtype = _record_dtype(layout)
-    parts = []
-    for index, offsets in enumerate(tables["parts"]):
-        a, b = int(offsets[t]), int(offsets[t + 1])
-        if b > a:
-            parts.append(np.fromfile(_part_path(folder, index), dtype=dtype, count=b - a,
-                                     offset=a * dtype.itemsize))
-    data = np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
-    return data[np.argsort(data["id"], kind="stable")]
+    """Tile t's points from every chunk's partition file, sorted by global index (records of
+    _record_dtype), by the core (tile_gather: the chunks' blocks merged in order)."""
+    import pointfan._pointfan as core
+
+    parts = tables["parts"]
+    chunks = len(parts)
+    raw = core.tile_gather(t, [_part_path(folder, c) for c in range(chunks)],
+                           np.arange(chunks, dtype=np.int64) * tables["chunk_points"],
+                           parts[:, t:t + 2], tables["own_counts"][:, t],
+                           normals=layout.has_normals, colors=layout.has_colors)
+    return raw.view(_record_dtype(layout))
 
 
 def _gather_direct(t, layout, chunk_list, tiles, ext_lo, ext_hi):

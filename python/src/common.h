@@ -55,6 +55,33 @@ std::vector<Eigen::Matrix<Scalar, 3, 1>> rowsFromNumpy(const py::handle& object,
   return rows;
 }
 
+/// An n x 3 array of any real dtype as rows without a copy: the array (converted to C order and
+/// `Scalar` only where it is not already) is kept alive by the view, whose rows point into it.
+/// Throws InputError naming `what` as rowsFromNumpy does. For the chunk passes of the tiled
+/// driver, where the copy of a chunk's 48 MB of positions (fresh pages, faulted in) cost more
+/// than the pass over them.
+template <typename Scalar>
+struct RowsView {
+  using Row = Eigen::Matrix<Scalar, 3, 1>;
+  py::array_t<Scalar, py::array::c_style | py::array::forcecast> array;
+  const Row* rows = nullptr;
+  std::size_t n = 0;
+
+  RowsView(const py::handle& object, const std::string& what)
+      : array(py::array_t<Scalar, py::array::c_style | py::array::forcecast>::ensure(object)) {
+    if (!array) throw InputError(what + ": not an array of numbers");
+    if (array.ndim() != 2 || array.shape(1) != 3)
+      throw InputError(what + ": expected an array of shape (n, 3), got " +
+                       std::to_string(array.ndim()) + " dimensions");
+    static_assert(sizeof(Row) == 3 * sizeof(Scalar), "rows are packed triples");
+    n = static_cast<std::size_t>(array.shape(0));
+    rows = reinterpret_cast<const Row*>(array.data());
+  }
+  const Row* data() const { return rows; }
+  std::size_t size() const { return n; }
+  const Row& operator[](std::size_t i) const { return rows[i]; }
+};
+
 /// A one-dimensional boolean mask of `n` entries from any array-like of truth values; empty
 /// (meaning "all") for None. Throws InputError naming `what` on a wrong size.
 std::vector<bool> maskFromPython(const py::handle& object, std::size_t n, const std::string& what);

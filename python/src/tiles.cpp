@@ -312,8 +312,9 @@ bool optionalRows(const py::object& a, std::size_t n, const char* function, cons
   return true;
 }
 
-/// The partition's record (distributed._record_dtype), packed: id int64, owner int32, rank
-/// uint32, pos 3 x float64, then normal and colour 3 x float32 where the input has them.
+/// The tile record (distributed._record_dtype), packed: id int64, owner int32, rank uint32,
+/// pos 3 x float64, then normal and colour 3 x float32 where the input has them. tile_records
+/// and tile_gather give a tile's points as these.
 std::size_t partitionRecordSize(bool normals, bool colors) {
   return 40 + (normals ? 12 : 0) + (colors ? 12 : 0);
 }
@@ -327,6 +328,37 @@ void fillPartitionRecord(std::uint8_t* dst, std::int64_t id, std::int32_t owner,
   if (normal) std::memcpy(dst + at, normal, 12), at += 12;
   if (colour) std::memcpy(dst + at, colour, 12);
 }
+
+/// The partition file's records, shorter than the tile records they become: a chunk's block
+/// for tile t holds t's own points (index in the chunk uint32, pos, [normal], [colour]: the
+/// owner is t and the rank the record's place in the block) and then its halo copies (index in
+/// the chunk, owner int32, rank uint32, pos, ...), each ascending. 28 and 36 bytes instead of 40
+/// without normals and colours: at 10^8 points the partition writes, and the tiles read, 1.1 GB
+/// less.
+struct RunRecords {
+  std::size_t extras = 0;  // bytes of normal and colour
+  std::size_t own() const { return 28 + extras; }
+  std::size_t halo() const { return 36 + extras; }
+  static void extra(std::uint8_t* dst, const float* normal, const float* colour) {
+    if (normal) std::memcpy(dst, normal, 12), dst += 12;
+    if (colour) std::memcpy(dst, colour, 12);
+  }
+  static void fillOwn(std::uint8_t* dst, std::uint32_t index, const double* position,
+                      const float* normal, const float* colour) {
+    std::memcpy(dst, &index, 4);
+    std::memcpy(dst + 4, position, 24);
+    extra(dst + 28, normal, colour);
+  }
+  static void fillHalo(std::uint8_t* dst, std::uint32_t index, std::int32_t owner,
+                       std::uint32_t rank, const double* position, const float* normal,
+                       const float* colour) {
+    std::memcpy(dst, &index, 4);
+    std::memcpy(dst + 4, &owner, 4);
+    std::memcpy(dst + 8, &rank, 4);
+    std::memcpy(dst + 12, position, 24);
+    extra(dst + 36, normal, colour);
+  }
+};
 
 /// A file opened for writing, closed when it goes out of scope.
 struct OutputFile {
@@ -350,6 +382,76 @@ struct OutputFile {
       done += std::size_t(w);
     }
   }
+};
+
+/// Records appended to many runs of one file, each run at its own place (the partition's 2T
+/// runs of a chunk). A record is written into its run's small stage (512 bytes; all stages
+/// together stay in the L2 cache); the stage's whole cache lines move to the run's block
+/// (32 KiB) in one copy, and a full block is written at the run's place. Appending straight to
+/// blocks of 2,048 records of every run missed the L2 cache for almost every record at 100
+/// tiles (200 blocks, 14 MB): a chunk of 2 x 10^6 terrain points took 0.11-0.12 s to
+/// partition into a file in memory, 0.09 s this way (0.07 s at 10 tiles both ways). Streaming
+/// (non-temporal) stores into the blocks were no faster.
+class RunWriter {
+ public:
+  RunWriter(const OutputFile& out, std::vector<std::int64_t> place)
+      : out_(out),
+        place_(std::move(place)),
+        runs_(place_.size()),
+        stageFill_(runs_, 0),
+        blockFill_(runs_, 0),
+        stages_(new std::uint8_t[runs_ * kStage + kLine]),
+        blocks_(new std::uint8_t[runs_ * kBlock + kLine]) {}
+
+  /// Where the next record of `run` goes (room for kMaxRecord bytes); then commit().
+  std::uint8_t* next(std::size_t run) { return stageOf(run) + stageFill_[run]; }
+  void commit(std::size_t run, std::size_t bytes) {
+    if ((stageFill_[run] += bytes) > kStage - kMaxRecord) moveLines(run);
+  }
+  /// Every run's remaining bytes written.
+  void finish() {
+    for (std::size_t r = 0; r < runs_; ++r) {
+      moveLines(r);
+      if (blockFill_[r] + stageFill_[r] > kBlock) writeBlock(r);
+      std::memcpy(blockOf(r) + blockFill_[r], stageOf(r), stageFill_[r]);
+      blockFill_[r] += stageFill_[r];
+      stageFill_[r] = 0;
+      writeBlock(r);
+    }
+  }
+  static constexpr std::size_t kMaxRecord = 64;
+
+ private:
+  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768;
+  // Not zeroed: every byte is written before it is read.
+  static std::uint8_t* aligned(const std::unique_ptr<std::uint8_t[]>& v) {
+    const auto at = reinterpret_cast<std::uintptr_t>(v.get());
+    return v.get() + ((kLine - at % kLine) % kLine);
+  }
+  std::uint8_t* stageOf(std::size_t r) { return aligned(stages_) + r * kStage; }
+  std::uint8_t* blockOf(std::size_t r) { return aligned(blocks_) + r * kBlock; }
+  void moveLines(std::size_t r) {
+    const std::size_t lines = stageFill_[r] / kLine * kLine;
+    if (lines == 0) return;
+    if (blockFill_[r] + lines > kBlock) writeBlock(r);
+    std::uint8_t* stage = stageOf(r);
+    std::memcpy(blockOf(r) + blockFill_[r], stage, lines);
+    blockFill_[r] += lines;
+    std::memmove(stage, stage + lines, stageFill_[r] - lines);
+    stageFill_[r] -= lines;
+  }
+  void writeBlock(std::size_t r) {
+    if (blockFill_[r] == 0) return;
+    out_.writeAt(blockOf(r), blockFill_[r], off_t(place_[r]));
+    place_[r] += std::int64_t(blockFill_[r]);
+    blockFill_[r] = 0;
+  }
+
+  const OutputFile& out_;
+  std::vector<std::int64_t> place_;
+  std::size_t runs_;
+  std::vector<std::size_t> stageFill_, blockFill_;
+  std::unique_ptr<std::uint8_t[]> stages_, blocks_;
 };
 
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
@@ -614,7 +716,7 @@ void registerTiles(py::module_& m) {
   m.def(
       "tile_owner",
       [](py::object positions, py::object nodes) {
-        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const RowsView<double> points(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
         std::vector<std::int32_t> owner(points.size());
         {
@@ -632,7 +734,7 @@ void registerTiles(py::module_& m) {
       [](const std::string& path, std::int64_t offset, py::object positions, py::object colors,
          py::object nodes, py::list values, py::object rows, py::list labels, py::list flips,
          std::int64_t recordSize) {
-        const auto points = rowsFromNumpy<double>(positions, "positions");
+        const RowsView<double> points(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
         const std::size_t n = points.size(), tiles = values.size();
         using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
@@ -748,8 +850,8 @@ void registerTiles(py::module_& m) {
   m.def(
       "tile_partition",
       [](py::object positions, py::object nodes, py::object extLo, py::object extHi,
-         std::int64_t start, py::object normals, py::object colors, py::object path) {
-        const auto points = rowsFromNumpy<double>(positions, "positions");
+         py::object normals, py::object colors, py::object path) {
+        const RowsView<double> points(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
         const auto lo = rowsFromNumpy<double>(extLo, "ext_lo");
         const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
@@ -762,6 +864,7 @@ void registerTiles(py::module_& m) {
         std::vector<std::int32_t> owner(n);
         std::vector<std::uint32_t> rank(n);
         std::vector<std::int64_t> counts(2 * tiles, 0), offsets(tiles + 1, 0), members;
+        std::vector<std::int64_t> bytes(file.empty() ? 0 : tiles + 1, 0);
         {
           py::gil_scoped_release release;
           std::vector<std::vector<std::int64_t>> halo(tiles);
@@ -843,45 +946,43 @@ void registerTiles(py::module_& m) {
               std::copy(halo[t].begin(), halo[t].end(), members.begin() + cursor[t]);
           } else {
             // The records straight to the file, in the chunk's order: every point's record
-            // goes into the buffer of its owner's run (and of each halo run it is copied to),
-            // each run's buffer written at the run's place when full. The same bytes as
-            // tile_records of the members (each run ascending), but the points are read once
-            // in order: gathering them run by run read the chunk at random, 100 runs apart at
-            // 100 tiles.
-            const std::size_t size = partitionRecordSize(hasNormals, hasColors);
-            constexpr std::size_t kRun = 2048;  // records per run buffer
+            // is appended to its owner's run (and to each halo run it is copied to), each run
+            // written at its place (RunWriter). The points are read once in order: gathering
+            // them run by run read the chunk at random, 100 runs apart at 100 tiles.
+            if (n > std::size_t(UINT32_MAX))
+              throw InputError("tile_partition: a chunk of more than 2^32 points");
+            const RunRecords rec{(hasNormals ? 12u : 0u) + (hasColors ? 12u : 0u)};
             const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
-            // Runs 2t (own) and 2t + 1 (halo copies) of tile t: next record, records buffered.
+            // Runs 2t (own) and 2t + 1 (halo copies) of tile t, from their first byte on.
             std::vector<std::int64_t> place(2 * tiles);
-            std::vector<std::size_t> fill(2 * tiles, 0);
-            std::vector<std::uint8_t> buffers(2 * tiles * kRun * size);
+            std::int64_t at = 0;
             for (std::size_t t = 0; t < tiles; ++t) {
-              place[2 * t] = offsets[t];
-              place[2 * t + 1] = offsets[t] + counts[2 * t];
+              bytes[t] = at;
+              place[2 * t] = at;
+              place[2 * t + 1] = at += counts[2 * t] * std::int64_t(rec.own());
+              at += counts[2 * t + 1] * std::int64_t(rec.halo());
             }
-            const auto flushRun = [&](std::size_t r) {
-              out.writeAt(buffers.data() + r * kRun * size, fill[r] * size,
-                          off_t(place[r]) * off_t(size));
-              place[r] += std::int64_t(fill[r]);
-              fill[r] = 0;
-            };
-            const auto emit = [&](std::size_t r, std::size_t i) {
-              fillPartitionRecord(buffers.data() + (r * kRun + fill[r]) * size,
-                                  start + std::int64_t(i), owner[i], rank[i], points[i].data(),
-                                  hasNormals ? nrm.data() + 3 * i : nullptr,
-                                  hasColors ? col.data() + 3 * i : nullptr);
-              if (++fill[r] == kRun) flushRun(r);
-            };
+            bytes[tiles] = at;
+            static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
+            RunWriter writer(out, std::move(place));
             std::size_t c = 0;
             for (std::size_t i = 0; i < n; ++i) {
-              emit(2 * std::size_t(owner[i]), i);
-              for (; c < copies.size() && copies[c].first == i; ++c)
-                emit(2 * std::size_t(copies[c].second) + 1, i);
+              const float* normal = hasNormals ? nrm.data() + 3 * i : nullptr;
+              const float* colour = hasColors ? col.data() + 3 * i : nullptr;
+              const std::size_t r = 2 * std::size_t(owner[i]);
+              RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(), normal,
+                                  colour);
+              writer.commit(r, rec.own());
+              for (; c < copies.size() && copies[c].first == i; ++c) {
+                const std::size_t h = 2 * std::size_t(copies[c].second) + 1;
+                RunRecords::fillHalo(writer.next(h), std::uint32_t(i), owner[i], rank[i],
+                                     points[i].data(), normal, colour);
+                writer.commit(h, rec.halo());
+              }
             }
-            for (std::size_t r = 0; r < 2 * tiles; ++r)
-              if (fill[r]) flushRun(r);
+            writer.finish();
             // The file ends where the last run ends, also when that run is empty.
-            if (::ftruncate(out.fd, off_t(offsets[tiles]) * off_t(size)) != 0)
+            if (::ftruncate(out.fd, off_t(at)) != 0)
               throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
           }
         }
@@ -892,22 +993,121 @@ void registerTiles(py::module_& m) {
         out["offsets"] = moveToNumpy<std::int64_t>(std::move(offsets), {py::ssize_t(tiles + 1)});
         const auto m = static_cast<py::ssize_t>(members.size());
         out["members"] = moveToNumpy<std::int64_t>(std::move(members), {m});
+        const auto b = static_cast<py::ssize_t>(bytes.size());
+        out["bytes"] = moveToNumpy<std::int64_t>(std::move(bytes), {b});
         return out;
       },
       py::arg("positions"), py::arg("nodes"), py::arg("ext_lo"), py::arg("ext_hi"),
-      py::arg("start") = 0, py::arg("normals") = py::none(), py::arg("colors") = py::none(),
-      py::arg("path") = py::none(),
+      py::arg("normals") = py::none(), py::arg("colors") = py::none(), py::arg("path") = py::none(),
       "One chunk's points sorted into tiles: owner (n,) int32 (tile_owner), rank (n,) uint32 "
       "(how many points before it in the chunk have the same owner), counts (T, 2) int64 (own "
       "points, halo copies), offsets (T + 1,) and members: for each tile its own points, then "
       "the other tiles' points inside its closed extended box [ext_lo[t], ext_hi[t]], each "
-      "ascending (indices into positions). With `path`, the members' records (tile_records "
-      "with start, normals, colors) are written to that file instead and members is empty.");
+      "ascending (indices into positions). With `path`, the members' records are written to "
+      "that file instead (members is empty; bytes (T + 1,) int64: tile t's block is [bytes[t], "
+      "bytes[t + 1])): for each tile its own points' records (index in the chunk uint32, pos 3 x "
+      "float64, then normal and colour 3 x float32 when given), then its halo copies' (index, "
+      "owner int32, rank uint32, pos, ...); tile_gather reads them back as tile records.");
+
+  m.def(
+      "tile_gather",
+      [](std::int32_t tile, std::vector<std::string> paths, py::object starts, py::object blocks,
+         py::object own, bool normals, bool colors) {
+        using I64 = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
+        const auto first = I64::ensure(starts), range = I64::ensure(blocks),
+                   owned = I64::ensure(own);
+        const std::size_t chunks = paths.size();
+        if (!first || !range || !owned || first.ndim() != 1 || owned.ndim() != 1 ||
+            range.ndim() != 2 || range.shape(1) != 2 || std::size_t(first.shape(0)) != chunks ||
+            std::size_t(range.shape(0)) != chunks || std::size_t(owned.shape(0)) != chunks)
+          throw InputError("tile_gather: starts (C,), blocks (C, 2) and own (C,) for C paths");
+        const RunRecords rec{(normals ? 12u : 0u) + (colors ? 12u : 0u)};
+        const std::size_t size = partitionRecordSize(normals, colors);
+        std::vector<std::size_t> halo(chunks);
+        std::size_t total = 0;
+        for (std::size_t c = 0; c < chunks; ++c) {
+          const std::int64_t a = range.at(c, 0), b = range.at(c, 1), o = owned.data()[c];
+          const std::int64_t rest = b - a - o * std::int64_t(rec.own());
+          if (a < 0 || o < 0 || rest < 0 || rest % std::int64_t(rec.halo()) != 0)
+            throw InputError("tile_gather: block " + std::to_string(c) + " of " + paths[c] +
+                             " is not " + std::to_string(o) +
+                             " own records and whole halo "
+                             "records");
+          halo[c] = std::size_t(rest) / rec.halo();
+          total += std::size_t(o) + halo[c];
+        }
+        py::array_t<std::uint8_t> out(py::ssize_t(total * size));
+        std::uint8_t* dst = out.mutable_data();
+        {
+          py::gil_scoped_release release;
+          std::vector<std::uint8_t> block;
+          for (std::size_t c = 0; c < chunks; ++c) {
+            const std::int64_t a = range.at(c, 0), b = range.at(c, 1);
+            if (b == a) continue;
+            block.resize(std::size_t(b - a));
+            const int fd = ::open(paths[c].c_str(), O_RDONLY | O_CLOEXEC);
+            if (fd < 0)
+              throw std::runtime_error(paths[c] + ": cannot read: " + std::strerror(errno));
+            std::size_t done = 0;
+            while (done < block.size()) {
+              const ssize_t r =
+                  ::pread(fd, block.data() + done, block.size() - done, a + off_t(done));
+              if (r < 0 && errno == EINTR) continue;
+              if (r <= 0) {
+                const std::string why = r < 0 ? std::strerror(errno) : "shorter than its blocks";
+                ::close(fd);
+                throw std::runtime_error(paths[c] + ": cannot read: " + why);
+              }
+              done += std::size_t(r);
+            }
+            ::close(fd);
+            // Own and halo records are each ascending in the chunk: merged, the tile's points
+            // come out sorted by global index, chunk after chunk.
+            const std::size_t ownCount = std::size_t(owned.data()[c]), haloCount = halo[c];
+            const std::uint8_t* ownAt = block.data();
+            const std::uint8_t* haloAt = block.data() + ownCount * rec.own();
+            const std::int64_t start = first.data()[c];
+            std::size_t io = 0, ih = 0;
+            const auto index = [](const std::uint8_t* p) {
+              std::uint32_t i;
+              std::memcpy(&i, p, 4);
+              return i;
+            };
+            while (io < ownCount || ih < haloCount) {
+              const std::uint8_t* o = ownAt + io * rec.own();
+              const std::uint8_t* h = haloAt + ih * rec.halo();
+              const bool takeOwn = ih == haloCount || (io < ownCount && index(o) < index(h));
+              const std::int64_t id = start + (takeOwn ? index(o) : index(h));
+              std::memcpy(dst, &id, 8);
+              if (takeOwn) {
+                const auto rank = std::uint32_t(io++);
+                std::memcpy(dst + 8, &tile, 4);
+                std::memcpy(dst + 12, &rank, 4);
+                std::memcpy(dst + 16, o + 4, 24 + rec.extras);
+              } else {
+                ++ih;
+                std::memcpy(dst + 8, h + 4, 8);  // owner, rank
+                std::memcpy(dst + 16, h + 12, 24 + rec.extras);
+              }
+              dst += size;
+            }
+          }
+        }
+        return out;
+      },
+      py::arg("tile"), py::arg("paths"), py::arg("starts"), py::arg("blocks"), py::arg("own"),
+      py::arg("normals") = false, py::arg("colors") = false,
+      "Tile `tile`'s points from the partition files `paths` (chunk c starting at vertex "
+      "starts[c], the tile's block at bytes [blocks[c, 0], blocks[c, 1]) holding own[c] own "
+      "records, then halo copies; tile_partition's layout) as tile records sorted by global "
+      "index: bytes (m * record size,) uint8 to view as the driver's record dtype (id int64, "
+      "owner int32, rank uint32, pos, [normal], [colour]; tile_records'). The chunks in order of "
+      "their starts give the order; each block's two ascending runs are merged, no sort.");
 
   m.def(
       "tile_records",
       [](std::int64_t start, py::object members, py::object owner, py::object rank,
-         py::object positions, py::object normals, py::object colors, py::object path) {
+         py::object positions, py::object normals, py::object colors) {
         using Index = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
         const auto m = Index::ensure(members);
         const auto o =
@@ -938,41 +1138,18 @@ void registerTiles(py::module_& m) {
                                 hasColors ? col.data() + 3 * i : nullptr);
           }
         };
-        if (path.is_none()) {
-          py::array_t<std::uint8_t> out(py::ssize_t(count * size));
-          std::uint8_t* dst = out.mutable_data();
-          py::gil_scoped_release release;
-          fill(dst, 0, count);
-          return py::object(std::move(out));
-        }
-        // Straight to the file through one small buffer: a fresh array of a chunk's records
-        // (80 MB) cost 0.25 s of page faults per chunk in a long-lived worker, more than
-        // filling it (0.07 s).
-        const std::string file = py::str(path);
-        {
-          py::gil_scoped_release release;
-          std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(file.c_str(), "wb"),
-                                                            &std::fclose);
-          if (!f) throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-          constexpr std::size_t kBlock = 16384;
-          std::vector<std::uint8_t> buffer(kBlock * size);
-          for (std::size_t j = 0; j < count; j += kBlock) {
-            const std::size_t e = std::min(count, j + kBlock);
-            fill(buffer.data(), j, e);
-            if (std::fwrite(buffer.data(), size, e - j, f.get()) != e - j)
-              throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-          }
-          if (std::fclose(f.release()) != 0)
-            throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-        }
-        return py::object(py::none());
+        py::array_t<std::uint8_t> out(py::ssize_t(count * size));
+        std::uint8_t* dst = out.mutable_data();
+        py::gil_scoped_release release;
+        fill(dst, 0, count);
+        return out;
       },
       py::arg("start"), py::arg("members"), py::arg("owner"), py::arg("rank"), py::arg("positions"),
-      py::arg("normals") = py::none(), py::arg("colors") = py::none(), py::arg("path") = py::none(),
-      "The partition's raw records of the points `members` (indices into the chunk's arrays) "
+      py::arg("normals") = py::none(), py::arg("colors") = py::none(),
+      "The tile records of the points `members` (indices into the chunk's arrays) "
       "in that order, as bytes (m * record size,) uint8 to view as the driver's record dtype: "
       "id (start + index) int64, owner int32, rank uint32, pos 3 x float64, then normal and "
-      "colour 3 x float32 when given; with `path`, written to that file instead (returns None). "
+      "colour 3 x float32 when given (a retried tile's points read straight from the input). "
       "One pass in C++: assembling them field by field in NumPy took 0.25-0.55 s per chunk of 2 "
       "x 10^6 points, this 0.07 s.");
 

@@ -293,7 +293,8 @@ def test_the_partition_matches_box_membership():
 def test_the_partition_records_hold_each_member_s_fields(normals, colors, tmp_path):
     """tile_records (C++, one pass) against the fields set one by one: every member's global
     index, owner, rank, position and (where the input has them) normal and colour, in the
-    members' order, at the offsets of the driver's record dtype."""
+    members' order, at the offsets of the driver's record dtype; and the partition files'
+    short records, gathered per tile, the same records."""
     rng = np.random.default_rng(8)
     n, start = 3000, 7_000_000_000  # a start beyond 2^32: ids stay int64
     positions = rng.random((n, 3))
@@ -319,25 +320,59 @@ def test_the_partition_records_hold_each_member_s_fields(normals, colors, tmp_pa
         np.testing.assert_array_equal(records["normal"], nrm[members])
     if colors:
         np.testing.assert_array_equal(records["color"], col[members])
-    # Written straight to a file (the partition task's way), through blocks of 16,384
-    # records: the same bytes.
-    path = tmp_path / "records.bin"
-    assert distributed._records(Layout, start, members, part["owner"], part["rank"], positions,
-                                nrm, col, path=str(path)) is None
-    assert path.read_bytes() == records.tobytes()
-    # The partition task's way: tile_partition writes them itself, in the chunk's order into
-    # each tile's runs (buffers of 256 records; 3000 points in 5 tiles fill several).
-    direct = tmp_path / "direct.bin"
-    written = pointfan._pointfan.tile_partition(positions, tiles.nodes, ext_lo, ext_hi,
-                                                start=start, normals=nrm, colors=col,
-                                                path=str(direct))
-    assert len(written["members"]) == 0
-    np.testing.assert_array_equal(written["offsets"], part["offsets"])
-    np.testing.assert_array_equal(written["counts"], part["counts"])
-    assert direct.read_bytes() == records.tobytes()
     with pytest.raises(pointfan.InputError, match="out of range"):
         distributed._records(Layout, start, np.array([n]), part["owner"], part["rank"],
                              positions, nrm, col)
+    # The partition task's way: tile_partition writes the short run records itself, in the
+    # chunk's order into each tile's runs (buffers of 2,048 records: 30,000 points in 5 tiles
+    # fill several), and tile_gather reads a tile's blocks back as the tile records of its
+    # members, sorted by global index; here the chunk is cut in three, as the driver's chunks.
+    big = 30_000
+    positions = rng.random((big, 3))
+    nrm = rng.standard_normal((big, 3)).astype(np.float32) if normals else None
+    col = rng.random((big, 3)).astype(np.float32) if colors else None
+    tiles = distributed.tiling.kd_split(positions[::3], 5)
+    ext_lo, ext_hi = distributed.tiling.extended_boxes(tiles, 0.05)
+    cuts = [(0, 12_000), (12_000, 12_000), (24_000, 6_000)]
+    base = 5_000_000_000  # vertex of the first chunk: ids beyond 2^32
+    paths, blocks, own = [], [], []
+    for c, (a, m) in enumerate(cuts):
+        sl = slice(a, a + m)
+        chunk = [x[sl] if x is not None else None for x in (positions, nrm, col)]
+        path = tmp_path / f"part-{c}.bin"
+        written = pointfan._pointfan.tile_partition(chunk[0], tiles.nodes, ext_lo, ext_hi,
+                                                    normals=chunk[1], colors=chunk[2],
+                                                    path=str(path))
+        reference = pointfan._pointfan.tile_partition(chunk[0], tiles.nodes, ext_lo, ext_hi)
+        assert len(written["members"]) == 0
+        np.testing.assert_array_equal(written["counts"], reference["counts"])
+        extra = 12 * (normals + colors)
+        sizes = written["counts"] @ np.array([28 + extra, 36 + extra])
+        np.testing.assert_array_equal(np.diff(written["bytes"]), sizes)
+        assert path.stat().st_size == written["bytes"][-1]
+        paths.append(str(path))
+        blocks.append(written["bytes"])
+        own.append(written["counts"][:, 0])
+        reference["start"] = base + a
+        cuts[c] = (reference, chunk)
+    blocks, own = np.array(blocks), np.array(own)
+    for t in range(len(tiles)):
+        gathered = pointfan._pointfan.tile_gather(
+            t, paths, np.array([base + 0, base + 12_000, base + 24_000]), blocks[:, t:t + 2],
+            own[:, t], normals=normals, colors=colors).view(distributed._record_dtype(Layout))
+        expected = []
+        for reference, chunk in cuts:
+            a, b = reference["offsets"][t], reference["offsets"][t + 1]
+            members = np.sort(reference["members"][a:b])
+            expected.append(distributed._records(Layout, reference["start"], members,
+                                                 reference["owner"], reference["rank"],
+                                                 *chunk))
+        expected = np.concatenate(expected)
+        assert len(gathered) > 0 and np.all(np.diff(gathered["id"]) > 0)
+        assert gathered.tobytes() == expected.tobytes()
+    with pytest.raises(pointfan.InputError, match="not 1 own records"):
+        pointfan._pointfan.tile_gather(0, paths[:1], np.array([0]), np.array([[0, 29]]),
+                                       np.array([1]), normals=normals, colors=colors)
 
 
 def test_a_tile_does_not_depend_on_its_thread_count(bunny_cloud):
