@@ -158,8 +158,8 @@ struct VertexRange {
 
 }  // namespace
 
-PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start,
-                              std::uint64_t count) {
+void readPlyVertexRangeInto(const PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count,
+                            PointCloud& cloud) {
   const VertexRange range(layout, start, count);
   std::vector<PlyProperty> properties;
   for (const auto& f : layout.fields) {
@@ -169,12 +169,23 @@ PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start
     p.type = f.type;
     properties.push_back(std::move(p));
   }
-  PointCloud cloud;
+  cloud.scalars.clear();
+  cloud.rangeGrid.reset();
+  cloud.scanIds.clear();
+  cloud.scanners.clear();
   const PlyVertexRoles roles = plyVertexRoles(layout.path, properties, cloud, false);
   preparePlyVertices(roles, static_cast<std::size_t>(count), cloud);
+  if (!roles.hasNormals) cloud.normals.clear();
+  if (!roles.hasColors) cloud.colors.clear();
   const bool swap = (layout.encoding == PlyEncoding::BinaryBigEndian) == kPlyHostLittleEndian;
   decodePlyVertexRecords(layout.fields, static_cast<std::size_t>(layout.recordBytes), roles, swap,
                          range.records, 0, count, cloud);
+}
+
+PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start,
+                              std::uint64_t count) {
+  PointCloud cloud;
+  readPlyVertexRangeInto(layout, start, count, cloud);
   return cloud;
 }
 

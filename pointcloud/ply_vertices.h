@@ -94,6 +94,12 @@ void decodePlyVertexRecords(const std::vector<PlyField>& fields, std::size_t rec
 PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start,
                               std::uint64_t count);
 
+/// As readPlyVertexRange, into `cloud`, whose vectors keep their storage (a reader of chunk
+/// after chunk allocates once; fresh memory costs page faults, on this project's virtual machine
+/// faults in the host too). Every field of `cloud` is replaced.
+void readPlyVertexRangeInto(const PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count,
+                            PointCloud& cloud);
+
 /// The raw bytes of vertex records [start, start + count) of the file of `layout`, as they are
 /// in the file (count * layout.recordBytes bytes); errors as readPlyVertexRange.
 std::vector<char> readPlyVertexRecords(const PlyVertexLayout& layout, std::uint64_t start,

@@ -213,18 +213,14 @@ def _records(layout, start, members, owner, rank, positions, normals, colors):
 def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     """Writes the chunk's points sorted by tile (each tile's own points, then its halo copies)
     as raw records; returns the counts per tile and each tile's byte range in the file."""
-    import pointfan._pointfan as core
-
     start_time, cpu_start = time.perf_counter(), time.process_time()
     start, count = chunk
-    positions, normals, colors = tiling.read_columns(layout, start, count)
     ext_lo, ext_hi = tiling.extended_boxes(tiles, halo)
-    # Raw records (no header to parse): a tile reads its block of every chunk's file.
+    # Raw records (no header to parse): a tile reads its block of every chunk's file. The core
+    # reads the chunk itself, into memory the worker keeps from chunk to chunk.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
-    part = core.tile_partition(positions, tiles.nodes, ext_lo, ext_hi,
-                               normals=normals if layout.has_normals else None,
-                               colors=colors if layout.has_colors else None, path=tmp)
+    part = tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi, tmp)
     os.replace(tmp, path)
     info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]

@@ -96,6 +96,17 @@ def read_columns(layout, start, count):
         return layout.read(start, count)
 
 
+def partition_range(layout, start, count, tiles, ext_lo, ext_hi, path):
+    """Vertices ``[start, start + count)`` sorted into the tiles of ``tiles`` (a KdTiles) with
+    halo copies for the extended boxes ``ext_lo``/``ext_hi``, written to ``path`` as the
+    partition's run records by the core (``tile_partition_range``, which reads the range itself
+    into memory it keeps from call to call); returns counts (T, 2) and each tile's byte block
+    (bytes, T + 1)."""
+    with _as_tiling_error():
+        return _pointfan.tile_partition_range(layout, start, count, tiles.nodes, ext_lo, ext_hi,
+                                              os.fspath(path))
+
+
 def read_positions_at(layout, indices):
     """Positions float64 (n, 3) of the vertices ``indices``, each record read by itself
     (pread) with the kernel's read-ahead turned off: a few hundred points spread over a large

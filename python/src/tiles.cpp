@@ -32,6 +32,7 @@
 #include "pointcloud/neighbourhood_where.h"
 #include "pointcloud/normals.h"
 #include "pointcloud/orientation.h"
+#include "pointcloud/ply_vertices.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/smoothing.h"
 #include "pointcloud/tile_pipeline.h"
@@ -394,14 +395,21 @@ struct OutputFile {
 /// (non-temporal) stores into the blocks were no faster.
 class RunWriter {
  public:
-  RunWriter(const OutputFile& out, std::vector<std::int64_t> place)
+  /// `storage` holds the stages and blocks (grown as needed, kept by the caller: a partition
+  /// of chunk after chunk allocates them once).
+  RunWriter(const OutputFile& out, std::vector<std::int64_t> place,
+            std::vector<std::uint8_t>& storage)
       : out_(out),
         place_(std::move(place)),
         runs_(place_.size()),
         stageFill_(runs_, 0),
-        blockFill_(runs_, 0),
-        stages_(new std::uint8_t[runs_ * kStage + kLine]),
-        blocks_(new std::uint8_t[runs_ * kBlock + kLine]) {}
+        blockFill_(runs_, 0) {
+    if (storage.size() < runs_ * (kStage + kBlock) + kLine)
+      storage.resize(runs_ * (kStage + kBlock) + kLine);
+    const auto at = reinterpret_cast<std::uintptr_t>(storage.data());
+    stages_ = storage.data() + ((kLine - at % kLine) % kLine);
+    blocks_ = stages_ + runs_ * kStage;
+  }
 
   /// Where the next record of `run` goes (room for kMaxRecord bytes); then commit().
   std::uint8_t* next(std::size_t run) { return stageOf(run) + stageFill_[run]; }
@@ -423,13 +431,8 @@ class RunWriter {
 
  private:
   static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768;
-  // Not zeroed: every byte is written before it is read.
-  static std::uint8_t* aligned(const std::unique_ptr<std::uint8_t[]>& v) {
-    const auto at = reinterpret_cast<std::uintptr_t>(v.get());
-    return v.get() + ((kLine - at % kLine) % kLine);
-  }
-  std::uint8_t* stageOf(std::size_t r) { return aligned(stages_) + r * kStage; }
-  std::uint8_t* blockOf(std::size_t r) { return aligned(blocks_) + r * kBlock; }
+  std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
+  std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * kBlock; }
   void moveLines(std::size_t r) {
     const std::size_t lines = stageFill_[r] / kLine * kLine;
     if (lines == 0) return;
@@ -451,7 +454,8 @@ class RunWriter {
   std::vector<std::int64_t> place_;
   std::size_t runs_;
   std::vector<std::size_t> stageFill_, blockFill_;
-  std::unique_ptr<std::uint8_t[]> stages_, blocks_;
+  std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage and block
+  std::uint8_t* blocks_ = nullptr;
 };
 
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
@@ -637,6 +641,147 @@ struct KdSplit {
     return me;
   }
 };
+
+/// One chunk's partition (tile_partition, tile_partition_range): the owner and rank of every
+/// point, the counts per tile (own points, halo copies) and the members' offsets, and either the
+/// members or, with `file`, the run records written there and each tile's bytes. `part`'s
+/// vectors keep their storage from call to call (a thread_local one: no fresh memory per chunk).
+struct ChunkPartition {
+  std::vector<std::int32_t> owner;
+  std::vector<std::uint32_t> rank;
+  std::vector<std::int64_t> counts, offsets, members, bytes;
+  std::vector<std::uint8_t> writerStorage;  // RunWriter's stages and blocks
+};
+
+void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* nrm,
+                    const float* col, const KdNodes& kd, const std::vector<Eigen::Vector3d>& lo,
+                    const std::vector<Eigen::Vector3d>& hi, const std::string& file,
+                    ChunkPartition& part) {
+  const std::size_t tiles = lo.size();
+  part.owner.resize(n);
+  part.rank.resize(n);
+  part.counts.assign(2 * tiles, 0);
+  part.offsets.assign(tiles + 1, 0);
+  part.members.clear();
+  part.bytes.assign(file.empty() ? 0 : tiles + 1, 0);
+  std::vector<std::vector<std::int64_t>> halo(tiles);
+  // (point, tile) of every halo copy, by point: the file's writing order.
+  std::vector<std::pair<std::uint32_t, std::int32_t>> copies;
+  // The halo copies: the tiles whose extended box holds the point, found by walking the
+  // split with the largest margin of any tile's extended box beyond its cell.
+  double margin = 0;
+  std::vector<Eigen::Vector3d> cellLo(tiles, Eigen::Vector3d::Constant(-HUGE_VAL)),
+      cellHi(tiles, Eigen::Vector3d::Constant(HUGE_VAL));
+  {
+    std::function<void(std::size_t, Eigen::Vector3d, Eigen::Vector3d)> walk =
+        [&](std::size_t node, Eigen::Vector3d l, Eigen::Vector3d h) {
+          const auto& r = kd.rows[node];
+          if (r[0] < 0) {
+            const std::size_t t = std::size_t(r[2]);
+            if (t < tiles) cellLo[t] = l, cellHi[t] = h;
+            return;
+          }
+          const int axis = int(r[0]);
+          Eigen::Vector3d lh = h, rl = l;
+          lh[axis] = r[1];
+          rl[axis] = r[1];
+          walk(std::size_t(r[2]), l, lh);
+          walk(std::size_t(r[3]), rl, h);
+        };
+    walk(0, cellLo[0], cellHi[0]);
+    for (std::size_t t = 0; t < tiles; ++t)
+      for (int a = 0; a < 3; ++a) {
+        if (std::isfinite(cellLo[t][a]) && std::isfinite(lo[t][a]))
+          margin = std::max(margin, cellLo[t][a] - lo[t][a]);
+        if (std::isfinite(cellHi[t][a]) && std::isfinite(hi[t][a]))
+          margin = std::max(margin, hi[t][a] - cellHi[t][a]);
+      }
+  }
+  // Only a point within the margin of its own cell's faces can lie in another tile's
+  // extended box (the cells tile space, and every extended box reaches at most the
+  // margin beyond its cell): the halo walk runs for those alone, a few per cent of the
+  // points. Walking every point (in one descent with its owner's) took 0.20 s per chunk
+  // of 2 x 10^6 terrain points at 100 tiles, two descents 0.33 s.
+  std::vector<std::int32_t> near;
+  kd.owners(points, n, part.owner.data());
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d& p = points[i];
+    const std::int32_t t = part.owner[i];
+    if (t < 0 || std::size_t(t) >= tiles)
+      throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
+                       std::to_string(tiles));
+    part.owner[i] = t;
+    part.rank[i] = std::uint32_t(part.counts[2 * std::size_t(t)]++);
+    const Eigen::Vector3d inside =
+        (p - cellLo[std::size_t(t)]).cwiseMin(cellHi[std::size_t(t)] - p);
+    if (inside.minCoeff() > margin) continue;
+    near.clear();
+    kd.near(p, margin, 0, [&](std::int32_t u) { near.push_back(u); });
+    for (const std::int32_t u : near) {
+      if (u == t || u < 0 || std::size_t(u) >= tiles) continue;
+      const auto& l = lo[std::size_t(u)];
+      const auto& h = hi[std::size_t(u)];
+      if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() && p.y() <= h.y() &&
+          p.z() <= h.z()) {
+        halo[std::size_t(u)].push_back(std::int64_t(i));
+        copies.emplace_back(std::uint32_t(i), u);
+      }
+    }
+  }
+  // Members: per tile its own points, then its halo copies, each ascending.
+  std::vector<std::int64_t> cursor(tiles);
+  for (std::size_t t = 0; t < tiles; ++t) {
+    part.counts[2 * t + 1] = std::int64_t(halo[t].size());
+    part.offsets[t + 1] = part.offsets[t] + part.counts[2 * t] + part.counts[2 * t + 1];
+    cursor[t] = part.offsets[t];
+  }
+  if (file.empty()) {
+    part.members.resize(std::size_t(part.offsets[tiles]));
+    for (std::size_t i = 0; i < n; ++i)
+      part.members[std::size_t(cursor[std::size_t(part.owner[i])]++)] = std::int64_t(i);
+    for (std::size_t t = 0; t < tiles; ++t)
+      std::copy(halo[t].begin(), halo[t].end(), part.members.begin() + cursor[t]);
+  } else {
+    // The records straight to the file, in the chunk's order: every point's record
+    // is appended to its owner's run (and to each halo run it is copied to), each run
+    // written at its place (RunWriter). The points are read once in order: gathering
+    // them run by run read the chunk at random, 100 runs apart at 100 tiles.
+    if (n > std::size_t(UINT32_MAX))
+      throw InputError("tile_partition: a chunk of more than 2^32 points");
+    const RunRecords rec{(nrm ? 12u : 0u) + (col ? 12u : 0u)};
+    const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
+    // Runs 2t (own) and 2t + 1 (halo copies) of tile t, from their first byte on.
+    std::vector<std::int64_t> place(2 * tiles);
+    std::int64_t at = 0;
+    for (std::size_t t = 0; t < tiles; ++t) {
+      part.bytes[t] = at;
+      place[2 * t] = at;
+      place[2 * t + 1] = at += part.counts[2 * t] * std::int64_t(rec.own());
+      at += part.counts[2 * t + 1] * std::int64_t(rec.halo());
+    }
+    part.bytes[tiles] = at;
+    static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
+    RunWriter writer(out, std::move(place), part.writerStorage);
+    std::size_t c = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float* normal = nrm ? nrm + 3 * i : nullptr;
+      const float* colour = col ? col + 3 * i : nullptr;
+      const std::size_t r = 2 * std::size_t(part.owner[i]);
+      RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(), normal, colour);
+      writer.commit(r, rec.own());
+      for (; c < copies.size() && copies[c].first == i; ++c) {
+        const std::size_t h = 2 * std::size_t(copies[c].second) + 1;
+        RunRecords::fillHalo(writer.next(h), std::uint32_t(i), part.owner[i], part.rank[i],
+                             points[i].data(), normal, colour);
+        writer.commit(h, rec.halo());
+      }
+    }
+    writer.finish();
+    // The file ends where the last run ends, also when that run is empty.
+    if (::ftruncate(out.fd, off_t(at)) != 0)
+      throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
+  }
+}
 
 }  // namespace
 
@@ -861,140 +1006,22 @@ void registerTiles(py::module_& m) {
         const bool hasNormals = optionalRows(normals, n, "tile_partition", "normals", nrm);
         const bool hasColors = optionalRows(colors, n, "tile_partition", "colors", col);
         const std::string file = path.is_none() ? std::string() : std::string(py::str(path));
-        std::vector<std::int32_t> owner(n);
-        std::vector<std::uint32_t> rank(n);
-        std::vector<std::int64_t> counts(2 * tiles, 0), offsets(tiles + 1, 0), members;
-        std::vector<std::int64_t> bytes(file.empty() ? 0 : tiles + 1, 0);
+        ChunkPartition part;
         {
           py::gil_scoped_release release;
-          std::vector<std::vector<std::int64_t>> halo(tiles);
-          // (point, tile) of every halo copy, by point: the file's writing order.
-          std::vector<std::pair<std::uint32_t, std::int32_t>> copies;
-          // The halo copies: the tiles whose extended box holds the point, found by walking the
-          // split with the largest margin of any tile's extended box beyond its cell.
-          double margin = 0;
-          std::vector<Eigen::Vector3d> cellLo(tiles, Eigen::Vector3d::Constant(-HUGE_VAL)),
-              cellHi(tiles, Eigen::Vector3d::Constant(HUGE_VAL));
-          {
-            std::function<void(std::size_t, Eigen::Vector3d, Eigen::Vector3d)> walk =
-                [&](std::size_t node, Eigen::Vector3d l, Eigen::Vector3d h) {
-                  const auto& r = kd.rows[node];
-                  if (r[0] < 0) {
-                    const std::size_t t = std::size_t(r[2]);
-                    if (t < tiles) cellLo[t] = l, cellHi[t] = h;
-                    return;
-                  }
-                  const int axis = int(r[0]);
-                  Eigen::Vector3d lh = h, rl = l;
-                  lh[axis] = r[1];
-                  rl[axis] = r[1];
-                  walk(std::size_t(r[2]), l, lh);
-                  walk(std::size_t(r[3]), rl, h);
-                };
-            walk(0, cellLo[0], cellHi[0]);
-            for (std::size_t t = 0; t < tiles; ++t)
-              for (int a = 0; a < 3; ++a) {
-                if (std::isfinite(cellLo[t][a]) && std::isfinite(lo[t][a]))
-                  margin = std::max(margin, cellLo[t][a] - lo[t][a]);
-                if (std::isfinite(cellHi[t][a]) && std::isfinite(hi[t][a]))
-                  margin = std::max(margin, hi[t][a] - cellHi[t][a]);
-              }
-          }
-          // Only a point within the margin of its own cell's faces can lie in another tile's
-          // extended box (the cells tile space, and every extended box reaches at most the
-          // margin beyond its cell): the halo walk runs for those alone, a few per cent of the
-          // points. Walking every point (in one descent with its owner's) took 0.20 s per chunk
-          // of 2 x 10^6 terrain points at 100 tiles, two descents 0.33 s.
-          std::vector<std::int32_t> near;
-          kd.owners(points.data(), n, owner.data());
-          for (std::size_t i = 0; i < n; ++i) {
-            const Eigen::Vector3d& p = points[i];
-            const std::int32_t t = owner[i];
-            if (t < 0 || std::size_t(t) >= tiles)
-              throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
-                               std::to_string(tiles));
-            owner[i] = t;
-            rank[i] = std::uint32_t(counts[2 * std::size_t(t)]++);
-            const Eigen::Vector3d inside =
-                (p - cellLo[std::size_t(t)]).cwiseMin(cellHi[std::size_t(t)] - p);
-            if (inside.minCoeff() > margin) continue;
-            near.clear();
-            kd.near(p, margin, 0, [&](std::int32_t u) { near.push_back(u); });
-            for (const std::int32_t u : near) {
-              if (u == t || u < 0 || std::size_t(u) >= tiles) continue;
-              const auto& l = lo[std::size_t(u)];
-              const auto& h = hi[std::size_t(u)];
-              if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() &&
-                  p.y() <= h.y() && p.z() <= h.z()) {
-                halo[std::size_t(u)].push_back(std::int64_t(i));
-                copies.emplace_back(std::uint32_t(i), u);
-              }
-            }
-          }
-          // Members: per tile its own points, then its halo copies, each ascending.
-          std::vector<std::int64_t> cursor(tiles);
-          for (std::size_t t = 0; t < tiles; ++t) {
-            counts[2 * t + 1] = std::int64_t(halo[t].size());
-            offsets[t + 1] = offsets[t] + counts[2 * t] + counts[2 * t + 1];
-            cursor[t] = offsets[t];
-          }
-          if (file.empty()) {
-            members.resize(std::size_t(offsets[tiles]));
-            for (std::size_t i = 0; i < n; ++i)
-              members[std::size_t(cursor[std::size_t(owner[i])]++)] = std::int64_t(i);
-            for (std::size_t t = 0; t < tiles; ++t)
-              std::copy(halo[t].begin(), halo[t].end(), members.begin() + cursor[t]);
-          } else {
-            // The records straight to the file, in the chunk's order: every point's record
-            // is appended to its owner's run (and to each halo run it is copied to), each run
-            // written at its place (RunWriter). The points are read once in order: gathering
-            // them run by run read the chunk at random, 100 runs apart at 100 tiles.
-            if (n > std::size_t(UINT32_MAX))
-              throw InputError("tile_partition: a chunk of more than 2^32 points");
-            const RunRecords rec{(hasNormals ? 12u : 0u) + (hasColors ? 12u : 0u)};
-            const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
-            // Runs 2t (own) and 2t + 1 (halo copies) of tile t, from their first byte on.
-            std::vector<std::int64_t> place(2 * tiles);
-            std::int64_t at = 0;
-            for (std::size_t t = 0; t < tiles; ++t) {
-              bytes[t] = at;
-              place[2 * t] = at;
-              place[2 * t + 1] = at += counts[2 * t] * std::int64_t(rec.own());
-              at += counts[2 * t + 1] * std::int64_t(rec.halo());
-            }
-            bytes[tiles] = at;
-            static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
-            RunWriter writer(out, std::move(place));
-            std::size_t c = 0;
-            for (std::size_t i = 0; i < n; ++i) {
-              const float* normal = hasNormals ? nrm.data() + 3 * i : nullptr;
-              const float* colour = hasColors ? col.data() + 3 * i : nullptr;
-              const std::size_t r = 2 * std::size_t(owner[i]);
-              RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(), normal,
-                                  colour);
-              writer.commit(r, rec.own());
-              for (; c < copies.size() && copies[c].first == i; ++c) {
-                const std::size_t h = 2 * std::size_t(copies[c].second) + 1;
-                RunRecords::fillHalo(writer.next(h), std::uint32_t(i), owner[i], rank[i],
-                                     points[i].data(), normal, colour);
-                writer.commit(h, rec.halo());
-              }
-            }
-            writer.finish();
-            // The file ends where the last run ends, also when that run is empty.
-            if (::ftruncate(out.fd, off_t(at)) != 0)
-              throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
-          }
+          partitionChunk(points.data(), n, hasNormals ? nrm.data() : nullptr,
+                         hasColors ? col.data() : nullptr, kd, lo, hi, file, part);
         }
         py::dict out;
-        out["owner"] = moveToNumpy<std::int32_t>(std::move(owner), {py::ssize_t(n)});
-        out["rank"] = moveToNumpy<std::uint32_t>(std::move(rank), {py::ssize_t(n)});
-        out["counts"] = moveToNumpy<std::int64_t>(std::move(counts), {py::ssize_t(tiles), 2});
-        out["offsets"] = moveToNumpy<std::int64_t>(std::move(offsets), {py::ssize_t(tiles + 1)});
-        const auto m = static_cast<py::ssize_t>(members.size());
-        out["members"] = moveToNumpy<std::int64_t>(std::move(members), {m});
-        const auto b = static_cast<py::ssize_t>(bytes.size());
-        out["bytes"] = moveToNumpy<std::int64_t>(std::move(bytes), {b});
+        out["owner"] = moveToNumpy<std::int32_t>(std::move(part.owner), {py::ssize_t(n)});
+        out["rank"] = moveToNumpy<std::uint32_t>(std::move(part.rank), {py::ssize_t(n)});
+        out["counts"] = moveToNumpy<std::int64_t>(std::move(part.counts), {py::ssize_t(tiles), 2});
+        out["offsets"] =
+            moveToNumpy<std::int64_t>(std::move(part.offsets), {py::ssize_t(tiles + 1)});
+        const auto m = static_cast<py::ssize_t>(part.members.size());
+        out["members"] = moveToNumpy<std::int64_t>(std::move(part.members), {m});
+        const auto b = static_cast<py::ssize_t>(part.bytes.size());
+        out["bytes"] = moveToNumpy<std::int64_t>(std::move(part.bytes), {b});
         return out;
       },
       py::arg("positions"), py::arg("nodes"), py::arg("ext_lo"), py::arg("ext_hi"),
@@ -1008,6 +1035,44 @@ void registerTiles(py::module_& m) {
       "bytes[t + 1])): for each tile its own points' records (index in the chunk uint32, pos 3 x "
       "float64, then normal and colour 3 x float32 when given), then its halo copies' (index, "
       "owner int32, rank uint32, pos, ...); tile_gather reads them back as tile records.");
+
+  m.def(
+      "tile_partition_range",
+      [](const pointcloud::PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count,
+         py::object nodes, py::object extLo, py::object extHi, const std::string& path) {
+        const KdNodes kd = kdNodes(nodes);
+        const auto lo = rowsFromNumpy<double>(extLo, "ext_lo");
+        const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
+        if (lo.size() != hi.size()) throw InputError("ext_lo, ext_hi: not one row per tile each");
+        const std::size_t tiles = lo.size();
+        // Scratch kept by the worker thread from chunk to chunk (its contents never outlive a
+        // call): the chunk's decoded points, owners, ranks and the writer's blocks, some 75 MB
+        // per chunk of 2 x 10^6 points that would otherwise be fresh memory every time.
+        thread_local pointcloud::PointCloud chunk;
+        thread_local ChunkPartition part;
+        {
+          py::gil_scoped_release release;
+          pointcloud::readPlyVertexRangeInto(layout, start, count, chunk);
+          partitionChunk(chunk.positions.data(), chunk.size(),
+                         chunk.hasNormals() ? chunk.normals[0].data() : nullptr,
+                         chunk.hasColors() ? chunk.colors[0].data() : nullptr, kd, lo, hi, path,
+                         part);
+        }
+        py::dict out;
+        py::array_t<std::int64_t> counts({py::ssize_t(tiles), py::ssize_t(2)});
+        std::copy(part.counts.begin(), part.counts.end(), counts.mutable_data());
+        py::array_t<std::int64_t> bytes(py::ssize_t(tiles + 1));
+        std::copy(part.bytes.begin(), part.bytes.end(), bytes.mutable_data());
+        out["counts"] = counts;
+        out["bytes"] = bytes;
+        return out;
+      },
+      py::arg("layout"), py::arg("start"), py::arg("count"), py::arg("nodes"), py::arg("ext_lo"),
+      py::arg("ext_hi"), py::arg("path"),
+      "tile_partition(path=) of vertices [start, start + count) of the binary PLY file of "
+      "`layout` (PlyLayout), read by the core as layout.read reads them (normals and colours "
+      "where the file has them): counts (T, 2) and bytes (T + 1,). The driver's scan has checked "
+      "that every coordinate is finite.");
 
   m.def(
       "tile_gather",

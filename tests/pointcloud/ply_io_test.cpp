@@ -671,6 +671,20 @@ TEST(PlyHeader, RangesOfAWrittenCloudReadAsTheWholeFile) {
         EXPECT_EQ(part.colors[i], all.colors[7 + i]);
       }
     }
+    // Into a cloud that held more (colours, a scalar, scan ids): the same points, every other
+    // field gone, and the positions' storage kept.
+    PointCloud reused = all;
+    reused.colors.assign(all.size(), Eigen::Vector3f::Ones());
+    reused.scalars.push_back({"intensity", "float", std::vector<double>(all.size(), 1.0)});
+    reused.scanIds.assign(all.size(), 3);
+    const Eigen::Vector3d* storage = reused.positions.data();
+    readPlyVertexRangeInto(*layout, 7, 30, reused);
+    EXPECT_EQ(reused.positions.data(), storage);
+    EXPECT_EQ(reused.positions, part.positions);
+    EXPECT_EQ(reused.normals, part.normals);
+    EXPECT_EQ(reused.colors, part.colors);
+    EXPECT_TRUE(reused.scalars.empty());
+    EXPECT_TRUE(reused.scanIds.empty());
   }
 }
 

@@ -375,6 +375,38 @@ def test_the_partition_records_hold_each_member_s_fields(normals, colors, tmp_pa
                                        np.array([1]), normals=normals, colors=colors)
 
 
+@pytest.mark.parametrize("normals,colors", [(False, False), (True, True)])
+def test_the_partition_of_a_file_range_is_that_of_its_arrays(normals, colors, tmp_path):
+    """tile_partition_range (the partition task: the core reads the chunk itself, into memory
+    it keeps from call to call) writes the bytes tile_partition(path=) writes for the same
+    vertices read by layout.read, chunk after chunk of different sizes and tile counts (the
+    scratch of one call must not leak into the next)."""
+    rng = np.random.default_rng(9)
+    n = 20_000
+    positions = rng.random((n, 3))
+    nrm = rng.standard_normal((n, 3)).astype(np.float32) if normals else None
+    if normals:
+        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    col = rng.random((n, 3)).astype(np.float32) if colors else None
+    path = tmp_path / "cloud.ply"
+    pointfan.write(str(path), pointfan.Cloud(positions, normals=nrm, colors=col))
+    layout = distributed.tiling.ply_layout(path)
+    assert (layout.has_normals, layout.has_colors) == (normals, colors)
+    for tile_count, (start, count) in [(6, (0, 12_000)), (3, (12_000, 8_000)), (6, (500, 300))]:
+        tiles = distributed.tiling.kd_split(positions[::4], tile_count)
+        ext_lo, ext_hi = distributed.tiling.extended_boxes(tiles, 0.04)
+        got = distributed.tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi,
+                                                 tmp_path / "range.bin")
+        p, nn, cc = distributed.tiling.read_columns(layout, start, count)
+        want = pointfan._pointfan.tile_partition(p, tiles.nodes, ext_lo, ext_hi, normals=nn,
+                                                 colors=cc, path=str(tmp_path / "arrays.bin"))
+        np.testing.assert_array_equal(got["counts"], want["counts"])
+        np.testing.assert_array_equal(got["bytes"], want["bytes"])
+        assert ((tmp_path / "range.bin").read_bytes() == (tmp_path / "arrays.bin").read_bytes())
+    with pytest.raises(distributed.tiling.TilingError, match="beyond the"):
+        distributed.tiling.partition_range(layout, n - 10, 20, tiles, ext_lo, ext_hi,
+                                           tmp_path / "range.bin")
+
 def test_a_tile_does_not_depend_on_its_thread_count(bunny_cloud):
     """The one-call tile pipeline gives the same normals, pieces and face records on one thread
     as on two (the core's rings, tree and fans do not depend on the thread count)."""
