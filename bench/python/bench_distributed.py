@@ -9,11 +9,21 @@ the run's JSON index. Every size but the largest runs --repeat-small times (defa
 largest --repeat-large times (default 1), and a size's stages are the medians of its runs: on
 this shared virtual machine a run varies by +-25 % from one run to the next (the 10^8-point
 partition stage took 5.0 and 9.2 s in two runs an hour apart, with the same code), which the
-growth from the smaller size to the largest would otherwise carry. After each size's runs, the disk's own time to write as many bytes as the
-output (``disk_write_s``: write and fdatasync, page cache dropped; the floor of the write stage,
+growth from the smaller size to the largest would otherwise carry. The runs of the sizes
+alternate (round r runs every size that has an r-th run, smallest first), so that a drift of
+the machine's speed over the benchmark's 20 minutes falls on every size alike instead of on the
+largest alone (``--grouped``: all runs of a size, then the next). After all runs, the disk's own
+time to write as many bytes as each size's output (``disk_write_s``: write and fdatasync, page cache dropped; the floor of the write stage,
 which flushes its output). Before every run the page cache is dropped where this process may (root:
 /proc/sys/vm/drop_caches), so that every run starts with its input on disk, as the first run
 on a cluster would; `page_cache_dropped` says whether it was.
+
+This virtual machine gives the memory its kernel frees back to its host (free page reporting,
+``/sys/module/page_reporting``): the first use of such memory again is a fault in the host,
+charged to the task that touches it. Dropping the page cache frees gigabytes, so the stages that
+write the most fresh memory (the partition's files) pay for it, and pay more in some runs than
+in others. Every run records the setting and how much memory the kernel reported during it
+(``page_reporting``: order, reported MiB; null where the kernel has no such parameters).
 
 Ends with the growth of every stage from each smaller size to the largest and a projection to
 10^9 points on 8, 32 and 128 workers from the largest run's measured rates, stage by stage:
@@ -69,6 +79,20 @@ def disk_write_seconds(folder, size, block=1 << 26):
     return seconds
 
 
+PAGE_REPORTING = "/sys/module/page_reporting/parameters"
+
+
+def page_reporting():
+    """(order, reported KiB so far) of the kernel's free page reporting, or None."""
+    try:
+        with open(os.path.join(PAGE_REPORTING, "page_reporting_order")) as f:
+            order = int(f.read())
+        with open(os.path.join(PAGE_REPORTING, "reported_kib")) as f:
+            return order, int(f.read())
+    except (OSError, ValueError):
+        return None
+
+
 def run_size(points, args):
     data = os.path.join(args.data_dir, f"terrain-{points}.ply")
     if not os.path.exists(data):
@@ -84,13 +108,18 @@ def run_size(points, args):
                "--index", index_path, "--quiet"]
     dropped = drop_page_cache() if not args.keep_page_cache else False
     print(" ".join(command), file=sys.stderr)
+    reporting = page_reporting()
     subprocess.run(command, check=True)
+    after = page_reporting()
     with open(index_path) as f:
         index = json.load(f)
     index["output_bytes"] = os.path.getsize(out)
     if not args.keep_output:
         os.remove(out)
     index["page_cache_dropped"] = dropped
+    index["page_reporting"] = (None if reporting is None or after is None else
+                               {"order": reporting[0],
+                                "reported_mib": (after[1] - reporting[1]) / 1024})
     return index
 
 
@@ -124,6 +153,7 @@ def summarise(index):
         "tile_points": [t["own"] + t["halo_points"] for t in tiles],
         "load_average_after": list(os.getloadavg()),
         "page_cache_dropped": index["page_cache_dropped"],
+        "page_reporting": index["page_reporting"],
         "output_bytes": index["output_bytes"],
     }
 
@@ -135,6 +165,7 @@ def combine(summaries):
     out = dict(ordered[len(ordered) // 2])
     out["repeats"] = len(summaries)
     out["runs_seconds"] = [x["seconds"] for x in summaries]
+    out["runs_page_reporting"] = [x["page_reporting"] for x in summaries]
     out["seconds"] = {name: statistics.median(x["seconds"][name] for x in summaries)
                       for name in summaries[0]["seconds"]}
     out["total_s"] = out["seconds"]["total"]
@@ -187,19 +218,30 @@ def main():
     parser.add_argument("--keep-output", action="store_true")
     parser.add_argument("--keep-page-cache", action="store_true",
                         help="do not drop the page cache before each run")
+    parser.add_argument("--grouped", action="store_true",
+                        help="all runs of a size before the next (default: alternating)")
     parser.add_argument("--json", help="write the summaries here")
     args = parser.parse_args()
     os.makedirs(args.data_dir, exist_ok=True)
     sizes = [int(x) for x in args.sizes.split(",")]
+    repeats = {size: max(1, args.repeat_large if size == max(sizes) else args.repeat_small)
+               for size in sizes}
+    if args.grouped:
+        order = [size for size in sizes for _ in range(repeats[size])]
+    else:
+        order = [size for r in range(max(repeats.values())) for size in sizes
+                 if r < repeats[size]]
+    runs = {size: [] for size in sizes}
+    for size in order:
+        runs[size].append(summarise(run_size(size, args)))
     summaries = []
     for size in sizes:
-        repeats = max(1, args.repeat_large if size == max(sizes) else args.repeat_small)
-        runs = [summarise(run_size(size, args)) for _ in range(repeats)]
-        summaries.append(combine(runs))
+        summaries.append(combine(runs[size]))
+        summaries[-1]["order"] = "grouped" if args.grouped else "alternating"
         # The disk's own time for the output's bytes (write + fdatasync), as often as the runs:
         # the write stage flushes its output, so this is its floor at this size.
         disk = [disk_write_seconds(args.data_dir, summaries[-1]["output_bytes"])
-                for _ in range(repeats)]
+                for _ in range(repeats[size])]
         summaries[-1]["disk_write_s"] = statistics.median(disk)
         summaries[-1]["disk_write_runs_s"] = disk
         summaries[-1]["write_over_disk"] = (summaries[-1]["seconds"]["write"] /
