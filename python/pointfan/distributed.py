@@ -484,7 +484,6 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
 
     start_time, cpu_start = time.perf_counter(), time.process_time()
     first, count = chunk
-    positions, _, colors = tiling.read_columns(layout, first, count)
     column = "positions" if op == "smooth" else "normals"
     present = tables["own_counts"][index] > 0
     values = [np.load(_tile_path(folder, t, f"{column}.npy"), mmap_mode="r") if present[t]
@@ -492,10 +491,13 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     labels = [np.load(_tile_path(folder, t, "labels.npy"), mmap_mode="r")
               if present[t] and op in ("normals", "fans") and flips.get(t) else None
               for t in range(len(tiles))]
-    core.tile_vertices(out_layout.path, _vertex_bytes(out_layout, first, count)[0], positions,
-                       colors if "red" in vertex_dtype.names else None, tiles.nodes, values,
-                       tables["own_before"][index], labels,
-                       [list(flips.get(t, ())) for t in range(len(tiles))], vertex_dtype.itemsize)
+    # The core reads the chunk's positions and colours itself, into memory the worker keeps.
+    with tiling._as_tiling_error():
+        core.tile_vertices_range(out_layout.path, _vertex_bytes(out_layout, first, count)[0],
+                                 layout, first, count, "red" in vertex_dtype.names, tiles.nodes,
+                                 values, tables["own_before"][index], labels,
+                                 [list(flips.get(t, ())) for t in range(len(tiles))],
+                                 vertex_dtype.itemsize)
     _write_back_vertices(out_layout, first, count)
     return _task_info(start_time, cpu_start)
 

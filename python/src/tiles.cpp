@@ -783,6 +783,135 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
   }
 }
 
+/// The tiles' rows for one chunk of the write stage (tile_vertices): per tile its values
+/// (float32 normals or float64 smoothed positions), the first row for this chunk, its labels and
+/// flipped labels, parsed once from the Python lists; the hot loop reads plain pointers (it
+/// called the arrays' accessors per point: 0.07-0.085 s of a chunk of 2 x 10^6 points at 100
+/// tiles).
+struct VertexSources {
+  std::size_t tiles = 0;
+  bool smoothed = false;
+  std::vector<py::object> keep;  // the arrays the pointers point into
+  std::vector<const float*> normals;
+  std::vector<const double*> positions;
+  std::vector<const std::int32_t*> labels;  // null: no flipped piece in the tile
+  std::vector<std::int64_t> next, rows;     // next row for this chunk, rows in all
+  std::vector<std::vector<std::int32_t>> flipped;
+
+  VertexSources(py::list values, py::object first, py::list labelLists, py::list flips) {
+    using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
+    using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+    using I32 = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>;
+    tiles = values.size();
+    const auto start =
+        py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(first);
+    if (!start || start.ndim() != 1 || std::size_t(start.shape(0)) != tiles ||
+        labelLists.size() != tiles || flips.size() != tiles)
+      throw InputError("tile_vertices: values, rows, labels and flips need one entry per tile");
+    normals.assign(tiles, nullptr);
+    positions.assign(tiles, nullptr);
+    labels.assign(tiles, nullptr);
+    next.assign(start.data(), start.data() + tiles);
+    rows.assign(tiles, -1);  // -1: the tile has no values
+    flipped.resize(tiles);
+    bool any = false;
+    for (std::size_t t = 0; t < tiles; ++t) {
+      if (values[t].is_none()) continue;
+      const auto a = py::array::ensure(values[t]);
+      if (!a || a.ndim() != 2 || a.shape(1) != 3)
+        throw InputError("tile_vertices: every tile's values must be (m, 3)");
+      const bool isDouble = a.dtype().is(py::dtype::of<double>());
+      if (any && isDouble != smoothed)
+        throw InputError("tile_vertices: the tiles' values mix float32 and float64");
+      any = true;
+      smoothed = isDouble;
+      rows[t] = a.shape(0);
+      if (smoothed) {
+        const F64 v = F64::ensure(a);
+        positions[t] = v.data();
+        keep.push_back(v);
+      } else {
+        const F32 v = F32::ensure(a);
+        normals[t] = v.data();
+        keep.push_back(v);
+      }
+      for (const auto& f : flips[t]) flipped[t].push_back(f.cast<std::int32_t>());
+      if (!labelLists[t].is_none()) {
+        const I32 l = I32::ensure(labelLists[t]);
+        if (!l || l.ndim() != 1 || l.shape(0) != a.shape(0))
+          throw InputError("tile_vertices: a tile's labels must be (m,) like its values");
+        if (!flipped[t].empty()) labels[t] = l.data();
+        keep.push_back(l);
+      }
+    }
+  }
+};
+
+/// The records of a chunk's n vertices (tile_vertices) written from byte `offset` of `path`.
+void writeVertexRecords(const std::string& path, std::int64_t offset, const Eigen::Vector3d* points,
+                        const float* colors, std::size_t n, const KdNodes& kd, VertexSources& src,
+                        std::size_t size, std::vector<std::int32_t>& owner) {
+  owner.resize(n);
+  kd.owners(points, n, owner.data());
+  const OutputFile out(path, O_WRONLY);
+  constexpr std::size_t kBlock = 1 << 15;
+  std::vector<std::uint8_t> buffer(kBlock * size);
+  std::int64_t at = offset;
+  for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+    const std::size_t i1 = std::min(n, i0 + kBlock);
+    std::uint8_t* dst = buffer.data();
+    for (std::size_t i = i0; i < i1; ++i, dst += size) {
+      const auto t = std::size_t(owner[i]);
+      if (t >= src.tiles || src.rows[t] < 0)
+        throw InputError("tile_vertices: vertex " + std::to_string(i) +
+                         " of the chunk belongs to tile " + std::to_string(t) +
+                         ", which has no values");
+      const std::int64_t r = src.next[t]++;
+      if (r < 0 || r >= src.rows[t])
+        throw InputError("tile_vertices: tile " + std::to_string(t) + " has " +
+                         std::to_string(src.rows[t]) + " rows, row " + std::to_string(r) +
+                         " asked for");
+      // Each tile's rows are read in order, one stream per tile: at 100 tiles more streams
+      // than the processor's prefetcher follows, so every stream asks for its own rows ahead.
+      if (src.smoothed)
+        __builtin_prefetch(src.positions[t] + 3 * (r + 16));
+      else
+        __builtin_prefetch(src.normals[t] + 3 * (r + 32));
+      if (src.smoothed) {
+        std::memcpy(dst, src.positions[t] + 3 * r, 24);
+      } else {
+        std::memcpy(dst, points[i].data(), 24);
+        float normal[3];
+        std::memcpy(normal, src.normals[t] + 3 * r, 12);
+        if (src.labels[t] != nullptr && std::find(src.flipped[t].begin(), src.flipped[t].end(),
+                                                  src.labels[t][r]) != src.flipped[t].end())
+          for (float& c : normal) c = c * -1.0f;
+        std::memcpy(dst + 24, normal, 12);
+      }
+      if (colors) {
+        // np.clip(np.rint(colors * 255.0), 0, 255).astype(np.uint8), in float32.
+        std::uint8_t rgb[3];
+        for (int a = 0; a < 3; ++a) {
+          const float v = std::nearbyint(colors[3 * i + std::size_t(a)] * 255.0f);
+          rgb[a] = std::uint8_t(std::min(std::max(v, 0.0f), 255.0f));
+        }
+        std::memcpy(dst + size - 3, rgb, 3);
+      }
+    }
+    const std::size_t bytes = (i1 - i0) * size;
+    out.writeAt(buffer.data(), bytes, off_t(at));
+    at += std::int64_t(bytes);
+  }
+}
+
+std::size_t vertexRecordSize(const VertexSources& src, bool colors, std::int64_t recordSize) {
+  const std::size_t size = 24 + (src.smoothed ? 0 : 12) + (colors ? 3 : 0);
+  if (std::int64_t(size) != recordSize)
+    throw InputError("tile_vertices: records of " + std::to_string(size) +
+                     " bytes, the output's have " + std::to_string(recordSize));
+  return size;
+}
+
 }  // namespace
 
 void registerTiles(py::module_& m) {
@@ -881,102 +1010,16 @@ void registerTiles(py::module_& m) {
          std::int64_t recordSize) {
         const RowsView<double> points(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
-        const std::size_t n = points.size(), tiles = values.size();
-        using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
-        using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
-        using I32 = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>;
-        const auto first =
-            py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(rows);
-        if (!first || first.ndim() != 1 || std::size_t(first.shape(0)) != tiles ||
-            labels.size() != tiles || flips.size() != tiles)
-          throw InputError("tile_vertices: values, rows, labels and flips need one entry per tile");
+        const std::size_t n = points.size();
+        VertexSources src(values, rows, labels, flips);
         FloatRows col;
         const bool hasColors = optionalRows(colors, n, "tile_vertices", "colors", col);
-        // Per tile: its rows (float32 normals or float64 positions), labels and flipped labels.
-        std::vector<F32> normalRows(tiles);
-        std::vector<F64> positionRows(tiles);
-        std::vector<I32> labelRows(tiles);
-        std::vector<std::uint8_t> hasLabels(tiles, 0), hasValues(tiles, 0);
-        std::vector<std::vector<std::int32_t>> flipped(tiles);
-        bool smoothed = false, any = false;
-        for (std::size_t t = 0; t < tiles; ++t) {
-          if (values[t].is_none()) continue;
-          const auto a = py::array::ensure(values[t]);
-          if (!a || a.ndim() != 2 || a.shape(1) != 3)
-            throw InputError("tile_vertices: every tile's values must be (m, 3)");
-          const bool isDouble = a.dtype().is(py::dtype::of<double>());
-          if (any && isDouble != smoothed)
-            throw InputError("tile_vertices: the tiles' values mix float32 and float64");
-          any = true;
-          smoothed = isDouble;
-          if (smoothed)
-            positionRows[t] = F64::ensure(a);
-          else
-            normalRows[t] = F32::ensure(a);
-          hasValues[t] = 1;
-          if (!labels[t].is_none()) {
-            hasLabels[t] = 1;
-            labelRows[t] = I32::ensure(labels[t]);
-            if (!labelRows[t] || labelRows[t].ndim() != 1 || labelRows[t].shape(0) != a.shape(0))
-              throw InputError("tile_vertices: a tile's labels must be (m,) like its values");
-          }
-          for (const auto& f : flips[t]) flipped[t].push_back(f.cast<std::int32_t>());
-        }
-        const std::size_t size = 24 + (smoothed ? 0 : 12) + (hasColors ? 3 : 0);
-        if (std::int64_t(size) != recordSize)
-          throw InputError("tile_vertices: records of " + std::to_string(size) +
-                           " bytes, the output's have " + std::to_string(recordSize));
-        std::vector<std::int32_t> owner(n);
+        const std::size_t size = vertexRecordSize(src, hasColors, recordSize);
+        std::vector<std::int32_t> owner;
         {
           py::gil_scoped_release release;
-          kd.owners(points.data(), n, owner.data());
-          std::vector<std::int64_t> next(tiles);
-          for (std::size_t t = 0; t < tiles; ++t) next[t] = first.data()[t];
-          const OutputFile out(path, O_WRONLY);
-          constexpr std::size_t kBlock = 1 << 15;
-          std::vector<std::uint8_t> buffer(kBlock * size);
-          std::int64_t at = offset;
-          for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
-            const std::size_t i1 = std::min(n, i0 + kBlock);
-            std::uint8_t* dst = buffer.data();
-            for (std::size_t i = i0; i < i1; ++i, dst += size) {
-              const auto t = std::size_t(owner[i]);
-              if (t >= tiles || !hasValues[t])
-                throw InputError("tile_vertices: vertex " + std::to_string(i) +
-                                 " of the chunk belongs to tile " + std::to_string(t) +
-                                 ", which has no values");
-              const std::int64_t r = next[t]++;
-              const py::ssize_t m = smoothed ? positionRows[t].shape(0) : normalRows[t].shape(0);
-              if (r < 0 || r >= m)
-                throw InputError("tile_vertices: tile " + std::to_string(t) + " has " +
-                                 std::to_string(m) + " rows, row " + std::to_string(r) +
-                                 " asked for");
-              if (smoothed) {
-                std::memcpy(dst, positionRows[t].data() + 3 * r, 24);
-              } else {
-                std::memcpy(dst, points[i].data(), 24);
-                float normal[3];
-                std::memcpy(normal, normalRows[t].data() + 3 * r, 12);
-                if (hasLabels[t] && !flipped[t].empty() &&
-                    std::find(flipped[t].begin(), flipped[t].end(), labelRows[t].data()[r]) !=
-                        flipped[t].end())
-                  for (float& c : normal) c = c * -1.0f;
-                std::memcpy(dst + 24, normal, 12);
-              }
-              if (hasColors) {
-                // np.clip(np.rint(colors * 255.0), 0, 255).astype(np.uint8), in float32.
-                std::uint8_t rgb[3];
-                for (int a = 0; a < 3; ++a) {
-                  const float v = std::nearbyint(col.data()[3 * i + std::size_t(a)] * 255.0f);
-                  rgb[a] = std::uint8_t(std::min(std::max(v, 0.0f), 255.0f));
-                }
-                std::memcpy(dst + size - 3, rgb, 3);
-              }
-            }
-            const std::size_t bytes = (i1 - i0) * size;
-            out.writeAt(buffer.data(), bytes, off_t(at));
-            at += std::int64_t(bytes);
-          }
+          writeVertexRecords(path, offset, points.data(), hasColors ? col.data() : nullptr, n, kd,
+                             src, size, owner);
         }
         return py::none();
       },
@@ -991,6 +1034,35 @@ void registerTiles(py::module_& m) {
       "double, nx, ny, nz float (not when smoothed), red, green, blue uchar (with colours). "
       "One pass through a small buffer: NumPy's field-by-field assembly of a chunk's fresh 72 MB "
       "of records took 0.45 s a chunk of 2 x 10^6 points at 100 tiles.");
+
+  m.def(
+      "tile_vertices_range",
+      [](const std::string& path, std::int64_t offset, const pointcloud::PlyVertexLayout& layout,
+         std::uint64_t start, std::uint64_t count, bool colors, py::object nodes, py::list values,
+         py::object rows, py::list labels, py::list flips, std::int64_t recordSize) {
+        const KdNodes kd = kdNodes(nodes);
+        VertexSources src(values, rows, labels, flips);
+        if (colors && !layout.hasColors)
+          throw InputError("tile_vertices_range: colours asked for, " + layout.path + " has none");
+        const std::size_t size = vertexRecordSize(src, colors, recordSize);
+        // Scratch the worker thread keeps from chunk to chunk (see tile_partition_range).
+        thread_local pointcloud::PointCloud chunk;
+        thread_local std::vector<std::int32_t> owner;
+        {
+          py::gil_scoped_release release;
+          pointcloud::readPlyVertexRangeInto(layout, start, count, chunk);
+          writeVertexRecords(path, offset, chunk.positions.data(),
+                             colors && chunk.hasColors() ? chunk.colors[0].data() : nullptr,
+                             chunk.size(), kd, src, size, owner);
+        }
+        return py::none();
+      },
+      py::arg("path"), py::arg("offset"), py::arg("layout"), py::arg("start"), py::arg("count"),
+      py::arg("colors"), py::arg("nodes"), py::arg("values"), py::arg("rows"), py::arg("labels"),
+      py::arg("flips"), py::arg("record_size"),
+      "tile_vertices of vertices [start, start + count) of the binary PLY file of `layout`, read "
+      "by the core into memory the worker thread keeps from chunk to chunk (their colours when "
+      "`colors`).");
 
   m.def(
       "tile_partition",

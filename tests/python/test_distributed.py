@@ -531,6 +531,26 @@ def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, co
         short = [v[:rows0[t] + max(0, counts[t] - 1)] for t, v in enumerate(values)]
         pointfan._pointfan.tile_vertices(str(out), 0, positions, col, tiles.nodes, short, rows0,
                                          [None] * len(tiles), flips, size)
+    # The write task's way: the core reads the chunk (positions and colours) from the input
+    # itself, into memory it keeps from call to call; the same bytes as from the arrays read.
+    ply = tmp_path / "input.ply"
+    pointfan.write(str(ply), pointfan.Cloud(positions, colors=col))
+    layout = distributed.tiling.ply_layout(ply)
+    for start, count in [(0, n), (100, 1000)]:
+        p, _, c = distributed.tiling.read_columns(layout, start, count)
+        sub = tiles.owner(p)
+        rows = rows0 + np.bincount(owner[:start], minlength=len(tiles))
+        want, got = tmp_path / "want.bin", tmp_path / "got.bin"
+        for f in (want, got):
+            f.write_bytes(b"\xab" * ((count + 2) * size))
+        pointfan._pointfan.tile_vertices(str(want), size, p, c if colors else None, tiles.nodes,
+                                         values, rows, [None if smooth else x for x in labels],
+                                         flips, size)
+        pointfan._pointfan.tile_vertices_range(str(got), size, layout, start, count, colors,
+                                               tiles.nodes, values, rows,
+                                               [None if smooth else x for x in labels], flips,
+                                               size)
+        assert len(sub) == count and got.read_bytes() == want.read_bytes()
 
 
 @pytest.mark.parametrize("order", ["<", ">"])
