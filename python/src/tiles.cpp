@@ -27,6 +27,7 @@
 #include "common.h"
 
 #include "pointcloud/fans.h"
+#include "pointcloud/io.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/neighbourhood.h"
 #include "pointcloud/neighbourhood_where.h"
@@ -642,6 +643,15 @@ struct KdSplit {
   }
 };
 
+/// The chunk of input a range entry (tile_partition_range, tile_vertices_range) reads, kept by
+/// the worker thread from call to call (its contents never outlive a call): some 50 MB per chunk
+/// of 2 x 10^6 points that would otherwise be fresh memory every time, which on this project's
+/// virtual machine faults in the host as well (free page reporting).
+pointcloud::PointCloud& chunkScratch() {
+  thread_local pointcloud::PointCloud chunk;
+  return chunk;
+}
+
 /// One chunk's partition (tile_partition, tile_partition_range): the owner and rank of every
 /// point, the counts per tile (own points, halo copies) and the members' offsets, and either the
 /// members or, with `file`, the run records written there and each tile's bytes. `part`'s
@@ -710,7 +720,6 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     if (t < 0 || std::size_t(t) >= tiles)
       throw InputError("tile nodes: a leaf names tile " + std::to_string(t) + " of " +
                        std::to_string(tiles));
-    part.owner[i] = t;
     part.rank[i] = std::uint32_t(part.counts[2 * std::size_t(t)]++);
     const Eigen::Vector3d inside =
         (p - cellLo[std::size_t(t)]).cwiseMin(cellHi[std::size_t(t)] - p);
@@ -783,11 +792,9 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
   }
 }
 
-/// The tiles' rows for one chunk of the write stage (tile_vertices): per tile its values
-/// (float32 normals or float64 smoothed positions), the first row for this chunk, its labels and
-/// flipped labels, parsed once from the Python lists; the hot loop reads plain pointers (it
-/// called the arrays' accessors per point: 0.07-0.085 s of a chunk of 2 x 10^6 points at 100
-/// tiles).
+/// The tiles' rows for one chunk of the write stage (tile_vertices, tile_vertices_range): per
+/// tile its values (float32 normals or float64 smoothed positions), the first row for this
+/// chunk, its labels and flipped labels, checked and parsed once from the Python lists.
 struct VertexSources {
   std::size_t tiles = 0;
   bool smoothed = false;
@@ -873,13 +880,11 @@ void writeVertexRecords(const std::string& path, std::int64_t offset, const Eige
                          " asked for");
       // Each tile's rows are read in order, one stream per tile: at 100 tiles more streams
       // than the processor's prefetcher follows, so every stream asks for its own rows ahead.
-      if (src.smoothed)
-        __builtin_prefetch(src.positions[t] + 3 * (r + 16));
-      else
-        __builtin_prefetch(src.normals[t] + 3 * (r + 32));
       if (src.smoothed) {
+        __builtin_prefetch(src.positions[t] + 3 * (r + 16));
         std::memcpy(dst, src.positions[t] + 3 * r, 24);
       } else {
+        __builtin_prefetch(src.normals[t] + 3 * (r + 32));
         std::memcpy(dst, points[i].data(), 24);
         float normal[3];
         std::memcpy(normal, src.normals[t] + 3 * r, 12);
@@ -1046,7 +1051,7 @@ void registerTiles(py::module_& m) {
           throw InputError("tile_vertices_range: colours asked for, " + layout.path + " has none");
         const std::size_t size = vertexRecordSize(src, colors, recordSize);
         // Scratch the worker thread keeps from chunk to chunk (see tile_partition_range).
-        thread_local pointcloud::PointCloud chunk;
+        pointcloud::PointCloud& chunk = chunkScratch();
         thread_local std::vector<std::int32_t> owner;
         {
           py::gil_scoped_release release;
@@ -1118,9 +1123,8 @@ void registerTiles(py::module_& m) {
         if (lo.size() != hi.size()) throw InputError("ext_lo, ext_hi: not one row per tile each");
         const std::size_t tiles = lo.size();
         // Scratch kept by the worker thread from chunk to chunk (its contents never outlive a
-        // call): the chunk's decoded points, owners, ranks and the writer's blocks, some 75 MB
-        // per chunk of 2 x 10^6 points that would otherwise be fresh memory every time.
-        thread_local pointcloud::PointCloud chunk;
+        // call): the chunk's points (chunkScratch), owners, ranks and the writer's blocks.
+        pointcloud::PointCloud& chunk = chunkScratch();
         thread_local ChunkPartition part;
         {
           py::gil_scoped_release release;
@@ -1177,32 +1181,19 @@ void registerTiles(py::module_& m) {
         std::uint8_t* dst = out.mutable_data();
         {
           py::gil_scoped_release release;
-          std::vector<std::uint8_t> block;
           for (std::size_t c = 0; c < chunks; ++c) {
             const std::int64_t a = range.at(c, 0), b = range.at(c, 1);
             if (b == a) continue;
-            block.resize(std::size_t(b - a));
-            const int fd = ::open(paths[c].c_str(), O_RDONLY | O_CLOEXEC);
-            if (fd < 0)
-              throw std::runtime_error(paths[c] + ": cannot read: " + std::strerror(errno));
-            std::size_t done = 0;
-            while (done < block.size()) {
-              const ssize_t r =
-                  ::pread(fd, block.data() + done, block.size() - done, a + off_t(done));
-              if (r < 0 && errno == EINTR) continue;
-              if (r <= 0) {
-                const std::string why = r < 0 ? std::strerror(errno) : "shorter than its blocks";
-                ::close(fd);
-                throw std::runtime_error(paths[c] + ": cannot read: " + why);
-              }
-              done += std::size_t(r);
-            }
-            ::close(fd);
+            const pointcloud::FileBytes file(paths[c]);
+            if (file.size() < std::uint64_t(b))
+              throw InputError(paths[c] + ": " + std::to_string(file.size()) +
+                               " bytes, shorter than its blocks (" + std::to_string(b) + ")");
+            const auto* block = reinterpret_cast<const std::uint8_t*>(file.data()) + a;
             // Own and halo records are each ascending in the chunk: merged, the tile's points
             // come out sorted by global index, chunk after chunk.
             const std::size_t ownCount = std::size_t(owned.data()[c]), haloCount = halo[c];
-            const std::uint8_t* ownAt = block.data();
-            const std::uint8_t* haloAt = block.data() + ownCount * rec.own();
+            const std::uint8_t* ownAt = block;
+            const std::uint8_t* haloAt = block + ownCount * rec.own();
             const std::int64_t start = first.data()[c];
             std::size_t io = 0, ih = 0;
             const auto index = [](const std::uint8_t* p) {
