@@ -7,6 +7,8 @@
 // run, in run order); the benchmarks run ours and the peers alternating (ours, peer, ours,
 // peer, ...), `--repeat N` times (3 by default).
 
+#include "apps/pointfan/huge_pages.h"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -91,12 +93,9 @@ inline void putTime(nlohmann::json& j, const std::string& key, const std::vector
 }
 
 /// The operator new of a program linked with apps/pointfan/huge_pages.cpp (as every caller of
-/// reportHeader is): "system" under POINTFAN_ALLOCATOR=system, else "huge-pages". Ours and the
-/// in-process peers share it.
-inline std::string allocatorName() {
-  const char* value = std::getenv("POINTFAN_ALLOCATOR");
-  return value != nullptr && std::strcmp(value, "system") == 0 ? "system" : "huge-pages";
-}
+/// reportHeader is): "huge-pages" or "system", as POINTFAN_ALLOCATOR and the machine decide
+/// (pf::allocator::hugePages). Ours and the in-process peers share it.
+inline std::string allocatorName() { return pf::allocator::name(); }
 
 /// The keys every benchmark's JSON starts with: `machine`, `commit`, `repeat` (runs of each
 /// published time), `order` (how ours and the peers' runs were interleaved) and `allocator`

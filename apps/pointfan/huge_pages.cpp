@@ -1,26 +1,32 @@
-// Large allocations of the pointfan programs on transparent huge pages.
+// Large allocations of the pointfan programs on transparent huge pages, where they pay.
 //
-// Why: on this kind of machine (a virtual machine with transparent huge pages on request only,
-// `madvise` in /sys/kernel/mm/transparent_hugepage/enabled) every first touch of a 4 KiB page
-// is a costly fault: faults were a tenth of the CPU time of `pointfan fans` on 10^6 points
-// (perf: pvm_irq_enable under exc_page_fault, in the zero-filling of the triangle and
-// neighbourhood arrays), and asking for huge pages took the whole command from 2.97 to 2.5 s
-// (glibc's tunable glibc.malloc.hugetlb=1 measured the same). So the global operator new asks
-// for 2 MiB alignment and huge pages on every block of 4 MiB or more; smaller blocks are plain
-// malloc. Everything is still malloc'd memory that the standard operator delete (free) returns.
-// Only the programs and the benchmarks that give the issues' figures carry this, not the
-// libraries; the sanitizer builds keep their own allocator. (Keeping freed large blocks for
-// reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
+// Why: on a virtual machine with transparent huge pages on request only (`madvise` in
+// /sys/kernel/mm/transparent_hugepage/enabled) every first touch of a 4 KiB page can be a
+// costly fault: on the PVM guests of 2026-12-15 faults were a tenth of the CPU time of
+// `pointfan fans` on 10^6 points (perf: pvm_irq_enable under exc_page_fault), and asking for
+// huge pages took the command from 2.97 to 2.5 s. On a guest whose kernel reports its free
+// pages to the host (the Firecracker VMs of 2026-12-21, see pf::allocator::freePageReporting
+// in huge_pages.h) it is the other way round: a huge page's first touch is the slow one, and
+// the hint took `pointfan fans` on 10^6 bunny points from 2.53-2.70 s to 3.70-4.89 s and the
+// neighbourhood phase of `pointfan reduce --keep 0.1` from 1.40 to 4.30-4.39 s (alternating,
+// POINTFAN_ALLOCATOR=system / huge-pages; perf: clear_page_erms under
+// do_huge_pmd_anonymous_page, 63 % of a reduce that deletes nothing). So the hint is given
+// where free page reporting is off: there the global operator new asks for 2 MiB alignment and
+// huge pages on every block of 4 MiB or more; smaller blocks, and every block where the hint
+// would cost, are plain malloc. Everything is malloc'd memory that the standard operator delete
+// (free) returns. Only the programs and the benchmarks that give the issues' figures carry
+// this, not the libraries; the sanitizer builds keep their own allocator. (Keeping freed large
+// blocks for reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
 // clear_page_erms in `pointfan csg` on two 500,000-point clouds but not the wall time, within
 // the +-10 % of this machine, so it was left out.)
 //
-// POINTFAN_ALLOCATOR=system in the environment turns this off for the process: every block,
-// large or small, is then plain malloc (no 2 MiB alignment, no huge-page hint), as in a program
-// without this file. Comparisons with an external program that cannot link this file
-// (CloudCompare in bench/fans/run.py) run ours so, to give both processes the same allocator.
-// Unset, or any other value, keeps the huge pages (the default). The variable is read at every
-// block of 4 MiB or more (a getenv beside a 4 MiB allocation costs nothing measurable), so a
-// program may also set it for itself.
+// POINTFAN_ALLOCATOR=system in the environment makes every block plain malloc (no 2 MiB
+// alignment, no huge-page hint), as in a program without this file; POINTFAN_ALLOCATOR=huge-pages
+// gives the hint even where pages are reported. Comparisons with an external program that
+// cannot link this file (CloudCompare in bench/fans/run.py) run ours with "system", to give
+// both processes the same allocator. The variable is read at every block of 4 MiB or more (a
+// getenv beside a 4 MiB allocation costs nothing measurable), so a program may also set it for
+// itself; the machine's default is decided once a process.
 
 // GCC names its sanitizers by macros, clang by __has_feature.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
@@ -34,13 +40,14 @@
 
 #if !defined(PF_SANITIZED_BUILD) && defined(__linux__)
 
+#include "huge_pages.h"
+
 #include <sys/mman.h>
 
 // free() is the right partner here: these operators allocate with malloc/aligned_alloc.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
 #include <cstdlib>
-#include <cstring>
 #include <new>
 
 namespace {
@@ -48,13 +55,8 @@ namespace {
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kLarge = std::size_t(4) << 20;
 
-bool systemAllocator() {
-  const char* value = std::getenv("POINTFAN_ALLOCATOR");
-  return value != nullptr && std::strcmp(value, "system") == 0;
-}
-
 void* allocate(std::size_t size) {
-  if (size < kLarge || systemAllocator()) return std::malloc(size == 0 ? 1 : size);
+  if (size < kLarge || !pf::allocator::hugePages()) return std::malloc(size == 0 ? 1 : size);
   const std::size_t rounded = (size + kHugePage - 1) / kHugePage * kHugePage;
   void* p = std::aligned_alloc(kHugePage, rounded);
   if (p != nullptr) madvise(p, rounded, MADV_HUGEPAGE);  // a hint: failure changes nothing

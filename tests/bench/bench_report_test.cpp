@@ -66,14 +66,19 @@ TEST(BenchReport, MachineMatchesThisMachine) {
 }
 
 TEST(BenchReport, AllocatorFollowsTheSwitch) {
-  // The switch of apps/pointfan/huge_pages.cpp, exactly "system".
+  // The switch of apps/pointfan/huge_pages.cpp: exactly "system" or "huge-pages"; otherwise the
+  // machine's default, huge pages unless the kernel reports its free pages to the host.
+  const std::string byDefault = pf::allocator::freePageReporting() ? "system" : "huge-pages";
   setenv("POINTFAN_ALLOCATOR", "system", 1);
   EXPECT_EQ(pf::bench::allocatorName(), "system");
   EXPECT_EQ(pf::bench::reportHeader(1)["allocator"], "system");
+  setenv("POINTFAN_ALLOCATOR", "huge-pages", 1);
+  EXPECT_EQ(pf::bench::allocatorName(), "huge-pages");
+  EXPECT_EQ(pf::bench::reportHeader(1)["allocator"], "huge-pages");
   setenv("POINTFAN_ALLOCATOR", "System", 1);
-  EXPECT_EQ(pf::bench::allocatorName(), "huge-pages");
+  EXPECT_EQ(pf::bench::allocatorName(), byDefault);
   unsetenv("POINTFAN_ALLOCATOR");
-  EXPECT_EQ(pf::bench::allocatorName(), "huge-pages");
+  EXPECT_EQ(pf::bench::allocatorName(), byDefault);
 }
 
 TEST(BenchReport, BenchmarkContextFlattensTheMachine) {

@@ -1,8 +1,12 @@
 // The programs' global operator new (apps/pointfan/huge_pages.cpp): blocks of 4 MiB or more
-// aligned to 2 MiB and marked for transparent huge pages, unless POINTFAN_ALLOCATOR=system,
-// which makes every block plain malloc. The mark is read back from /proc/self/smaps (the
+// aligned to 2 MiB and marked for transparent huge pages under POINTFAN_ALLOCATOR=huge-pages,
+// and by default where the kernel does not report its free pages to the host;
+// POINTFAN_ALLOCATOR=system, and the default where pages are reported, make every block plain
+// malloc. The mark is read back from /proc/self/smaps (the
 // mapping's VmFlags carry "hg" after madvise(MADV_HUGEPAGE)), which does not depend on whether
 // the kernel found a free huge page.
+
+#include "apps/pointfan/huge_pages.h"
 
 #include <gtest/gtest.h>
 
@@ -60,44 +64,50 @@ bool thpAvailable() {
   return !modes.empty() && modes.find("[never]") == std::string::npos;
 }
 
+// A large block as the operator new gives it, written, and whether it came out marked.
+void expectLargeBlock(bool huge) {
+  const std::unique_ptr<char[]> block(new char[kBlock]);
+  std::memset(block.get(), 1, kBlock);
+  bool found = false;
+  const bool marked = markedForHugePages(block.get(), found);
+  EXPECT_TRUE(found) << "no mapping of the block in /proc/self/smaps";
+  if (huge) {
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(block.get()) % kHugePage, 0u);
+    EXPECT_TRUE(marked);
+  } else {
+    // glibc serves a block this large by its own mmap, with its 16-byte header in front.
+    EXPECT_NE(reinterpret_cast<std::uintptr_t>(block.get()) % kHugePage, 0u);
+    EXPECT_FALSE(marked);
+  }
+}
+
 class HugePages : public ::testing::Test {
  protected:
   void TearDown() override { unsetenv("POINTFAN_ALLOCATOR"); }
 };
 
-TEST_F(HugePages, LargeBlocksAreAlignedAndMarkedByDefault) {
+TEST_F(HugePages, LargeBlocksAreMarkedOnRequest) {
   if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   if (!thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
-  unsetenv("POINTFAN_ALLOCATOR");
-  const std::unique_ptr<char[]> block(new char[kBlock]);
-  std::memset(block.get(), 1, kBlock);
-  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(block.get()) % kHugePage, 0u);
-  bool found = false;
-  EXPECT_TRUE(markedForHugePages(block.get(), found));
-  EXPECT_TRUE(found) << "no mapping of the block in /proc/self/smaps";
+  setenv("POINTFAN_ALLOCATOR", "huge-pages", 1);
+  expectLargeBlock(true);
 }
 
 TEST_F(HugePages, SystemAllocatorLeavesLargeBlocksUnmarked) {
   if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   setenv("POINTFAN_ALLOCATOR", "system", 1);
-  const std::unique_ptr<char[]> block(new char[kBlock]);
-  std::memset(block.get(), 1, kBlock);
-  // glibc serves a block this large by its own mmap, with its 16-byte header in front.
-  EXPECT_NE(reinterpret_cast<std::uintptr_t>(block.get()) % kHugePage, 0u);
-  bool found = false;
-  EXPECT_FALSE(markedForHugePages(block.get(), found));
-  EXPECT_TRUE(found) << "no mapping of the block in /proc/self/smaps";
+  expectLargeBlock(false);
 }
 
-TEST_F(HugePages, OtherValuesKeepTheDefault) {
+TEST_F(HugePages, TheDefaultFollowsFreePageReporting) {
   if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
-  if (!thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
-  setenv("POINTFAN_ALLOCATOR", "System", 1);  // the switch is exactly "system"
-  const std::unique_ptr<char[]> block(new char[kBlock]);
-  std::memset(block.get(), 1, kBlock);
-  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(block.get()) % kHugePage, 0u);
-  bool found = false;
-  EXPECT_TRUE(markedForHugePages(block.get(), found));
+  const bool reported = pf::allocator::freePageReporting();
+  if (!reported && !thpAvailable())
+    GTEST_SKIP() << "transparent huge pages are off on this kernel";
+  unsetenv("POINTFAN_ALLOCATOR");
+  expectLargeBlock(!reported);
+  setenv("POINTFAN_ALLOCATOR", "System", 1);  // the switches are exact: this is the default
+  expectLargeBlock(!reported);
 }
 
 }  // namespace
