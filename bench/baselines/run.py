@@ -14,7 +14,8 @@ peer, ...) --repeat times:
   ours: pointfan reconstruct S.ply --method M --settings defaults --out X.ply --json J.json
   peer: bench/baselines/baseline_peer S.ply --method M --json P.json
 both with --threads N and OMP_NUM_THREADS=N (PCL and Open3D parallelise with OpenMP), both
-linking pointfan's huge-page allocator. Each side's time is its `seconds.library`: the library's
+linking pointfan's operator new and run with the machine's default allocator, set explicitly
+(bench/allocator.py). Each side's time is its `seconds.library`: the library's
 own calls only, measured inside the process (reading, conversion, spacing and clean-up are
 timed apart by both). The row gives the medians, ours / peer, whether that is at most 1.3, and
 the face counts of both (pointfan's after its clean-up) and the parameters both name but set
@@ -35,6 +36,8 @@ import tempfile
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+from allocator import machine_default  # noqa: E402
 METHODS = ["cgal-delaunay", "cgal-alpha", "cgal-poisson", "pcl-gp3", "pcl-hoppe", "open3d-bpa"]
 # The acceptance bound of issue 19: ours at defaults at most this many times the direct call.
 TOLERANCE = 1.3
@@ -138,10 +141,11 @@ def main():
         ap.error("--repeat and --threads must be at least 1")
     sizes = [int(s) for s in args.sizes.split(",")]
     threads = str(args.threads)
-    env = dict(os.environ, OMP_NUM_THREADS=threads)
+    allocator = machine_default()
+    env = dict(os.environ, OMP_NUM_THREADS=threads, POINTFAN_ALLOCATOR=allocator)
 
     result = {"bench": "baselines", "machine": machine(), **commit(), "threads": args.threads,
-              "omp_num_threads": args.threads, "allocator": "pointfan huge pages (both sides)",
+              "omp_num_threads": args.threads, "allocator": f"{allocator} (both sides)",
               "repeat": args.repeat, "mesh": os.path.relpath(args.mesh, ROOT), "sizes": sizes,
               "methods": methods, "settings": "defaults", "tolerance": TOLERANCE,
               "time": "seconds.library, median of the runs, each side alternating", "rows": []}

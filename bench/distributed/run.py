@@ -161,6 +161,9 @@ def main():
     build = os.path.abspath(args.build)
     pointfan_bin = os.path.join(build, "apps", "pointfan", "pointfan")
     sys.path.insert(0, os.path.join(build, "python"))
+    # One allocator on both sides: the workers' module allocates with glibc malloc, so the
+    # `pointfan` processes run without the programs' huge-page hint too (apps/pointfan/huge_pages.cpp).
+    os.environ["POINTFAN_ALLOCATOR"] = "system"
     os.environ["PYTHONPATH"] = os.pathsep.join(
         [os.path.join(build, "python")] + [p for p in os.environ.get("PYTHONPATH", "").split(
             os.pathsep) if p])
@@ -278,6 +281,7 @@ def main():
 
     report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                           "load_average": os.getloadavg()},
+              "allocator": "system (pointfan processes and workers alike)",
               "cluster_start_seconds": cluster_start,
               "cli": {"points": points, "tiles": tiles, "wall": cli_wall},
               "sizes": results}

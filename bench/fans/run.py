@@ -17,10 +17,12 @@ alternating (pointfan, CGAL, CloudCompare, pointfan, ...); every run and the med
 Same conditions: every process gets --threads threads (default: all cores) where it has a
 setting (`pointfan --threads`, the CGAL peer's --threads); CloudCompare 2.11 has none and uses
 all cores (QThread::idealThreadCount). `pointfan` and the CGAL peer both link the programs'
-operator new (huge pages for large blocks, apps/pointfan/huge_pages.cpp); CloudCompare, an
-external program, allocates with plain malloc, so `pointfan fans` is run a second time under
-POINTFAN_ALLOCATOR=system (plain malloc too) and CloudCompare is compared with that row. Every
-row says its process's allocator and threads. Orientation is scored as the share of points whose normal has a positive dot product
+operator new (apps/pointfan/huge_pages.cpp) and run with the machine's default, set
+explicitly (bench/allocator.py: huge pages for large blocks unless the kernel reports free
+pages to the host); CloudCompare, an external program, allocates with plain malloc, so where
+that default is huge pages `pointfan fans` is run a second time under POINTFAN_ALLOCATOR=system
+(plain malloc too) and CloudCompare is compared with that row. Every row says its process's
+allocator and threads. Orientation is scored as the share of points whose normal has a positive dot product
 with the true normal (all three keep the input order). The fitted exponent of time against
 points (log-log least squares over the sizes) shows the growth. JSON on --out, a table on
 stdout.
@@ -38,8 +40,8 @@ import tempfile
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-HUGE = "huge-pages"  # the allocator names in the JSON
-SYSTEM = "system"
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+from allocator import HUGE, SYSTEM, machine_default  # noqa: E402  (the allocator names in the JSON)
 
 
 def run(command, env=None):
@@ -161,6 +163,7 @@ def main():
     area = mesh_area(pf, args.mesh)
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
     sizes = [int(s) for s in args.sizes.split(",")]
+    default = machine_default()
     rows = []
     with tempfile.TemporaryDirectory(prefix="pf-bench-fans-") as tmp:
         for n in sizes:
@@ -172,22 +175,24 @@ def main():
             fans = [pointfan, "fans", sample, "--out", os.path.join(tmp, "fans.ply"), "--k", "8",
                     "--quiet", "--threads", str(threads)]
             # name: (command, output, environment, allocator, threads, compared with)
+            ours = dict(env, POINTFAN_ALLOCATOR=default)
             methods = {
-                "pointfan fans": (fans, os.path.join(tmp, "fans.ply"), env, HUGE, threads, None),
+                "pointfan fans": (fans, os.path.join(tmp, "fans.ply"), ours, default, threads, None),
                 "CGAL jet normals + MST": (
                     [cgal, sample, os.path.join(tmp, "cgal.ply"), "8", "--threads", str(threads)],
-                    os.path.join(tmp, "cgal.ply"), env, HUGE, threads, "pointfan fans"),
+                    os.path.join(tmp, "cgal.ply"), ours, default, threads, "pointfan fans"),
             }
             if cloudcompare:
                 cc_out = os.path.join(tmp, "cc.ply")
-                methods["pointfan fans (system allocator)"] = (
-                    fans, os.path.join(tmp, "fans.ply"), dict(env, POINTFAN_ALLOCATOR="system"),
-                    SYSTEM, threads, None)
+                versus = "pointfan fans"
+                if default != SYSTEM:
+                    versus = "pointfan fans (system allocator)"
+                    methods[versus] = (fans, os.path.join(tmp, "fans.ply"),
+                                       dict(env, POINTFAN_ALLOCATOR=SYSTEM), SYSTEM, threads, None)
                 methods["CloudCompare normals + MST"] = (
                     [cloudcompare, "-SILENT", "-AUTO_SAVE", "OFF", "-O", sample, "-OCTREE_NORMALS",
                      f"{radius:.6g}", "-ORIENT_NORMS_MST", "8", "-C_EXPORT_FMT", "PLY",
-                     "-SAVE_CLOUDS", "FILE", cc_out], cc_out, env, SYSTEM, os.cpu_count(),
-                    "pointfan fans (system allocator)")
+                     "-SAVE_CLOUDS", "FILE", cc_out], cc_out, env, SYSTEM, os.cpu_count(), versus)
             # Alternating: every method once, then again, --repeat times.
             walls = {name: [] for name in methods}
             rss = {name: 0 for name in methods}
@@ -236,6 +241,7 @@ def main():
               "repeat": args.repeat,
               "order": "alternating: every method once per round, --repeat rounds",
               "threads": {name: t for name, (_, _, _, _, t, _) in methods.items()},
+              "allocator_default": default,
               "allocators": {HUGE: "the programs' operator new (apps/pointfan/huge_pages.cpp): "
                                    "blocks of 4 MiB or more 2 MiB-aligned with MADV_HUGEPAGE",
                              SYSTEM: "glibc malloc (POINTFAN_ALLOCATOR=system for pointfan; "
