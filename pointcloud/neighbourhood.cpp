@@ -399,6 +399,175 @@ Neighbourhoods computeNeighbourhoods(const KnnIndex& index,
   return compute(index, positions, options, false);
 }
 
+// Why in waves: a tile of S Jacobi steps of smoothing needs the rings of the points within
+// S - 1 hops of its own points, and its halo (one candidate ball plus S ring hops, with a
+// margin) holds many more: a tile of 170,000 bunny points in 8 had 98,475 points of which 40,803
+// lie within 19 hops of its 20,857 own ones, and the kNN sweep over all of them was most of the
+// tile's neighbourhood time (0.23 of 0.30 s). So the sweep runs block by block (1,024 points
+// along the index's Morton order) where the waves need a point: first the blocks holding
+// seeds, then those a wave reaches. The rings are those of computeNeighbourhoods, row for row.
+Neighbourhoods computeNeighbourhoodsWithinHops(const KnnIndex& index,
+                                               const std::vector<Eigen::Vector3d>& positions,
+                                               const NeighbourhoodOptions& options,
+                                               const std::vector<std::uint8_t>& seeds, int hops,
+                                               std::vector<double>& kthDistance,
+                                               std::vector<std::uint16_t>& depth) {
+  validate(options);
+  const std::size_t n = positions.size();
+  if (index.size() != n || seeds.size() != n)
+    throw InputError("computeNeighbourhoodsWithinHops: " + std::to_string(n) + " points, " +
+                     std::to_string(index.size()) + " in the index, " +
+                     std::to_string(seeds.size()) + " seed flags");
+  if (hops < 0 || hops >= int(kBeyondHops) - 1)
+    throw InputError("computeNeighbourhoodsWithinHops: hops = " + std::to_string(hops) +
+                     ": must be 0 to " + std::to_string(int(kBeyondHops) - 2));
+  Neighbourhoods result;
+  result.offsets.assign(n + 1, 0);
+  result.boundary.assign(n, 1);  // empty boundary rings until made
+  result.planeNormals.assign(n, kFallbackNormal.cast<float>());
+  kthDistance.assign(n, std::numeric_limits<double>::infinity());
+  depth.assign(n, kBeyondHops);
+  if (n == 0) return result;
+  const int kPrime = options.candidates != 0 ? options.candidates : 3 * options.k;
+  const auto& order = index.order();
+  constexpr std::size_t kBlock = 1024;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<std::uint32_t> blockOf(n);
+  for (std::size_t slot = 0; slot < n; ++slot) blockOf[order[slot]] = std::uint32_t(slot / kBlock);
+  const KnnSweep sweep(index, kPrime, options.threads);
+  const std::size_t rowLength = std::size_t(sweep.k());
+  // Per swept block: the seeds' rings (in slot order) and the other points' candidate rows,
+  // row r of the block for the point whose rowOf is r.
+  std::vector<std::vector<std::uint32_t>> blockRings(blocks);
+  std::vector<std::vector<Neighbour>> blockRows(blocks);
+  std::vector<char> swept(blocks, 0);
+  std::vector<std::uint32_t> rowOf(n, 0);
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  // Until the prefix sum at the end, offsets[i + 1] is the length of i's ring.
+  auto ringOf = [&](Scratch& s, std::uint32_t i, const Neighbour* row,
+                    std::vector<std::uint32_t>& ring) {
+    s.found = {row, row + rowLength};
+    const Eigen::Vector3d normal = fitAndProject(positions, i, s);
+    bool boundary = true;
+    selectRing(s, options.k, options.maxAngle, false, ring, boundary);
+    result.planeNormals[i] = normal.cast<float>();
+    result.boundary[i] = boundary ? 1 : 0;
+    result.offsets[i + 1] = ring.size();
+  };
+  auto sweepBlocks = [&](const std::vector<std::uint32_t>& list) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, list.size(), 1), [&](const auto& r) {
+        Scratch s;
+        std::vector<std::uint32_t> ring;
+        for (std::size_t at = r.begin(); at != r.end(); ++at) {
+          const std::size_t b = list[at], begin = b * kBlock, end = std::min(n, begin + kBlock);
+          sweep.nearestOfSlots(begin, end, s.rows, s.knn);
+          std::uint32_t others = 0;
+          for (std::size_t slot = begin; slot < end; ++slot) others += seeds[order[slot]] ? 0 : 1;
+          blockRows[b].resize(std::size_t(others) * rowLength);
+          others = 0;
+          for (std::size_t slot = begin; slot < end; ++slot) {
+            const std::uint32_t i = order[slot];
+            const Neighbour* row = s.rows.data() + (slot - begin) * rowLength;
+            kthDistance[i] = rowLength == std::size_t(kPrime)
+                                 ? std::sqrt(row[rowLength - 1].squaredDistance)
+                                 : std::numeric_limits<double>::infinity();
+            if (!seeds[i]) {
+              rowOf[i] = others;
+              std::copy(row, row + rowLength,
+                        blockRows[b].begin() + std::ptrdiff_t(std::size_t(others++) * rowLength));
+              continue;
+            }
+            ringOf(s, i, row, ring);
+            blockRings[b].insert(blockRings[b].end(), ring.begin(), ring.end());
+          }
+        }
+      });
+    });
+    for (std::uint32_t b : list) swept[b] = 1;
+  };
+  // The blocks of the seeds, then the waves: the points first reached in hop h from the rings
+  // of hop h - 1, their blocks swept where not yet, their rings made.
+  std::vector<std::uint32_t> list;
+  for (std::size_t i = 0; i < n; ++i)
+    if (seeds[i]) {
+      depth[i] = 0;
+      if (!swept[blockOf[i]]) swept[blockOf[i]] = 1, list.push_back(blockOf[i]);
+    }
+  for (std::uint32_t b : list) swept[b] = 0;
+  std::sort(list.begin(), list.end());
+  sweepBlocks(list);
+  std::vector<std::uint32_t> wave, next;
+  auto reach = [&](int h, const std::uint32_t* ring, std::size_t size) {
+    for (std::size_t m = 0; m < size; ++m) {
+      const std::uint32_t j = ring[m];
+      if (depth[j] != kBeyondHops) continue;
+      depth[j] = std::uint16_t(h);
+      if (h <= hops) next.push_back(j);
+    }
+  };
+  for (std::uint32_t b : list) {
+    const std::uint32_t* ring = blockRings[b].data();
+    for (std::size_t slot = b * kBlock, end = std::min(n, slot + kBlock); slot < end; ++slot) {
+      const std::uint32_t i = order[slot];
+      if (!seeds[i]) continue;
+      reach(1, ring, result.offsets[i + 1]);
+      ring += result.offsets[i + 1];
+    }
+  }
+  std::vector<std::vector<std::uint32_t>> wavePoints;  // by wave
+  std::vector<std::vector<std::uint32_t>> waveRings;   // rowLength slots per wave point
+  for (int h = 1; h <= hops && !next.empty(); ++h) {
+    wave.swap(next);
+    next.clear();
+    std::sort(wave.begin(), wave.end());  // the work in index order, whatever the rings' order
+    list.clear();
+    for (std::uint32_t i : wave)
+      if (!swept[blockOf[i]]) swept[blockOf[i]] = 1, list.push_back(blockOf[i]);
+    for (std::uint32_t b : list) swept[b] = 0;
+    std::sort(list.begin(), list.end());
+    sweepBlocks(list);
+    std::vector<std::uint32_t> store(wave.size() * rowLength);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, wave.size(), 256), [&](const auto& r) {
+        Scratch s;
+        std::vector<std::uint32_t> ring;
+        for (std::size_t w = r.begin(); w != r.end(); ++w) {
+          const std::uint32_t i = wave[w];
+          ringOf(s, i, blockRows[blockOf[i]].data() + std::size_t(rowOf[i]) * rowLength, ring);
+          std::copy(ring.begin(), ring.end(), store.begin() + std::ptrdiff_t(w * rowLength));
+        }
+      });
+    });
+    for (std::size_t w = 0; w < wave.size(); ++w)
+      reach(h + 1, store.data() + w * rowLength, result.offsets[wave[w] + 1]);
+    waveRings.push_back(std::move(store));
+    wavePoints.push_back(wave);
+  }
+  blockRows = {};
+  std::partial_sum(result.offsets.begin(), result.offsets.end(), result.offsets.begin());
+  result.indices.resize(result.offsets[n]);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    if (blockRings[b].empty()) continue;
+    const std::uint32_t* src = blockRings[b].data();
+    for (std::size_t slot = b * kBlock, end = std::min(n, slot + kBlock); slot < end; ++slot) {
+      const std::uint32_t i = order[slot];
+      if (!seeds[i]) continue;
+      const std::size_t m = result.offsets[i + 1] - result.offsets[i];
+      std::copy(src, src + m, result.indices.begin() + std::ptrdiff_t(result.offsets[i]));
+      src += m;
+    }
+  }
+  for (std::size_t h = 0; h < wavePoints.size(); ++h)
+    for (std::size_t w = 0; w < wavePoints[h].size(); ++w) {
+      const std::uint32_t i = wavePoints[h][w];
+      const std::uint32_t* src = waveRings[h].data() + w * rowLength;
+      std::copy(src, src + (result.offsets[i + 1] - result.offsets[i]),
+                result.indices.begin() + std::ptrdiff_t(result.offsets[i]));
+    }
+  return result;
+}
+
 Neighbourhoods computeNeighbourhoodsBySlot(const KnnIndex& index,
                                            const std::vector<Eigen::Vector3d>& positions,
                                            const NeighbourhoodOptions& options) {

@@ -30,4 +30,24 @@ Neighbourhoods computeNeighbourhoodsWhere(const KnnIndex& index,
                                           const RingSelector& select,
                                           std::vector<double>& kthDistance);
 
+/// depth[] of computeNeighbourhoodsWithinHops for the points farther than one hop beyond `hops`.
+inline constexpr std::uint16_t kBeyondHops = 0xFFFF;
+
+/// The rings (as computeNeighbourhoods gives them) of the points within `hops` ring hops of the
+/// seeds (seeds[i] != 0; n entries), the others an empty boundary ring and the plane normal +z:
+/// what S Jacobi steps of smoothing read around a tile's own points (hops = S - 1). depth[i]
+/// receives the hops from the nearest seed along the rings made (0 for a seed), up to hops + 1
+/// (a member of a ring of the last wave), kBeyondHops beyond. Only the blocks of 1,024 points
+/// (along the index's order) that hold a point within `hops` are searched: kthDistance[i] is as
+/// in computeNeighbourhoodsWhere for every point of those blocks (so for every point with a
+/// ring), +infinity for the others. A searched point that is not a seed keeps its k' candidates
+/// (24 bytes each) until the waves are done. Throws InputError for options that validate()
+/// refuses, sizes that disagree, or hops outside 0 .. 65533.
+Neighbourhoods computeNeighbourhoodsWithinHops(const KnnIndex& index,
+                                               const std::vector<Eigen::Vector3d>& positions,
+                                               const NeighbourhoodOptions& options,
+                                               const std::vector<std::uint8_t>& seeds, int hops,
+                                               std::vector<double>& kthDistance,
+                                               std::vector<std::uint16_t>& depth);
+
 }  // namespace pf::pointcloud

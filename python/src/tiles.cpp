@@ -1316,23 +1316,33 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
-          // Every point's k'-th distance comes with its neighbourhood: the halo check costs no
-          // search of its own (verifyTile's kNN queries were more than the rings on small tiles).
+          // Rings only within steps - 1 hops of the own points: the others' positions are read
+          // (by the last wave's rings) but never moved, as nothing an own point depends on
+          // needs them moved (a point d hops away is read at step steps - d). Every point's
+          // k'-th distance comes with the search: the halo check costs no search of its own.
+          std::vector<std::uint8_t> seeds(t.cloud.size());
+          for (std::size_t i = 0; i < t.cloud.size(); ++i) seeds[i] = t.own[i] ? 1 : 0;
+          const int hops = std::max(steps - 1, 0);
           std::vector<double> kth;
-          const Neighbourhoods nbh = computeNeighbourhoodsWhere(
+          std::vector<std::uint16_t> depth;
+          const Neighbourhoods nbh = computeNeighbourhoodsWithinHops(
               KnnIndex(t.cloud.positions, threads), t.cloud.positions, options.neighbourhood,
-              [](std::uint32_t, double) { return true; }, kth);
+              seeds, hops, kth, depth);
           secondsNeighbourhoods = secondsSince(start);
           start = std::chrono::steady_clock::now();
-          std::vector<std::uint8_t> exact(t.cloud.size());
-          for (std::size_t i = 0; i < t.cloud.size(); ++i) {
+          // good[i] after s rounds: point i's position after s steps is the single-machine one
+          // (for the points with rings, depth <= hops; the others are only read at step 0).
+          std::vector<std::uint32_t> near;
+          for (std::size_t i = 0; i < t.cloud.size(); ++i)
+            if (depth[i] <= hops) near.push_back(std::uint32_t(i));
+          std::vector<std::uint8_t> exact(t.cloud.size(), 1);
+          for (std::uint32_t i : near) {
             const double outside = distanceToOutside(t.cloud.positions[i], t);
             exact[i] = (std::isinf(outside) || kth[i] < outside) ? 1 : 0;
           }
-          // good[i] after s rounds: point i's position after s steps is the single-machine one.
-          std::vector<std::uint8_t> good(t.cloud.size(), 1), next(t.cloud.size());
+          std::vector<std::uint8_t> good(t.cloud.size(), 1), next(good);
           for (int s = 0; s < steps; ++s) {
-            for (std::size_t i = 0; i < t.cloud.size(); ++i) {
+            for (std::uint32_t i : near) {
               bool g = exact[i] != 0;
               for (std::uint32_t j : nbh.ring(i)) g = g && good[j];
               next[i] = g ? 1 : 0;
@@ -1341,6 +1351,8 @@ void registerTiles(py::module_& m) {
           }
           for (std::size_t i = 0; i < t.cloud.size(); ++i)
             if (t.own[i] && !good[i]) ++failures;
+          options.mask.assign(t.cloud.size(), false);
+          for (std::uint32_t i : near) options.mask[i] = true;
           secondsVerification = secondsSince(start);
           r = smoothPointCloud(t.cloud, nbh, options);
         }
@@ -1348,6 +1360,7 @@ void registerTiles(py::module_& m) {
         out["halo_failures"] = failures;
         out["positions"] = moveRowsToNumpy<double>(std::move(r.cloud.positions));
         out["fallbacks"] = r.fallbacks;
+        out["ring_points"] = r.smoothedPoints;  // the points within steps - 1 hops
         out["seconds"] = py::dict(py::arg("verification") = secondsVerification,
                                   py::arg("neighbourhoods") = secondsNeighbourhoods,
                                   py::arg("smoothing") = r.secondsSmoothing);

@@ -126,6 +126,77 @@ TEST(TilePipeline, SelectedRingsAreTheWholeCloudsRings) {
   }
 }
 
+// computeNeighbourhoodsWithinHops (neighbourhood_where.h), the rings of a smoothing tile: the
+// depth of every point is the breadth-first hop count from the seeds over the whole cloud's
+// rings, the points within `hops` get exactly those rings, the others none, and the k'-th
+// distance of every point within `hops` is the kNN one's (the others' where searched, else
+// infinite).
+TEST(TilePipeline, RingsWithinHopsAreTheWholeCloudsRings) {
+  const auto cloud = terrain(12000, 13);
+  const NeighbourhoodOptions options;
+  const Neighbourhoods all = computeNeighbourhoods(cloud, options);
+  const KnnIndex index(cloud);
+  const KnnGraph knn = index.allNearest(3 * options.k);
+  std::vector<std::uint8_t> seeds(cloud.size(), 0);
+  for (std::size_t i = 0; i < cloud.size(); ++i) seeds[i] = cloud[i].x() < 0.15 ? 1 : 0;
+  for (int hops : {0, 1, 4}) {
+    // The expected depths: breadth first over every point's full ring.
+    std::vector<int> expected(cloud.size(), -1);
+    std::vector<std::uint32_t> frontier;
+    for (std::uint32_t i = 0; i < cloud.size(); ++i)
+      if (seeds[i]) expected[i] = 0, frontier.push_back(i);
+    for (int h = 1; h <= hops + 1; ++h) {
+      std::vector<std::uint32_t> next;
+      for (std::uint32_t i : frontier)
+        for (std::uint32_t j : all.ring(i))
+          if (expected[j] < 0) expected[j] = h, next.push_back(j);
+      frontier.swap(next);
+    }
+    std::vector<double> kth;
+    std::vector<std::uint16_t> depth;
+    const Neighbourhoods near =
+        computeNeighbourhoodsWithinHops(index, cloud, options, seeds, hops, kth, depth);
+    ASSERT_EQ(near.size(), cloud.size());
+    std::size_t withRings = 0, searched = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const int d = depth[i] == kBeyondHops ? -1 : int(depth[i]);
+      EXPECT_EQ(d, expected[i]) << "point " << i << ", hops " << hops;
+      const auto a = all.ring(i), b = near.ring(i);
+      if (expected[i] >= 0 && expected[i] <= hops) {
+        ++withRings;
+        EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), b.end())) << i;
+        EXPECT_EQ(all.boundary[i], near.boundary[i]);
+        EXPECT_EQ(all.planeNormals[i], near.planeNormals[i]);
+      } else {
+        EXPECT_TRUE(b.empty()) << i;
+        EXPECT_EQ(near.boundary[i], 1);
+      }
+      const double exact = std::sqrt(knn.squaredDistances[(i + 1) * std::size_t(knn.k) - 1]);
+      if (expected[i] >= 0 && expected[i] <= hops)
+        EXPECT_EQ(kth[i], exact) << i;
+      else
+        EXPECT_TRUE(kth[i] == exact || std::isinf(kth[i])) << i;
+      searched += std::isinf(kth[i]) ? 0 : 1;
+    }
+    // Only the blocks the hops reach were searched (12,000 points: 12 blocks of 1,024).
+    if (hops == 0) EXPECT_LT(searched, cloud.size());
+    // Some points beyond the hops were left out; at 0 hops the seeds alone have rings.
+    const std::size_t seedCount = std::size_t(std::count(seeds.begin(), seeds.end(), 1));
+    EXPECT_LT(withRings, cloud.size()) << hops;
+    if (hops == 0)
+      EXPECT_EQ(withRings, seedCount);
+    else
+      EXPECT_GT(withRings, seedCount) << hops;
+  }
+  std::vector<double> kth;
+  std::vector<std::uint16_t> depth;
+  EXPECT_THROW(computeNeighbourhoodsWithinHops(index, cloud, options, seeds, -1, kth, depth),
+               InputError);
+  seeds.pop_back();
+  EXPECT_THROW(computeNeighbourhoodsWithinHops(index, cloud, options, seeds, 1, kth, depth),
+               InputError);
+}
+
 TEST(TilePipeline, ANarrowHaloIsReported) {
   const auto cloud = terrain(4000, 3);
   const double spacing = 1.0 / std::sqrt(4000.0);

@@ -518,3 +518,26 @@ def test_module_docstring_example_names_exist():
         assert hasattr(pointfan, name)
     assert "ten lines" in pointfan.__doc__
     assert os.path.basename(pointfan.__file__) == "__init__.py"
+
+
+@pytest.mark.parametrize("operator", ["linsen", "taubin", "laplace", "geometric"])
+def test_a_smoothing_tile_moves_its_own_points_as_the_whole_cloud_does(operator):
+    # tile_smooth makes rings only within 2 x iterations - 1 hops of its own points and moves
+    # only those: the own rows must still be those of smoothing every point, bit for bit.
+    u, v = np.meshgrid(np.linspace(0.0, 1.0, 45), np.linspace(0.0, 1.0, 45))
+    rng = np.random.default_rng(3)
+    points = np.column_stack([u.ravel(), v.ravel(),
+                              0.1 * np.sin(6 * u.ravel()) * np.cos(4 * v.ravel())])
+    points[:, :2] += rng.uniform(-0.004, 0.004, size=(len(points), 2))
+    own = points[:, 0] < 0.3
+    box = dict(ext_lo=[-np.inf] * 3, ext_hi=[np.inf] * 3, own_lo=[-np.inf] * 3,
+               own_hi=[np.inf] * 3)
+    tile = pointfan._pointfan.tile_smooth(points, own, operator=operator, iterations=3, **box)
+    assert tile["halo_failures"] == 0
+    whole = pointfan.smooth(pointfan.Cloud(points), operator=operator, iterations=3,
+                            update_normals=False)
+    assert np.array_equal(tile["positions"][own], whole.cloud.positions[own])
+    # The points beyond the hops keep their input positions; all of them moved in `whole`.
+    far = points[:, 0] > 0.9
+    assert np.array_equal(tile["positions"][far], points[far])
+    assert not np.array_equal(whole.cloud.positions[far], points[far])
