@@ -95,7 +95,9 @@ inline void putTime(nlohmann::json& j, const std::string& key, const std::vector
 /// The operator new of a program linked with apps/pointfan/huge_pages.cpp (as every caller of
 /// reportHeader is): "huge-pages" or "system", as POINTFAN_ALLOCATOR and the machine decide
 /// (pf::allocator::hugePages). Ours and the in-process peers share it.
-inline std::string allocatorName() { return pf::allocator::name(); }
+inline std::string allocatorName() {
+  return pf::allocator::name();
+}
 
 /// The keys every benchmark's JSON starts with: `machine`, `commit`, `repeat` (runs of each
 /// published time), `order` (how ours and the peers' runs were interleaved) and `allocator`

@@ -41,6 +41,8 @@ inline bool hugePages() {
 }
 
 /// The name the benchmarks record: "huge-pages" or "system" (hugePages()).
-inline const char* name() { return hugePages() ? "huge-pages" : "system"; }
+inline const char* name() {
+  return hugePages() ? "huge-pages" : "system";
+}
 
 }  // namespace pf::allocator

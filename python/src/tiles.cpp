@@ -3,9 +3,10 @@
 // A tile is the points of one cell of the tiling ("own") plus every point within the halo
 // around it, sorted by global index (the smallest local corner of a triangle is then its
 // smallest global one). Each entry point is one call on the tile alone (no global state):
-// normals and fans pointcloud::computeTileFans (tile_pipeline.h), smoothing and reduction the
-// core's operators on all tile points. It returns results for the caller to keep for its own
-// points only, and verifies that the halo was wide enough:
+// normals and fans pointcloud::computeTileFans (tile_pipeline.h), smoothing the core's operator
+// on the points within S - 1 ring hops of the own points, reduction on all tile points. It
+// returns results for the caller to keep for its own points only, and verifies that the halo
+// was wide enough:
 //
 //   * a point is *exact* when the ball through its k'-th nearest tile point (k' = candidates
 //     of the angle criterion) lies strictly inside the tile's extended box (own box + halo):
@@ -1326,8 +1327,8 @@ void registerTiles(py::module_& m) {
           std::vector<double> kth;
           std::vector<std::uint16_t> depth;
           const Neighbourhoods nbh = computeNeighbourhoodsWithinHops(
-              KnnIndex(t.cloud.positions, threads), t.cloud.positions, options.neighbourhood,
-              seeds, hops, kth, depth);
+              KnnIndex(t.cloud.positions, threads), t.cloud.positions, options.neighbourhood, seeds,
+              hops, kth, depth);
           secondsNeighbourhoods = secondsSince(start);
           start = std::chrono::steady_clock::now();
           // good[i] after s rounds: point i's position after s steps is the single-machine one
@@ -1376,7 +1377,9 @@ void registerTiles(py::module_& m) {
                    "and without the normal refit: positions (m, 3) after all steps; the own "
                    "rows equal the single-machine ones when halo_failures is 0 (the halo holds "
                    "every point within 2 * iterations ring hops, no exchange between "
-                   "iterations).") +
+                   "iterations). Only the points within S - 1 ring hops of the own points (S "
+                   "steps: 2 * iterations, laplace 1 * iterations) get rings and move, the "
+                   "others keep their input rows; ring_points counts them.") +
        kTileArgs)
           .c_str());
 

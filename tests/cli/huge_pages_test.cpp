@@ -102,8 +102,7 @@ TEST_F(HugePages, SystemAllocatorLeavesLargeBlocksUnmarked) {
 TEST_F(HugePages, TheDefaultFollowsFreePageReporting) {
   if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
   const bool reported = pf::allocator::freePageReporting();
-  if (!reported && !thpAvailable())
-    GTEST_SKIP() << "transparent huge pages are off on this kernel";
+  if (!reported && !thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
   unsetenv("POINTFAN_ALLOCATOR");
   expectLargeBlock(!reported);
   setenv("POINTFAN_ALLOCATOR", "System", 1);  // the switches are exact: this is the default
