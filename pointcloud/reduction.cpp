@@ -612,30 +612,37 @@ ReductionResult Reducer::run() {
       const std::uint32_t d = queue.top();
       if (redundancyLimit && std::isinf(info[d])) break;
       const IndexRange rev = reverse_.of(d);
-      bool apart = marks_[d].member == kNoSlot;
-      for (auto a = rev.begin(); apart && a != rev.end(); ++a) {
-        apart = marks_[*a].member == kNoSlot;
-        for (std::uint32_t b : reverse_.of(*a)) apart = apart && marks_[b].member == kNoSlot;
-      }
-      if (!apart) break;
-      queue.pop();
       Speculation& s = spec_[count];
-      s.del = d;
-      s.affected.assign(rev.begin(), rev.end());
       s.update.clear();
+      // U marked as it is walked; a point an earlier member marked ends the batch before d and
+      // the marks made for d are taken back (one walk instead of a check and a second walk).
+      const std::size_t first = marked.size();
+      bool apart = true;
       auto take = [&](std::uint32_t p) {
-        if (marks_[p].member == count) return;
+        const std::uint32_t member = marks_[p].member;
+        if (member == count) return;
+        if (member != kNoSlot) {
+          apart = false;
+          return;
+        }
         marks_[p].member = count;
         marked.push_back(p);
         if (p != d && deletable[p] && !deleted_[p]) s.update.push_back(p);
       };
       take(d);
-      for (std::size_t idx = 0; idx < s.affected.size(); ++idx) {
-        take(s.affected[idx]);
-        marks_[s.affected[idx]].slot = std::uint32_t(idx);
+      for (auto a = rev.begin(); apart && a != rev.end(); ++a) take(*a);
+      for (auto a = rev.begin(); apart && a != rev.end(); ++a)
+        for (std::uint32_t b : reverse_.of(*a)) take(b);
+      if (!apart) {
+        for (std::size_t m = first; m < marked.size(); ++m) marks_[marked[m]].member = kNoSlot;
+        marked.resize(first);
+        break;
       }
-      for (std::uint32_t a : s.affected)
-        for (std::uint32_t b : reverse_.of(a)) take(b);
+      queue.pop();
+      s.del = d;
+      s.affected.assign(rev.begin(), rev.end());
+      for (std::size_t idx = 0; idx < s.affected.size(); ++idx)
+        marks_[s.affected[idx]].slot = std::uint32_t(idx);
       ++count;
     }
     ahead->split(count, speculateMember);
