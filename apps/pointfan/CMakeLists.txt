@@ -98,10 +98,10 @@ endforeach()
 add_library(pointfan_cli OBJECT cli.cpp exit_status.cpp subprocess.cpp report.cpp
                                report_table1.cpp line_plot.cpp neighbourhood_options.cpp
                                ${PF_CORE_COMMAND_SOURCES})
-# The global operator new of the programs (large blocks on huge pages; POINTFAN_ALLOCATOR=system
-# turns that off; see the file), also linked into the benchmarks and their in-project peer
-# programs, so that they measure what the programs do and every process of a comparison has the
-# same allocator.
+# The global operator new of the programs (large blocks on huge pages unless the kernel reports
+# free pages to the host; POINTFAN_ALLOCATOR=system or huge-pages decides instead; see the file),
+# also linked into the benchmarks and their in-project peer programs, so that they measure what
+# the programs do and every process of a comparison has the same allocator.
 add_library(pointfan_huge_pages OBJECT huge_pages.cpp)
 target_link_libraries(pointfan_huge_pages PRIVATE pointfan_warnings)
 set_target_properties(pointfan_cli PROPERTIES POSITION_INDEPENDENT_CODE OFF)

@@ -7,7 +7,7 @@
 // reorders them; the order is restored so that outputs can be compared point by point), and
 // prints one JSON line with the step times (seconds) and the threads to stdout. Linked with
 // the programs' operator new (apps/pointfan/huge_pages.cpp), as `pointfan` is, so that both
-// processes of the comparison allocate alike (POINTFAN_ALLOCATOR=system switches both off).
+// processes of the comparison allocate alike (bench/fans/run.py sets POINTFAN_ALLOCATOR for both).
 
 #include "bench/bench_cli.h"
 
