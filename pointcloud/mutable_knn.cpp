@@ -47,9 +47,16 @@ struct TreeBuild {
     prepare(positions, mortonOrdered);
     finish();
   }
+  // Leaves of 32 points, not the library's 10: the reduction asks for the 16 nearest present
+  // points of a shrinking set whose removed points stay in the tree, skipped (up to half of
+  // it), and larger leaves scan those as contiguous runs instead of descending to them.
+  // `pointfan reduce --keep 0.1` on bunny samples, alternating, the same output: 170,000
+  // points 3.14 -> 2.78 s (leaves of 48: 2.32 against 2.64 s in the next rounds), 10^6 points
+  // 19.8 -> 17.3 s (48: 17.8 s), means of 3-6 runs in a slow phase of this VM.
+  static constexpr int kLeafSize = 32;
   void finish() {
     tree.reset();
-    if (!ids.empty()) tree = std::make_unique<KdTree<double>>(points, 10);
+    if (!ids.empty()) tree = std::make_unique<KdTree<double>>(points, kLeafSize);
   }
 };
 
