@@ -292,6 +292,29 @@ Neighbourhoods computeNeighbourhoods(const std::vector<Eigen::Vector3d>& positio
 
 namespace {
 
+// The distance to the k'-th candidate of a sweep row of rowLength entries (infinite when the
+// cloud had fewer than k' + 1 points, so that the row is shorter).
+double kthOf(const Neighbour* row, std::size_t rowLength, int kPrime) {
+  return rowLength == std::size_t(kPrime) ? std::sqrt(row[rowLength - 1].squaredDistance)
+                                          : std::numeric_limits<double>::infinity();
+}
+
+// Point i's ring from its sweep row into `ring`, its plane normal and boundary flag into entry
+// `at` of `result`, and the ring's length into result.offsets[at + 1] (the prefix sum comes
+// later). Writes only entry `at`: safe from several threads for distinct entries.
+void makeRing(const std::vector<Eigen::Vector3d>& positions, std::uint32_t i, const Neighbour* row,
+              std::size_t rowLength, const NeighbourhoodOptions& options, bool bySlot,
+              std::size_t at, Scratch& s, std::vector<std::uint32_t>& ring,
+              Neighbourhoods& result) {
+  s.found = {row, row + rowLength};
+  const Eigen::Vector3d normal = fitAndProject(positions, i, s);
+  bool boundary = true;
+  selectRing(s, options.k, options.maxAngle, bySlot, ring, boundary);
+  result.planeNormals[at] = normal.cast<float>();
+  result.boundary[at] = boundary ? 1 : 0;
+  result.offsets[at + 1] = ring.size();
+}
+
 // computeNeighbourhoods and computeNeighbourhoodsBySlot: the same rings, stored and named by
 // caller's index or by slot.
 Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>& positions,
@@ -339,23 +362,15 @@ Neighbourhoods compute(const KnnIndex& index, const std::vector<Eigen::Vector3d>
           const Neighbour* row = s.rows.data() + (slot - b * kBlock) * rowLength;
           if (select) {
             // Searched but not kept: an empty boundary ring, the default normal.
-            const double kth = rowLength == std::size_t(kPrime)
-                                   ? std::sqrt(row[rowLength - 1].squaredDistance)
-                                   : std::numeric_limits<double>::infinity();
+            const double kth = kthOf(row, rowLength, kPrime);
             (*kthDistance)[i] = kth;
             if (!(*select)(i, kth)) {
               result.boundary[bySlot ? slot : i] = 1;
               continue;
             }
           }
-          s.found = {row, row + rowLength};
-          const Eigen::Vector3d normal = fitAndProject(positions, i, s);
-          bool boundary = true;
-          selectRing(s, options.k, options.maxAngle, bySlot, ring, boundary);
-          const std::size_t at = bySlot ? slot : i;
-          result.planeNormals[at] = normal.cast<float>();
-          result.boundary[at] = boundary ? 1 : 0;
-          result.offsets[at + 1] = ring.size();
+          makeRing(positions, i, row, rowLength, options, bySlot, bySlot ? slot : i, s, ring,
+                   result);
           data.insert(data.end(), ring.begin(), ring.end());
         }
         counter.add(end - b * kBlock);
@@ -446,13 +461,7 @@ Neighbourhoods computeNeighbourhoodsWithinHops(const KnnIndex& index,
   // Until the prefix sum at the end, offsets[i + 1] is the length of i's ring.
   auto ringOf = [&](Scratch& s, std::uint32_t i, const Neighbour* row,
                     std::vector<std::uint32_t>& ring) {
-    s.found = {row, row + rowLength};
-    const Eigen::Vector3d normal = fitAndProject(positions, i, s);
-    bool boundary = true;
-    selectRing(s, options.k, options.maxAngle, false, ring, boundary);
-    result.planeNormals[i] = normal.cast<float>();
-    result.boundary[i] = boundary ? 1 : 0;
-    result.offsets[i + 1] = ring.size();
+    makeRing(positions, i, row, rowLength, options, false, i, s, ring, result);
   };
   auto sweepBlocks = [&](const std::vector<std::uint32_t>& list) {
     arena.execute([&] {
@@ -469,9 +478,7 @@ Neighbourhoods computeNeighbourhoodsWithinHops(const KnnIndex& index,
           for (std::size_t slot = begin; slot < end; ++slot) {
             const std::uint32_t i = order[slot];
             const Neighbour* row = s.rows.data() + (slot - begin) * rowLength;
-            kthDistance[i] = rowLength == std::size_t(kPrime)
-                                 ? std::sqrt(row[rowLength - 1].squaredDistance)
-                                 : std::numeric_limits<double>::infinity();
+            kthDistance[i] = kthOf(row, rowLength, kPrime);
             if (!seeds[i]) {
               rowOf[i] = others;
               std::copy(row, row + rowLength,

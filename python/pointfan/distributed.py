@@ -61,9 +61,9 @@ a shared file system on a cluster, and only small summaries through the schedule
 Smoothing runs ``2 * iterations`` Jacobi steps (``iterations`` for laplace) with neighbourhoods
 computed once, over a halo wide enough for all steps (no exchange between iterations), and
 writes positions (and colours) without normals; a tile makes rings for, and moves, only the
-points within S - 1 ring hops of its own points (S steps), which is all its own points read. Reduction runs on all points of a tile (the
-halo thins out with the own points, as it would on one machine) until round(keep * own) own
-points are left; only own points are output, so a tile never removes a point it does not own
+points within S - 1 ring hops of its own points (S steps), which is all its own points read.
+Reduction runs on all points of a tile (the halo thins out with the own points, as it would on
+one machine) until round(keep * own) own points are left; only own points are output, so a tile never removes a point it does not own
 and tiles stay independent. Its output lists the kept points tile by tile.
 
 Next to OUT a JSON index (``--index``, default OUT with the suffix .json) records the tiles, the
