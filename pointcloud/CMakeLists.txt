@@ -19,6 +19,7 @@ add_library(pointfan_pointcloud STATIC
   # search structures and parallel helpers
   kd_tree.cpp
   knn.cpp
+  query_distances.cpp
   mutable_knn.cpp
   morton.cpp
   parallel.cpp

@@ -178,13 +178,15 @@ def _scan_chunk(chunk, layout, queries, k_plus, sample_fraction, seed):
     start_time, cpu_start = time.perf_counter(), time.process_time()
     start, count = chunk
     positions, _, _ = tiling.read_columns(layout, start, count)
-    tiling.check_finite(positions, start, layout.path)
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    # NaN and infinities reach the box: only then is the chunk searched for the vertex to name.
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        tiling.check_finite(positions, start, layout.path)
     rng = np.random.default_rng([seed, start])
     take = rng.random(count) < sample_fraction
     distances = pointfan.nearest_distances(positions, queries, k_plus, threads=1)
     info = _task_info(start_time, cpu_start)
-    info.update(lo=positions.min(axis=0), hi=positions.max(axis=0), sample=positions[take],
-                distances=distances)
+    info.update(lo=lo, hi=hi, sample=positions[take], distances=distances)
     return info
 
 
@@ -1029,7 +1031,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             chunk_list = tiling.chunk_ranges(layout.count, chunk_points)
             query_ids = tiling.query_indices(layout.count, HALO_QUERIES)
             queries = tiling.read_positions_at(layout, query_ids)
-            tiling.check_finite(queries, 0, input_path)
+            tiling.check_finite(queries, 0, input_path, indices=query_ids)
             n_tiles = tiling.tile_count(layout.count, tile_points)
 
         if own_client:

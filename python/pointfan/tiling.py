@@ -150,12 +150,14 @@ def ply_header(vertices, properties, faces=None, comments=()):
                                     comments=list(comments))
 
 
-def check_finite(positions, start, path):
-    """Raises TilingError naming the first vertex whose coordinates are not finite."""
+def check_finite(positions, start, path, indices=None):
+    """Raises TilingError naming the first vertex whose coordinates are not finite: row i is
+    vertex start + i, or indices[i] where the rows were read at ``indices``."""
     bad = ~np.isfinite(positions).all(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise TilingError(f"{path}: vertex {start + i}: coordinate is not finite "
+        vertex = start + i if indices is None else int(indices[i])
+        raise TilingError(f"{path}: vertex {vertex}: coordinate is not finite "
                           f"({positions[i].tolist()})")
 
 

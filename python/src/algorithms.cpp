@@ -10,6 +10,7 @@
 #include "pointcloud/information.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/normals.h"
+#include "pointcloud/query_distances.h"
 #include "pointcloud/reduction.h"
 #include "pointcloud/refinement.h"
 #include "pointcloud/sampling.h"
@@ -485,21 +486,20 @@ void registerAlgorithms(py::module_& m) {
   m.def(
       "nearest_distances",
       [](py::object points, py::object queries, int k, int threads) {
-        PointCloud storage;
-        const PointCloud& cloud = cloudArgument(points, storage);
         const auto q = rowsFromNumpy<double>(queries, "queries");
-        if (k < 1) throw InputError("k: must be at least 1, got " + std::to_string(k));
-        std::vector<double> out(q.size() * std::size_t(k), std::numeric_limits<double>::infinity());
-        {
+        std::vector<double> out;
+        // A PointCloud's positions, or an array's rows without a copy (a chunk of the tiled
+        // driver's scan: 48 MB of fresh pages).
+        auto answer = [&](const Eigen::Vector3d* rows, std::size_t n) {
           py::gil_scoped_release release;
-          if (!cloud.empty()) {
-            KnnIndex index(cloud.positions, threads);
-            for (std::size_t i = 0; i < q.size(); ++i) {
-              const auto found = index.nearest(q[i], k);
-              for (std::size_t j = 0; j < found.size(); ++j)
-                out[i * std::size_t(k) + j] = std::sqrt(found[j].squaredDistance);
-            }
-          }
+          out = queryNeighbourDistances(rows, n, q, k, threads);
+        };
+        if (py::isinstance<PointCloud>(points)) {
+          const auto& cloud = points.cast<const PointCloud&>();
+          answer(cloud.positions.data(), cloud.size());
+        } else {
+          const RowsView<double> rows(points, "points");
+          answer(rows.data(), rows.size());
         }
         return moveToNumpy<double>(std::move(out), {py::ssize_t(q.size()), py::ssize_t(k)});
       },

@@ -177,6 +177,30 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path):
     assert result.stderr == f"pointfan: error: {missing}: no such file\n"
 
 
+@pytest.mark.parametrize("at_query", [False, True])
+def test_a_non_finite_vertex_is_named(dask_client, tmp_path, at_query):
+    """A NaN anywhere in the input stops the run with the vertex's own index, whether the
+    driver meets it among the halo's query points (read one by one) or in a chunk's scan (which
+    looks for it only when the chunk's box is not finite); no output, no work folder left."""
+    rng = np.random.default_rng(5)
+    n = 20000
+    points = np.column_stack([rng.random(n), rng.random(n), 0.01 * rng.random(n)])
+    queries = distributed.tiling.query_indices(n, distributed.HALO_QUERIES)
+    bad = int(queries[7]) if at_query else int(np.setdiff1d(np.arange(n), queries)[12345])
+    points[bad, 1] = np.nan
+    path = str(tmp_path / "nan.ply")
+    pointfan.write(path, pointfan.Cloud(points))
+    out = str(tmp_path / "nan-normals.ply")
+    work = tmp_path / "work"
+    work.mkdir()
+    with pytest.raises(distributed.tiling.TilingError,
+                       match=f"vertex {bad}: coordinate is not finite"):
+        distributed.run("normals", path, out, client=dask_client, tile_points=n // 4,
+                        work_dir=str(work))
+    assert not os.path.exists(out)
+    assert os.listdir(work) == []
+
+
 def test_halo_verification_widens_a_too_small_halo(dask_client, tmp_path):
     """A halo made too narrow on purpose is detected per tile and widened; the result is
     still the single-machine one."""
