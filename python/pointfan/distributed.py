@@ -15,7 +15,8 @@ a shared file system on a cluster, and only small summaries through the schedule
 
 1. *scan*: every worker reads a byte range of the binary PLY input (fixed record size from the
    header), returns its bounding box, a uniform sample of its points and, for a few hundred
-   query points spread over the file, the distances to their nearest points in the chunk.
+   query points spread over the file, the distances to their nearest points in the chunk
+   (exact, without a kd-tree over the chunk: pointcloud/query_distances.h).
 2. The client merges these: a kd split of the sample into tiles of about ``--tile-points`` own
    points each, the exact k-th and k'-th neighbour distances of the query points, and from
    their 99 % quantile the halo the operator needs (:func:`pointfan.tiling.halo_width`).
