@@ -33,7 +33,7 @@ Reported per size, as medians over the rounds:
   with every round's figures, the stages' seconds and worker-seconds, the tiles' own stages
   (gather, the C++ call by its parts, results) and the equality of the outputs: triangles (as
   vertex sets) and normals (cosine > 0.999) in common with the single-machine output (fans). With --ops also normals, smooth (the CLI's defaults:
-10 iterations) and reduce (keep 0.1) against their commands, the rate figures only (their
+10 iterations; both sides on the sample's positions only, see without_normals) and reduce (keep 0.1) against their commands, the rate figures only (their
 outputs are checked by tests/python/test_distributed.py); --other-ops runs further operators on
 --other-sizes only (scripts/bench tiles: normals, smooth and reduce on 170,000 points in 8
 tiles). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
@@ -62,6 +62,18 @@ def sample(pointfan_bin, mesh, points, path):
     if not os.path.exists(path):
         subprocess.run([pointfan_bin, "--quiet", "sample", mesh, "--points", str(points),
                         "--out", path], check=True, stdout=subprocess.DEVNULL)
+
+
+def without_normals(path, out):
+    """A copy of the sample without its normals: the input of both sides of the smoothing
+    comparison. `pointfan smooth` refits the normals of an input that has them (a second
+    neighbourhood computation on the smoothed positions), the tiled smoothing writes positions
+    only, so on the sample itself the single machine would be charged for work the tiles skip."""
+    import pointfan
+
+    if not os.path.exists(out):
+        pointfan.write(out, pointfan.Cloud(pointfan.read(path).positions))
+    return out
 
 
 def children_cpu():
@@ -186,6 +198,9 @@ def main():
         for op, (points, tiles) in runs:
             path = os.path.join(args.data_dir, f"bunny-{points}.ply")
             sample(pointfan_bin, args.mesh, points, path)
+            if op == "smooth":
+                path = without_normals(path, os.path.join(args.data_dir,
+                                                          f"bunny-{points}-positions.ply"))
             single_out = os.path.join(args.data_dir, f"single-{op}-{points}.ply")
             tiled_out = os.path.join(args.data_dir, f"tiled-{op}-{points}.ply")
             rounds = []
@@ -282,6 +297,7 @@ def main():
     report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                           "load_average": os.getloadavg()},
               "allocator": "system (pointfan processes and workers alike)",
+              "smooth_input": "positions only (without_normals)",
               "cluster_start_seconds": cluster_start,
               "cli": {"points": points, "tiles": tiles, "wall": cli_wall},
               "sizes": results}
