@@ -58,19 +58,29 @@ def drop_page_cache():
         return False
 
 
-def disk_write_seconds(folder, size, block=1 << 26):
+def disk_write_seconds(folder, size, block=1 << 26, direct=False):
     """Seconds to write `size` bytes (random, in blocks of 64 MiB) to a new file in `folder`
     and fdatasync it, the page cache dropped before: what the disk itself needs for an output of
-    that size, measured in the same run as the write stage it bounds."""
+    that size, measured in the same run as the write stage it bounds. With `direct`, past the
+    page cache (O_DIRECT, whole blocks from a page-aligned buffer, `size` rounded up to 4 KiB):
+    the disk without the page cache's fresh pages, which on this virtual machine are faults in
+    the host (free page reporting)."""
+    import mmap
+
     drop_page_cache()
-    data = os.urandom(block)
+    data = mmap.mmap(-1, block)  # page-aligned, as O_DIRECT needs
+    data.write(os.urandom(block))
+    view = memoryview(data)
+    if direct:
+        size = -(-size // 4096) * 4096
     path = os.path.join(folder, f".disk-write-{os.getpid()}.bin")
     start = time.perf_counter()
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | (os.O_DIRECT if direct else 0),
+                 0o644)
     try:
         done = 0
         while done < size:
-            done += os.write(fd, data[:min(block, size - done)])
+            done += os.pwrite(fd, view[:min(block, size - done)], done)
         os.fdatasync(fd)
     finally:
         os.close(fd)
@@ -155,6 +165,8 @@ def summarise(index):
         "page_cache_dropped": index["page_cache_dropped"],
         "page_reporting": index["page_reporting"],
         "output_bytes": index["output_bytes"],
+        # Chunks of the write stage that went past the page cache (drivers before: absent).
+        **({"direct_writes": index["direct_writes"]} if "direct_writes" in index else {}),
     }
 
 
@@ -244,6 +256,10 @@ def main():
                 for _ in range(repeats[size])]
         summaries[-1]["disk_write_s"] = statistics.median(disk)
         summaries[-1]["disk_write_runs_s"] = disk
+        direct = [disk_write_seconds(args.data_dir, summaries[-1]["output_bytes"], direct=True)
+                  for _ in range(repeats[size])]
+        summaries[-1]["disk_write_direct_s"] = statistics.median(direct)
+        summaries[-1]["disk_write_direct_runs_s"] = direct
         summaries[-1]["write_over_disk"] = (summaries[-1]["seconds"]["write"] /
                                             summaries[-1]["disk_write_s"])
         print(json.dumps({k: v for k, v in summaries[-1].items()
@@ -262,7 +278,9 @@ def main():
             print(f"  {name}: {g:.2f}x")
         print(f"  the disk's own time for the outputs' bytes: "
               f"{largest['disk_write_s'] / summary['disk_write_s']:.2f}x "
-              f"({summary['disk_write_s']:.2f} s -> {largest['disk_write_s']:.2f} s)")
+              f"({summary['disk_write_s']:.2f} s -> {largest['disk_write_s']:.2f} s; past the "
+              f"page cache {summary['disk_write_direct_s']:.2f} s -> "
+              f"{largest['disk_write_direct_s']:.2f} s)")
     print("\nExpected time for 10^9 points (fans), from the largest run's rates: the tile stage as "
           "whole rounds of tiles of this size, the other stages' worker-seconds per point and the "
           "measured overhead per task spread over the workers (dedicated cores like this "

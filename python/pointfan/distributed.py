@@ -53,9 +53,12 @@ a shared file system on a cluster, and only small summaries through the schedule
    the disk themselves and the disk writes the faces while the tiles compute; the header is
    written last, its length fixed in advance (the face count's digits padded in its comment
    line). After the orientation, the runs of flipped pieces are turned in place (from a copy of
-   the originals, so that a task run again gives the same bytes). Every write task starts the
-   write-back of what it wrote and drops those pages from the page cache without waiting for
-   the disk; the driver's fdatasync of the output at the end waits for the rest (the output,
+   the originals, so that a task run again gives the same bytes). Where the kernel gives its
+   free pages back to a host (``tiling.direct_writes``; ``POINTFAN_DIRECT_WRITES=0|1``
+   overrides), a chunk's vertex block goes past the page cache (O_DIRECT) but for its
+   unaligned first and last page: there every fresh page-cache page costs a fault in the host.
+   Every write task starts the write-back of what it wrote and drops those pages from the page
+   cache without waiting for the disk; the driver's fdatasync of the output at the end waits for the rest (the output,
    faces included, is on the disk before it is renamed into place, and the stage is charged
    what the disk has still to write).
 
@@ -501,9 +504,11 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
                                  layout, first, count, "red" in vertex_dtype.names, tiles.nodes,
                                  values, tables["own_before"][index], labels,
                                  [list(flips.get(t, ())) for t in range(len(tiles))],
-                                 vertex_dtype.itemsize)
+                                 vertex_dtype.itemsize, direct=tiling.direct_writes())
     _write_back_vertices(out_layout, first, count)
-    return _task_info(start_time, cpu_start)
+    info = _task_info(start_time, cpu_start)
+    info["direct"] = tiling.direct_writes()
+    return info
 
 
 def _copy_range(source, destination, at, length, offset):
@@ -1238,6 +1243,10 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
                       | {"own_lo": tiles.lo[s["tile"]].tolist(),
                          "own_hi": tiles.hi[s["tile"]].tolist()} for s in summaries],
             "seconds": seconds, "stages": stages.tasks, "peak_rss_per_worker": peak,
+            # How the write stage's chunks went to the file: past the page cache (O_DIRECT,
+            # tiling.direct_writes) on how many of them.
+            "direct_writes": {"chunks": sum(1 for w in writes if w.get("direct")),
+                              "of": len(writes)},
         }
         if op == "fans":
             index["triangles"] = int(face_offsets[-1])

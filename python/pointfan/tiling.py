@@ -15,6 +15,8 @@
 """
 
 import contextlib
+import functools
+import glob
 import math
 import os
 import re
@@ -36,6 +38,29 @@ _NUMPY_CODES = {
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
+
+
+@functools.lru_cache(maxsize=1)
+def direct_writes():
+    """Whether this machine's write tasks write their large blocks past the page cache
+    (O_DIRECT): ``POINTFAN_DIRECT_WRITES=1`` or ``0`` says so, else yes exactly where the kernel
+    reports its free pages to a host (a virtio-balloon device with feature bit 5, free page
+    reporting, the rule of the programs' allocator, apps/pointfan/huge_pages.h). There every
+    fresh page of the page cache is a fault in the host: writing 2.4 GB into the page cache
+    after it was dropped took 15 s here, with O_DIRECT 0.8 s. Elsewhere the page cache is the
+    faster way (the write returns before the disk has the data)."""
+    setting = os.environ.get("POINTFAN_DIRECT_WRITES", "")
+    if setting in ("0", "1"):
+        return setting == "1"
+    for path in glob.glob("/sys/bus/virtio/drivers/virtio_balloon/virtio*/features"):
+        try:
+            with open(path) as f:
+                bits = f.read()
+        except OSError:
+            continue
+        if len(bits) > 5 and bits[5] == "1":
+            return True
+    return False
 
 
 class TilingError(ValueError):

@@ -50,6 +50,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -385,6 +386,90 @@ struct OutputFile {
       done += std::size_t(w);
     }
   }
+};
+
+/// One contiguous byte range of a file written front to back, its 4 KiB-aligned middle with
+/// O_DIRECT (from an aligned buffer of its own) and the unaligned head and tail through the page
+/// cache; all of it through the page cache where `direct` is false or the file system refuses
+/// O_DIRECT. Why: on a virtual machine whose kernel reports free pages to its host (free page
+/// reporting), every fresh page of the page cache is a fault in the host: the write stage's
+/// 2.4 GB of vertices at 10^8 points ran at some 160 MB/s into the page cache after the page
+/// cache was dropped, 2 GB/s and more with O_DIRECT (a 2.4 GB probe: 15.0 s against 0.8 s).
+/// The head and tail pages are shared with the neighbouring ranges, which other tasks write:
+/// through the page cache, the kernel merges them.
+class RangeWriter {
+ public:
+  RangeWriter(const std::string& path, std::int64_t offset, std::int64_t length, bool direct)
+      : out_(path, O_WRONLY), at_(offset) {
+    const std::int64_t first = (offset + kAlign - 1) / kAlign * kAlign;
+    const std::int64_t last = (offset + length) / kAlign * kAlign;
+    if (!direct || last - first < kMinDirect) return;
+    directFd_ = ::open(path.c_str(), O_WRONLY | O_DIRECT);
+    if (directFd_ < 0) return;  // not on this file system: the page cache for all of it
+    void* memory = nullptr;
+    if (::posix_memalign(&memory, kAlign, kBuffer) != 0) {
+      ::close(directFd_);
+      directFd_ = -1;
+      return;
+    }
+    buffer_.reset(static_cast<std::uint8_t*>(memory));
+    first_ = first;
+    last_ = last;
+  }
+  RangeWriter(const RangeWriter&) = delete;
+  RangeWriter& operator=(const RangeWriter&) = delete;
+  ~RangeWriter() {
+    if (directFd_ >= 0) ::close(directFd_);
+  }
+
+  /// The next `bytes` of the range.
+  void append(const std::uint8_t* data, std::size_t bytes) {
+    while (bytes > 0) {
+      std::size_t take = bytes;
+      if (at_ < first_ || at_ >= last_) {
+        if (at_ < first_) take = std::min<std::size_t>(take, std::size_t(first_ - at_));
+        out_.writeAt(data, take, off_t(at_));
+      } else {
+        take = std::min({take, std::size_t(last_ - at_), kBuffer - fill_});
+        std::memcpy(buffer_.get() + fill_, data, take);
+        fill_ += take;
+        if (fill_ == kBuffer || at_ + std::int64_t(take) == last_) flush(at_ + std::int64_t(take));
+      }
+      at_ += std::int64_t(take);
+      data += take;
+      bytes -= take;
+    }
+  }
+
+ private:
+  static constexpr std::size_t kAlign = 4096, kBuffer = std::size_t(1) << 22;
+  static constexpr std::int64_t kMinDirect = 1 << 16;  // smaller middles: not worth a descriptor
+  struct Free {
+    void operator()(std::uint8_t* p) const { std::free(p); }
+  };
+  // The buffer's bytes end at file offset `end` (aligned: the buffer fills from an aligned
+  // offset, in whole buffers, up to last_).
+  void flush(std::int64_t end) {
+    const std::int64_t begin = end - std::int64_t(fill_);
+    for (std::size_t done = 0; done < fill_;) {
+      const ssize_t w =
+          ::pwrite(directFd_, buffer_.get() + done, fill_ - done, begin + off_t(done));
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
+      }
+      done += std::size_t(w);
+    }
+    fill_ = 0;
+  }
+
+  OutputFile out_;
+  int directFd_ = -1;
+  std::unique_ptr<std::uint8_t, Free> buffer_;
+  std::size_t fill_ = 0;
+  std::int64_t at_ = 0;
+  // The aligned middle [first_, last_) goes through buffer_ (empty: no direct part).
+  std::int64_t first_ = 0, last_ = 0;
 };
 
 /// Records appended to many runs of one file, each run at its own place (the partition's 2T
@@ -858,13 +943,12 @@ struct VertexSources {
 /// The records of a chunk's n vertices (tile_vertices) written from byte `offset` of `path`.
 void writeVertexRecords(const std::string& path, std::int64_t offset, const Eigen::Vector3d* points,
                         const float* colors, std::size_t n, const KdNodes& kd, VertexSources& src,
-                        std::size_t size, std::vector<std::int32_t>& owner) {
+                        std::size_t size, std::vector<std::int32_t>& owner, bool direct) {
   owner.resize(n);
   kd.owners(points, n, owner.data());
-  const OutputFile out(path, O_WRONLY);
+  RangeWriter out(path, offset, std::int64_t(n * size), direct);
   constexpr std::size_t kBlock = 1 << 15;
   std::vector<std::uint8_t> buffer(kBlock * size);
-  std::int64_t at = offset;
   for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
     const std::size_t i1 = std::min(n, i0 + kBlock);
     std::uint8_t* dst = buffer.data();
@@ -904,9 +988,7 @@ void writeVertexRecords(const std::string& path, std::int64_t offset, const Eige
         std::memcpy(dst + size - 3, rgb, 3);
       }
     }
-    const std::size_t bytes = (i1 - i0) * size;
-    out.writeAt(buffer.data(), bytes, off_t(at));
-    at += std::int64_t(bytes);
+    out.append(buffer.data(), (i1 - i0) * size);
   }
 }
 
@@ -1013,7 +1095,7 @@ void registerTiles(py::module_& m) {
       "tile_vertices",
       [](const std::string& path, std::int64_t offset, py::object positions, py::object colors,
          py::object nodes, py::list values, py::object rows, py::list labels, py::list flips,
-         std::int64_t recordSize) {
+         std::int64_t recordSize, bool direct) {
         const RowsView<double> points(positions, "positions");
         const KdNodes kd = kdNodes(nodes);
         const std::size_t n = points.size();
@@ -1025,13 +1107,13 @@ void registerTiles(py::module_& m) {
         {
           py::gil_scoped_release release;
           writeVertexRecords(path, offset, points.data(), hasColors ? col.data() : nullptr, n, kd,
-                             src, size, owner);
+                             src, size, owner, direct);
         }
         return py::none();
       },
       py::arg("path"), py::arg("offset"), py::arg("positions"), py::arg("colors"), py::arg("nodes"),
       py::arg("values"), py::arg("rows"), py::arg("labels"), py::arg("flips"),
-      py::arg("record_size"),
+      py::arg("record_size"), py::arg("direct") = false,
       "A chunk's vertex records written to `path` from byte `offset` on, in the chunk's order: "
       "for vertex i with owner tile t (under the kd split `nodes`), the next row of values[t] "
       "from rows[t] on (float32 normals, turned where labels[t] of the row is in flips[t]; or "
@@ -1039,13 +1121,15 @@ void registerTiles(py::module_& m) {
       "smoothed) and the colour as uchar (np.clip(np.rint(c * 255), 0, 255)). Records of x, y, z "
       "double, nx, ny, nz float (not when smoothed), red, green, blue uchar (with colours). "
       "One pass through a small buffer: NumPy's field-by-field assembly of a chunk's fresh 72 MB "
-      "of records took 0.45 s a chunk of 2 x 10^6 points at 100 tiles.");
+      "of records took 0.45 s a chunk of 2 x 10^6 points at 100 tiles. With `direct`, the "
+      "range's 4 KiB-aligned middle is written with O_DIRECT, past the page cache (where the "
+      "file system allows it); the bytes are the same.");
 
   m.def(
       "tile_vertices_range",
       [](const std::string& path, std::int64_t offset, const pointcloud::PlyVertexLayout& layout,
          std::uint64_t start, std::uint64_t count, bool colors, py::object nodes, py::list values,
-         py::object rows, py::list labels, py::list flips, std::int64_t recordSize) {
+         py::object rows, py::list labels, py::list flips, std::int64_t recordSize, bool direct) {
         const KdNodes kd = kdNodes(nodes);
         VertexSources src(values, rows, labels, flips);
         if (colors && !layout.hasColors)
@@ -1059,13 +1143,13 @@ void registerTiles(py::module_& m) {
           pointcloud::readPlyVertexRangeInto(layout, start, count, chunk);
           writeVertexRecords(path, offset, chunk.positions.data(),
                              colors && chunk.hasColors() ? chunk.colors[0].data() : nullptr,
-                             chunk.size(), kd, src, size, owner);
+                             chunk.size(), kd, src, size, owner, direct);
         }
         return py::none();
       },
       py::arg("path"), py::arg("offset"), py::arg("layout"), py::arg("start"), py::arg("count"),
       py::arg("colors"), py::arg("nodes"), py::arg("values"), py::arg("rows"), py::arg("labels"),
-      py::arg("flips"), py::arg("record_size"),
+      py::arg("flips"), py::arg("record_size"), py::arg("direct") = false,
       "tile_vertices of vertices [start, start + count) of the binary PLY file of `layout`, read "
       "by the core into memory the worker thread keeps from chunk to chunk (their colours when "
       "`colors`).");

@@ -201,6 +201,35 @@ def test_a_non_finite_vertex_is_named(dask_client, tmp_path, at_query):
     assert os.listdir(work) == []
 
 
+def _direct_writes_on_workers(value):
+    os.environ["POINTFAN_DIRECT_WRITES"] = value
+    distributed.tiling.direct_writes.cache_clear()
+
+
+def test_direct_writes_give_the_same_output_file(dask_client, tmp_path):
+    """The write stage past the page cache (O_DIRECT, what this project's VM gets by default)
+    and through it give the same bytes, with chunk ranges that start and end off the 4 KiB
+    pages (7,000 vertices of 36 bytes), each worker deciding for itself."""
+    rng = np.random.default_rng(11)
+    n = 40000
+    points = np.column_stack([rng.random(n), rng.random(n), 0.02 * rng.random(n)])
+    path = str(tmp_path / "terrain.ply")
+    pointfan.write(path, pointfan.Cloud(points))
+    outputs = {}
+    try:
+        for value in ("0", "1"):
+            dask_client.run(_direct_writes_on_workers, value)
+            out = str(tmp_path / f"fans-{value}.ply")
+            index = distributed.run("fans", path, out, client=dask_client, tile_points=n // 4,
+                                    chunk_points=7000, work_dir=str(tmp_path))
+            assert index["direct_writes"] == {"chunks": 6 if value == "1" else 0, "of": 6}
+            with open(out, "rb") as f:
+                outputs[value] = f.read()
+    finally:
+        dask_client.run(_direct_writes_on_workers, "")
+    assert outputs["0"] == outputs["1"]
+
+
 def test_halo_verification_widens_a_too_small_halo(dask_client, tmp_path):
     """A halo made too narrow on purpose is detected per tile and widened; the result is
     still the single-machine one."""
@@ -551,6 +580,14 @@ def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, co
     assert data[first * size:(first + n) * size] == expected.tobytes()
     assert data[:first * size] == b"\xab" * (first * size)
     assert data[(first + n) * size:] == b"\xab" * (3 * size)
+    # Past the page cache (O_DIRECT for the range's aligned middle, here from an unaligned
+    # offset): the same bytes, nothing outside the range touched.
+    direct = tmp_path / "direct.bin"
+    direct.write_bytes(b"\xab" * ((n + first + 3) * size))
+    pointfan._pointfan.tile_vertices(str(direct), first * size, positions, col, tiles.nodes,
+                                     values, rows0, [None if smooth else x for x in labels], flips,
+                                     size, direct=True)
+    assert direct.read_bytes() == data
     with pytest.raises(ValueError, match="rows"):
         short = [v[:rows0[t] + max(0, counts[t] - 1)] for t, v in enumerate(values)]
         pointfan._pointfan.tile_vertices(str(out), 0, positions, col, tiles.nodes, short, rows0,
@@ -575,6 +612,12 @@ def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, co
                                                [None if smooth else x for x in labels], flips,
                                                size)
         assert len(sub) == count and got.read_bytes() == want.read_bytes()
+        got.write_bytes(b"\xab" * ((count + 2) * size))
+        pointfan._pointfan.tile_vertices_range(str(got), size, layout, start, count, colors,
+                                               tiles.nodes, values, rows,
+                                               [None if smooth else x for x in labels], flips,
+                                               size, direct=True)
+        assert got.read_bytes() == want.read_bytes()
 
 
 @pytest.mark.parametrize("order", ["<", ">"])
