@@ -227,7 +227,8 @@ def _partition_chunk(chunk, index, layout, tiles, halo, folder):
     # reads the chunk itself, into memory the worker keeps from chunk to chunk.
     path = _part_path(folder, index)
     tmp = f"{path}.{uuid.uuid4().hex}.tmp"
-    part = tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi, tmp)
+    part = tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi, tmp,
+                                  direct=tiling.direct_writes())
     os.replace(tmp, path)
     info = _task_info(start_time, cpu_start)
     info["counts"] = part["counts"]
@@ -249,7 +250,8 @@ def _gather_partitions(t, layout, tables, folder):
     raw = core.tile_gather(t, [_part_path(folder, c) for c in range(chunks)],
                            np.arange(chunks, dtype=np.int64) * tables["chunk_points"],
                            parts[:, t:t + 2], tables["own_counts"][:, t],
-                           normals=layout.has_normals, colors=layout.has_colors)
+                           normals=layout.has_normals, colors=layout.has_colors,
+                           direct=tiling.direct_writes())
     return raw.view(_record_dtype(layout))
 
 

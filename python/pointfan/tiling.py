@@ -42,8 +42,9 @@ _NUMPY_CODES = {
 
 @functools.lru_cache(maxsize=1)
 def direct_writes():
-    """Whether this machine's write tasks write their large blocks past the page cache
-    (O_DIRECT): ``POINTFAN_DIRECT_WRITES=1`` or ``0`` says so, else yes exactly where the kernel
+    """Whether this machine's tasks write their large blocks past the page cache (O_DIRECT:
+    the partition's files, read back the same way, and the write stage's vertex blocks):
+    ``POINTFAN_DIRECT_WRITES=1`` or ``0`` says so, else yes exactly where the kernel
     reports its free pages to a host (a virtio-balloon device with feature bit 5, free page
     reporting, the rule of the programs' allocator, apps/pointfan/huge_pages.h). There every
     fresh page of the page cache is a fault in the host: writing 2.4 GB into the page cache
@@ -121,15 +122,15 @@ def read_columns(layout, start, count):
         return layout.read(start, count)
 
 
-def partition_range(layout, start, count, tiles, ext_lo, ext_hi, path):
+def partition_range(layout, start, count, tiles, ext_lo, ext_hi, path, direct=False):
     """Vertices ``[start, start + count)`` sorted into the tiles of ``tiles`` (a KdTiles) with
     halo copies for the extended boxes ``ext_lo``/``ext_hi``, written to ``path`` as the
     partition's run records by the core (``tile_partition_range``, which reads the range itself
-    into memory it keeps from call to call); returns counts (T, 2) and each tile's byte block
-    (bytes, T + 1)."""
+    into memory it keeps from call to call; with ``direct`` past the page cache, see
+    :func:`direct_writes`); returns counts (T, 2) and each tile's byte block (bytes, T + 1)."""
     with _as_tiling_error():
         return _pointfan.tile_partition_range(layout, start, count, tiles.nodes, ext_lo, ext_hi,
-                                              os.fspath(path))
+                                              os.fspath(path), direct=direct)
 
 
 def read_positions_at(layout, indices):

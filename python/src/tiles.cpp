@@ -388,6 +388,67 @@ struct OutputFile {
   }
 };
 
+/// Bytes [a, b) of a file: mapped, or with `direct` read past the page cache (O_DIRECT: the
+/// whole pages covering them, into a page-aligned buffer the thread keeps) where the file
+/// system allows it. The partition's files are written past it on a machine whose fresh
+/// page-cache pages are faults in its host (RangeWriter); reading them through it would make
+/// those pages after all. Throws InputError when the file is shorter than b.
+class BlockReader {
+ public:
+  BlockReader(const std::string& path, std::int64_t a, std::int64_t b, bool direct) {
+    if (direct) {
+      const int fd = ::open(path.c_str(), O_RDONLY | O_DIRECT);
+      if (fd >= 0) {
+        struct Closer {
+          int fd;
+          ~Closer() { ::close(fd); }
+        } closer{fd};
+        const auto page = std::int64_t(kPage);
+        const std::int64_t first = a / page * page, last = (b + page - 1) / page * page;
+        thread_local std::unique_ptr<std::uint8_t, Free> buffer;
+        thread_local std::size_t capacity = 0;
+        if (capacity < std::size_t(last - first)) {
+          void* memory = nullptr;
+          if (::posix_memalign(&memory, kPage, std::size_t(last - first)) != 0)
+            throw std::bad_alloc();
+          buffer.reset(static_cast<std::uint8_t*>(memory));
+          capacity = std::size_t(last - first);
+        }
+        std::size_t done = 0;
+        while (done < std::size_t(last - first)) {
+          const ssize_t got = ::pread(fd, buffer.get() + done, std::size_t(last - first) - done,
+                                      off_t(first) + off_t(done));
+          if (got < 0 && errno == EINTR) continue;
+          if (got < 0) throw InputError(path + ": cannot be read (" + std::strerror(errno) + ")");
+          if (got == 0) break;  // the end of the file
+          done += std::size_t(got);
+        }
+        if (std::int64_t(done) < b - first)
+          throw InputError(path + ": " + std::to_string(first + std::int64_t(done)) +
+                           " bytes, shorter than its blocks (" + std::to_string(b) + ")");
+        data_ = buffer.get() + (a - first);
+        return;
+      }
+    }
+    mapped_ = std::make_unique<pointcloud::FileBytes>(path);
+    if (mapped_->size() < std::uint64_t(b))
+      throw InputError(path + ": " + std::to_string(mapped_->size()) +
+                       " bytes, shorter than its blocks (" + std::to_string(b) + ")");
+    data_ = reinterpret_cast<const std::uint8_t*>(mapped_->data()) + a;
+  }
+  /// The first of the bytes (valid while this reader and, after a direct read, until the
+  /// thread's next direct read).
+  const std::uint8_t* data() const { return data_; }
+
+ private:
+  static constexpr std::size_t kPage = 4096;
+  struct Free {
+    void operator()(std::uint8_t* p) const { std::free(p); }
+  };
+  std::unique_ptr<pointcloud::FileBytes> mapped_;
+  const std::uint8_t* data_ = nullptr;
+};
+
 /// One contiguous byte range of a file written front to back, its 4 KiB-aligned middle with
 /// O_DIRECT (from an aligned buffer of its own) and the unaligned head and tail through the page
 /// cache; all of it through the page cache where `direct` is false or the file system refuses
@@ -484,18 +545,27 @@ class RunWriter {
  public:
   /// `storage` holds the stages and blocks (grown as needed, kept by the caller: a partition
   /// of chunk after chunk allocates them once).
+  /// With `directFd` (the file opened again with O_DIRECT; -1: none), each run's whole 4 KiB
+  /// pages go past the page cache, its first and last partial page through `out` (RangeWriter
+  /// says why); runs end where the next begins, the last at `end`.
   RunWriter(const OutputFile& out, std::vector<std::int64_t> place,
-            std::vector<std::uint8_t>& storage)
+            std::vector<std::uint8_t>& storage, int directFd = -1, std::int64_t end = 0)
       : out_(out),
         place_(std::move(place)),
         runs_(place_.size()),
         stageFill_(runs_, 0),
-        blockFill_(runs_, 0) {
-    if (storage.size() < runs_ * (kStage + kBlock) + kLine)
-      storage.resize(runs_ * (kStage + kBlock) + kLine);
-    const auto at = reinterpret_cast<std::uintptr_t>(storage.data());
-    stages_ = storage.data() + ((kLine - at % kLine) % kLine);
-    blocks_ = stages_ + runs_ * kStage;
+        blockFill_(runs_, 0),
+        directFd_(directFd) {
+    if (directFd_ >= 0) {
+      ends_.assign(place_.begin() + 1, place_.end());
+      ends_.push_back(end);
+    }
+    if (storage.size() < runs_ * (kStage + kBlock) + kPage)
+      storage.resize(runs_ * (kStage + kBlock) + kPage);
+    // The blocks on whole pages (O_DIRECT writes from them), the stages before them.
+    const auto at = reinterpret_cast<std::uintptr_t>(storage.data()) + runs_ * kStage;
+    blocks_ = storage.data() + runs_ * kStage + ((kPage - at % kPage) % kPage);
+    stages_ = blocks_ - runs_ * kStage;
   }
 
   /// Where the next record of `run` goes (room for kMaxRecord bytes); then commit().
@@ -517,7 +587,7 @@ class RunWriter {
   static constexpr std::size_t kMaxRecord = 64;
 
  private:
-  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768;
+  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = 4096;
   std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
   std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * kBlock; }
   void moveLines(std::size_t r) {
@@ -532,17 +602,63 @@ class RunWriter {
   }
   void writeBlock(std::size_t r) {
     if (blockFill_[r] == 0) return;
-    out_.writeAt(blockOf(r), blockFill_[r], off_t(place_[r]));
-    place_[r] += std::int64_t(blockFill_[r]);
-    blockFill_[r] = 0;
+    if (directFd_ < 0) {
+      out_.writeAt(blockOf(r), blockFill_[r], off_t(place_[r]));
+      place_[r] += std::int64_t(blockFill_[r]);
+      blockFill_[r] = 0;
+      return;
+    }
+    // The run's first partial page through the page cache; then its whole pages directly,
+    // from the block's start (on a page, as the block is), keeping what is short of a page
+    // for the next call, and after the run's last whole page the rest through the cache.
+    std::uint8_t* block = blockOf(r);
+    std::size_t fill = blockFill_[r];
+    std::int64_t at = place_[r];
+    const auto page = std::int64_t(kPage);
+    const std::int64_t head = (at + page - 1) / page * page, last = ends_[r] / page * page;
+    auto consume = [&](std::size_t bytes) {
+      std::memmove(block, block + bytes, fill - bytes);
+      fill -= bytes;
+      at += std::int64_t(bytes);
+    };
+    if (at < head) {
+      const std::size_t bytes = std::min(fill, std::size_t(head - at));
+      out_.writeAt(block, bytes, off_t(at));
+      consume(bytes);
+    }
+    if (fill > 0 && at < last) {
+      const std::size_t whole = std::min(fill / kPage * kPage, std::size_t(last - at));
+      if (whole > 0) {
+        writeDirect(block, whole, at);
+        consume(whole);
+      }
+    }
+    if (fill > 0 && at >= last) {
+      out_.writeAt(block, fill, off_t(at));
+      consume(fill);
+    }
+    place_[r] = at;
+    blockFill_[r] = fill;
+  }
+  void writeDirect(const std::uint8_t* data, std::size_t bytes, std::int64_t offset) const {
+    for (std::size_t done = 0; done < bytes;) {
+      const ssize_t w = ::pwrite(directFd_, data + done, bytes - done, off_t(offset) + off_t(done));
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
+      }
+      done += std::size_t(w);
+    }
   }
 
   const OutputFile& out_;
   std::vector<std::int64_t> place_;
   std::size_t runs_;
   std::vector<std::size_t> stageFill_, blockFill_;
-  std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage and block
-  std::uint8_t* blocks_ = nullptr;
+  std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage
+  std::uint8_t* blocks_ = nullptr;  // aligned to a page, as is every block
+  int directFd_ = -1;
+  std::vector<std::int64_t> ends_;  // each run's end (direct writes)
 };
 
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
@@ -752,7 +868,7 @@ struct ChunkPartition {
 void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* nrm,
                     const float* col, const KdNodes& kd, const std::vector<Eigen::Vector3d>& lo,
                     const std::vector<Eigen::Vector3d>& hi, const std::string& file,
-                    ChunkPartition& part) {
+                    ChunkPartition& part, bool direct = false) {
   const std::size_t tiles = lo.size();
   part.owner.resize(n);
   part.rank.resize(n);
@@ -856,7 +972,16 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     }
     part.bytes[tiles] = at;
     static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
-    RunWriter writer(out, std::move(place), part.writerStorage);
+    // Past the page cache where asked (tiling.direct_writes: RangeWriter says why), the runs'
+    // whole pages; not where the file system refuses O_DIRECT.
+    const int directFd = direct ? ::open(file.c_str(), O_WRONLY | O_DIRECT) : -1;
+    struct Closer {
+      int fd;
+      ~Closer() {
+        if (fd >= 0) ::close(fd);
+      }
+    } closeDirect{directFd};
+    RunWriter writer(out, std::move(place), part.writerStorage, directFd, at);
     std::size_t c = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const float* normal = nrm ? nrm + 3 * i : nullptr;
@@ -1201,7 +1326,8 @@ void registerTiles(py::module_& m) {
   m.def(
       "tile_partition_range",
       [](const pointcloud::PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count,
-         py::object nodes, py::object extLo, py::object extHi, const std::string& path) {
+         py::object nodes, py::object extLo, py::object extHi, const std::string& path,
+         bool direct) {
         const KdNodes kd = kdNodes(nodes);
         const auto lo = rowsFromNumpy<double>(extLo, "ext_lo");
         const auto hi = rowsFromNumpy<double>(extHi, "ext_hi");
@@ -1217,7 +1343,7 @@ void registerTiles(py::module_& m) {
           partitionChunk(chunk.positions.data(), chunk.size(),
                          chunk.hasNormals() ? chunk.normals[0].data() : nullptr,
                          chunk.hasColors() ? chunk.colors[0].data() : nullptr, kd, lo, hi, path,
-                         part);
+                         part, direct);
         }
         py::dict out;
         py::array_t<std::int64_t> counts({py::ssize_t(tiles), py::ssize_t(2)});
@@ -1229,16 +1355,17 @@ void registerTiles(py::module_& m) {
         return out;
       },
       py::arg("layout"), py::arg("start"), py::arg("count"), py::arg("nodes"), py::arg("ext_lo"),
-      py::arg("ext_hi"), py::arg("path"),
+      py::arg("ext_hi"), py::arg("path"), py::arg("direct") = false,
       "tile_partition(path=) of vertices [start, start + count) of the binary PLY file of "
       "`layout` (PlyLayout), read by the core as layout.read reads them (normals and colours "
       "where the file has them): counts (T, 2) and bytes (T + 1,). The driver's scan has checked "
-      "that every coordinate is finite.");
+      "that every coordinate is finite. With `direct`, every run's whole pages are written past "
+      "the page cache (O_DIRECT, where the file system allows it); the bytes are the same.");
 
   m.def(
       "tile_gather",
       [](std::int32_t tile, std::vector<std::string> paths, py::object starts, py::object blocks,
-         py::object own, bool normals, bool colors) {
+         py::object own, bool normals, bool colors, bool direct) {
         using I64 = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
         const auto first = I64::ensure(starts), range = I64::ensure(blocks),
                    owned = I64::ensure(own);
@@ -1269,11 +1396,8 @@ void registerTiles(py::module_& m) {
           for (std::size_t c = 0; c < chunks; ++c) {
             const std::int64_t a = range.at(c, 0), b = range.at(c, 1);
             if (b == a) continue;
-            const pointcloud::FileBytes file(paths[c]);
-            if (file.size() < std::uint64_t(b))
-              throw InputError(paths[c] + ": " + std::to_string(file.size()) +
-                               " bytes, shorter than its blocks (" + std::to_string(b) + ")");
-            const auto* block = reinterpret_cast<const std::uint8_t*>(file.data()) + a;
+            const BlockReader file(paths[c], a, b, direct);
+            const std::uint8_t* block = file.data();
             // Own and halo records are each ascending in the chunk: merged, the tile's points
             // come out sorted by global index, chunk after chunk.
             const std::size_t ownCount = std::size_t(owned.data()[c]), haloCount = halo[c];
@@ -1309,13 +1433,14 @@ void registerTiles(py::module_& m) {
         return out;
       },
       py::arg("tile"), py::arg("paths"), py::arg("starts"), py::arg("blocks"), py::arg("own"),
-      py::arg("normals") = false, py::arg("colors") = false,
+      py::arg("normals") = false, py::arg("colors") = false, py::arg("direct") = false,
       "Tile `tile`'s points from the partition files `paths` (chunk c starting at vertex "
       "starts[c], the tile's block at bytes [blocks[c, 0], blocks[c, 1]) holding own[c] own "
       "records, then halo copies; tile_partition's layout) as tile records sorted by global "
       "index: bytes (m * record size,) uint8 to view as the driver's record dtype (id int64, "
       "owner int32, rank uint32, pos, [normal], [colour]; tile_records'). The chunks in order of "
-      "their starts give the order; each block's two ascending runs are merged, no sort.");
+      "their starts give the order; each block's two ascending runs are merged, no sort. With "
+      "`direct`, the blocks are read past the page cache (O_DIRECT, the pages covering them).");
 
   m.def(
       "tile_records",

@@ -456,6 +456,24 @@ def test_the_partition_of_a_file_range_is_that_of_its_arrays(normals, colors, tm
         np.testing.assert_array_equal(got["counts"], want["counts"])
         np.testing.assert_array_equal(got["bytes"], want["bytes"])
         assert ((tmp_path / "range.bin").read_bytes() == (tmp_path / "arrays.bin").read_bytes())
+        # Past the page cache (each run's whole pages with O_DIRECT, its partial first and last
+        # page through the cache): the same file; read back either way, the same tile records.
+        direct = distributed.tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi,
+                                                    tmp_path / "direct.bin", direct=True)
+        np.testing.assert_array_equal(direct["bytes"], want["bytes"])
+        assert ((tmp_path / "direct.bin").read_bytes() == (tmp_path / "arrays.bin").read_bytes())
+        for t in range(tile_count):
+            block = np.array([want["bytes"][t:t + 2]])
+            own = np.array([want["counts"][t, 0]])
+            gathered = [pointfan._pointfan.tile_gather(
+                t, [str(tmp_path / name)], np.array([start]), block, own, normals=normals,
+                colors=colors, direct=way) for name, way in (("arrays.bin", False),
+                                                           ("direct.bin", True))]
+            assert gathered[0].tobytes() == gathered[1].tobytes()
+    with pytest.raises(pointfan.InputError, match="shorter than its blocks"):
+        pointfan._pointfan.tile_gather(0, [str(tmp_path / "direct.bin")], np.array([0]),
+                                       np.array([[0, 10 ** 7 * 28]]), np.array([10 ** 7]),
+                                       direct=True)
     with pytest.raises(distributed.tiling.TilingError, match="beyond the"):
         distributed.tiling.partition_range(layout, n - 10, 20, tiles, ext_lo, ext_hi,
                                            tmp_path / "range.bin")
