@@ -560,8 +560,11 @@ class RunWriter {
       ends_.assign(place_.begin() + 1, place_.end());
       ends_.push_back(end);
     }
-    if (storage.size() < runs_ * (kStage + kBlock) + kPage)
-      storage.resize(runs_ * (kStage + kBlock) + kPage);
+    // O_DIRECT writes wait for the disk: fewer, larger ones (a partition of 10^8 points in
+    // blocks of 32 KiB took 3.4 times as long per point as through the page cache).
+    block_ = directFd_ >= 0 ? kDirectBlock : kBlock;
+    if (storage.size() < runs_ * (kStage + block_) + kPage)
+      storage.resize(runs_ * (kStage + block_) + kPage);
     // The blocks on whole pages (O_DIRECT writes from them), the stages before them.
     const auto at = reinterpret_cast<std::uintptr_t>(storage.data()) + runs_ * kStage;
     blocks_ = storage.data() + runs_ * kStage + ((kPage - at % kPage) % kPage);
@@ -577,7 +580,7 @@ class RunWriter {
   void finish() {
     for (std::size_t r = 0; r < runs_; ++r) {
       moveLines(r);
-      if (blockFill_[r] + stageFill_[r] > kBlock) writeBlock(r);
+      if (blockFill_[r] + stageFill_[r] > block_) writeBlock(r);
       std::memcpy(blockOf(r) + blockFill_[r], stageOf(r), stageFill_[r]);
       blockFill_[r] += stageFill_[r];
       stageFill_[r] = 0;
@@ -588,12 +591,13 @@ class RunWriter {
 
  private:
   static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = 4096;
+  static constexpr std::size_t kDirectBlock = std::size_t(1) << 18;
   std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
-  std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * kBlock; }
+  std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * block_; }
   void moveLines(std::size_t r) {
     const std::size_t lines = stageFill_[r] / kLine * kLine;
     if (lines == 0) return;
-    if (blockFill_[r] + lines > kBlock) writeBlock(r);
+    if (blockFill_[r] + lines > block_) writeBlock(r);
     std::uint8_t* stage = stageOf(r);
     std::memcpy(blockOf(r) + blockFill_[r], stage, lines);
     blockFill_[r] += lines;
@@ -658,6 +662,7 @@ class RunWriter {
   std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage
   std::uint8_t* blocks_ = nullptr;  // aligned to a page, as is every block
   int directFd_ = -1;
+  std::size_t block_ = kBlock;      // bytes per run's block
   std::vector<std::int64_t> ends_;  // each run's end (direct writes)
 };
 
