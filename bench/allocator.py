@@ -8,23 +8,20 @@ machine's default as decided here (the rule of pf::allocator::freePageReporting 
 apps/pointfan/huge_pages.h), so that the name they record is the one the process used.
 """
 
-import glob
+import importlib.util
+import os
 
 HUGE = "huge-pages"
 SYSTEM = "system"
 
-
-def free_page_reporting():
-    """Whether a virtio-balloon device has feature bit 5 (VIRTIO_BALLOON_F_REPORTING)."""
-    for path in glob.glob("/sys/bus/virtio/drivers/virtio_balloon/virtio*/features"):
-        try:
-            with open(path) as f:
-                bits = f.read()
-        except OSError:
-            continue
-        if len(bits) > 5 and bits[5] == "1":
-            return True
-    return False
+# The rule itself lives in the package (python/pointfan/machine.py, pure Python), loaded by its
+# path: these scripts run without the compiled module.
+_spec = importlib.util.spec_from_file_location(
+    "pointfan_machine", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python",
+                                     "pointfan", "machine.py"))
+_machine = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_machine)
+free_page_reporting = _machine.free_page_reporting
 
 
 def machine_default():

@@ -21,7 +21,7 @@ endforeach()
 # copied there whenever they change.
 set(PF_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/pointfan)
 set_target_properties(_pointfan PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PF_PYTHON_PACKAGE_DIR})
-set(PF_PYTHON_FILES __init__.py tiling.py distributed.py)
+set(PF_PYTHON_FILES __init__.py machine.py tiling.py distributed.py)
 set(PF_PYTHON_COPIES)
 foreach(file ${PF_PYTHON_FILES})
   add_custom_command(

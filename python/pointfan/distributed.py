@@ -500,16 +500,17 @@ def _write_vertex_range(chunk, index, layout, tiles, flips, op, folder, out_layo
     labels = [np.load(_tile_path(folder, t, "labels.npy"), mmap_mode="r")
               if present[t] and op in ("normals", "fans") and flips.get(t) else None
               for t in range(len(tiles))]
+    direct = tiling.direct_writes()
     # The core reads the chunk's positions and colours itself, into memory the worker keeps.
     with tiling._as_tiling_error():
         core.tile_vertices_range(out_layout.path, _vertex_bytes(out_layout, first, count)[0],
                                  layout, first, count, "red" in vertex_dtype.names, tiles.nodes,
                                  values, tables["own_before"][index], labels,
                                  [list(flips.get(t, ())) for t in range(len(tiles))],
-                                 vertex_dtype.itemsize, direct=tiling.direct_writes())
+                                 vertex_dtype.itemsize, direct=direct)
     _write_back_vertices(out_layout, first, count)
     info = _task_info(start_time, cpu_start)
-    info["direct"] = tiling.direct_writes()
+    info["direct"] = direct
     return info
 
 

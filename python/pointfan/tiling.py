@@ -16,14 +16,13 @@
 
 import contextlib
 import functools
-import glob
 import math
 import os
 import re
 
 import numpy as np
 
-from . import _pointfan
+from . import _pointfan, machine
 
 #: Quantile of the neighbour distances the halo is sized from: nearly every point's
 #: neighbourhood fits; the rest is caught by the per-tile verification and a retry.
@@ -53,15 +52,7 @@ def direct_writes():
     setting = os.environ.get("POINTFAN_DIRECT_WRITES", "")
     if setting in ("0", "1"):
         return setting == "1"
-    for path in glob.glob("/sys/bus/virtio/drivers/virtio_balloon/virtio*/features"):
-        try:
-            with open(path) as f:
-                bits = f.read()
-        except OSError:
-            continue
-        if len(bits) > 5 and bits[5] == "1":
-            return True
-    return False
+    return machine.free_page_reporting()
 
 
 class TilingError(ValueError):

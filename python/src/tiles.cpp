@@ -364,6 +364,42 @@ struct RunRecords {
   }
 };
 
+/// All `bytes` of `data` at byte `offset` of the open file `fd` (`path` names it in errors).
+void writeAllAt(int fd, const std::string& path, const std::uint8_t* data, std::size_t bytes,
+                off_t offset) {
+  for (std::size_t done = 0; done < bytes;) {
+    const ssize_t w = ::pwrite(fd, data + done, bytes - done, offset + off_t(done));
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+    }
+    done += std::size_t(w);
+  }
+}
+
+/// A descriptor closed when it goes out of scope (-1: none, e.g. an open that failed).
+struct Descriptor {
+  int fd = -1;
+  explicit Descriptor(int descriptor) : fd(descriptor) {}
+  Descriptor(const Descriptor&) = delete;
+  Descriptor& operator=(const Descriptor&) = delete;
+  ~Descriptor() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+/// Memory on whole pages, as O_DIRECT reads and writes need it (BlockReader, RangeWriter).
+constexpr std::size_t kPageBytes = 4096;
+struct FreeAligned {
+  void operator()(std::uint8_t* p) const { std::free(p); }
+};
+using AlignedBytes = std::unique_ptr<std::uint8_t, FreeAligned>;
+AlignedBytes alignedBytes(std::size_t bytes) {
+  void* memory = nullptr;
+  if (::posix_memalign(&memory, kPageBytes, bytes) != 0) throw std::bad_alloc();
+  return AlignedBytes(static_cast<std::uint8_t*>(memory));
+}
+
 /// A file opened for writing, closed when it goes out of scope.
 struct OutputFile {
   std::string path;
@@ -377,14 +413,7 @@ struct OutputFile {
   ~OutputFile() { ::close(fd); }
   /// All `bytes` of `data` at byte `offset`.
   void writeAt(const std::uint8_t* data, std::size_t bytes, off_t offset) const {
-    for (std::size_t done = 0; done < bytes;) {
-      const ssize_t w = ::pwrite(fd, data + done, bytes - done, offset + off_t(done));
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-      }
-      done += std::size_t(w);
-    }
+    writeAllAt(fd, path, data, bytes, offset);
   }
 };
 
@@ -396,39 +425,31 @@ struct OutputFile {
 class BlockReader {
  public:
   BlockReader(const std::string& path, std::int64_t a, std::int64_t b, bool direct) {
-    if (direct) {
-      const int fd = ::open(path.c_str(), O_RDONLY | O_DIRECT);
-      if (fd >= 0) {
-        struct Closer {
-          int fd;
-          ~Closer() { ::close(fd); }
-        } closer{fd};
-        const auto page = std::int64_t(kPage);
-        const std::int64_t first = a / page * page, last = (b + page - 1) / page * page;
-        thread_local std::unique_ptr<std::uint8_t, Free> buffer;
-        thread_local std::size_t capacity = 0;
-        if (capacity < std::size_t(last - first)) {
-          void* memory = nullptr;
-          if (::posix_memalign(&memory, kPage, std::size_t(last - first)) != 0)
-            throw std::bad_alloc();
-          buffer.reset(static_cast<std::uint8_t*>(memory));
-          capacity = std::size_t(last - first);
-        }
-        std::size_t done = 0;
-        while (done < std::size_t(last - first)) {
-          const ssize_t got = ::pread(fd, buffer.get() + done, std::size_t(last - first) - done,
-                                      off_t(first) + off_t(done));
-          if (got < 0 && errno == EINTR) continue;
-          if (got < 0) throw InputError(path + ": cannot be read (" + std::strerror(errno) + ")");
-          if (got == 0) break;  // the end of the file
-          done += std::size_t(got);
-        }
-        if (std::int64_t(done) < b - first)
-          throw InputError(path + ": " + std::to_string(first + std::int64_t(done)) +
-                           " bytes, shorter than its blocks (" + std::to_string(b) + ")");
-        data_ = buffer.get() + (a - first);
-        return;
+    const Descriptor file(direct ? ::open(path.c_str(), O_RDONLY | O_DIRECT) : -1);
+    if (file.fd >= 0) {
+      const auto page = std::int64_t(kPageBytes);
+      const std::int64_t first = a / page * page, last = (b + page - 1) / page * page;
+      const auto bytes = std::size_t(last - first);
+      thread_local AlignedBytes buffer;
+      thread_local std::size_t capacity = 0;
+      if (capacity < bytes) {
+        buffer = alignedBytes(bytes);
+        capacity = bytes;
       }
+      std::size_t done = 0;
+      while (done < bytes) {
+        const ssize_t got =
+            ::pread(file.fd, buffer.get() + done, bytes - done, off_t(first) + off_t(done));
+        if (got < 0 && errno == EINTR) continue;
+        if (got < 0) throw InputError(path + ": cannot be read (" + std::strerror(errno) + ")");
+        if (got == 0) break;  // the end of the file
+        done += std::size_t(got);
+      }
+      if (std::int64_t(done) < b - first)
+        throw InputError(path + ": " + std::to_string(first + std::int64_t(done)) +
+                         " bytes, shorter than its blocks (" + std::to_string(b) + ")");
+      data_ = buffer.get() + (a - first);
+      return;
     }
     mapped_ = std::make_unique<pointcloud::FileBytes>(path);
     if (mapped_->size() < std::uint64_t(b))
@@ -441,10 +462,6 @@ class BlockReader {
   const std::uint8_t* data() const { return data_; }
 
  private:
-  static constexpr std::size_t kPage = 4096;
-  struct Free {
-    void operator()(std::uint8_t* p) const { std::free(p); }
-  };
   std::unique_ptr<pointcloud::FileBytes> mapped_;
   const std::uint8_t* data_ = nullptr;
 };
@@ -462,25 +479,15 @@ class RangeWriter {
  public:
   RangeWriter(const std::string& path, std::int64_t offset, std::int64_t length, bool direct)
       : out_(path, O_WRONLY), at_(offset) {
-    const std::int64_t first = (offset + kAlign - 1) / kAlign * kAlign;
-    const std::int64_t last = (offset + length) / kAlign * kAlign;
+    const auto page = std::int64_t(kPageBytes);
+    const std::int64_t first = (offset + page - 1) / page * page;
+    const std::int64_t last = (offset + length) / page * page;
     if (!direct || last - first < kMinDirect) return;
-    directFd_ = ::open(path.c_str(), O_WRONLY | O_DIRECT);
-    if (directFd_ < 0) return;  // not on this file system: the page cache for all of it
-    void* memory = nullptr;
-    if (::posix_memalign(&memory, kAlign, kBuffer) != 0) {
-      ::close(directFd_);
-      directFd_ = -1;
-      return;
-    }
-    buffer_.reset(static_cast<std::uint8_t*>(memory));
+    direct_.fd = ::open(path.c_str(), O_WRONLY | O_DIRECT);
+    if (direct_.fd < 0) return;  // not on this file system: the page cache for all of it
+    buffer_ = alignedBytes(kBuffer);
     first_ = first;
     last_ = last;
-  }
-  RangeWriter(const RangeWriter&) = delete;
-  RangeWriter& operator=(const RangeWriter&) = delete;
-  ~RangeWriter() {
-    if (directFd_ >= 0) ::close(directFd_);
   }
 
   /// The next `bytes` of the range.
@@ -503,30 +510,18 @@ class RangeWriter {
   }
 
  private:
-  static constexpr std::size_t kAlign = 4096, kBuffer = std::size_t(1) << 22;
+  static constexpr std::size_t kBuffer = std::size_t(1) << 22;
   static constexpr std::int64_t kMinDirect = 1 << 16;  // smaller middles: not worth a descriptor
-  struct Free {
-    void operator()(std::uint8_t* p) const { std::free(p); }
-  };
   // The buffer's bytes end at file offset `end` (aligned: the buffer fills from an aligned
   // offset, in whole buffers, up to last_).
   void flush(std::int64_t end) {
-    const std::int64_t begin = end - std::int64_t(fill_);
-    for (std::size_t done = 0; done < fill_;) {
-      const ssize_t w =
-          ::pwrite(directFd_, buffer_.get() + done, fill_ - done, begin + off_t(done));
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
-      }
-      done += std::size_t(w);
-    }
+    writeAllAt(direct_.fd, out_.path, buffer_.get(), fill_, off_t(end - std::int64_t(fill_)));
     fill_ = 0;
   }
 
   OutputFile out_;
-  int directFd_ = -1;
-  std::unique_ptr<std::uint8_t, Free> buffer_;
+  Descriptor direct_{-1};
+  AlignedBytes buffer_;
   std::size_t fill_ = 0;
   std::int64_t at_ = 0;
   // The aligned middle [first_, last_) goes through buffer_ (empty: no direct part).
@@ -590,7 +585,7 @@ class RunWriter {
   static constexpr std::size_t kMaxRecord = 64;
 
  private:
-  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = 4096;
+  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = kPageBytes;
   static constexpr std::size_t kDirectBlock = std::size_t(1) << 18;
   std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
   std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * block_; }
@@ -633,7 +628,7 @@ class RunWriter {
     if (fill > 0 && at < last) {
       const std::size_t whole = std::min(fill / kPage * kPage, std::size_t(last - at));
       if (whole > 0) {
-        writeDirect(block, whole, at);
+        writeAllAt(directFd_, out_.path, block, whole, off_t(at));
         consume(whole);
       }
     }
@@ -644,17 +639,6 @@ class RunWriter {
     place_[r] = at;
     blockFill_[r] = fill;
   }
-  void writeDirect(const std::uint8_t* data, std::size_t bytes, std::int64_t offset) const {
-    for (std::size_t done = 0; done < bytes;) {
-      const ssize_t w = ::pwrite(directFd_, data + done, bytes - done, off_t(offset) + off_t(done));
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
-      }
-      done += std::size_t(w);
-    }
-  }
-
   const OutputFile& out_;
   std::vector<std::int64_t> place_;
   std::size_t runs_;
@@ -979,14 +963,8 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
     // Past the page cache where asked (tiling.direct_writes: RangeWriter says why), the runs'
     // whole pages; not where the file system refuses O_DIRECT.
-    const int directFd = direct ? ::open(file.c_str(), O_WRONLY | O_DIRECT) : -1;
-    struct Closer {
-      int fd;
-      ~Closer() {
-        if (fd >= 0) ::close(fd);
-      }
-    } closeDirect{directFd};
-    RunWriter writer(out, std::move(place), part.writerStorage, directFd, at);
+    const Descriptor directFile(direct ? ::open(file.c_str(), O_WRONLY | O_DIRECT) : -1);
+    RunWriter writer(out, std::move(place), part.writerStorage, directFile.fd, at);
     std::size_t c = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const float* normal = nrm ? nrm + 3 * i : nullptr;
