@@ -53,6 +53,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <future>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -474,7 +475,12 @@ class BlockReader {
 /// 2.4 GB of vertices at 10^8 points ran at some 160 MB/s into the page cache after the page
 /// cache was dropped, 2 GB/s and more with O_DIRECT (a 2.4 GB probe: 15.0 s against 0.8 s).
 /// The head and tail pages are shared with the neighbouring ranges, which other tasks write:
-/// through the page cache, the kernel merges them.
+/// through the page cache, the kernel merges them. An O_DIRECT write returns when the disk has
+/// the bytes, so each full buffer is written by another thread while the caller fills the next
+/// one (two buffers): at 10^8 points a write task's wall time was 1.75x its CPU time (7.9e-8
+/// against 4.5e-8 s a point), the difference the disk's, waited for buffer after buffer.
+/// finish() waits for the last write and reports its error; without it (an exception on the
+/// way out) the destructor still waits, so no write outlives its buffer.
 class RangeWriter {
  public:
   RangeWriter(const std::string& path, std::int64_t offset, std::int64_t length, bool direct)
@@ -485,9 +491,15 @@ class RangeWriter {
     if (!direct || last - first < kMinDirect) return;
     direct_.fd = ::open(path.c_str(), O_WRONLY | O_DIRECT);
     if (direct_.fd < 0) return;  // not on this file system: the page cache for all of it
-    buffer_ = alignedBytes(kBuffer);
+    buffers_ = {alignedBytes(kBuffer), alignedBytes(kBuffer)};
     first_ = first;
     last_ = last;
+  }
+
+  RangeWriter(const RangeWriter&) = delete;
+  RangeWriter& operator=(const RangeWriter&) = delete;
+  ~RangeWriter() {
+    if (pending_.valid()) pending_.wait();
   }
 
   /// The next `bytes` of the range.
@@ -499,7 +511,7 @@ class RangeWriter {
         out_.writeAt(data, take, off_t(at_));
       } else {
         take = std::min({take, std::size_t(last_ - at_), kBuffer - fill_});
-        std::memcpy(buffer_.get() + fill_, data, take);
+        std::memcpy(buffers_[current_].get() + fill_, data, take);
         fill_ += take;
         if (fill_ == kBuffer || at_ + std::int64_t(take) == last_) flush(at_ + std::int64_t(take));
       }
@@ -509,22 +521,37 @@ class RangeWriter {
     }
   }
 
+  /// Waits for the direct write still under way; throws its error.
+  void finish() {
+    if (pending_.valid()) pending_.get();
+  }
+
  private:
   static constexpr std::size_t kBuffer = std::size_t(1) << 22;
   static constexpr std::int64_t kMinDirect = 1 << 16;  // smaller middles: not worth a descriptor
-  // The buffer's bytes end at file offset `end` (aligned: the buffer fills from an aligned
-  // offset, in whole buffers, up to last_).
+  // The current buffer's bytes end at file offset `end` (aligned: the buffers fill from an
+  // aligned offset, in whole buffers, up to last_). Written by another thread once the write
+  // of the other buffer is done; the caller goes on filling that one.
   void flush(std::int64_t end) {
-    writeAllAt(direct_.fd, out_.path, buffer_.get(), fill_, off_t(end - std::int64_t(fill_)));
+    finish();
+    const std::uint8_t* data = buffers_[current_].get();
+    const std::size_t bytes = fill_;
+    const int fd = direct_.fd;
+    const std::string* path = &out_.path;
+    pending_ = std::async(std::launch::async, [fd, path, data, bytes, end] {
+      writeAllAt(fd, *path, data, bytes, off_t(end - std::int64_t(bytes)));
+    });
+    current_ = 1 - current_;
     fill_ = 0;
   }
 
   OutputFile out_;
   Descriptor direct_{-1};
-  AlignedBytes buffer_;
-  std::size_t fill_ = 0;
+  std::array<AlignedBytes, 2> buffers_;
+  std::size_t current_ = 0, fill_ = 0;
+  std::future<void> pending_;  // the write of buffers_[1 - current_], if one is under way
   std::int64_t at_ = 0;
-  // The aligned middle [first_, last_) goes through buffer_ (empty: no direct part).
+  // The aligned middle [first_, last_) goes through buffers_ (empty: no direct part).
   std::int64_t first_ = 0, last_ = 0;
 };
 
@@ -1098,6 +1125,7 @@ void writeVertexRecords(const std::string& path, std::int64_t offset, const Eige
     }
     out.append(buffer.data(), (i1 - i0) * size);
   }
+  out.finish();
 }
 
 std::size_t vertexRecordSize(const VertexSources& src, bool colors, std::int64_t recordSize) {

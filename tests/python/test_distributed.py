@@ -552,13 +552,17 @@ def test_a_tile_s_faces_copied_and_turned_once_survive_reruns(tmp_path, flipped)
     assert len(distributed._ply_header(vertex_dtype, 5, 10 ** 18)) == len(header)
 
 
-@pytest.mark.parametrize("op,colors", [("fans", False), ("fans", True), ("smooth", True)])
-def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, colors, tmp_path):
+@pytest.mark.parametrize("op,colors,n", [("fans", False, 3000), ("fans", True, 3000),
+                                         ("smooth", True, 3000), ("fans", False, 300_000)])
+def test_a_chunk_s_vertex_records_are_the_tiles_rows_in_the_chunk_s_order(op, colors, n,
+                                                                           tmp_path):
     """tile_vertices (one pass in the core) writes what the NumPy assembly gives: per vertex in
     the chunk's order the next row of its owner tile's results from the chunk's first row on,
-    normals turned for the flipped pieces, colours as rounded uchar, nothing outside the range."""
+    normals turned for the flipped pieces, colours as rounded uchar, nothing outside the range.
+    300,000 records of 36 bytes are more than two of the direct writer's 4 MiB buffers, one
+    written by another thread while the next is filled."""
     rng = np.random.default_rng(3)
-    n, first = 3000, 7
+    first = 7
     positions = rng.random((n, 3))
     col = rng.random((n, 3)).astype(np.float32) if colors else None
     if colors:
