@@ -36,7 +36,8 @@ Reported per size, as medians over the rounds:
 10 iterations; both sides on the sample's positions only, see without_normals) and reduce (keep 0.1) against their commands, the rate figures only (their
 outputs are checked by tests/python/test_distributed.py); --other-ops runs further operators on
 --other-sizes only (scripts/bench tiles: normals, smooth and reduce on 170,000 points in 8
-tiles). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
+tiles), --runs single further runs (scripts/bench tiles: smoothing on 4 x 10^6 points in 4 tiles,
+whose halo of 2 x iterations ring hops is a smaller part of a tile of 10^6 own points). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
 included) on the first size. JSON on --out, a summary on stdout.
 """
 
@@ -167,6 +168,10 @@ def main():
                         "normals,smooth,reduce: every operator's tile rate, at one size)")
     parser.add_argument("--other-sizes", default="170000:8",
                         help="points:tiles of --other-ops (default 170000:8)")
+    parser.add_argument("--runs", default="",
+                        help="further runs, comma separated, each OP@POINTS:TILES (for example "
+                        "smooth@4000000:4: smoothing in tiles of 10^6 own points, as the "
+                        "distributed bench's)")
     parser.add_argument("--out", help="JSON file")
     args = parser.parse_args()
 
@@ -195,6 +200,9 @@ def main():
         other_sizes = [tuple(int(x) for x in s.split(":")) for s in args.other_sizes.split(",")]
         runs = [(op, size) for op in args.ops.split(",") for size in sizes]
         runs += [(op, size) for op in args.other_ops.split(",") if op for size in other_sizes]
+        for run in filter(None, args.runs.split(",")):
+            op, _, size = run.partition("@")
+            runs.append((op, tuple(int(x) for x in size.split(":"))))
         for op, (points, tiles) in runs:
             path = os.path.join(args.data_dir, f"bunny-{points}.ply")
             sample(pointfan_bin, args.mesh, points, path)

@@ -405,28 +405,48 @@ def _process_tile(t, op, layout, chunk_list, tiles, halo, folder, params, tables
     return summary
 
 
-def _compare_tile(t, folder):
-    """Agreement of tile t's normals with their owners' on the shared exact points:
-    [(t, label_t, owner, label_owner, agree, disagree)]."""
+def _compare_tiles(group, folder):
+    """Agreement of the normals of the tiles `group` with their owners' on the shared exact
+    points: [(t, label_t, owner, label_owner, agree, disagree)]. One task compares a group of
+    neighbouring tiles (consecutive in the kd split's order) and reads each owner's results once
+    for all of them: read per tile, an owner's normals and labels (16 bytes a point of the
+    owner) were read by each of its up to 8 neighbours, 3 ms a neighbour at 10^6 points a tile,
+    so that a tile cost what its neighbours' count says, not what its halo holds (12.1x from
+    10^7 to 10^8 points, where the tiles have more neighbours)."""
     start_time, cpu_start = time.perf_counter(), time.process_time()
-    with np.load(_tile_path(folder, t, "done.npz")) as f:
-        owners, rows = f["halo_owner"], f["halo_rows"]
-        normals, labels = f["halo_normals"], f["halo_labels"]
+    results = {}
+
+    def owner_results(u):
+        if u not in results:
+            results[u] = (np.load(_tile_path(folder, u, "normals.npy"), mmap_mode="r"),
+                          np.load(_tile_path(folder, u, "labels.npy"), mmap_mode="r"))
+        return results[u]
+
     edges = []
-    for u in np.unique(owners):
-        sel = owners == u
-        unormals = np.load(_tile_path(folder, int(u), "normals.npy"), mmap_mode="r")
-        ulabels = np.load(_tile_path(folder, int(u), "labels.npy"), mmap_mode="r")
-        at = rows[sel]
-        dots = np.einsum("ij,ij->i", normals[sel], unormals[at])
-        la, lb = labels[sel], np.asarray(ulabels[at])
-        for a, b in set(zip(la.tolist(), lb.tolist())):
-            m = (la == a) & (lb == b)
-            edges.append((t, a, int(u), b, int(np.count_nonzero(dots[m] > 0)),
-                          int(np.count_nonzero(dots[m] < 0))))
+    for t in group:
+        with np.load(_tile_path(folder, t, "done.npz")) as f:
+            owners, rows = f["halo_owner"], f["halo_rows"]
+            normals, labels = f["halo_normals"], f["halo_labels"]
+        for u in np.unique(owners):
+            sel = owners == u
+            unormals, ulabels = owner_results(int(u))
+            at = rows[sel]
+            dots = np.einsum("ij,ij->i", normals[sel], unormals[at])
+            la, lb = labels[sel], np.asarray(ulabels[at])
+            for a, b in set(zip(la.tolist(), lb.tolist())):
+                m = (la == a) & (lb == b)
+                edges.append((t, a, int(u), b, int(np.count_nonzero(dots[m] > 0)),
+                              int(np.count_nonzero(dots[m] < 0))))
     info = _task_info(start_time, cpu_start)
     info["edges"] = edges
     return info
+
+
+def _compare_groups(order, n_workers):
+    """The tiles `order` in groups for _compare_tiles: consecutive in the kd split's order (so
+    neighbours), two groups a worker (a short stage: few tasks, still both workers busy)."""
+    size = max(1, math.ceil(len(order) / (2 * max(1, n_workers))))
+    return [order[i:i + size] for i in range(0, len(order), size)]
 
 
 def _write_back(fd, offset, length):
@@ -1139,8 +1159,9 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         flips, groups = {}, None
         if op in ("normals", "fans"):
             with stages.stage("orientation"):
-                futures = client.map(_compare_tile, order, folder=folder,
-                                     key=[f"compare-{run_key}-{t}" for t in order])
+                groups_of_tiles = _compare_groups(order, n_workers)
+                futures = client.map(_compare_tiles, groups_of_tiles, folder=folder,
+                                     key=[f"compare-{run_key}-{g[0]}" for g in groups_of_tiles])
                 compares = _wait(client, futures, show_progress)
                 edges = [e for c in compares for e in c["edges"]]
                 flips, groups = _solve_orientation(summaries, edges)

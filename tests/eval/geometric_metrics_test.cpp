@@ -195,7 +195,11 @@ TEST(GeometricMetrics, RejectsBadInput) {
   nan.vertices.positions = {{std::numeric_limits<double>::quiet_NaN(), 0, 0}};
   EXPECT_THROW(compareGeometry(reference, nan), InputError);
   // One point is a valid candidate.
-  const auto one = compareGeometry(reference, cloudOnly, GeometricOptions{1000});
+  const auto one = compareGeometry(reference, cloudOnly, [] {
+    GeometricOptions o;
+    o.samples = 1000;
+    return o;
+  }());
   // The centre is at most the chord error nearer to the coarse faces than to the sphere.
   EXPECT_NEAR(one.vertexDistances[0], 1.0, test::uvSphereChordError(1.0, 8, 16));
 }

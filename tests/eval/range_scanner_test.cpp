@@ -286,7 +286,9 @@ TEST(RangeScannerArtifacts, DropoutRemovesTheStatedShareInPatchesAndTouchesNothi
     std::vector<char> removed(a.size(), 0);
     std::size_t count = 0;
     for (std::size_t p = 0; p < a.size(); ++p) {
-      if (b[p] > 0.0f) EXPECT_EQ(b[p], a[p]) << "a kept return is unchanged";
+      if (b[p] > 0.0f) {
+        EXPECT_EQ(b[p], a[p]) << "a kept return is unchanged";
+      }
       removed[p] = a[p] > 0.0f && !(b[p] > 0.0f);
       count += removed[p];
     }

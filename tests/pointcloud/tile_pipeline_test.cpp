@@ -179,7 +179,9 @@ TEST(TilePipeline, RingsWithinHopsAreTheWholeCloudsRings) {
       searched += std::isinf(kth[i]) ? 0 : 1;
     }
     // Only the blocks the hops reach were searched (12,000 points: 12 blocks of 1,024).
-    if (hops == 0) EXPECT_LT(searched, cloud.size());
+    if (hops == 0) {
+      EXPECT_LT(searched, cloud.size());
+    }
     // Some points beyond the hops were left out; at 0 hops the seeds alone have rings.
     const std::size_t seedCount = std::size_t(std::count(seeds.begin(), seeds.end(), 1));
     EXPECT_LT(withRings, cloud.size()) << hops;
