@@ -184,15 +184,24 @@ def main():
     os.environ["PYTHONPATH"] = os.pathsep.join(
         [os.path.join(build, "python")] + [p for p in os.environ.get("PYTHONPATH", "").split(
             os.pathsep) if p])
+    import dask
     from distributed import Client, LocalCluster
 
-    from pointfan import distributed
+    from pointfan import distributed, machine
+
+    # And one malloc setting on both sides: the driver starts its workers keeping the memory a
+    # tile frees (pointfan.machine.KEEP_FREED_MEMORY, which replaces Dask's aggressive trimming),
+    # so the `pointfan` processes run with the same glibc settings (read at their start).
+    # (The environment also makes the nannies take them: a nanny prefers a variable the
+    # environment has over its configuration.)
+    os.environ.update(machine.KEEP_FREED_MEMORY)
 
     os.makedirs(args.data_dir, exist_ok=True)
     sizes = [tuple(int(x) for x in s.split(":")) for s in args.sizes.split(",")]
     start = time.perf_counter()
-    cluster = LocalCluster(n_workers=args.workers, processes=True, threads_per_worker=1,
-                           memory_limit=args.memory_limit, dashboard_address=None)
+    with dask.config.set(machine.keep_freed_memory_config()):
+        cluster = LocalCluster(n_workers=args.workers, processes=True, threads_per_worker=1,
+                               memory_limit=args.memory_limit, dashboard_address=None)
     client = Client(cluster)
     cluster_start = time.perf_counter() - start
     results = []
@@ -305,6 +314,7 @@ def main():
     report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                           "load_average": os.getloadavg()},
               "allocator": "system (pointfan processes and workers alike)",
+              "malloc": machine.KEEP_FREED_MEMORY,
               "smooth_input": "positions only (without_normals)",
               "cluster_start_seconds": cluster_start,
               "cli": {"points": points, "tiles": tiles, "wall": cli_wall},

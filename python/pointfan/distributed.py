@@ -103,7 +103,7 @@ import uuid
 import numpy as np
 
 from . import DEFAULT_ITERATIONS, DEFAULT_K, DEFAULT_MAX_ANGLE_DEG, TAUBIN_LAMBDA, TAUBIN_MU
-from . import tiling
+from . import machine, tiling
 from .tiling import TilingError
 
 #: Query points whose exact neighbour distances size the halo.
@@ -896,17 +896,21 @@ def _worker_probe():
                 problems.append(("path", f"cannot write in {path}"))
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
             os.cpu_count() or 1)
-        return {"host": socket.gethostname(), "cores": cores, "problems": problems}
+        malloc = {name: os.environ.get(name) for name in
+                  ("MALLOC_ARENA_MAX", "MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_")}
+        return {"host": socket.gethostname(), "cores": cores, "problems": problems,
+                "malloc": malloc}
 
     return probe
 
 
-def _check_workers(client, paths):
+def _check_workers(client, paths, facts=None):
     """Raises ClusterError naming every worker that cannot import pointfan or does not see
     `paths` ([(kind, path)] as for _worker_probe), with what to do. Returns the threads each
     machine's tasks may use, {host name: threads}: its cores shared among the Dask threads of
     the workers on it (one worker of one thread on a 16-core machine: 16; one worker per core:
-    1)."""
+    1). With a dict `facts`, also sets facts["keep_freed_memory"] = {"workers": how many run with
+    machine.KEEP_FREED_MEMORY, "of": all}."""
     answers = client.run(_worker_probe(), paths, on_error="return")
     problems, kinds = [], set()
     for address, answer in sorted(answers.items()):
@@ -922,6 +926,11 @@ def _check_workers(client, paths):
                  if what in kinds]
         raise ClusterError("; ".join(problems) + "".join(f": {h}" for h in hints))
     workers = client.scheduler_info().get("workers", {})
+    if facts is not None:
+        facts["keep_freed_memory"] = {
+            "workers": sum(1 for a in answers.values()
+                           if machine.keeps_freed_memory(a.get("malloc") or {})),
+            "of": len(answers)}
     cores, dask_threads = {}, {}
     for address, answer in answers.items():
         host = answer["host"]
@@ -1037,7 +1046,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     base = os.path.abspath(work_dir) if work_dir else out_dir
     folder = tempfile.mkdtemp(prefix="pointfan-work-", dir=base)
     tmp_output = os.path.join(out_dir, f".{os.path.basename(output_path)}.{uuid.uuid4().hex}.tmp")
-    cluster = None
+    cluster = cluster_config = saved_environ = None
     copier = None
     own_client = client is None
     stages = _Stages()
@@ -1069,14 +1078,32 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             if scheduler:
                 client = _connect(scheduler)
             else:
+                import dask
+
+                # Workers that keep the memory a tile frees for the next (machine.py says why):
+                # the setting stays for the cluster's life, for the nannies it starts (and their
+                # restarts of a worker) whenever they read it. In this process's environment too:
+                # a nanny takes a variable the environment already has over its configuration
+                # (and leaves Dask's own there, e.g. from a cluster this process started before).
+                cluster_config = dask.config.set(machine.keep_freed_memory_config())
+                saved_environ = {name: os.environ.get(name) for name in machine.KEEP_FREED_MEMORY}
+                os.environ.update(machine.KEEP_FREED_MEMORY)
                 cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                                       memory_limit=memory_limit, dashboard_address=None
-                                       if not _have_bokeh() else ":0")
+                                       memory_limit=memory_limit,
+                                       dashboard_address=None if not _have_bokeh() else ":0")
                 client = Client(cluster)
             link, why = _dashboard(client)
             log(f"dashboard: {link}" if link else f"dashboard: none ({why})")
+        worker_facts = {}
         threads = _check_workers(client, [("file", layout.path), ("folder", folder),
-                                          ("folder", out_dir)])
+                                          ("folder", out_dir)], worker_facts)
+        kept = worker_facts.get("keep_freed_memory")
+        if kept and kept["workers"] < kept["of"]:
+            log(f"{kept['of'] - kept['workers']} of {kept['of']} workers give the memory a tile "
+                "frees back to the kernel (Dask's MALLOC_TRIM_THRESHOLD_=65536), so every tile "
+                "faults its memory in again; for faster tiles start them after `export "
+                + " ".join(f"{k}={v}" for k, v in machine.KEEP_FREED_MEMORY.items())
+                + "` (docs/cluster.md)")
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         # At least one chunk per worker, so that the reading stages use all of them.
         chunk_list = tiling.chunk_ranges(
@@ -1254,7 +1281,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         index = {
             "op": op, "input": input_path, "output": output_path, "points": layout.count,
             "points_out": vertex_count, "converted_input": converted,
-            "chunks": len(chunk_list), "workers": n_workers, "tile_threads": threads, "tile_points": tile_points,
+            "chunks": len(chunk_list), "workers": n_workers, "tile_threads": threads,
+            "keep_freed_memory": kept, "tile_points": tile_points,
             "k": k, "candidates": kc,
             "bbox_min": bbox_lo.tolist(), "bbox_max": bbox_hi.tolist(),
             "neighbour_radius": {"k": r_k, "candidates": r_c, "quantile": tiling.HALO_QUANTILE,
@@ -1306,6 +1334,13 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             client.close()
         if cluster is not None:
             cluster.close()
+        if cluster_config is not None:
+            cluster_config.__exit__(None, None, None)
+            for name, value in saved_environ.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
 
 
 def _have_bokeh():

@@ -7,6 +7,33 @@ in C++, apps/pointfan/huge_pages.h).
 
 import glob
 
+#: glibc malloc's settings for a process that runs one tile after another (a Dask worker): the
+#: memory a tile frees stays in the process for the next one. Dask's nanny starts its workers
+#: with MALLOC_TRIM_THRESHOLD_=65536 (distributed.nanny.pre-spawn-environ), so that every free
+#: at the top of the heap goes back to the kernel, and glibc maps blocks from 128 KiB to 32 MiB
+#: up (and every larger one) fresh each time: the next tile faults all its memory in again.
+#: Measured (one worker of a LocalCluster, the same 10^6-point tile of the 10^7 terrain four
+#: times, `tile_fans` one thread): 5.56-5.70 s a tile with Dask's setting, 3.61-3.63 s from the
+#: second tile on with these (one arena, no mmap'd blocks, no trimming), on an AMD EPYC virtual
+#: machine whose host faults in every fresh page. The tile's peak stays in the worker (0.7 GiB
+#: at 10^6 points a tile), well within its memory limit.
+KEEP_FREED_MEMORY = {"MALLOC_ARENA_MAX": "1", "MALLOC_MMAP_MAX_": "0",
+                     "MALLOC_TRIM_THRESHOLD_": str(2 ** 40)}
+
+
+def keeps_freed_memory(environ):
+    """Whether a process started with `environ` (a mapping) keeps its freed memory as
+    KEEP_FREED_MEMORY asks."""
+    return all(environ.get(name) == value for name, value in KEEP_FREED_MEMORY.items())
+
+
+def keep_freed_memory_config():
+    """The Dask configuration that starts a nanny's workers with KEEP_FREED_MEMORY (the nanny sets
+    distributed.nanny.pre-spawn-environ before it spawns a worker; glibc reads these once, at a
+    process's first allocation, so a running worker cannot take them)."""
+    return {f"distributed.nanny.pre-spawn-environ.{name}": value
+            for name, value in KEEP_FREED_MEMORY.items()}
+
 
 def free_page_reporting():
     """Whether a virtio-balloon device has feature bit 5 (VIRTIO_BALLOON_F_REPORTING): the kernel

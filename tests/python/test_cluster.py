@@ -341,7 +341,7 @@ def test_a_run_whose_workers_all_leave_stops_with_a_cluster_error(clusters, bunn
     nothing behind."""
     doomed = clusters["doomed"]
     doomed.client().close()  # its worker has joined
-    monkeypatch.setattr(distributed, "_check_workers", lambda client, paths: None)
+    monkeypatch.setattr(distributed, "_check_workers", lambda client, paths, facts=None: None)
     monkeypatch.setattr(distributed, "WORKER_WAIT", 2)
     out = tmp_path / "out.ply"
     start = time.time()

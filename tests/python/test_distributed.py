@@ -8,6 +8,7 @@ Run with Debian's interpreter, which sees Debian's numpy and Dask (a bare `pytho
 """
 
 import glob
+import json
 import os
 import signal
 import socket
@@ -669,3 +670,34 @@ def test_query_points_read_one_by_one_equal_the_core_s_decoding(order, tmp_path)
     np.testing.assert_array_equal(got, expected)
     with pytest.raises(ValueError, match="out of range"):
         distributed.tiling.read_positions_at(layout, [n])
+
+
+def test_the_driver_s_own_workers_keep_the_memory_a_tile_frees(dask_client, tmp_path):
+    """The LocalCluster the driver starts itself (the command line, in a process of its own)
+    runs its workers with machine.KEEP_FREED_MEMORY instead of Dask's
+    MALLOC_TRIM_THRESHOLD_=65536, and the index says so; workers started without it (the
+    test's plain LocalCluster) are counted as not, and the driver's log says how to start them.
+    The output is the same either way."""
+    rng = np.random.default_rng(8)
+    n = 20000
+    path = str(tmp_path / "plane.ply")
+    pointfan.write(path, pointfan.Cloud(np.column_stack([rng.random(n), rng.random(n),
+                                                         0.01 * rng.random(n)])))
+    own = subprocess.run(
+        [sys.executable, "-m", "pointfan.distributed", "normals", path, "--out",
+         str(tmp_path / "own.ply"), "--workers", "1", "--tile-points", str(n // 4),
+         "--work-dir", str(tmp_path), "--index", str(tmp_path / "own.json")],
+        capture_output=True, text=True, timeout=300)
+    assert own.returncode == 0, own.stderr
+    with open(tmp_path / "own.json") as f:
+        assert json.load(f)["keep_freed_memory"] == {"workers": 1, "of": 1}
+    assert "MALLOC_TRIM_THRESHOLD_" not in own.stderr
+    lines = []
+    given = distributed.run("normals", path, str(tmp_path / "given.ply"), client=dask_client,
+                            tile_points=n // 4, work_dir=str(tmp_path), log=lines.append)
+    workers = len(dask_client.scheduler_info()["workers"])
+    assert given["keep_freed_memory"] == {"workers": 0, "of": workers}
+    assert any("docs/cluster.md" in line for line in lines)
+    assert (tmp_path / "own.ply").read_bytes() == (tmp_path / "given.ply").read_bytes()
+    assert distributed.machine.keeps_freed_memory(distributed.machine.KEEP_FREED_MEMORY)
+    assert not distributed.machine.keeps_freed_memory({"MALLOC_TRIM_THRESHOLD_": "65536"})
