@@ -896,6 +896,8 @@ def _worker_probe():
                 problems.append(("path", f"cannot write in {path}"))
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
             os.cpu_count() or 1)
+        # The names of machine.KEEP_FREED_MEMORY, spelt out: this runs where pointfan may not
+        # import (it says so above).
         malloc = {name: os.environ.get(name) for name in
                   ("MALLOC_ARENA_MAX", "MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_")}
         return {"host": socket.gethostname(), "cores": cores, "problems": problems,
