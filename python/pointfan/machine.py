@@ -15,8 +15,9 @@ import glob
 #: Measured (one worker of a LocalCluster, the same 10^6-point tile of the 10^7 terrain four
 #: times, `tile_fans` one thread): 5.56-5.70 s a tile with Dask's setting, 3.61-3.63 s from the
 #: second tile on with these (one arena, no mmap'd blocks, no trimming), on an AMD EPYC virtual
-#: machine whose host faults in every fresh page. The tile's peak stays in the worker (0.7 GiB
-#: at 10^6 points a tile), well within its memory limit.
+#: machine whose host faults in every fresh page. The most a worker has used stays with it (peak
+#: 1.3 GiB a worker in `scripts/bench distributed` at 10^8 points in tiles of 10^6, 0.7 GiB with
+#: Dask's setting), well within its memory limit.
 KEEP_FREED_MEMORY = {"MALLOC_ARENA_MAX": "1", "MALLOC_MMAP_MAX_": "0",
                      "MALLOC_TRIM_THRESHOLD_": str(2 ** 40)}
 
