@@ -37,7 +37,8 @@ Reported per size, as medians over the rounds:
 outputs are checked by tests/python/test_distributed.py); --other-ops runs further operators on
 --other-sizes only (scripts/bench tiles: normals, smooth and reduce on 170,000 points in 8
 tiles), --runs single further runs (scripts/bench tiles: smoothing on 4 x 10^6 points in 4 tiles,
-whose halo of 2 x iterations ring hops is a smaller part of a tile of 10^6 own points). Once, at the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
+whose halo of 2 x iterations ring hops is a smaller part of a tile of 10^6 own points). Once, at
+the end, the whole command line `python3 -m pointfan.distributed` (LocalCluster start
 included) on the first size. JSON on --out, a summary on stdout.
 """
 
