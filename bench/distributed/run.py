@@ -185,7 +185,6 @@ def main():
     os.environ["PYTHONPATH"] = os.pathsep.join(
         [os.path.join(build, "python")] + [p for p in os.environ.get("PYTHONPATH", "").split(
             os.pathsep) if p])
-    import dask
     from distributed import Client, LocalCluster
 
     from pointfan import distributed, machine
@@ -193,14 +192,12 @@ def main():
     # And one malloc setting on both sides: the driver starts its workers keeping the memory a
     # tile frees (pointfan.machine.KEEP_FREED_MEMORY, which replaces Dask's aggressive trimming),
     # so the `pointfan` processes run with the same glibc settings (read at their start).
-    # (The environment also makes the nannies take them: a nanny prefers a variable the
-    # environment has over its configuration.)
     os.environ.update(machine.KEEP_FREED_MEMORY)
 
     os.makedirs(args.data_dir, exist_ok=True)
     sizes = [tuple(int(x) for x in s.split(":")) for s in args.sizes.split(",")]
     start = time.perf_counter()
-    with dask.config.set(machine.keep_freed_memory_config()):
+    with machine.workers_keeping_freed_memory():
         cluster = LocalCluster(n_workers=args.workers, processes=True, threads_per_worker=1,
                                memory_limit=args.memory_limit, dashboard_address=None)
     client = Client(cluster)

@@ -1048,7 +1048,7 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
     base = os.path.abspath(work_dir) if work_dir else out_dir
     folder = tempfile.mkdtemp(prefix="pointfan-work-", dir=base)
     tmp_output = os.path.join(out_dir, f".{os.path.basename(output_path)}.{uuid.uuid4().hex}.tmp")
-    cluster = cluster_config = saved_environ = None
+    cluster = cluster_settings = None
     copier = None
     own_client = client is None
     stages = _Stages()
@@ -1080,16 +1080,11 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             if scheduler:
                 client = _connect(scheduler)
             else:
-                import dask
-
-                # Workers that keep the memory a tile frees for the next (machine.py says why):
-                # the setting stays for the cluster's life, for the nannies it starts (and their
-                # restarts of a worker) whenever they read it. In this process's environment too:
-                # a nanny takes a variable the environment already has over its configuration
-                # (and leaves Dask's own there, e.g. from a cluster this process started before).
-                cluster_config = dask.config.set(machine.keep_freed_memory_config())
-                saved_environ = {name: os.environ.get(name) for name in machine.KEEP_FREED_MEMORY}
-                os.environ.update(machine.KEEP_FREED_MEMORY)
+                # Workers that keep the memory a tile frees for the next (machine.py says why),
+                # for the cluster's whole life: its nannies read the setting when they (re)start
+                # a worker.
+                cluster_settings = machine.workers_keeping_freed_memory()
+                cluster_settings.__enter__()
                 cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
                                        memory_limit=memory_limit,
                                        dashboard_address=None if not _have_bokeh() else ":0")
@@ -1336,13 +1331,8 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
             client.close()
         if cluster is not None:
             cluster.close()
-        if cluster_config is not None:
-            cluster_config.__exit__(None, None, None)
-            for name, value in saved_environ.items():
-                if value is None:
-                    os.environ.pop(name, None)
-                else:
-                    os.environ[name] = value
+        if cluster_settings is not None:
+            cluster_settings.__exit__(None, None, None)
 
 
 def _have_bokeh():

@@ -5,7 +5,9 @@ the benchmarks and the tiled driver apply one rule (the programs' allocator appl
 in C++, apps/pointfan/huge_pages.h).
 """
 
+import contextlib
 import glob
+import os
 
 #: glibc malloc's settings for a process that runs one tile after another (a Dask worker): the
 #: memory a tile frees stays in the process for the next one. Dask's nanny starts its workers
@@ -34,6 +36,28 @@ def keep_freed_memory_config():
     process's first allocation, so a running worker cannot take them)."""
     return {f"distributed.nanny.pre-spawn-environ.{name}": value
             for name, value in KEEP_FREED_MEMORY.items()}
+
+
+@contextlib.contextmanager
+def workers_keeping_freed_memory():
+    """While open, the Dask nannies this process starts (and their restarts of a worker) give
+    their workers KEEP_FREED_MEMORY: through Dask's configuration and this process's environment
+    too, since a nanny takes a variable its environment already has over its configuration (and
+    Dask leaves its own there, e.g. from a cluster this process started before). Both are as
+    they were afterwards."""
+    import dask
+
+    saved = {name: os.environ.get(name) for name in KEEP_FREED_MEMORY}
+    os.environ.update(KEEP_FREED_MEMORY)
+    try:
+        with dask.config.set(keep_freed_memory_config()):
+            yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def free_page_reporting():
