@@ -36,7 +36,10 @@ const char* nonFiniteName(double v) {
 
 }  // namespace
 
-FileBytes::FileBytes(const fs::path& path) {
+namespace {
+
+/// `path` opened read-only, a regular file, with its size; the errors of FileBytes.
+int openInput(const fs::path& path, std::uint64_t& size) {
   const std::string file = path.string();
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
@@ -57,7 +60,17 @@ FileBytes::FileBytes(const fs::path& path) {
     ::close(fd);
     throw InputError(file + ": not a regular file");
   }
-  size_ = static_cast<std::size_t>(st.st_size);
+  size = static_cast<std::uint64_t>(st.st_size);
+  return fd;
+}
+
+}  // namespace
+
+FileBytes::FileBytes(const fs::path& path) {
+  const std::string file = path.string();
+  std::uint64_t size = 0;
+  const int fd = openInput(path, size);
+  size_ = static_cast<std::size_t>(size);
   if (size_ > 0) {
     void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
     if (p == MAP_FAILED) {
@@ -74,6 +87,26 @@ FileBytes::FileBytes(const fs::path& path) {
 
 FileBytes::~FileBytes() {
   if (mapped_) ::munmap(const_cast<char*>(data_), size_);
+}
+
+InputFile::InputFile(const fs::path& path) : file_(path.string()) {
+  fd_ = openInput(path, size_);
+}
+
+InputFile::~InputFile() {
+  ::close(fd_);
+}
+
+std::size_t InputFile::readAt(char* data, std::size_t bytes, std::uint64_t offset) const {
+  std::size_t done = 0;
+  while (done < bytes) {
+    const ssize_t n = ::pread(fd_, data + done, bytes - done, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw InputError(file_ + ": cannot be read (" + std::strerror(errno) + ")");
+    if (n == 0) break;
+    done += static_cast<std::size_t>(n);
+  }
+  return done;
 }
 
 void applyInvalidPolicy(const std::string& file, ReadResult& result, const ReadOptions& options) {

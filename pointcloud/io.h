@@ -87,6 +87,28 @@ class FileBytes {
   bool mapped_ = false;
 };
 
+/// An input file opened for reading at offsets (pread), with FileBytes's errors for one that
+/// cannot be opened. Why beside FileBytes: reading a range of a large file through a mapping
+/// costs a page fault per page (or per fault-around batch) of the page cache; a 48 MB range of
+/// a 2.2 GB file already in the page cache took 13-17 ns a record mapped, 3-5 ns with pread into
+/// a buffer (24-byte records, this project's virtual machine).
+class InputFile {
+ public:
+  explicit InputFile(const std::filesystem::path& path);
+  ~InputFile();
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
+  std::uint64_t size() const { return size_; }
+  /// The bytes read at `offset` into `data`: `bytes`, fewer only where the file ends first.
+  /// Throws InputError "PATH: cannot be read (reason)" on a read error.
+  std::size_t readAt(char* data, std::size_t bytes, std::uint64_t offset) const;
+
+ private:
+  std::string file_;
+  std::uint64_t size_ = 0;  // before fd_: openInput sets it
+  int fd_ = -1;
+};
+
 /// Enforces the non-finite-coordinate rule on a freshly read `result` from `file` (the name
 /// used in messages): without ReadOptions::dropInvalid throws InputError
 /// "FILE: vertex I: coordinate is not finite (nan)"; with it, removes those vertices with all

@@ -132,35 +132,56 @@ void decodePlyVertexRecords(const std::vector<PlyField>& fields, std::size_t rec
 
 namespace {
 
-/// The file of `layout`, mapped, with records [start, start + count) checked to be in it.
-struct VertexRange {
-  FileBytes bytes;
-  const char* records = nullptr;
-
-  VertexRange(const PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count)
-      : bytes(layout.path) {
+/// Records [start, start + count) of the file of `layout`, checked to be in it when opened,
+/// then read with pread (InputFile says why not through a mapping) in blocks of about 1 MiB.
+class VertexRecords {
+ public:
+  VertexRecords(const PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count)
+      : layout_(layout), input_(layout.path), start_(start), count_(count) {
     const std::string& file = layout.path;
     if (start > layout.count || count > layout.count - start)
       throw InputError(file + ": range " + std::to_string(start) + " + " + std::to_string(count) +
                        " is beyond the " + std::to_string(layout.count) + " vertices");
-    const std::uint64_t size = bytes.size();
     const std::uint64_t end =
         saturatingAdd(layout.dataOffset, saturatingMultiply(start + count, layout.recordBytes));
-    if (end > size) {
-      const std::uint64_t held = size <= layout.dataOffset || layout.recordBytes == 0
-                                     ? 0
-                                     : (size - layout.dataOffset) / layout.recordBytes;
-      throw InputError(file + ": truncated at vertex " + std::to_string(std::max(held, start)));
-    }
-    records = bytes.data() + layout.dataOffset + start * layout.recordBytes;
+    if (end > input_.size()) throw truncatedAt(input_.size());
   }
+
+  /// Calls use(records, first, n) for records [first, first + n) of the range, block by block.
+  template <typename Use>
+  void read(Use&& use) const {
+    const std::uint64_t record = layout_.recordBytes;
+    if (count_ == 0 || record == 0) return;
+    const std::uint64_t perBlock = std::max<std::uint64_t>(1, (std::uint64_t(1) << 20) / record);
+    std::vector<char> block(static_cast<std::size_t>(std::min(count_, perBlock) * record));
+    for (std::uint64_t first = 0; first < count_; first += perBlock) {
+      const std::uint64_t n = std::min(perBlock, count_ - first);
+      const std::uint64_t at = layout_.dataOffset + (start_ + first) * record;
+      const auto bytes = static_cast<std::size_t>(n * record);
+      const std::size_t got = input_.readAt(block.data(), bytes, at);
+      if (got < bytes) throw truncatedAt(at + got);  // shortened since it was opened
+      use(static_cast<const char*>(block.data()), first, n);
+    }
+  }
+
+ private:
+  InputError truncatedAt(std::uint64_t size) const {
+    const std::uint64_t record = layout_.recordBytes;
+    const std::uint64_t held =
+        size <= layout_.dataOffset || record == 0 ? 0 : (size - layout_.dataOffset) / record;
+    return InputError(layout_.path + ": truncated at vertex " +
+                      std::to_string(std::max(held, start_)));
+  }
+  const PlyVertexLayout& layout_;
+  const InputFile input_;
+  std::uint64_t start_, count_;
 };
 
 }  // namespace
 
 void readPlyVertexRangeInto(const PlyVertexLayout& layout, std::uint64_t start, std::uint64_t count,
                             PointCloud& cloud) {
-  const VertexRange range(layout, start, count);
+  const VertexRecords records(layout, start, count);
   std::vector<PlyProperty> properties;
   for (const auto& f : layout.fields) {
     PlyProperty p;
@@ -174,12 +195,24 @@ void readPlyVertexRangeInto(const PlyVertexLayout& layout, std::uint64_t start, 
   cloud.scanIds.clear();
   cloud.scanners.clear();
   const PlyVertexRoles roles = plyVertexRoles(layout.path, properties, cloud, false);
-  preparePlyVertices(roles, static_cast<std::size_t>(count), cloud);
-  if (!roles.hasNormals) cloud.normals.clear();
-  if (!roles.hasColors) cloud.colors.clear();
+  // Sized, not filled: every record's position (and normal, colour where the file has them) is
+  // decoded over it, and a kept cloud of the same size is then left as it is (filling 2 x 10^6
+  // positions with zeros first was 4 % of a partition task).
+  const auto n = static_cast<std::size_t>(count);
+  cloud.positions.resize(n);
+  if (roles.hasNormals)
+    cloud.normals.resize(n);
+  else
+    cloud.normals.clear();
+  if (roles.hasColors)
+    cloud.colors.resize(n);
+  else
+    cloud.colors.clear();
   const bool swap = (layout.encoding == PlyEncoding::BinaryBigEndian) == kPlyHostLittleEndian;
-  decodePlyVertexRecords(layout.fields, static_cast<std::size_t>(layout.recordBytes), roles, swap,
-                         range.records, 0, count, cloud);
+  records.read([&](const char* data, std::uint64_t first, std::uint64_t m) {
+    decodePlyVertexRecords(layout.fields, static_cast<std::size_t>(layout.recordBytes), roles, swap,
+                           data, first, m, cloud);
+  });
 }
 
 PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start,
@@ -191,8 +224,13 @@ PointCloud readPlyVertexRange(const PlyVertexLayout& layout, std::uint64_t start
 
 std::vector<char> readPlyVertexRecords(const PlyVertexLayout& layout, std::uint64_t start,
                                        std::uint64_t count) {
-  const VertexRange range(layout, start, count);
-  return std::vector<char>(range.records, range.records + count * layout.recordBytes);
+  const VertexRecords records(layout, start, count);
+  std::vector<char> bytes;
+  bytes.reserve(static_cast<std::size_t>(count * layout.recordBytes));
+  records.read([&](const char* data, std::uint64_t, std::uint64_t n) {
+    bytes.insert(bytes.end(), data, data + n * layout.recordBytes);
+  });
+  return bytes;
 }
 
 void writePlyVertexRecords(const PlyVertexLayout& layout, std::uint64_t start, const char* data,

@@ -49,15 +49,19 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <functional>
 #include <future>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <numeric>
 #include <stdexcept>
+#include <thread>
 #include <unordered_map>
 
 namespace pf::python {
@@ -555,126 +559,203 @@ class RangeWriter {
   std::int64_t first_ = 0, last_ = 0;
 };
 
-/// Records appended to many runs of one file, each run at its own place (the partition's 2T
-/// runs of a chunk). A record is written into its run's small stage (512 bytes; all stages
-/// together stay in the L2 cache); the stage's whole cache lines move to the run's block
-/// (32 KiB) in one copy, and a full block is written at the run's place. Appending straight to
-/// blocks of 2,048 records of every run missed the L2 cache for almost every record at 100
-/// tiles (200 blocks, 14 MB): a chunk of 2 x 10^6 terrain points took 0.11-0.12 s to
-/// partition into a file in memory, 0.09 s this way (0.07 s at 10 tiles both ways). Streaming
-/// (non-temporal) stores into the blocks were no faster.
+/// Records appended to many runs of one file, each run at its own place (the partition's T
+/// runs of a chunk, one a tile). A record is written into its run's small stage (512 bytes; all
+/// stages together stay in the L2 cache); the stage's whole cache lines move to the run's block
+/// in one copy, and a full block is written at the run's place. Appending straight to blocks of
+/// 2,048 records of every run missed the L2 cache for almost every record at 100 tiles (200
+/// blocks, 14 MB): a chunk of 2 x 10^6 terrain points took 0.11-0.12 s to partition into a file
+/// in memory, 0.09 s this way (0.07 s at 10 tiles both ways). Streaming (non-temporal) stores
+/// into the blocks were no faster.
+///
+/// With `directFd` (the file opened again with O_DIRECT; -1: none), each run's whole 4 KiB pages
+/// go past the page cache, its first and last partial page through `out` (RangeWriter says
+/// why); a run ends where the next begins, the last at `end`. A block then covers whole pages
+/// of the file (a run's first block starts at its first byte's place in the page), so that a
+/// full block is written as it is, by a writer thread, while the caller fills a spare block in
+/// its place: an O_DIRECT write returns only when the disk has the bytes, and written by the
+/// caller block after block the disk's time added to the CPU's (at 100 tiles a chunk's wall
+/// time was 1.6x its CPU time, the writes at the end of the chunk alone 7 ns a point).
 class RunWriter {
  public:
   /// `storage` holds the stages and blocks (grown as needed, kept by the caller: a partition
   /// of chunk after chunk allocates them once).
-  /// With `directFd` (the file opened again with O_DIRECT; -1: none), each run's whole 4 KiB
-  /// pages go past the page cache, its first and last partial page through `out` (RangeWriter
-  /// says why); runs end where the next begins, the last at `end`.
   RunWriter(const OutputFile& out, std::vector<std::int64_t> place,
             std::vector<std::uint8_t>& storage, int directFd = -1, std::int64_t end = 0)
       : out_(out),
-        place_(std::move(place)),
-        runs_(place_.size()),
+        base_(std::move(place)),
+        runs_(base_.size()),
         stageFill_(runs_, 0),
         blockFill_(runs_, 0),
+        skip_(runs_, 0),
         directFd_(directFd) {
     if (directFd_ >= 0) {
-      ends_.assign(place_.begin() + 1, place_.end());
+      ends_.assign(base_.begin() + 1, base_.end());
       ends_.push_back(end);
+      for (std::size_t r = 0; r < runs_; ++r) {
+        skip_[r] = std::size_t(base_[r]) % kPage;
+        base_[r] -= std::int64_t(skip_[r]);
+        blockFill_[r] = skip_[r];
+      }
     }
     // O_DIRECT writes wait for the disk: fewer, larger ones (a partition of 10^8 points in
     // blocks of 32 KiB took 3.4 times as long per point as through the page cache).
     block_ = directFd_ >= 0 ? kDirectBlock : kBlock;
-    if (storage.size() < runs_ * (kStage + block_) + kPage)
-      storage.resize(runs_ * (kStage + block_) + kPage);
+    const std::size_t spares = directFd_ >= 0 ? kSpares : 0;
+    const std::size_t blocks = runs_ + spares;
+    if (storage.size() < runs_ * kStage + blocks * block_ + kPage)
+      storage.resize(runs_ * kStage + blocks * block_ + kPage);
     // The blocks on whole pages (O_DIRECT writes from them), the stages before them.
     const auto at = reinterpret_cast<std::uintptr_t>(storage.data()) + runs_ * kStage;
-    blocks_ = storage.data() + runs_ * kStage + ((kPage - at % kPage) % kPage);
-    stages_ = blocks_ - runs_ * kStage;
+    std::uint8_t* first = storage.data() + runs_ * kStage + ((kPage - at % kPage) % kPage);
+    stages_ = first - runs_ * kStage;
+    blocks_.resize(runs_);
+    for (std::size_t r = 0; r < runs_; ++r) blocks_[r] = first + r * block_;
+    for (std::size_t k = 0; k < spares; ++k) free_.push_back(first + (runs_ + k) * block_);
+    if (spares > 0)
+      for (std::size_t k = 0; k < kWriters; ++k) writers_.emplace_back([this] { writeQueued(); });
   }
+
+  RunWriter(const RunWriter&) = delete;
+  RunWriter& operator=(const RunWriter&) = delete;
+  /// Waits for the writes under way (no write outlives its block), also without finish().
+  ~RunWriter() { stopWriter(); }
 
   /// Where the next record of `run` goes (room for kMaxRecord bytes); then commit().
   std::uint8_t* next(std::size_t run) { return stageOf(run) + stageFill_[run]; }
   void commit(std::size_t run, std::size_t bytes) {
     if ((stageFill_[run] += bytes) > kStage - kMaxRecord) moveLines(run);
   }
-  /// Every run's remaining bytes written.
+  /// Every run's remaining bytes written; throws the first write error.
   void finish() {
     for (std::size_t r = 0; r < runs_; ++r) {
       moveLines(r);
-      if (blockFill_[r] + stageFill_[r] > block_) writeBlock(r);
-      std::memcpy(blockOf(r) + blockFill_[r], stageOf(r), stageFill_[r]);
-      blockFill_[r] += stageFill_[r];
+      append(r, stageOf(r), stageFill_[r]);
       stageFill_[r] = 0;
-      writeBlock(r);
+      writeBlock(r, true);
     }
+    stopWriter();
+    if (error_) std::rethrow_exception(error_);
   }
   static constexpr std::size_t kMaxRecord = 64;
 
  private:
   static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = kPageBytes;
-  static constexpr std::size_t kDirectBlock = std::size_t(1) << 18;
+  static constexpr std::size_t kDirectBlock = std::size_t(1) << 18, kSpares = 16, kWriters = 4;
   std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
-  std::uint8_t* blockOf(std::size_t r) { return blocks_ + r * block_; }
+  /// `bytes` at `data` appended to run r's block, a full block written on the way.
+  void append(std::size_t r, const std::uint8_t* data, std::size_t bytes) {
+    while (bytes > 0) {
+      const std::size_t take = std::min(bytes, block_ - blockFill_[r]);
+      std::memcpy(blocks_[r] + blockFill_[r], data, take);
+      blockFill_[r] += take;
+      data += take;
+      bytes -= take;
+      if (blockFill_[r] == block_) writeBlock(r, false);
+    }
+  }
   void moveLines(std::size_t r) {
     const std::size_t lines = stageFill_[r] / kLine * kLine;
     if (lines == 0) return;
-    if (blockFill_[r] + lines > block_) writeBlock(r);
     std::uint8_t* stage = stageOf(r);
-    std::memcpy(blockOf(r) + blockFill_[r], stage, lines);
-    blockFill_[r] += lines;
+    append(r, stage, lines);
     std::memmove(stage, stage + lines, stageFill_[r] - lines);
     stageFill_[r] -= lines;
   }
-  void writeBlock(std::size_t r) {
-    if (blockFill_[r] == 0) return;
+  /// Run r's block written: a full one, or with `last` what it holds (the run's last bytes).
+  void writeBlock(std::size_t r, bool last) {
+    const std::size_t fill = blockFill_[r], skip = skip_[r];
+    std::uint8_t* block = blocks_[r];
+    const std::int64_t base = base_[r];
     if (directFd_ < 0) {
-      out_.writeAt(blockOf(r), blockFill_[r], off_t(place_[r]));
-      place_[r] += std::int64_t(blockFill_[r]);
+      if (fill > 0) out_.writeAt(block, fill, off_t(base));
+      base_[r] += std::int64_t(fill);
       blockFill_[r] = 0;
       return;
     }
-    // The run's first partial page through the page cache; then its whole pages directly,
-    // from the block's start (on a page, as the block is), keeping what is short of a page
-    // for the next call, and after the run's last whole page the rest through the cache.
-    std::uint8_t* block = blockOf(r);
-    std::size_t fill = blockFill_[r];
-    std::int64_t at = place_[r];
+    // File bytes [base + skip, base + fill): whole pages directly (the writer thread), the
+    // run's first and last partial page through the page cache (shared with the neighbouring
+    // runs; the kernel merges them).
     const auto page = std::int64_t(kPage);
-    const std::int64_t head = (at + page - 1) / page * page, last = ends_[r] / page * page;
-    auto consume = [&](std::size_t bytes) {
-      std::memmove(block, block + bytes, fill - bytes);
-      fill -= bytes;
-      at += std::int64_t(bytes);
-    };
-    if (at < head) {
-      const std::size_t bytes = std::min(fill, std::size_t(head - at));
-      out_.writeAt(block, bytes, off_t(at));
-      consume(bytes);
+    const std::int64_t v0 = base + std::int64_t(skip), v1 = base + std::int64_t(fill);
+    const std::int64_t d0 = (v0 + page - 1) / page * page;
+    const std::int64_t d1 = std::min(v1, ends_[r]) / page * page;
+    if (d0 >= d1) {
+      if (v1 > v0) out_.writeAt(block + skip, std::size_t(v1 - v0), off_t(v0));
+    } else {
+      if (d0 > v0) out_.writeAt(block + skip, std::size_t(d0 - v0), off_t(v0));
+      if (v1 > d1) out_.writeAt(block + (d1 - base), std::size_t(v1 - d1), off_t(d1));
+      // The block goes to the writer thread (whole pages from d0 - base, a multiple of a page
+      // from its page-aligned start); the run goes on in a spare block.
+      std::unique_lock<std::mutex> lock(mutex_);
+      queue_.push_back({block, std::size_t(d0 - base), std::size_t(d1 - d0), off_t(d0)});
+      wake_.notify_all();
+      wake_.wait(lock, [&] { return !free_.empty() || error_; });
+      if (error_) std::rethrow_exception(error_);
+      blocks_[r] = free_.back();
+      free_.pop_back();
     }
-    if (fill > 0 && at < last) {
-      const std::size_t whole = std::min(fill / kPage * kPage, std::size_t(last - at));
-      if (whole > 0) {
-        writeAllAt(directFd_, out_.path, block, whole, off_t(at));
-        consume(whole);
+    if (!last) {
+      base_[r] += std::int64_t(block_);
+      blockFill_[r] = 0;
+      skip_[r] = 0;
+    }
+  }
+  struct Write {
+    std::uint8_t* block;
+    std::size_t from, bytes;
+    off_t at;
+  };
+  /// The writer thread: queued blocks written in order, each block then a spare again.
+  void writeQueued() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return !queue_.empty() || stop_; });
+      if (queue_.empty()) return;
+      const Write w = queue_.front();
+      queue_.pop_front();
+      const bool failed = error_ != nullptr;
+      lock.unlock();
+      std::exception_ptr error;
+      try {
+        if (!failed) writeAllAt(directFd_, out_.path, w.block + w.from, w.bytes, w.at);
+      } catch (...) {
+        error = std::current_exception();
       }
+      lock.lock();
+      if (error && !error_) error_ = error;
+      free_.push_back(w.block);
+      wake_.notify_all();
     }
-    if (fill > 0 && at >= last) {
-      out_.writeAt(block, fill, off_t(at));
-      consume(fill);
+  }
+  void stopWriter() {
+    if (writers_.empty()) return;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
     }
-    place_[r] = at;
-    blockFill_[r] = fill;
+    wake_.notify_all();
+    for (auto& w : writers_) w.join();
+    writers_.clear();
   }
   const OutputFile& out_;
-  std::vector<std::int64_t> place_;
+  std::vector<std::int64_t> base_;  // each run's block's first byte in the file
   std::size_t runs_;
   std::vector<std::size_t> stageFill_, blockFill_;
+  std::vector<std::size_t> skip_;   // bytes of the block before the run's first (its first block)
   std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage
-  std::uint8_t* blocks_ = nullptr;  // aligned to a page, as is every block
+  std::vector<std::uint8_t*> blocks_;  // each run's block, on whole pages
   int directFd_ = -1;
   std::size_t block_ = kBlock;      // bytes per run's block
   std::vector<std::int64_t> ends_;  // each run's end (direct writes)
+  // The writer thread (direct writes) and what it shares with the caller, under mutex_.
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<Write> queue_;
+  std::vector<std::uint8_t*> free_;  // spare blocks
+  std::exception_ptr error_;
+  bool stop_ = false;
+  std::vector<std::thread> writers_;
 };
 
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
@@ -878,7 +959,8 @@ struct ChunkPartition {
   std::vector<std::int32_t> owner;
   std::vector<std::uint32_t> rank;
   std::vector<std::int64_t> counts, offsets, members, bytes;
-  std::vector<std::uint8_t> writerStorage;  // RunWriter's stages and blocks
+  std::vector<std::vector<std::int64_t>> halo;  // per tile its halo copies' points, ascending
+  std::vector<std::uint8_t> writerStorage;      // RunWriter's stages and blocks
 };
 
 void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* nrm,
@@ -892,9 +974,9 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
   part.offsets.assign(tiles + 1, 0);
   part.members.clear();
   part.bytes.assign(file.empty() ? 0 : tiles + 1, 0);
-  std::vector<std::vector<std::int64_t>> halo(tiles);
-  // (point, tile) of every halo copy, by point: the file's writing order.
-  std::vector<std::pair<std::uint32_t, std::int32_t>> copies;
+  auto& halo = part.halo;
+  halo.resize(tiles);
+  for (auto& h : halo) h.clear();
   // The halo copies: the tiles whose extended box holds the point, found by walking the
   // split with the largest margin of any tile's extended box beyond its cell.
   double margin = 0;
@@ -951,7 +1033,6 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
       if (p.x() >= l.x() && p.y() >= l.y() && p.z() >= l.z() && p.x() <= h.x() && p.y() <= h.y() &&
           p.z() <= h.z()) {
         halo[std::size_t(u)].push_back(std::int64_t(i));
-        copies.emplace_back(std::uint32_t(i), u);
       }
     }
   }
@@ -969,43 +1050,43 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     for (std::size_t t = 0; t < tiles; ++t)
       std::copy(halo[t].begin(), halo[t].end(), part.members.begin() + cursor[t]);
   } else {
-    // The records straight to the file, in the chunk's order: every point's record
-    // is appended to its owner's run (and to each halo run it is copied to), each run
-    // written at its place (RunWriter). The points are read once in order: gathering
-    // them run by run read the chunk at random, 100 runs apart at 100 tiles.
+    // The records straight to the file: every point's record, in the chunk's order, is
+    // appended to its owner's run, then each tile's halo copies to the same run (they follow
+    // its own points in the file), each run written at its place (RunWriter). The points are
+    // read once in order: gathering them run by run read the chunk at random, 100 runs apart at
+    // 100 tiles. One run a tile, not two: half the stages in the cache and half the partial
+    // pages and writes at the runs' ends.
     if (n > std::size_t(UINT32_MAX))
       throw InputError("tile_partition: a chunk of more than 2^32 points");
     const RunRecords rec{(nrm ? 12u : 0u) + (col ? 12u : 0u)};
     const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
-    // Runs 2t (own) and 2t + 1 (halo copies) of tile t, from their first byte on.
-    std::vector<std::int64_t> place(2 * tiles);
     std::int64_t at = 0;
     for (std::size_t t = 0; t < tiles; ++t) {
       part.bytes[t] = at;
-      place[2 * t] = at;
-      place[2 * t + 1] = at += part.counts[2 * t] * std::int64_t(rec.own());
-      at += part.counts[2 * t + 1] * std::int64_t(rec.halo());
+      at += part.counts[2 * t] * std::int64_t(rec.own()) +
+            part.counts[2 * t + 1] * std::int64_t(rec.halo());
     }
     part.bytes[tiles] = at;
     static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
     // Past the page cache where asked (tiling.direct_writes: RangeWriter says why), the runs'
     // whole pages; not where the file system refuses O_DIRECT.
     const Descriptor directFile(direct ? ::open(file.c_str(), O_WRONLY | O_DIRECT) : -1);
-    RunWriter writer(out, std::move(place), part.writerStorage, directFile.fd, at);
-    std::size_t c = 0;
+    RunWriter writer(out, std::vector<std::int64_t>(part.bytes.begin(), part.bytes.end() - 1),
+                     part.writerStorage, directFile.fd, at);
     for (std::size_t i = 0; i < n; ++i) {
-      const float* normal = nrm ? nrm + 3 * i : nullptr;
-      const float* colour = col ? col + 3 * i : nullptr;
-      const std::size_t r = 2 * std::size_t(part.owner[i]);
-      RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(), normal, colour);
+      const std::size_t r = std::size_t(part.owner[i]);
+      RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(),
+                          nrm ? nrm + 3 * i : nullptr, col ? col + 3 * i : nullptr);
       writer.commit(r, rec.own());
-      for (; c < copies.size() && copies[c].first == i; ++c) {
-        const std::size_t h = 2 * std::size_t(copies[c].second) + 1;
-        RunRecords::fillHalo(writer.next(h), std::uint32_t(i), part.owner[i], part.rank[i],
-                             points[i].data(), normal, colour);
-        writer.commit(h, rec.halo());
-      }
     }
+    for (std::size_t t = 0; t < tiles; ++t)
+      for (const std::int64_t j : halo[t]) {
+        const auto i = std::size_t(j);
+        RunRecords::fillHalo(writer.next(t), std::uint32_t(i), part.owner[i], part.rank[i],
+                             points[i].data(), nrm ? nrm + 3 * i : nullptr,
+                             col ? col + 3 * i : nullptr);
+        writer.commit(t, rec.halo());
+      }
     writer.finish();
     // The file ends where the last run ends, also when that run is empty.
     if (::ftruncate(out.fd, off_t(at)) != 0)

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -686,6 +687,34 @@ TEST(PlyHeader, RangesOfAWrittenCloudReadAsTheWholeFile) {
     EXPECT_TRUE(reused.scalars.empty());
     EXPECT_TRUE(reused.scanIds.empty());
   }
+}
+
+TEST(PlyHeader, ARangeOfManyReadBlocksReadsAsTheWholeFile) {
+  // A range is read in blocks of about 1 MiB: 200,000 points with normals (36-byte records,
+  // 7 MB) cross several block boundaries, none of them on a record's boundary by chance.
+  TempDir dir;
+  PointCloud cloud;
+  std::mt19937 rng(5);
+  std::normal_distribution<float> g;
+  for (int i = 0; i < 200000; ++i) {
+    cloud.positions.emplace_back(0.5 * i, std::sin(double(i)), 1e-3 * i);
+    cloud.normals.push_back(Eigen::Vector3f(g(rng), g(rng), g(rng)).normalized());
+  }
+  writePly(dir / "big.ply", cloud);
+  const PointCloud all = readPly(dir / "big.ply").mesh.vertices;
+  const auto layout = readPlyVertexLayout(dir / "big.ply");
+  ASSERT_TRUE(layout);
+  const std::uint64_t start = 3, count = 199990;
+  const PointCloud part = readPlyVertexRange(*layout, start, count);
+  ASSERT_EQ(part.size(), count);
+  EXPECT_TRUE(
+      std::equal(part.positions.begin(), part.positions.end(), all.positions.begin() + start));
+  EXPECT_TRUE(std::equal(part.normals.begin(), part.normals.end(), all.normals.begin() + start));
+  const std::vector<char> raw = readPlyVertexRecords(*layout, start, count);
+  const std::string file = readBytes(dir / "big.ply");
+  ASSERT_EQ(raw.size(), count * layout->recordBytes);
+  EXPECT_EQ(std::string(raw.begin(), raw.end()),
+            file.substr(layout->dataOffset + start * layout->recordBytes, raw.size()));
 }
 
 }  // namespace

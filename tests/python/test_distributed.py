@@ -434,9 +434,10 @@ def test_the_partition_of_a_file_range_is_that_of_its_arrays(normals, colors, tm
     """tile_partition_range (the partition task: the core reads the chunk itself, into memory
     it keeps from call to call) writes the bytes tile_partition(path=) writes for the same
     vertices read by layout.read, chunk after chunk of different sizes and tile counts (the
-    scratch of one call must not leak into the next)."""
+    scratch of one call must not leak into the next); in 3 tiles of 150,000 points every run
+    of the direct writes fills several of its blocks (256 KiB), handed to the writer threads."""
     rng = np.random.default_rng(9)
-    n = 20_000
+    n = 150_000
     positions = rng.random((n, 3))
     nrm = rng.standard_normal((n, 3)).astype(np.float32) if normals else None
     if normals:
@@ -446,7 +447,8 @@ def test_the_partition_of_a_file_range_is_that_of_its_arrays(normals, colors, tm
     pointfan.write(str(path), pointfan.Cloud(positions, normals=nrm, colors=col))
     layout = distributed.tiling.ply_layout(path)
     assert (layout.has_normals, layout.has_colors) == (normals, colors)
-    for tile_count, (start, count) in [(6, (0, 12_000)), (3, (12_000, 8_000)), (6, (500, 300))]:
+    for tile_count, (start, count) in [(6, (0, 12_000)), (3, (12_000, 8_000)), (6, (500, 300)),
+                                       (3, (0, n))]:
         tiles = distributed.tiling.kd_split(positions[::4], tile_count)
         ext_lo, ext_hi = distributed.tiling.extended_boxes(tiles, 0.04)
         got = distributed.tiling.partition_range(layout, start, count, tiles, ext_lo, ext_hi,
