@@ -49,19 +49,15 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <deque>
 #include <functional>
 #include <future>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <numeric>
 #include <stdexcept>
-#include <thread>
 #include <unordered_map>
 
 namespace pf::python {
@@ -559,203 +555,72 @@ class RangeWriter {
   std::int64_t first_ = 0, last_ = 0;
 };
 
-/// Records appended to many runs of one file, each run at its own place (the partition's T
-/// runs of a chunk, one a tile). A record is written into its run's small stage (512 bytes; all
-/// stages together stay in the L2 cache); the stage's whole cache lines move to the run's block
-/// in one copy, and a full block is written at the run's place. Appending straight to blocks of
-/// 2,048 records of every run missed the L2 cache for almost every record at 100 tiles (200
-/// blocks, 14 MB): a chunk of 2 x 10^6 terrain points took 0.11-0.12 s to partition into a file
-/// in memory, 0.09 s this way (0.07 s at 10 tiles both ways). Streaming (non-temporal) stores
-/// into the blocks were no faster.
-///
-/// With `directFd` (the file opened again with O_DIRECT; -1: none), each run's whole 4 KiB pages
-/// go past the page cache, its first and last partial page through `out` (RangeWriter says
-/// why); a run ends where the next begins, the last at `end`. A block then covers whole pages
-/// of the file (a run's first block starts at its first byte's place in the page), so that a
-/// full block is written as it is, by a writer thread, while the caller fills a spare block in
-/// its place: an O_DIRECT write returns only when the disk has the bytes, and written by the
-/// caller block after block the disk's time added to the CPU's (at 100 tiles a chunk's wall
-/// time was 1.6x its CPU time, the writes at the end of the chunk alone 7 ns a point).
-class RunWriter {
+/// A file of the task's own (a chunk's partition) written front to back, its records filled in
+/// place: with `direct`, past the page cache (RangeWriter says why) in buffers of 4 MiB, each
+/// full one written by another thread while the caller fills the other, the last partial page
+/// padded and the file then cut to its length; through the page cache where `direct` is false
+/// or the file system refuses O_DIRECT. finish() writes the rest and reports the first error;
+/// without it the destructor still waits, so no write outlives its buffer.
+class SequentialFile {
  public:
-  /// `storage` holds the stages and blocks (grown as needed, kept by the caller: a partition
-  /// of chunk after chunk allocates them once).
-  RunWriter(const OutputFile& out, std::vector<std::int64_t> place,
-            std::vector<std::uint8_t>& storage, int directFd = -1, std::int64_t end = 0)
-      : out_(out),
-        base_(std::move(place)),
-        runs_(base_.size()),
-        stageFill_(runs_, 0),
-        blockFill_(runs_, 0),
-        skip_(runs_, 0),
-        directFd_(directFd) {
-    if (directFd_ >= 0) {
-      ends_.assign(base_.begin() + 1, base_.end());
-      ends_.push_back(end);
-      for (std::size_t r = 0; r < runs_; ++r) {
-        skip_[r] = std::size_t(base_[r]) % kPage;
-        base_[r] -= std::int64_t(skip_[r]);
-        blockFill_[r] = skip_[r];
-      }
-    }
-    // O_DIRECT writes wait for the disk: fewer, larger ones (a partition of 10^8 points in
-    // blocks of 32 KiB took 3.4 times as long per point as through the page cache).
-    block_ = directFd_ >= 0 ? kDirectBlock : kBlock;
-    const std::size_t spares = directFd_ >= 0 ? kSpares : 0;
-    const std::size_t blocks = runs_ + spares;
-    if (storage.size() < runs_ * kStage + blocks * block_ + kPage)
-      storage.resize(runs_ * kStage + blocks * block_ + kPage);
-    // The blocks on whole pages (O_DIRECT writes from them), the stages before them.
-    const auto at = reinterpret_cast<std::uintptr_t>(storage.data()) + runs_ * kStage;
-    std::uint8_t* first = storage.data() + runs_ * kStage + ((kPage - at % kPage) % kPage);
-    stages_ = first - runs_ * kStage;
-    blocks_.resize(runs_);
-    for (std::size_t r = 0; r < runs_; ++r) blocks_[r] = first + r * block_;
-    for (std::size_t k = 0; k < spares; ++k) free_.push_back(first + (runs_ + k) * block_);
-    if (spares > 0)
-      for (std::size_t k = 0; k < kWriters; ++k) writers_.emplace_back([this] { writeQueued(); });
+  SequentialFile(const std::string& path, bool direct)
+      : out_(path, O_WRONLY | O_CREAT | O_TRUNC),
+        direct_(direct ? ::open(path.c_str(), O_WRONLY | O_DIRECT) : -1),
+        buffers_{alignedBytes(kBuffer), alignedBytes(kBuffer)} {}
+  SequentialFile(const SequentialFile&) = delete;
+  SequentialFile& operator=(const SequentialFile&) = delete;
+  ~SequentialFile() {
+    if (pending_.valid()) pending_.wait();
   }
 
-  RunWriter(const RunWriter&) = delete;
-  RunWriter& operator=(const RunWriter&) = delete;
-  /// Waits for the writes under way (no write outlives its block), also without finish().
-  ~RunWriter() { stopWriter(); }
-
-  /// Where the next record of `run` goes (room for kMaxRecord bytes); then commit().
-  std::uint8_t* next(std::size_t run) { return stageOf(run) + stageFill_[run]; }
-  void commit(std::size_t run, std::size_t bytes) {
-    if ((stageFill_[run] += bytes) > kStage - kMaxRecord) moveLines(run);
+  /// Where the next `bytes` (at most kMaxRecord) go; then advance(bytes).
+  std::uint8_t* room(std::size_t bytes) {
+    if (fill_ + bytes > kBuffer) flush();
+    return buffers_[current_].get() + fill_;
   }
-  /// Every run's remaining bytes written; throws the first write error.
+  void advance(std::size_t bytes) { fill_ += bytes; }
+
+  /// The rest written and the file cut to the bytes appended; throws the first write error.
   void finish() {
-    for (std::size_t r = 0; r < runs_; ++r) {
-      moveLines(r);
-      append(r, stageOf(r), stageFill_[r]);
-      stageFill_[r] = 0;
-      writeBlock(r, true);
+    const std::int64_t length = written_ + std::int64_t(fill_);
+    std::size_t bytes = fill_;
+    if (direct_.fd >= 0) {
+      bytes = (fill_ + kPageBytes - 1) / kPageBytes * kPageBytes;
+      std::memset(buffers_[current_].get() + fill_, 0, bytes - fill_);
     }
-    stopWriter();
-    if (error_) std::rethrow_exception(error_);
+    if (pending_.valid()) pending_.get();
+    if (bytes > 0) writeAllAt(fd(), out_.path, buffers_[current_].get(), bytes, off_t(written_));
+    if (::ftruncate(out_.fd, off_t(length)) != 0)
+      throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
   }
   static constexpr std::size_t kMaxRecord = 64;
 
  private:
-  static constexpr std::size_t kLine = 64, kStage = 512, kBlock = 32768, kPage = kPageBytes;
-  static constexpr std::size_t kDirectBlock = std::size_t(1) << 18, kSpares = 16, kWriters = 4;
-  std::uint8_t* stageOf(std::size_t r) { return stages_ + r * kStage; }
-  /// `bytes` at `data` appended to run r's block, a full block written on the way.
-  void append(std::size_t r, const std::uint8_t* data, std::size_t bytes) {
-    while (bytes > 0) {
-      const std::size_t take = std::min(bytes, block_ - blockFill_[r]);
-      std::memcpy(blocks_[r] + blockFill_[r], data, take);
-      blockFill_[r] += take;
-      data += take;
-      bytes -= take;
-      if (blockFill_[r] == block_) writeBlock(r, false);
-    }
+  static constexpr std::size_t kBuffer = std::size_t(1) << 22;
+  int fd() const { return direct_.fd >= 0 ? direct_.fd : out_.fd; }
+  // The current buffer's whole pages to the other thread; what is short of a page moves to the
+  // other buffer once its write is done.
+  void flush() {
+    const std::size_t whole = fill_ / kPageBytes * kPageBytes;
+    if (pending_.valid()) pending_.get();
+    const std::uint8_t* data = buffers_[current_].get();
+    const int fd = this->fd();
+    const std::string* path = &out_.path;
+    const auto at = off_t(written_);
+    pending_ = std::async(std::launch::async,
+                          [fd, path, data, whole, at] { writeAllAt(fd, *path, data, whole, at); });
+    std::memcpy(buffers_[1 - current_].get(), data + whole, fill_ - whole);
+    written_ += std::int64_t(whole);
+    fill_ -= whole;
+    current_ = 1 - current_;
   }
-  void moveLines(std::size_t r) {
-    const std::size_t lines = stageFill_[r] / kLine * kLine;
-    if (lines == 0) return;
-    std::uint8_t* stage = stageOf(r);
-    append(r, stage, lines);
-    std::memmove(stage, stage + lines, stageFill_[r] - lines);
-    stageFill_[r] -= lines;
-  }
-  /// Run r's block written: a full one, or with `last` what it holds (the run's last bytes).
-  void writeBlock(std::size_t r, bool last) {
-    const std::size_t fill = blockFill_[r], skip = skip_[r];
-    std::uint8_t* block = blocks_[r];
-    const std::int64_t base = base_[r];
-    if (directFd_ < 0) {
-      if (fill > 0) out_.writeAt(block, fill, off_t(base));
-      base_[r] += std::int64_t(fill);
-      blockFill_[r] = 0;
-      return;
-    }
-    // File bytes [base + skip, base + fill): whole pages directly (the writer thread), the
-    // run's first and last partial page through the page cache (shared with the neighbouring
-    // runs; the kernel merges them).
-    const auto page = std::int64_t(kPage);
-    const std::int64_t v0 = base + std::int64_t(skip), v1 = base + std::int64_t(fill);
-    const std::int64_t d0 = (v0 + page - 1) / page * page;
-    const std::int64_t d1 = std::min(v1, ends_[r]) / page * page;
-    if (d0 >= d1) {
-      if (v1 > v0) out_.writeAt(block + skip, std::size_t(v1 - v0), off_t(v0));
-    } else {
-      if (d0 > v0) out_.writeAt(block + skip, std::size_t(d0 - v0), off_t(v0));
-      if (v1 > d1) out_.writeAt(block + (d1 - base), std::size_t(v1 - d1), off_t(d1));
-      // The block goes to the writer thread (whole pages from d0 - base, a multiple of a page
-      // from its page-aligned start); the run goes on in a spare block.
-      std::unique_lock<std::mutex> lock(mutex_);
-      queue_.push_back({block, std::size_t(d0 - base), std::size_t(d1 - d0), off_t(d0)});
-      wake_.notify_all();
-      wake_.wait(lock, [&] { return !free_.empty() || error_; });
-      if (error_) std::rethrow_exception(error_);
-      blocks_[r] = free_.back();
-      free_.pop_back();
-    }
-    if (!last) {
-      base_[r] += std::int64_t(block_);
-      blockFill_[r] = 0;
-      skip_[r] = 0;
-    }
-  }
-  struct Write {
-    std::uint8_t* block;
-    std::size_t from, bytes;
-    off_t at;
-  };
-  /// The writer thread: queued blocks written in order, each block then a spare again.
-  void writeQueued() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    for (;;) {
-      wake_.wait(lock, [&] { return !queue_.empty() || stop_; });
-      if (queue_.empty()) return;
-      const Write w = queue_.front();
-      queue_.pop_front();
-      const bool failed = error_ != nullptr;
-      lock.unlock();
-      std::exception_ptr error;
-      try {
-        if (!failed) writeAllAt(directFd_, out_.path, w.block + w.from, w.bytes, w.at);
-      } catch (...) {
-        error = std::current_exception();
-      }
-      lock.lock();
-      if (error && !error_) error_ = error;
-      free_.push_back(w.block);
-      wake_.notify_all();
-    }
-  }
-  void stopWriter() {
-    if (writers_.empty()) return;
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    for (auto& w : writers_) w.join();
-    writers_.clear();
-  }
-  const OutputFile& out_;
-  std::vector<std::int64_t> base_;  // each run's block's first byte in the file
-  std::size_t runs_;
-  std::vector<std::size_t> stageFill_, blockFill_;
-  std::vector<std::size_t> skip_;   // bytes of the block before the run's first (its first block)
-  std::uint8_t* stages_ = nullptr;  // aligned to a cache line, as is every stage
-  std::vector<std::uint8_t*> blocks_;  // each run's block, on whole pages
-  int directFd_ = -1;
-  std::size_t block_ = kBlock;      // bytes per run's block
-  std::vector<std::int64_t> ends_;  // each run's end (direct writes)
-  // The writer thread (direct writes) and what it shares with the caller, under mutex_.
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<Write> queue_;
-  std::vector<std::uint8_t*> free_;  // spare blocks
-  std::exception_ptr error_;
-  bool stop_ = false;
-  std::vector<std::thread> writers_;
+
+  OutputFile out_;
+  Descriptor direct_;
+  std::array<AlignedBytes, 2> buffers_;
+  std::size_t current_ = 0, fill_ = 0;
+  std::int64_t written_ = 0;   // bytes handed to writes so far (whole pages)
+  std::future<void> pending_;  // the write of buffers_[1 - current_], if one is under way
 };
 
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
@@ -960,7 +825,7 @@ struct ChunkPartition {
   std::vector<std::uint32_t> rank;
   std::vector<std::int64_t> counts, offsets, members, bytes;
   std::vector<std::vector<std::int64_t>> halo;  // per tile its halo copies' points, ascending
-  std::vector<std::uint8_t> writerStorage;      // RunWriter's stages and blocks
+  std::vector<std::uint32_t> order;             // the points of the file's records, in order
 };
 
 void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* nrm,
@@ -1050,16 +915,26 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     for (std::size_t t = 0; t < tiles; ++t)
       std::copy(halo[t].begin(), halo[t].end(), part.members.begin() + cursor[t]);
   } else {
-    // The records straight to the file: every point's record, in the chunk's order, is
-    // appended to its owner's run, then each tile's halo copies to the same run (they follow
-    // its own points in the file), each run written at its place (RunWriter). The points are
-    // read once in order: gathering them run by run read the chunk at random, 100 runs apart at
-    // 100 tiles. One run a tile, not two: half the stages in the cache and half the partial
-    // pages and writes at the runs' ends.
+    // The records in the file's order, tile after tile (its own points, then its halo copies,
+    // each ascending), filled in place into one sequential writer (SequentialFile: writes of
+    // 4 MiB past the page cache, the disk writing one buffer while the next is filled). The
+    // chunk's points are read in that order, at random, each asked for a few records ahead.
+    // Why not one run a tile, each record appended to its tile's run in the chunk's order (the
+    // points read in order; before 2026-12-21): then every run ended in a partial block written
+    // at the end, and the runs' cache footprint, partial pages and small writes grew with the
+    // tiles. The 50 chunks of 2 x 10^6 terrain points at 100 tiles, partitioned by two
+    // processes at once (/tmp/partstage.py, three rounds alternating): 3.9-5.0 s that way,
+    // 3.0-3.3 s this way (one process's loop over the records: 30-35 ns a point at 10 tiles
+    // and at 100; the page-cache writes of the same records are faster, but see RangeWriter).
     if (n > std::size_t(UINT32_MAX))
       throw InputError("tile_partition: a chunk of more than 2^32 points");
+    auto& order = part.order;
+    order.resize(std::size_t(part.offsets[tiles]));
+    for (std::size_t i = 0; i < n; ++i)
+      order[std::size_t(cursor[std::size_t(part.owner[i])]++)] = std::uint32_t(i);
+    for (std::size_t t = 0; t < tiles; ++t)
+      std::copy(halo[t].begin(), halo[t].end(), order.begin() + cursor[t]);
     const RunRecords rec{(nrm ? 12u : 0u) + (col ? 12u : 0u)};
-    const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
     std::int64_t at = 0;
     for (std::size_t t = 0; t < tiles; ++t) {
       part.bytes[t] = at;
@@ -1067,30 +942,41 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
             part.counts[2 * t + 1] * std::int64_t(rec.halo());
     }
     part.bytes[tiles] = at;
-    static_assert(RunWriter::kMaxRecord >= 36 + 24, "the longest run record fits");
-    // Past the page cache where asked (tiling.direct_writes: RangeWriter says why), the runs'
-    // whole pages; not where the file system refuses O_DIRECT.
-    const Descriptor directFile(direct ? ::open(file.c_str(), O_WRONLY | O_DIRECT) : -1);
-    RunWriter writer(out, std::vector<std::int64_t>(part.bytes.begin(), part.bytes.end() - 1),
-                     part.writerStorage, directFile.fd, at);
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t r = std::size_t(part.owner[i]);
-      RunRecords::fillOwn(writer.next(r), std::uint32_t(i), points[i].data(),
-                          nrm ? nrm + 3 * i : nullptr, col ? col + 3 * i : nullptr);
-      writer.commit(r, rec.own());
-    }
-    for (std::size_t t = 0; t < tiles; ++t)
-      for (const std::int64_t j : halo[t]) {
-        const auto i = std::size_t(j);
-        RunRecords::fillHalo(writer.next(t), std::uint32_t(i), part.owner[i], part.rank[i],
-                             points[i].data(), nrm ? nrm + 3 * i : nullptr,
-                             col ? col + 3 * i : nullptr);
-        writer.commit(t, rec.halo());
+    // Past the page cache where asked (tiling.direct_writes: RangeWriter says why).
+    SequentialFile writer(file, direct);
+    static_assert(SequentialFile::kMaxRecord >= 36 + 24, "the longest record fits");
+    constexpr std::size_t kAhead = 16;
+    const std::size_t m = order.size();
+    for (std::size_t t = 0, k = 0; t < tiles; ++t) {
+      const std::size_t ownEnd = std::size_t(part.offsets[t]) + std::size_t(part.counts[2 * t]);
+      const std::size_t end = std::size_t(part.offsets[t + 1]);
+      for (; k < end; ++k) {
+        if (k + kAhead < m) {
+          const std::size_t ahead = order[k + kAhead];
+          __builtin_prefetch(points + ahead);
+          if (nrm) __builtin_prefetch(nrm + 3 * ahead);
+          if (col) __builtin_prefetch(col + 3 * ahead);
+          if (k + kAhead >= ownEnd) {
+            __builtin_prefetch(&part.owner[ahead]);
+            __builtin_prefetch(&part.rank[ahead]);
+          }
+        }
+        const std::size_t i = order[k];
+        const float* normal = nrm ? nrm + 3 * i : nullptr;
+        const float* colour = col ? col + 3 * i : nullptr;
+        if (k < ownEnd) {
+          RunRecords::fillOwn(writer.room(rec.own()), std::uint32_t(i), points[i].data(), normal,
+                              colour);
+          writer.advance(rec.own());
+        } else {
+          RunRecords::fillHalo(writer.room(rec.halo()), std::uint32_t(i), part.owner[i],
+                               part.rank[i], points[i].data(), normal, colour);
+          writer.advance(rec.halo());
+        }
       }
+    }
+    // The file is `at` bytes long, also when the last tile has no records here.
     writer.finish();
-    // The file ends where the last run ends, also when that run is empty.
-    if (::ftruncate(out.fd, off_t(at)) != 0)
-      throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
   }
 }
 

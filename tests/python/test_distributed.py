@@ -434,10 +434,10 @@ def test_the_partition_of_a_file_range_is_that_of_its_arrays(normals, colors, tm
     """tile_partition_range (the partition task: the core reads the chunk itself, into memory
     it keeps from call to call) writes the bytes tile_partition(path=) writes for the same
     vertices read by layout.read, chunk after chunk of different sizes and tile counts (the
-    scratch of one call must not leak into the next); in 3 tiles of 150,000 points every run
-    of the direct writes fills several of its blocks (256 KiB), handed to the writer threads."""
+    scratch of one call must not leak into the next); 400,000 points in 3 tiles (11 MB of
+    records) fill the direct writer's 4 MiB buffers twice, one written while the next fills."""
     rng = np.random.default_rng(9)
-    n = 150_000
+    n = 400_000
     positions = rng.random((n, 3))
     nrm = rng.standard_normal((n, 3)).astype(np.float32) if normals else None
     if normals:
