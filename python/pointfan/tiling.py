@@ -116,8 +116,8 @@ def read_columns(layout, start, count):
 def partition_range(layout, start, count, tiles, ext_lo, ext_hi, path, direct=False):
     """Vertices ``[start, start + count)`` sorted into the tiles of ``tiles`` (a KdTiles) with
     halo copies for the extended boxes ``ext_lo``/``ext_hi``, written to ``path`` as the
-    partition's run records by the core (``tile_partition_range``, which reads the range itself
-    into memory it keeps from call to call; with ``direct`` past the page cache, see
+    partition's records, tile after tile, by the core (``tile_partition_range``, which reads the
+    range itself into memory it keeps from call to call; with ``direct`` past the page cache, see
     :func:`direct_writes`); returns counts (T, 2) and each tile's byte block (bytes, T + 1)."""
     with _as_tiling_error():
         return _pointfan.tile_partition_range(layout, start, count, tiles.nodes, ext_lo, ext_hi,

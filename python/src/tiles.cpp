@@ -818,7 +818,7 @@ pointcloud::PointCloud& chunkScratch() {
 
 /// One chunk's partition (tile_partition, tile_partition_range): the owner and rank of every
 /// point, the counts per tile (own points, halo copies) and the members' offsets, and either the
-/// members or, with `file`, the run records written there and each tile's bytes. `part`'s
+/// members or, with `file`, the records written there and each tile's bytes. `part`'s
 /// vectors keep their storage from call to call (a thread_local one: no fresh memory per chunk).
 struct ChunkPartition {
   std::vector<std::int32_t> owner;
@@ -1337,8 +1337,8 @@ void registerTiles(py::module_& m) {
       "tile_partition(path=) of vertices [start, start + count) of the binary PLY file of "
       "`layout` (PlyLayout), read by the core as layout.read reads them (normals and colours "
       "where the file has them): counts (T, 2) and bytes (T + 1,). The driver's scan has checked "
-      "that every coordinate is finite. With `direct`, every run's whole pages are written past "
-      "the page cache (O_DIRECT, where the file system allows it); the bytes are the same.");
+      "that every coordinate is finite. With `direct`, the file is written past the page cache "
+      "(O_DIRECT, where the file system allows it); the bytes are the same.");
 
   m.def(
       "tile_gather",
