@@ -923,9 +923,10 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     // points read in order; before 2026-12-21): then every run ended in a partial block written
     // at the end, and the runs' cache footprint, partial pages and small writes grew with the
     // tiles. The 50 chunks of 2 x 10^6 terrain points at 100 tiles, partitioned by two
-    // processes at once (/tmp/partstage.py, three rounds alternating): 3.9-5.0 s that way,
-    // 3.0-3.3 s this way (one process's loop over the records: 30-35 ns a point at 10 tiles
-    // and at 100; the page-cache writes of the same records are faster, but see RangeWriter).
+    // processes at once (bench/distributed/partition.py, rounds alternating between the two
+    // builds): 3.2-3.5 s that way, 2.7-3.3 s this way (one process's loop over the records:
+    // 30-35 ns a point at 10 tiles and at 100; page-cache writes would be faster here but for
+    // the faults in the host, see RangeWriter).
     if (n > std::size_t(UINT32_MAX))
       throw InputError("tile_partition: a chunk of more than 2^32 points");
     auto& order = part.order;

@@ -703,3 +703,24 @@ def test_the_driver_s_own_workers_keep_the_memory_a_tile_frees(dask_client, tmp_
     assert (tmp_path / "own.ply").read_bytes() == (tmp_path / "given.ply").read_bytes()
     assert distributed.machine.keeps_freed_memory(distributed.machine.KEEP_FREED_MEMORY)
     assert not distributed.machine.keeps_freed_memory({"MALLOC_TRIM_THRESHOLD_": "65536"})
+
+
+def test_the_partition_bench_runs_and_refuses_bad_input(tmp_path):
+    """bench/distributed/partition.py (the partition stage alone, several processes at once):
+    one round on a small cloud prints each process's chunks; a missing input exits with 2."""
+    script = os.path.join(os.path.dirname(__file__), "..", "..", "bench", "distributed",
+                          "partition.py")
+    rng = np.random.default_rng(4)
+    path = tmp_path / "cloud.ply"
+    pointfan.write(str(path), pointfan.Cloud(rng.random((30_000, 3))))
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(pointfan.__file__)))
+    done = subprocess.run([sys.executable, script, str(path), "--tiles", "3", "--chunk-points",
+                           "7000", "--rounds", "1", "--work-dir", str(tmp_path / "work")],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "worker 0" in done.stdout and "(3 chunks)" in done.stdout  # chunks 0, 2, 4 of 5
+    assert "(2 chunks)" in done.stdout
+    assert not (tmp_path / "work").exists()
+    missing = subprocess.run([sys.executable, script, str(tmp_path / "none.ply"), "--tiles", "3"],
+                             env=env, capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and "no such file" in missing.stderr
