@@ -555,74 +555,6 @@ class RangeWriter {
   std::int64_t first_ = 0, last_ = 0;
 };
 
-/// A file of the task's own (a chunk's partition) written front to back, its records filled in
-/// place: with `direct`, past the page cache (RangeWriter says why) in buffers of 4 MiB, each
-/// full one written by another thread while the caller fills the other, the last partial page
-/// padded and the file then cut to its length; through the page cache where `direct` is false
-/// or the file system refuses O_DIRECT. finish() writes the rest and reports the first error;
-/// without it the destructor still waits, so no write outlives its buffer.
-class SequentialFile {
- public:
-  SequentialFile(const std::string& path, bool direct)
-      : out_(path, O_WRONLY | O_CREAT | O_TRUNC),
-        direct_(direct ? ::open(path.c_str(), O_WRONLY | O_DIRECT) : -1),
-        buffers_{alignedBytes(kBuffer), alignedBytes(kBuffer)} {}
-  SequentialFile(const SequentialFile&) = delete;
-  SequentialFile& operator=(const SequentialFile&) = delete;
-  ~SequentialFile() {
-    if (pending_.valid()) pending_.wait();
-  }
-
-  /// Where the next `bytes` (at most kMaxRecord) go; then advance(bytes).
-  std::uint8_t* room(std::size_t bytes) {
-    if (fill_ + bytes > kBuffer) flush();
-    return buffers_[current_].get() + fill_;
-  }
-  void advance(std::size_t bytes) { fill_ += bytes; }
-
-  /// The rest written and the file cut to the bytes appended; throws the first write error.
-  void finish() {
-    const std::int64_t length = written_ + std::int64_t(fill_);
-    std::size_t bytes = fill_;
-    if (direct_.fd >= 0) {
-      bytes = (fill_ + kPageBytes - 1) / kPageBytes * kPageBytes;
-      std::memset(buffers_[current_].get() + fill_, 0, bytes - fill_);
-    }
-    if (pending_.valid()) pending_.get();
-    if (bytes > 0) writeAllAt(fd(), out_.path, buffers_[current_].get(), bytes, off_t(written_));
-    if (::ftruncate(out_.fd, off_t(length)) != 0)
-      throw std::runtime_error(out_.path + ": cannot write: " + std::strerror(errno));
-  }
-  static constexpr std::size_t kMaxRecord = 64;
-
- private:
-  static constexpr std::size_t kBuffer = std::size_t(1) << 22;
-  int fd() const { return direct_.fd >= 0 ? direct_.fd : out_.fd; }
-  // The current buffer's whole pages to the other thread; what is short of a page moves to the
-  // other buffer once its write is done.
-  void flush() {
-    const std::size_t whole = fill_ / kPageBytes * kPageBytes;
-    if (pending_.valid()) pending_.get();
-    const std::uint8_t* data = buffers_[current_].get();
-    const int fd = this->fd();
-    const std::string* path = &out_.path;
-    const auto at = off_t(written_);
-    pending_ = std::async(std::launch::async,
-                          [fd, path, data, whole, at] { writeAllAt(fd, *path, data, whole, at); });
-    std::memcpy(buffers_[1 - current_].get(), data + whole, fill_ - whole);
-    written_ += std::int64_t(whole);
-    fill_ -= whole;
-    current_ = 1 - current_;
-  }
-
-  OutputFile out_;
-  Descriptor direct_;
-  std::array<AlignedBytes, 2> buffers_;
-  std::size_t current_ = 0, fill_ = 0;
-  std::int64_t written_ = 0;   // bytes handed to writes so far (whole pages)
-  std::future<void> pending_;  // the write of buffers_[1 - current_], if one is under way
-};
-
 /// The kd split of the driver (pointfan.tiling.KdTiles.nodes): rows (axis, value, left, right),
 /// leaves with axis -1 and the tile in `left`; x < value goes left.
 struct KdNodes {
@@ -818,14 +750,13 @@ pointcloud::PointCloud& chunkScratch() {
 
 /// One chunk's partition (tile_partition, tile_partition_range): the owner and rank of every
 /// point, the counts per tile (own points, halo copies) and the members' offsets, and either the
-/// members or, with `file`, the records written there and each tile's bytes. `part`'s
+/// members and, with `file`, their records written there and each tile's bytes. `part`'s
 /// vectors keep their storage from call to call (a thread_local one: no fresh memory per chunk).
 struct ChunkPartition {
   std::vector<std::int32_t> owner;
   std::vector<std::uint32_t> rank;
   std::vector<std::int64_t> counts, offsets, members, bytes;
   std::vector<std::vector<std::int64_t>> halo;  // per tile its halo copies' points, ascending
-  std::vector<std::uint32_t> order;             // the points of the file's records, in order
 };
 
 void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* nrm,
@@ -908,77 +839,77 @@ void partitionChunk(const Eigen::Vector3d* points, std::size_t n, const float* n
     part.offsets[t + 1] = part.offsets[t] + part.counts[2 * t] + part.counts[2 * t + 1];
     cursor[t] = part.offsets[t];
   }
-  if (file.empty()) {
-    part.members.resize(std::size_t(part.offsets[tiles]));
-    for (std::size_t i = 0; i < n; ++i)
-      part.members[std::size_t(cursor[std::size_t(part.owner[i])]++)] = std::int64_t(i);
-    for (std::size_t t = 0; t < tiles; ++t)
-      std::copy(halo[t].begin(), halo[t].end(), part.members.begin() + cursor[t]);
-  } else {
-    // The records in the file's order, tile after tile (its own points, then its halo copies,
-    // each ascending), filled in place into one sequential writer (SequentialFile: writes of
-    // 4 MiB past the page cache, the disk writing one buffer while the next is filled). The
-    // chunk's points are read in that order, at random, each asked for a few records ahead.
-    // Why not one run a tile, each record appended to its tile's run in the chunk's order (the
-    // points read in order; before 2026-12-21): then every run ended in a partial block written
-    // at the end, and the runs' cache footprint, partial pages and small writes grew with the
-    // tiles. The 50 chunks of 2 x 10^6 terrain points at 100 tiles, partitioned by two
-    // processes at once (bench/distributed/partition.py, rounds alternating between the two
-    // builds): 3.2-3.5 s that way, 2.7-3.3 s this way (one process's loop over the records:
-    // 30-35 ns a point at 10 tiles and at 100; page-cache writes would be faster here but for
-    // the faults in the host, see RangeWriter).
-    if (n > std::size_t(UINT32_MAX))
-      throw InputError("tile_partition: a chunk of more than 2^32 points");
-    auto& order = part.order;
-    order.resize(std::size_t(part.offsets[tiles]));
-    for (std::size_t i = 0; i < n; ++i)
-      order[std::size_t(cursor[std::size_t(part.owner[i])]++)] = std::uint32_t(i);
-    for (std::size_t t = 0; t < tiles; ++t)
-      std::copy(halo[t].begin(), halo[t].end(), order.begin() + cursor[t]);
-    const RunRecords rec{(nrm ? 12u : 0u) + (col ? 12u : 0u)};
-    std::int64_t at = 0;
-    for (std::size_t t = 0; t < tiles; ++t) {
-      part.bytes[t] = at;
-      at += part.counts[2 * t] * std::int64_t(rec.own()) +
-            part.counts[2 * t + 1] * std::int64_t(rec.halo());
-    }
-    part.bytes[tiles] = at;
-    // Past the page cache where asked (tiling.direct_writes: RangeWriter says why).
-    SequentialFile writer(file, direct);
-    static_assert(SequentialFile::kMaxRecord >= 36 + 24, "the longest record fits");
-    constexpr std::size_t kAhead = 16;
-    const std::size_t m = order.size();
-    for (std::size_t t = 0, k = 0; t < tiles; ++t) {
-      const std::size_t ownEnd = std::size_t(part.offsets[t]) + std::size_t(part.counts[2 * t]);
-      const std::size_t end = std::size_t(part.offsets[t + 1]);
-      for (; k < end; ++k) {
-        if (k + kAhead < m) {
-          const std::size_t ahead = order[k + kAhead];
-          __builtin_prefetch(points + ahead);
-          if (nrm) __builtin_prefetch(nrm + 3 * ahead);
-          if (col) __builtin_prefetch(col + 3 * ahead);
-          if (k + kAhead >= ownEnd) {
-            __builtin_prefetch(&part.owner[ahead]);
-            __builtin_prefetch(&part.rank[ahead]);
-          }
-        }
-        const std::size_t i = order[k];
-        const float* normal = nrm ? nrm + 3 * i : nullptr;
-        const float* colour = col ? col + 3 * i : nullptr;
-        if (k < ownEnd) {
-          RunRecords::fillOwn(writer.room(rec.own()), std::uint32_t(i), points[i].data(), normal,
-                              colour);
-          writer.advance(rec.own());
-        } else {
-          RunRecords::fillHalo(writer.room(rec.halo()), std::uint32_t(i), part.owner[i],
-                               part.rank[i], points[i].data(), normal, colour);
-          writer.advance(rec.halo());
+  part.members.resize(std::size_t(part.offsets[tiles]));
+  for (std::size_t i = 0; i < n; ++i)
+    part.members[std::size_t(cursor[std::size_t(part.owner[i])]++)] = std::int64_t(i);
+  for (std::size_t t = 0; t < tiles; ++t)
+    std::copy(halo[t].begin(), halo[t].end(), part.members.begin() + cursor[t]);
+  if (file.empty()) return;
+  // The members' records in their order, tile after tile, into one sequential writer
+  // (RangeWriter: writes of 4 MiB past the page cache, the disk writing one buffer while the
+  // next is filled). The chunk's points are read in that order, at random, each asked for a
+  // few records ahead. Why not one run a tile, each record appended to its tile's run in the
+  // chunk's order (the points read in order; before 2026-12-21): then every run ended in a
+  // partial block written at the end, and the runs' cache footprint, partial pages and small
+  // writes grew with the tiles. The 50 chunks of 2 x 10^6 terrain points at 100 tiles,
+  // partitioned by two processes at once (bench/distributed/partition.py, rounds alternating
+  // between the two builds): 3.2-3.5 s that way, 2.7-3.3 s this way (one process's loop over
+  // the records: 30-35 ns a point at 10 tiles and at 100; page-cache writes would be faster
+  // here but for the faults in the host, see RangeWriter).
+  if (n > std::size_t(UINT32_MAX))
+    throw InputError("tile_partition: a chunk of more than 2^32 points");
+  const RunRecords rec{(nrm ? 12u : 0u) + (col ? 12u : 0u)};
+  std::int64_t at = 0;
+  for (std::size_t t = 0; t < tiles; ++t) {
+    part.bytes[t] = at;
+    at += part.counts[2 * t] * std::int64_t(rec.own()) +
+          part.counts[2 * t + 1] * std::int64_t(rec.halo());
+  }
+  part.bytes[tiles] = at;
+  const OutputFile out(file, O_WRONLY | O_CREAT | O_TRUNC);
+  // Past the page cache where asked (tiling.direct_writes: RangeWriter says why).
+  RangeWriter writer(file, 0, at, direct);
+  constexpr std::size_t kStage = 1 << 16, kAhead = 16;
+  std::uint8_t stage[kStage];
+  std::size_t fill = 0;
+  const auto& members = part.members;
+  const std::size_t m = members.size();
+  for (std::size_t t = 0, k = 0; t < tiles; ++t) {
+    const std::size_t ownEnd = std::size_t(part.offsets[t]) + std::size_t(part.counts[2 * t]);
+    const std::size_t end = std::size_t(part.offsets[t + 1]);
+    for (; k < end; ++k) {
+      if (k + kAhead < m) {
+        const auto ahead = std::size_t(members[k + kAhead]);
+        __builtin_prefetch(points + ahead);
+        if (nrm) __builtin_prefetch(nrm + 3 * ahead);
+        if (col) __builtin_prefetch(col + 3 * ahead);
+        if (k + kAhead >= ownEnd) {
+          __builtin_prefetch(&part.owner[ahead]);
+          __builtin_prefetch(&part.rank[ahead]);
         }
       }
+      const auto i = std::size_t(members[k]);
+      const float* normal = nrm ? nrm + 3 * i : nullptr;
+      const float* colour = col ? col + 3 * i : nullptr;
+      if (k < ownEnd) {
+        RunRecords::fillOwn(stage + fill, std::uint32_t(i), points[i].data(), normal, colour);
+        fill += rec.own();
+      } else {
+        RunRecords::fillHalo(stage + fill, std::uint32_t(i), part.owner[i], part.rank[i],
+                             points[i].data(), normal, colour);
+        fill += rec.halo();
+      }
+      if (fill > kStage - 64) {  // room for the longest record (36 + 24 bytes)
+        writer.append(stage, fill);
+        fill = 0;
+      }
     }
-    // The file is `at` bytes long, also when the last tile has no records here.
-    writer.finish();
   }
+  writer.append(stage, fill);
+  writer.finish();
+  // The file is `at` bytes long, also when the last tile has no records here.
+  if (::ftruncate(out.fd, off_t(at)) != 0)
+    throw std::runtime_error(file + ": cannot write: " + std::strerror(errno));
 }
 
 /// The tiles' rows for one chunk of the write stage (tile_vertices, tile_vertices_range): per
@@ -1284,6 +1215,7 @@ void registerTiles(py::module_& m) {
         out["counts"] = moveToNumpy<std::int64_t>(std::move(part.counts), {py::ssize_t(tiles), 2});
         out["offsets"] =
             moveToNumpy<std::int64_t>(std::move(part.offsets), {py::ssize_t(tiles + 1)});
+        if (!file.empty()) part.members.clear();  // written to the file instead
         const auto m = static_cast<py::ssize_t>(part.members.size());
         out["members"] = moveToNumpy<std::int64_t>(std::move(part.members), {m});
         const auto b = static_cast<py::ssize_t>(part.bytes.size());
