@@ -262,6 +262,7 @@ class Reducer {
   // (kNoSlot: none), marks_[a].slot = a's slot among its member's affected points.
   static constexpr std::uint32_t kNoSlot = std::numeric_limits<std::uint32_t>::max();
   std::vector<Speculation> spec_;
+  std::vector<std::atomic<std::uint8_t>> ready_;  // spec_[j] is computed
   // Both in one entry: a batch member reads them together, one cache miss per point.
   struct Mark {
     std::uint32_t member = kNoSlot;
@@ -308,7 +309,12 @@ void Reducer::appendRecord(std::uint32_t id, const std::vector<float>& gamma,
 
 // Member j of a batch from the state at the batch's start, as the one-at-a-time order computes
 // it after members 0 .. j-1 (see run()): the new rings of the points whose ring held del, M
-// around them, del's detail record. Writes only spec_[j]: members run on both threads at once.
+// around them, del's detail record. Writes only spec_[j]: members run on both threads at once,
+// and the loop's thread commits the earlier ones meanwhile (runBatch). A commit of member i
+// writes the rows of its affected points, del_i's flag and the tree: a later member j reads
+// none of those rows (affected_i lies in U_i, and j reads rows of U_j and of ring members of U_j,
+// which would put that point in U_i too), reads the flags atomically and searches the tree
+// with nearestConcurrently.
 void Reducer::speculate(std::uint32_t j) {
   Speculation& s = spec_[j];
   s.valid = true;
@@ -361,13 +367,19 @@ void Reducer::speculate(std::uint32_t j) {
     const std::uint32_t* cached = candidates_.data() + std::size_t(a) * candidatesPerPoint_;
     std::uint32_t* list = s.lists.data() + idx * candidatesPerPoint_;
     std::uint32_t kept = 0;
+    // Earlier members are committed (deleted) meanwhile, by the loop's thread: a flag read
+    // before that keeps one in the list, where it is caught below if it matters (an earlier
+    // member among the first `want`) and skipped later if not, as in any cached list.
     for (std::uint32_t c = 0; c < candidateCount_[a]; ++c)
-      if (!deleted_[cached[c]] && cached[c] != s.del) list[kept++] = cached[c];
+      if (!__atomic_load_n(&deleted_[cached[c]], __ATOMIC_RELAXED) && cached[c] != s.del)
+        list[kept++] = cached[c];
     if (kept < want) {
-      // The tree holds the batch's members still: the answer, without del, is the list of the
-      // present points at j's turn as computeRing would find it unless an earlier member lies
-      // among its first `want` (checked below).
-      knn_->nearest(pos_[a], candidatesPerPoint_, a, found);
+      // The tree's answer lists the nearest points of a set between the present ones at j's
+      // turn and those of the batch's start (earlier members may still be in it, see
+      // MutableKnn::nearestConcurrently): without del, the list of the present points at j's
+      // turn as computeRing would find it unless an earlier member lies among its first `want`
+      // (checked below).
+      knn_->nearestConcurrently(pos_[a], candidatesPerPoint_, a, deleted_.data(), found);
       kept = 0;
       for (std::uint32_t q : found)
         if (q != s.del) list[kept++] = q;
@@ -558,15 +570,23 @@ ReductionResult Reducer::run() {
   // (some 10 us each) shared with no per-item contention, and batches rarely break early (14.4
   // deletions per batch at 170,000 points). Measured (--keep 0.1, bunny samples, medians of 3,
   // idle machine): 10^6 points 13.0 s against 16.8 s, 170,000 1.82 s against 2.39 s (whole
-  // process; under load see Speculation in reduction_workers.h).
+  // process; under load see Speculation in reduction_workers.h). The loop's thread commits a
+  // member as soon as it is computed, while the others still are: before, it did the commits
+  // alone after the last member, and the other thread, having shared the members evenly, waited
+  // (1.4-2.3 s idle of 10.4 s at 10^6 points). The deletion loop on 10^6 points sampled from
+  // bunny00.off (seed 1), alternating: 10.5-10.9 s -> 9.7-9.8 s, the same output.
   constexpr std::uint32_t kBatch = 16;
   const bool batching = ahead && !angle_;
   std::vector<std::uint32_t> marked;  // the points marks_ names, to clear after a batch
   if (batching) {
     spec_.resize(kBatch);
+    ready_ = std::vector<std::atomic<std::uint8_t>>(kBatch);
     marks_.assign(n_, Mark{});
   }
-  auto speculateMember = [&](std::uint32_t j) { speculate(j); };
+  auto speculateMember = [&](std::uint32_t j) {
+    speculate(j);
+    ready_[j].store(1, std::memory_order_release);
+  };
   // Commits member s: the state after deleting s.del, as the one-at-a-time step below leaves it.
   auto commit = [&](const Speculation& s) {
     const std::uint32_t del = s.del;
@@ -645,25 +665,37 @@ ReductionResult Reducer::run() {
         marks_[s.affected[idx]].slot = std::uint32_t(idx);
       ++count;
     }
-    ahead->split(count, speculateMember);
-    // The heap entries the commits move, fetched at once (see the one-at-a-time step).
-    for (std::uint32_t j = 0; j < count; ++j)
+    // The heap entries and the rows the commits move, fetched at once (see the one-at-a-time
+    // step; with the rows: 10^6 bunny points 10.9 -> 10.6 s, alternating).
+    for (std::uint32_t j = 0; j < count; ++j) {
       for (std::uint32_t b : spec_[j].update) queue.prefetch(b);
-    std::uint32_t committed = 0;
-    for (; committed < count; ++committed) {
-      const Speculation& s = spec_[committed];
-      if (!s.valid) break;
-      if (committed > 0 && !queue.empty() &&
-          !before({info[s.del], s.del}, {info[queue.top()], queue.top()}))
-        break;
-      commit(s);
-      ++result.batchedDeletions;
-      if (s.last) {
-        ++committed;
-        break;
+      for (std::uint32_t a : spec_[j].affected) {
+        __builtin_prefetch(&requested[a]);
+        __builtin_prefetch(&ringLen_[a]);
+        __builtin_prefetch(ringIds_.data() + std::size_t(a) * ringCap_);
       }
     }
-
+    for (std::uint32_t j = 0; j < count; ++j) ready_[j].store(0, std::memory_order_relaxed);
+    // Members are committed as soon as they are ready, in order, while the others are still
+    // being computed (see speculate: a commit writes nothing a later member reads).
+    std::uint32_t committed = 0;
+    bool open = true;
+    auto commitReady = [&] {
+      while (open && committed < count && ready_[committed].load(std::memory_order_acquire)) {
+        const Speculation& s = spec_[committed];
+        if (!s.valid || (committed > 0 && !queue.empty() &&
+                         !before({info[s.del], s.del}, {info[queue.top()], queue.top()}))) {
+          open = false;
+          break;
+        }
+        commit(s);
+        ++result.batchedDeletions;
+        ++committed;
+        if (s.last) open = false;
+      }
+    };
+    ahead->split(count, speculateMember, commitReady);
+    commitReady();
     for (std::uint32_t j = committed; j < count; ++j) queue.set(spec_[j].del, info[spec_[j].del]);
     for (std::uint32_t p : marked) marks_[p].member = kNoSlot;
     for (std::uint32_t j = 0; j < count; ++j)

@@ -138,8 +138,14 @@ class RefillAhead {
   /// them all to this thread. Small jobs run here alone (two items are not worth a hand-over).
   template <typename F>
   void split(std::uint32_t n, F& body) {
+    split(n, body, [] {});
+  }
+  /// split(), with poll() run on this thread before each item it takes and while it waits for
+  /// the server's: work of this thread's own that may overlap the items.
+  template <typename F, typename G>
+  void split(std::uint32_t n, F& body, G&& poll) {
     if (n < kMinSplit || n > kClaimMask) {
-      for (std::uint32_t j = 0; j < n; ++j) body(j);
+      for (std::uint32_t j = 0; j < n; ++j) poll(), body(j);
       return;
     }
     job_ = [](void* f, std::uint32_t j) { (*static_cast<F*>(f))(j); };
@@ -149,9 +155,10 @@ class RefillAhead {
     claim_.store((std::uint64_t(jobId_) << 40) | (std::uint64_t(n) << 20),
                  std::memory_order_release);
     std::uint32_t mine = 0, j = 0;
-    while (claimItem(j)) body(j), ++mine;
+    while (poll(), claimItem(j)) body(j), ++mine;
     // The server may have been descheduled inside an item (a loaded machine): yield then.
     for (std::uint32_t spins = 1; jobDone_.load(std::memory_order_acquire) + mine < n; ++spins) {
+      poll();
       if (spins % 256 == 0) std::this_thread::yield();
 #if defined(__x86_64__) || defined(__i386__)
       __builtin_ia32_pause();
