@@ -4,6 +4,7 @@
 // need and shares the loop's jobs. Internal to the reduction; kept apart so that reduction.cpp
 // stays readable.
 
+#include "pointcloud/large_arrays.h"
 #include "pointcloud/mutable_knn.h"
 #include "pointcloud/neighbourhood.h"
 
@@ -30,7 +31,9 @@ class ReverseRings {
  public:
   void reset(std::size_t n, std::size_t perPoint) {
     cap_ = std::max<std::size_t>(perPoint, 1);
-    data_.assign(n * cap_, 0);
+    reserveHuge(data_, n * cap_);
+    data_.resize(n * cap_);  // entries beyond count_ are never read
+    reserveHuge(count_, n);
     count_.assign(n, 0);
     spill_.assign(n, kNone);
     overflow_.clear();
@@ -85,9 +88,9 @@ class ReverseRings {
  private:
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   std::size_t cap_ = 1;
-  std::vector<std::uint32_t> data_;   // cap_ per point
-  std::vector<std::uint32_t> count_;  // entries of data_ used
-  std::vector<std::uint32_t> spill_;  // index into overflow_, or kNone
+  UninitializedVector<std::uint32_t> data_;  // cap_ per point
+  std::vector<std::uint32_t> count_;         // entries of data_ used
+  std::vector<std::uint32_t> spill_;         // index into overflow_, or kNone
   std::vector<std::vector<std::uint32_t>> overflow_;
 };
 
