@@ -660,8 +660,17 @@ ReductionResult Reducer::run() {
         marked.push_back(p);
         if (p != d && deletable[p] && !deleted_[p]) s.update.push_back(p);
       };
+      // In waves of independent loads (the walk's cache misses, one after another, were 1.4 s
+      // of the loop's own 10 s at 10^6 points; with the waves 0.9-1.0 s).
+      for (std::uint32_t a : rev) {
+        __builtin_prefetch(&marks_[a]);
+        reverse_.prefetch(a);
+      }
       take(d);
       for (auto a = rev.begin(); apart && a != rev.end(); ++a) take(*a);
+      if (apart)
+        for (std::uint32_t a : rev)
+          for (std::uint32_t b : reverse_.of(a)) __builtin_prefetch(&marks_[b]);
       for (auto a = rev.begin(); apart && a != rev.end(); ++a)
         for (std::uint32_t b : reverse_.of(*a)) take(b);
       if (!apart) {
@@ -670,6 +679,10 @@ ReductionResult Reducer::run() {
         break;
       }
       queue.pop();
+      if (!queue.empty()) {  // the next member's first loads
+        __builtin_prefetch(&marks_[queue.top()]);
+        reverse_.prefetch(queue.top());
+      }
       s.del = d;
       s.affected.assign(rev.begin(), rev.end());
       for (std::size_t idx = 0; idx < s.affected.size(); ++idx)

@@ -78,6 +78,12 @@ class ReverseRings {
         return;
       }
   }
+  // Asks the cache for q's list: its length and first entries.
+  void prefetch(std::uint32_t q) const {
+    __builtin_prefetch(&spill_[q]);
+    __builtin_prefetch(&count_[q]);
+    __builtin_prefetch(data_.data() + std::size_t(q) * cap_);
+  }
   void clear(std::uint32_t q) {
     if (spill_[q] != kNone)
       overflow_[spill_[q]].clear();
