@@ -44,6 +44,15 @@ using reduction_detail::ReverseRings;
 
 using reduction_detail::Speculation;
 
+// Whether q is among the n ids from `first` (a ring: at most k). Without an early exit, so that
+// it compiles to a few vector compares: the commits' ring comparisons (8 x 8 ids, twice for each
+// of some 9 changed rings a deletion) were a fifth of their time with std::find.
+inline bool holds(const std::uint32_t* first, std::size_t n, std::uint32_t q) {
+  bool found = false;
+  for (std::size_t i = 0; i < n; ++i) found |= first[i] == q;
+  return found;
+}
+
 class Reducer {
  public:
   // The work runs on the points in Morton order (pointcloud/morton.h; index i here is input
@@ -408,7 +417,7 @@ void Reducer::speculate(std::uint32_t j) {
     // batch ends with j).
     const IndexRange old = ring(a);
     for (std::uint32_t q : r.ids) {
-      if (std::find(old.begin(), old.end(), q) != old.end()) continue;
+      if (holds(old.begin(), old.size(), q)) continue;
       const std::uint32_t mq = marks_[q].member;
       if (mq == kNoSlot || mq == j) continue;
       if (mq < j) {
@@ -557,9 +566,9 @@ ReductionResult Reducer::run() {
       requested[a] = 1;
     const IndexRange now = ring(a);
     for (std::uint32_t q : oldRing)
-      if (q != del && std::find(now.begin(), now.end(), q) == now.end()) reverse_.erase(q, a);
+      if (q != del && !holds(now.begin(), now.size(), q)) reverse_.erase(q, a);
     for (std::uint32_t q : now)
-      if (std::find(oldRing.begin(), oldRing.end(), q) == oldRing.end()) reverse_.push(q, a);
+      if (!holds(oldRing.data(), oldRing.size(), q)) reverse_.push(q, a);
   };
   reportProgress(opt_.progress, "reduction", 0.0);
   constexpr std::size_t kProgressEvery = 4096;
