@@ -134,8 +134,11 @@ class Reducer {
   // ranks by Eigen's squaredNorm and breaks ties by slot, so two more are asked for and
   // re-ranked here; where the last of them is not clearly farther than the last one kept (a
   // tie or near-tie across the edge of the list, e.g. on a grid) the point asks the tree:
-  // those points are returned, for initialCandidatesFromTree once the tree is built.
-  std::vector<std::uint32_t> initialCandidates() {
+  // those points are returned, for initialCandidatesFromTree once the tree is built. ready(id)
+  // runs for every other point once its list is in place, on the thread that made it (the
+  // rings are computed there while the list and positions are still in the cache).
+  template <typename Ready>
+  std::vector<std::uint32_t> initialCandidates(Ready&& ready) {
     const KnnIndex index(pos_, opt_.threads);
     const KnnSweep sweep(index, int(candidatesPerPoint_) + 2, opt_.threads);
     const std::size_t row = std::size_t(sweep.k());
@@ -168,6 +171,7 @@ class Reducer {
         }
         for (std::size_t j = 0; j < count; ++j) cached[j] = std::uint32_t(ranked[j].second);
         candidateCount_[id] = std::uint32_t(count);
+        ready(id);
       }
     };
     parallelFor(blocks, opt_.threads, work, 1);
@@ -489,20 +493,29 @@ ReductionResult Reducer::run() {
   info.assign(n_, 0.0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
-    const std::vector<std::uint32_t> askTree = initialCandidates();
+    // A ring needs only its own point's list (never the tree here: every list has at least
+    // the ring's size), so it is computed as soon as the list is there.
+    auto ringOf = [&](std::uint32_t i) {
+      thread_local std::vector<std::uint32_t> scratch;
+      computeRing(i, scratch);
+      rings.add(1);
+    };
+    const std::vector<std::uint32_t> askTree = initialCandidates(ringOf);
     knnBuild.wait();
     initialCandidatesFromTree(askTree);
-    parallelFor(n_, opt_.threads, [&](std::size_t i) {
-      thread_local std::vector<std::uint32_t> scratch;
-      computeRing(std::uint32_t(i), scratch);
-      rings.add(1);
-    });
+    parallelFor(askTree.size(), opt_.threads, [&](std::size_t j) { ringOf(askTree[j]); });
+    // The reverse rings (one thread) beside M (the others): both only read the rings.
+    BackgroundTask reverseBuild(
+        [&] {
+          for (std::size_t i = 0; i < n_; ++i)
+            for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
+        },
+        loopThreads() >= 2);
     parallelFor(n_, opt_.threads, [&](std::size_t i) {
       if (deletable[i]) info[i] = information(std::uint32_t(i));
       rings.add(1);
     });
-    for (std::size_t i = 0; i < n_; ++i)
-      for (std::uint32_t q : ring(std::uint32_t(i))) reverse_.push(q, std::uint32_t(i));
+    reverseBuild.wait();
     if (angle_)
       for (std::size_t i = 0; i < n_; ++i)
         for (std::uint32_t q : candidateSet(std::uint32_t(i)))
@@ -593,8 +606,10 @@ ReductionResult Reducer::run() {
   // member as soon as it is computed, while the others still are: before, it did the commits
   // alone after the last member, and the other thread, having shared the members evenly, waited
   // (1.4-2.3 s idle of 10.4 s at 10^6 points). The deletion loop on 10^6 points sampled from
-  // bunny00.off (seed 1), alternating: 10.5-10.9 s -> 9.7-9.8 s, the same output.
-  constexpr std::uint32_t kBatch = 16;
+  // bunny00.off (seed 1), alternating: 10.5-10.9 s -> 9.7-9.8 s, the same output. Since then
+  // batches of up to 32 rather than 16: the loop 9.20-9.31 s against 9.31-9.46 s (4
+  // alternations; 170,000 points 1.42-1.45 against 1.41-1.44 s).
+  constexpr std::uint32_t kBatch = 32;
   const bool batching = ahead && !angle_;
   std::vector<std::uint32_t> marked;  // the points marks_ names, to clear after a batch
   if (batching) {
