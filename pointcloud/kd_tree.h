@@ -61,7 +61,12 @@ class RankedNearest {
       if (!(item < items_.back())) return;
       items_.pop_back();
     }
-    items_.insert(std::upper_bound(items_.begin(), items_.end(), item), item);
+    // Inserted from the back, shifting the farther ones: where upper_bound and insert would put
+    // it (the keys are distinct), without a call to memmove per offer.
+    items_.push_back(item);
+    std::size_t at = items_.size() - 1;
+    for (; at > 0 && item < items_[at - 1]; --at) items_[at] = items_[at - 1];
+    items_[at] = item;
   }
   /// The answer's ids, nearest first, into `out` (cleared).
   void ids(std::vector<std::uint32_t>& out) const {
