@@ -60,11 +60,12 @@ InformationTerms informationTerms(const Eigen::Vector3d& p, const Eigen::Vector3
 /// `positions` and `normals` (and `colours` when `colour` is given). informationTerms is this
 /// over all of its vectors; the reduction calls it with a ring's ids, which recomputes M a
 /// dozen times per deletion and had copied the ring's positions and normals into vectors.
-template <typename Ids>
+/// `normals` is anything whose operator[] gives a point's normal (the reduction's batches pass
+/// the normals a member has computed over the current ones).
+template <typename Ids, typename Normals = std::vector<Eigen::Vector3d>>
 InformationTerms informationTermsOf(const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                                     const Ids& ids, const std::vector<Eigen::Vector3d>& positions,
-                                    const std::vector<Eigen::Vector3d>& normals,
-                                    const Eigen::Vector3f* colour = nullptr,
+                                    const Normals& normals, const Eigen::Vector3f* colour = nullptr,
                                     const std::vector<Eigen::Vector3f>* colours = nullptr) {
   InformationTerms t;
   const std::size_t k = std::size_t(ids.size());

@@ -196,29 +196,30 @@ class Reducer {
     return informationFrom(t, i, ring(i));
   }
   // information(b) for member j of a batch: the rings and normals of its affected points are
-  // the speculated ones (marks_[q].slot names q's slot where marks_[q].member == j).
+  // the speculated ones (marks_[q].slot names q's slot where marks_[q].member == j). The same
+  // arithmetic as information(), reading the normals through SpeculatedNormals (they had been
+  // copied into vectors first, with the ring's positions: a tenth of speculate's time).
+  struct SpeculatedNormals {
+    const Reducer& r;
+    const Speculation& s;
+    std::uint32_t j;
+    const Eigen::Vector3d& operator[](std::uint32_t q) const {
+      const Mark& m = r.marks_[q];
+      return m.member == j && m.slot != kNoSlot ? s.normals[m.slot] : r.normals_[q];
+    }
+  };
   double speculatedInformation(const Speculation& s, std::uint32_t j, std::uint32_t b) const {
-    thread_local std::vector<Eigen::Vector3d> pts, nrm;
-    thread_local std::vector<Eigen::Vector3f> col;
-    auto own = [&](std::uint32_t q) { return marks_[q].member == j && marks_[q].slot != kNoSlot; };
     IndexRange ids = ring(b);
     Eigen::Vector3d n = normals_[b];
-    if (own(b)) {
-      const std::uint32_t* first = s.rings.data() + std::size_t(marks_[b].slot) * ringCap_;
-      ids = {first, first + s.ringLens[marks_[b].slot]};
-      n = s.normals[marks_[b].slot];
+    const Mark& mb = marks_[b];
+    if (mb.member == j && mb.slot != kNoSlot) {
+      const std::uint32_t* first = s.rings.data() + std::size_t(mb.slot) * ringCap_;
+      ids = {first, first + s.ringLens[mb.slot]};
+      n = s.normals[mb.slot];
     }
-    pts.clear();
-    nrm.clear();
-    col.clear();
-    for (std::uint32_t q : ids) {
-      pts.push_back(pos_[q]);
-      nrm.push_back(own(q) ? s.normals[marks_[q].slot] : normals_[q]);
-      if (useColour_) col.push_back(colors_[q]);
-    }
-    // The same arithmetic as information(): informationTerms is informationTermsOf over copies.
-    const InformationTerms t = informationTerms(
-        pos_[b], n, pts, nrm, useColour_ ? &colors_[b] : nullptr, useColour_ ? &col : nullptr);
+    const InformationTerms t =
+        informationTermsOf(pos_[b], n, ids, pos_, SpeculatedNormals{*this, s, j},
+                           useColour_ ? &colors_[b] : nullptr, useColour_ ? &colors_ : nullptr);
     return informationFrom(t, b, ids);
   }
   double informationFrom(const InformationTerms& t, std::uint32_t i, IndexRange ringOfI) const {
