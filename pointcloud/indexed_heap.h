@@ -8,8 +8,6 @@
 // (no indirection per comparison), and four children per node halve the levels: Prim's loop
 // at 10^6 points took 0.38 s with a binary heap reading keys through the points.
 
-#include "pointcloud/large_arrays.h"
-
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -31,10 +29,8 @@ struct HeapEntry {
 template <typename Key, typename Before>
 class IndexedHeap {
  public:
-  explicit IndexedHeap(std::size_t n, Before before = Before()) : before_(before) {
-    reserveHuge(position_, n);  // read at random (large_arrays.h)
-    position_.assign(n, kNone);
-  }
+  explicit IndexedHeap(std::size_t n, Before before = Before())
+      : position_(n, kNone), before_(before) {}
 
   bool empty() const { return heap_.empty(); }
   std::uint32_t top() const { return heap_.front().point; }

@@ -1,7 +1,6 @@
 #include "pointcloud/knn.h"
 
 #include "pointcloud/kd_tree.h"
-#include "pointcloud/large_arrays.h"
 #include "pointcloud/morton.h"
 
 #include <tbb/parallel_for.h>
@@ -99,7 +98,6 @@ KnnIndex::KnnIndex(const std::vector<Eigen::Vector3d>& positions, int threads)
   if (n > 0) impl_->centre = 0.5 * (lo + hi);
   impl_->frame = MortonFrame::ofBox(lo, hi);
   impl_->order = mortonOrder(positions, impl_->frame, threads);
-  reserveHuge(impl_->treePoints, n);  // large_arrays.h
   impl_->treePoints.resize(n);
   for (std::size_t s = 0; s < n; ++s)
     impl_->treePoints[s] = (positions[impl_->order[s]] - impl_->centre).cast<float>();

@@ -1,20 +1,14 @@
 #pragma once
-// Large working arrays of the reduction (pointcloud/reduction.cpp) and its kd-tree: vectors that
-// resize without initialising, and transparent huge pages for them. Both are about the pages of
-// arrays of hundreds of megabytes read at random: on this project's virtual machines a fresh
-// page is a fault in the host, and a random read a TLB miss.
+// Large working arrays of the reduction (pointcloud/reduction.cpp): vectors that resize without
+// initialising. (Whether their pages are huge is the programs' allocator's decision:
+// apps/pointfan/huge_pages.cpp.)
 
 #include <cstddef>
-#include <cstdint>
 #include <memory>
 #include <new>
 #include <type_traits>
 #include <utility>
 #include <vector>
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
 
 namespace pf::pointcloud {
 
@@ -43,37 +37,5 @@ struct DefaultInitAllocator : std::allocator<T> {
 /// A vector of T whose resize() does not initialise trivially constructible elements.
 template <typename T>
 using UninitializedVector = std::vector<T, DefaultInitAllocator<T>>;
-
-/// Asks the kernel to back the whole 2 MiB pages inside [data, data + bytes) with transparent
-/// huge pages (Linux with THP in "madvise" or "always" mode; elsewhere, or if refused, nothing
-/// changes): call it before the memory is first written. Only advice: results never depend on
-/// it. Why: the reduction writes some 400 MB at 10^6 points and then reads it at random; with
-/// 4 KiB pages every first write is a fault (on a virtual machine, one in the host too) and
-/// nearly every random read a TLB miss. `pointfan reduce --keep 0.1` on 10^6 points sampled
-/// from bunny00.off, alternating with the build before (which zeroed its arrays, on 4 KiB
-/// pages): neighbourhoods 1.55 -> 1.34 s, whole command 11.84-12.03 -> 11.56-11.73 s, the same
-/// output. (With glibc's malloc advising every large block, GLIBC_TUNABLES=
-/// glibc.malloc.hugetlb=1, about 0.2 s more: the input, Morton keys and tree ids besides.)
-inline void adviseHugePages(const void* data, std::size_t bytes) {
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
-  const std::uintptr_t first = reinterpret_cast<std::uintptr_t>(data);
-  const std::uintptr_t begin = (first + kHuge - 1) & ~(kHuge - 1);
-  const std::uintptr_t end = (first + bytes) & ~(kHuge - 1);
-  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#else
-  (void)data;
-  (void)bytes;
-#endif
-}
-
-/// v.reserve(n) with huge pages advised for the new block (adviseHugePages): then assign,
-/// resize or push_back up to n elements writes the pages first.
-template <typename Vector>
-void reserveHuge(Vector& v, std::size_t n) {
-  if (n <= v.capacity()) return;
-  v.reserve(n);
-  adviseHugePages(v.data(), n * sizeof(typename Vector::value_type));
-}
 
 }  // namespace pf::pointcloud

@@ -1,7 +1,5 @@
 #include "pointcloud/morton.h"
 
-#include "pointcloud/large_arrays.h"
-
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
@@ -66,9 +64,7 @@ std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& posit
 std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& positions,
                                        const MortonFrame& frame, int threads) {
   const std::size_t n = positions.size();
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-  reserveHuge(keyed, n);  // large_arrays.h
-  keyed.resize(n);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& range) {
@@ -82,9 +78,8 @@ std::vector<std::uint32_t> mortonOrder(const std::vector<Eigen::Vector3d>& posit
     // the scheduling.
     tbb::parallel_sort(keyed.begin(), keyed.end());
   });
-  std::vector<std::uint32_t> order;
-  reserveHuge(order, n);
-  for (std::size_t i = 0; i < n; ++i) order.push_back(keyed[i].second);
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
   return order;
 }
 

@@ -6,7 +6,6 @@
 #include "pointcloud/mutable_knn.h"
 
 #include "pointcloud/kd_tree.h"
-#include "pointcloud/large_arrays.h"
 #include "pointcloud/morton.h"
 #include "pointcloud/parallel.h"
 
@@ -30,7 +29,6 @@ struct TreeBuild {
   // `ids` must be set (ascending); orders them along a Morton curve unless they already are
   // and copies their positions (after which the build reads nothing but its own members).
   void prepare(const std::vector<Eigen::Vector3d>& positions, bool mortonOrdered) {
-    reserveHuge(points, ids.size());  // read at random by the searches (large_arrays.h)
     points.resize(ids.size());
     for (std::size_t s = 0; s < ids.size(); ++s) points[s] = positions[ids[s]];
     if (mortonOrdered) return;

@@ -68,8 +68,8 @@ class Reducer {
         angle_(options.rings == ReductionRings::Angle),
         setSize_(std::size_t(std::max(options.k, 1)) * (angle_ ? 3 : 1)) {
     perm_ = mortonOrder(cloud.positions, options.threads);
-    reserveHuge(pos_, n_);
-    for (std::size_t i = 0; i < n_; ++i) pos_.push_back(cloud.positions[perm_[i]]);
+    pos_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) pos_[i] = cloud.positions[perm_[i]];
     if (useColour_) {
       colors_.resize(n_);
       for (std::size_t i = 0; i < n_; ++i) colors_[i] = cloud.colors[perm_[i]];
@@ -468,30 +468,23 @@ ReductionResult Reducer::run() {
                           toDelete > 0 && loopThreads() >= 2);
   const std::size_t k = std::size_t(std::max(opt_.k, 1));
   candidatesPerPoint_ = angle_ ? setSize_ + k : std::max<std::size_t>(2 * k, 16);
-  // The arrays read at random in the loop on huge pages (large_arrays.h); the candidate and
-  // ring rows are written before they are read (initialCandidates, computeRing).
-  reserveHuge(candidates_, toDelete > 0 ? n_ * candidatesPerPoint_ : 0);
+  // The candidate and ring rows are written before they are read (initialCandidates,
+  // computeRing): not zeroed first (large_arrays.h).
   candidates_.resize(toDelete > 0 ? n_ * candidatesPerPoint_ : 0);
-  reserveHuge(candidateCount_, n_);
   candidateCount_.assign(n_, 0);
   ringCap_ = setSize_;  // an angle ring may hold every candidate
-  reserveHuge(ringIds_, n_ * ringCap_);
   ringIds_.resize(n_ * ringCap_);
-  reserveHuge(ringLen_, n_);
   ringLen_.assign(n_, 0);
   reverse_.reset(n_, 2 * k);
   if (angle_) {
     reverseCandidates_.reset(toDelete > 0 ? n_ : 0, setSize_ + setSize_ / 2);
     setLen_.assign(n_, 0);
   }
-  reserveHuge(normals_, n_);
   normals_.assign(n_, Eigen::Vector3d::UnitZ());
   closed_.assign(n_, 0);
   deleted_.assign(n_, 0);
   presentCount_ = n_;
-  std::vector<double> info;
-  reserveHuge(info, n_);
-  info.assign(n_, 0.0);
+  std::vector<double> info(n_, 0.0);
   if (toDelete > 0) {
     ProgressCounter rings(opt_.progress, "neighbourhoods", 2 * n_);
     // A ring needs only its own point's list (never the tree here: every list has at least
@@ -531,7 +524,7 @@ ReductionResult Reducer::run() {
   InformationQueue queue(n_, LessInformation{perm_.data()});
   {
     std::vector<HeapEntry<double>> entries;
-    reserveHuge(entries, deletableCount);  // the queue's heap
+    entries.reserve(deletableCount);
     for (std::size_t i = 0; i < n_; ++i)
       if (deletable[i]) entries.push_back({info[i], std::uint32_t(i)});
     queue.assign(std::move(entries));
@@ -616,7 +609,6 @@ ReductionResult Reducer::run() {
   if (batching) {
     spec_.resize(kBatch);
     ready_ = std::vector<std::atomic<std::uint8_t>>(kBatch);
-    reserveHuge(marks_, n_);
     marks_.assign(n_, Mark{});
   }
   auto speculateMember = [&](std::uint32_t j) {

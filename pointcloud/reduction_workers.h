@@ -31,9 +31,7 @@ class ReverseRings {
  public:
   void reset(std::size_t n, std::size_t perPoint) {
     cap_ = std::max<std::size_t>(perPoint, 1);
-    reserveHuge(data_, n * cap_);
-    data_.resize(n * cap_);  // entries beyond count_ are never read
-    reserveHuge(count_, n);
+    data_.resize(n * cap_);  // not zeroed: entries beyond count_ are never read
     count_.assign(n, 0);
     spill_.assign(n, kNone);
     overflow_.clear();
