@@ -31,6 +31,7 @@ add_library(pointfan_pointcloud STATIC
   normals.cpp
   orientation.cpp
   fan_cover.cpp
+  fan_selection.cpp
   fans.cpp
   fan_distance.cpp
   sampling.cpp

@@ -1,6 +1,7 @@
 #include "pointcloud/fans.h"
 
 #include "pointcloud/fan_cover.h"
+#include "pointcloud/fan_selection.h"
 #include "pointcloud/knn.h"
 #include "pointcloud/morton.h"
 
@@ -205,6 +206,18 @@ FanTriangles fanTrianglesOf(const Neighbourhoods& nb, const std::vector<Eigen::V
 
 }  // namespace
 
+const char* fanTriangleSetName(FanTriangleSet set) {
+  switch (set) {
+    case FanTriangleSet::kSelected:
+      return "select";
+    case FanTriangleSet::kCovered:
+      return "cover";
+    case FanTriangleSet::kAll:
+      return "all";
+  }
+  return "select";
+}
+
 FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanResult result;
   // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The
@@ -239,16 +252,27 @@ FanResult computeFans(PointCloud cloud, const FanOptions& options) {
       fanTriangles(normals.neighbourhoods, cloud.positions, options.normals.neighbourhood.threads);
   normals.neighbourhoods = Neighbourhoods();
   result.trianglesBeforeCover = fans.triangles.size();
-  if (options.cover) {
-    // Still in Morton order: the stars the cover walks lie together in memory.
-    const auto coverStart = std::chrono::steady_clock::now();
+  // Still in Morton order: the stars the selection and the cover walk lie together in memory.
+  const auto selectStart = std::chrono::steady_clock::now();
+  if (options.triangles == FanTriangleSet::kCovered) {
     FanCoverOptions coverOptions;
     coverOptions.threads = options.normals.neighbourhood.threads;
     FanCover cover = fanCover(cloud.positions, normals.normals, fans.triangles, coverOptions);
     fans.triangles = std::move(cover.triangles);  // frees the full fans' storage
     result.coverDroppedByTwo = cover.droppedByTwo;
     result.coverDroppedSlivers = cover.droppedSlivers;
-    result.secondsCover = secondsSince(coverStart);
+    result.secondsCover = secondsSince(selectStart);
+  } else if (options.triangles == FanTriangleSet::kSelected) {
+    FanSelectionOptions selectOptions;
+    selectOptions.threads = options.normals.neighbourhood.threads;
+    FanSelection selection =
+        selectFanTriangles(cloud.positions, normals.normals, fans.triangles, selectOptions);
+    fans.triangles = std::move(selection.triangles);
+    result.selectionGreedy = selection.greedy;
+    result.selectionFilled = selection.filled;
+    result.selectionFolded = selection.folded;
+    result.selectionPasses = selection.passes;
+    result.secondsCover = secondsSince(selectStart);
   }
   for (Triangle& t : fans.triangles)
     for (auto& corner : t) corner = order[corner];

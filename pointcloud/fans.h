@@ -35,37 +35,54 @@ FanTriangles fanTriangles(const Neighbourhoods& neighbourhoods, int threads = 0)
 FanTriangles fanTriangles(const Neighbourhoods& neighbourhoods,
                           const std::vector<Eigen::Vector3d>& positions, int threads = 0);
 
+/// Which of the distinct fan triangles computeFans keeps.
+enum class FanTriangleSet {
+  /// selectFanTriangles (fan_selection.h): no two overlapping at a shared corner, gaps closed;
+  /// near a triangulation (about 2.2 n triangles instead of 5 n on the Stanford scans and evenly
+  /// sampled meshes at k = 8), the default.
+  kSelected,
+  /// fanCover (fan_cover.h): those whose area better fan triangles cover left out, so that the
+  /// union is exactly the same (a median 2.7 n on CGAL's demo meshes at k = 8, more on unevenly
+  /// sampled ones, and slower).
+  kCovered,
+  /// Every distinct fan triangle: the paper's fans as they are (about 5 n).
+  kAll,
+};
+
+/// The name of a FanTriangleSet in commands and JSON: "select", "cover", "all".
+const char* fanTriangleSetName(FanTriangleSet set);
+
 /// Options of computeFans.
 struct FanOptions {
   NormalOptions normals;  ///< neighbourhoods (k, angle limit, threads, progress) and orientation
-  /// Leave out the fan triangles whose area better fan triangles cover (fanCover: the same
-  /// rendered surface with a median 2.7 n triangles instead of 5.2 n on CGAL's demo meshes at
-  /// k = 8, but `pointfan fans` on 10^6 bunny points takes about twice as long); false (the
-  /// default) keeps every distinct fan triangle, the paper's fans as they are.
-  bool cover = false;
+  FanTriangleSet triangles = FanTriangleSet::kSelected;  ///< which fan triangles are the faces
 };
 
 /// The triangulated point cloud.
 struct FanResult {
   /// The points (with every attribute they came with, e.g. colours) and their oriented normals
-  /// as vertices; the deduplicated fan triangles (with `cover`, those fanCover keeps) as faces.
+  /// as vertices; of the deduplicated fan triangles the FanOptions::triangles set as faces.
   TriangleMesh mesh;
   std::size_t trianglesBeforeDedup = 0;
-  std::size_t trianglesBeforeCover = 0;  ///< distinct fan triangles (the faces without `cover`)
-  std::size_t coverDroppedByTwo = 0;     ///< of those fanCover dropped: quads' other diagonal
-  std::size_t coverDroppedSlivers = 0;   ///< of those fanCover dropped: slivers (see FanCover)
+  std::size_t trianglesBeforeCover = 0;  ///< distinct fan triangles (the faces of kAll)
+  std::size_t coverDroppedByTwo = 0;     ///< kCovered: of those fanCover dropped, quads' diagonal
+  std::size_t coverDroppedSlivers = 0;   ///< kCovered: of those fanCover dropped, slivers
+  std::size_t selectionGreedy = 0;       ///< kSelected: kept by the first greedy pass
+  std::size_t selectionFilled = 0;       ///< kSelected: kept to close gaps
+  std::size_t selectionFolded = 0;       ///< kSelected: dropped as facing none of their corners
+  std::size_t selectionPasses = 0;       ///< kSelected: greedy passes
   std::size_t boundaryPoints = 0;        ///< points whose ring does not close
   std::size_t components = 0;            ///< connected components oriented separately
   double secondsNeighbourhoods = 0;      ///< kNN, plane fits and angle criterion
   double secondsNormals = 0;      ///< taking the plane normals over (fits are in neighbourhoods)
   double secondsOrientation = 0;  ///< spanning tree, propagation, ring alignment
-  double secondsFans = 0;         ///< fans and deduplication (and the cover, if any)
-  double secondsCover = 0;        ///< of secondsFans: fanCover
+  double secondsFans = 0;         ///< fans, deduplication and the selection or cover
+  double secondsCover = 0;        ///< of secondsFans: fanCover or selectFanTriangles
 };
 
 /// Neighbourhoods, oriented normals and deduplicated fans of a cloud (Linsen 2001, Section 3),
-/// collinear triangles left out, and with `options.cover` those whose area better fan
-/// triangles cover (fanCover; rings, normals and boundary flags are the same either way).
+/// collinear triangles left out, and of those the `options.triangles` set (rings, normals and
+/// boundary flags are the same for every set).
 /// The cloud is taken by value so that a caller done with it can move it in: its positions then
 /// become the mesh's vertices without a copy (10^6 points are 24 MB). Existing normals are
 /// replaced by the computed ones. Throws InputError, before any work, for options that

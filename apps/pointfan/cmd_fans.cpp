@@ -18,6 +18,7 @@ struct FansArgs {
   std::string input;
   std::string out;
   bool ascii = false;
+  std::string triangles = "select";
   bool cover = false;
   bool allFans = false;
 };
@@ -25,7 +26,13 @@ struct FansArgs {
 int runFans(const FansArgs& a, Cli& cli) {
   pointcloud::FanOptions options;
   options.normals.neighbourhood = neighbourhoodOptions(a.nb, cli);  // first, as in smooth
-  options.cover = a.cover && !a.allFans;
+  options.triangles = a.allFans                ? pointcloud::FanTriangleSet::kAll
+                      : a.cover                ? pointcloud::FanTriangleSet::kCovered
+                      : a.triangles == "cover" ? pointcloud::FanTriangleSet::kCovered
+                      : a.triangles == "all"   ? pointcloud::FanTriangleSet::kAll
+                                               : pointcloud::FanTriangleSet::kSelected;
+  const bool cover = options.triangles == pointcloud::FanTriangleSet::kCovered;
+  const bool selected = options.triangles == pointcloud::FanTriangleSet::kSelected;
   requireInputAndOutput(a.input, a.out);
   cli.declareOutput(a.out);
   pointcloud::PointCloud cloud = cli.timed("read", [&] { return cli.read(a.input); }).mesh.vertices;
@@ -35,7 +42,8 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.time("normals", r.secondsNormals);
   cli.time("orientation", r.secondsOrientation);
   cli.time("fans", r.secondsFans);
-  if (options.cover) cli.time("cover", r.secondsCover);
+  if (cover) cli.time("cover", r.secondsCover);
+  if (selected) cli.time("selection", r.secondsCover);
   pointcloud::WriteOptions w;
   w.ascii = a.ascii;
   w.progress = cli.progress();
@@ -46,8 +54,15 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.json["triangles"] = r.mesh.faces.size();
   cli.json["triangles_before_dedup"] = r.trianglesBeforeDedup;
   cli.json["triangles_before_cover"] = r.trianglesBeforeCover;
-  cli.json["cover"] = options.cover;
-  if (options.cover) {
+  cli.json["triangle_set"] = pointcloud::fanTriangleSetName(options.triangles);
+  cli.json["cover"] = cover;
+  if (selected) {
+    cli.json["selection_greedy"] = r.selectionGreedy;
+    cli.json["selection_filled"] = r.selectionFilled;
+    cli.json["selection_folded"] = r.selectionFolded;
+    cli.json["selection_passes"] = r.selectionPasses;
+  }
+  if (cover) {
     cli.json["cover_dropped"] = r.trianglesBeforeCover - r.mesh.faces.size();
     cli.json["cover_dropped_by_two"] = r.coverDroppedByTwo;
     cli.json["cover_dropped_slivers"] = r.coverDroppedSlivers;
@@ -58,8 +73,10 @@ int runFans(const FansArgs& a, Cli& cli) {
   cli.json["peak_rss_bytes"] = peakResidentBytes();
   cli.out() << a.out << ": " << points << " points, " << r.mesh.faces.size() << " triangles ("
             << r.trianglesBeforeDedup << " before removing duplicates, " << r.trianglesBeforeCover
-            << " before removing covered ones), " << r.boundaryPoints << " boundary points, "
-            << r.components << " components\n";
+            << (selected ? " before the selection"
+                : cover  ? " before removing covered ones"
+                         : " distinct")
+            << "), " << r.boundaryPoints << " boundary points, " << r.components << " components\n";
   return kOk;
 }
 
@@ -76,14 +93,19 @@ void add_fans_command(CLI::App& app, Cli& cli) {
   cmd->add_option("--out", a->out, "Output mesh (.ply, .off)")->required();
   addNeighbourhoodOptions(*cmd, a->nb);
   cmd->add_flag("--ascii", a->ascii, "Write ascii PLY instead of binary");
-  CLI::Option* cover = cmd->add_flag(
-      "--cover", a->cover,
-      "Leave out the fan triangles whose area better fan triangles already cover (near a "
-      "triangulation: about half the triangles for the same picture, but about twice the "
-      "time at 10^6 points)");
-  cmd->add_flag("--all-fans", a->allFans,
-                "Keep every distinct fan triangle, as the paper does (the default)")
-      ->excludes(cover);
+  CLI::Option* set =
+      cmd->add_option("--triangles", a->triangles,
+                      "Which fan triangles: select = no two overlapping at a shared corner, the "
+                      "gaps closed (near a triangulation, about 2.2 n), cover = those that better "
+                      "ones do not cover (the same union, about 2.7 n, slower), all = every "
+                      "distinct fan triangle, the paper's fans (about 5 n)")
+          ->check(CLI::IsMember({"select", "cover", "all"}))
+          ->capture_default_str();
+  CLI::Option* cover =
+      cmd->add_flag("--cover", a->cover, "The same as --triangles cover")->excludes(set);
+  cmd->add_flag("--all-fans", a->allFans, "The same as --triangles all: the paper's fans")
+      ->excludes(cover)
+      ->excludes(set);
   cmd->callback([a, &cli] { cli.setAction([a, &cli] { return runFans(*a, cli); }); });
 }
 

@@ -370,14 +370,21 @@ class Sweep {
       const fs::path mesh = run / (method + ".ply");
       std::vector<std::string> command =
           method == "fans"
-              ? std::vector<std::string>{"fans", merged.string(), "--out", mesh.string()}
-          : method == "open3d-tsdf"
-              ? std::vector<std::string>{"reconstruct", (run / "scans" / "scans.conf").string(),
-                                         "--method",    method,
-                                         "--settings",  a_.settings,
-                                         "--out",       mesh.string()}
-              : std::vector<std::string>{"reconstruct", merged.string(), "--method", method,
-                                         "--settings",  a_.settings,     "--out",    mesh.string()};
+              // The paper's fans (every distinct fan triangle), as in table1.
+              ? std::vector<std::string>{"fans", merged.string(), "--triangles",
+                                         "all",  "--out",         mesh.string()}
+              : method == "open3d-tsdf"
+                    ? std::vector<std::string>{"reconstruct",
+                                               (run / "scans" / "scans.conf").string(),
+                                               "--method",
+                                               method,
+                                               "--settings",
+                                               a_.settings,
+                                               "--out",
+                                               mesh.string()}
+                    : std::vector<std::string>{"reconstruct", merged.string(), "--method",
+                                               method,        "--settings",    a_.settings,
+                                               "--out",       mesh.string()};
       const auto r = child(command, run / (method + ".json"));
       nlohmann::json entry = {{"status", r.describe()}, {"wall_seconds", r.wallSeconds}};
       if (r.ok()) {

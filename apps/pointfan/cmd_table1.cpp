@@ -171,7 +171,9 @@ void add_table1_command(CLI::App& app, Cli& cli) {
             }
             std::vector<std::string> command =
                 line.method == "fans"
-                    ? std::vector<std::string>{"fans", sample.string(), "--out", out.string()}
+                    // The paper's Table 1 times its fans: every distinct fan triangle.
+                    ? std::vector<std::string>{"fans", sample.string(), "--triangles",
+                                               "all",  "--out",         out.string()}
                     : std::vector<std::string>{"reconstruct", sample.string(), "--method",
                                                line.method,   "--settings",    line.settings,
                                                "--out",       out.string()};

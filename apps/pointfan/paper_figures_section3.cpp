@@ -222,7 +222,10 @@ Figure figure2(const FigureInputs& in) {
   pointcloud::FanOptions options;
   options.normals.neighbourhood.k = 8;
   options.normals.neighbourhood.threads = in.threads;
+  options.triangles = pointcloud::FanTriangleSet::kAll;  // the paper's fans, as they are
   const auto fans = pointcloud::computeFans(cloud, options);
+  options.triangles = pointcloud::FanTriangleSet::kSelected;
+  const std::size_t selected = pointcloud::computeFans(cloud, options).mesh.faces.size();
   const std::vector<Eigen::Vector3f> black(cloud.size(), Eigen::Vector3f::Zero());
   f.panels.push_back(
       {"2a", writeImage(in, "figure2a.png", colourPointsImage(cloud.positions, black, camera, 0)),
@@ -247,6 +250,10 @@ Figure figure2(const FigureInputs& in) {
   f.number("triangles_before_dedup", "fan triangles before", double(fans.trianglesBeforeDedup));
   f.number("triangles_per_point", "triangles per point (paper: about 2.5 for k = 6)",
            double(fans.mesh.faces.size()) / n);
+  f.number("selected_triangles_per_point",
+           "triangles per point of `pointfan fans` by default (--triangles select: no two "
+           "overlapping at a shared corner, gaps closed)",
+           double(selected) / n);
   f.number("boundary_points", "boundary points (ring does not close)", double(fans.boundaryPoints));
   f.number("splat_radius", "splat radius", splatRadius, "model units");
   f.number("seconds_neighbourhoods", "neighbourhoods", fans.secondsNeighbourhoods, "s");

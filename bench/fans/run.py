@@ -172,8 +172,10 @@ def main():
                  "--quiet"])
             truth = pf.read(sample)
             radius = math.sqrt(8.0 / (math.pi * n / area))
+            # The paper's fans (every distinct fan triangle): the peers compute normals only, and
+            # the selection of the default set is not theirs to match.
             fans = [pointfan, "fans", sample, "--out", os.path.join(tmp, "fans.ply"), "--k", "8",
-                    "--quiet", "--threads", str(threads)]
+                    "--triangles", "all", "--quiet", "--threads", str(threads)]
             # name: (command, output, environment, allocator, threads, compared with)
             ours = dict(env, POINTFAN_ALLOCATOR=default)
             methods = {

@@ -46,7 +46,10 @@ def main():
         subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "generate_cloud.py"),
                         "--points", str(args.points), "--out", cloud], check=True)
     commands = {
-        "fans": ["fans", cloud, "--out", os.path.join(args.data_dir, "fans.ply")],
+        # The paper's fans: the default selection needs ~500 bytes per point, 10^8 points more
+        # than this machine has.
+        "fans": ["fans", cloud, "--triangles", "all", "--out",
+                 os.path.join(args.data_dir, "fans.ply")],
         "smooth": ["smooth", cloud, "--out", os.path.join(args.data_dir, "smooth.ply"),
                    "--iterations", "2"],
         "reduce": ["reduce", cloud, "--out", os.path.join(args.data_dir, "reduce.ply"),

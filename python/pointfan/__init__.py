@@ -95,16 +95,20 @@ def normals(cloud, *, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE
 
 
 def fans(cloud, *, k=DEFAULT_K, candidates=0, max_angle_deg=DEFAULT_MAX_ANGLE_DEG,
-         orientation="mst", threads=0, progress=None):
+         orientation="mst", triangles="select", threads=0, progress=None):
     """Triangle fans over the neighbourhoods, duplicates removed (Section 3; ``pointfan fans``).
 
+    ``triangles`` chooses which fan triangles become faces, as ``pointfan fans --triangles``:
+    ``"select"`` (no two overlapping at a shared corner, gaps closed: near a triangulation, the
+    default), ``"cover"`` (those better ones do not cover) or ``"all"`` (the paper's fans).
     Returns a :class:`Result` with ``mesh`` (a :class:`Mesh` whose vertices are the points with
-    their oriented normals), ``triangles``, ``triangles_before_dedup``, ``boundary_points``,
-    ``components`` and ``seconds``.
+    their oriented normals), ``triangles``, ``triangles_before_dedup``,
+    ``triangles_before_cover`` (the distinct fan triangles), ``triangle_set``,
+    ``boundary_points``, ``components`` and ``seconds``.
     """
     return Result(**_pointfan.fans(cloud, k=k, candidates=candidates,
                                    max_angle_deg=max_angle_deg, orientation=orientation,
-                                   threads=threads, progress=progress))
+                                   triangles=triangles, threads=threads, progress=progress))
 
 
 def smooth(cloud, *, operator="linsen", iterations=DEFAULT_ITERATIONS, lambda_=TAUBIN_LAMBDA,

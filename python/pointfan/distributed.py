@@ -28,7 +28,8 @@ a shared file system on a cluster, and only small summaries through the schedule
    merged in order, so sorted by global index without a sort) and runs one C++ call on
    them (python/src/tiles.cpp; for normals and fans ``pointcloud/tile_pipeline.h``, the
    pipeline of ``pointfan fans``: Morton order, the k' candidates of every tile point, rings
-   only where they can reach the own points, MST orientation over those, deduplicated fans),
+   only where they can reach the own points, MST orientation over those, deduplicated fans:
+   the paper's fans, as `pointfan fans --triangles all` makes them),
    with as many threads as the worker's machine has cores per Dask thread. The k'-th candidate
    distances say whether the halo held every neighbourhood the own points depend on; a tile
    that fails is run again with twice the halo, read straight from the input, up to three
@@ -1299,6 +1300,10 @@ def run(op, input_path, output_path, *, client=None, scheduler=None, workers=2,
         }
         if op == "fans":
             index["triangles"] = int(face_offsets[-1])
+            # Every distinct fan triangle (`pointfan fans --triangles all`): the default selection
+            # of `pointfan fans` is a greedy pass whose decisions can chain across the cloud, so
+            # it is not run per tile.
+            index["triangle_set"] = "all"
             index["triangles_before_dedup"] = int(sum(s["triangles_before_dedup"]
                                                       for s in summaries))
             index["boundary_points"] = int(sum(s["boundary_points"] for s in summaries))

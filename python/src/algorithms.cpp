@@ -184,11 +184,20 @@ void registerAlgorithms(py::module_& m) {
   m.def(
       "fans",
       [](const PointCloud& cloud, int k, int candidates, double maxAngleDeg,
-         const std::string& orientation, int threads, py::object progress) {
+         const std::string& orientation, const std::string& triangles, int threads,
+         py::object progress) {
         FanOptions options;
         options.normals.neighbourhood =
             neighbourhoodOptions(k, candidates, maxAngleDeg, threads, makeProgress(progress));
         options.normals.orientation = parseOrientation(orientation);
+        if (triangles == "select")
+          options.triangles = FanTriangleSet::kSelected;
+        else if (triangles == "cover")
+          options.triangles = FanTriangleSet::kCovered;
+        else if (triangles == "all")
+          options.triangles = FanTriangleSet::kAll;
+        else
+          throw InputError("triangles = \"" + triangles + "\": must be select, cover or all");
         FanResult r;
         {
           py::gil_scoped_release release;
@@ -198,19 +207,23 @@ void registerAlgorithms(py::module_& m) {
         out["triangles"] = r.mesh.faces.size();
         out["mesh"] = std::move(r.mesh);
         out["triangles_before_dedup"] = r.trianglesBeforeDedup;
+        out["triangles_before_cover"] = r.trianglesBeforeCover;
+        out["triangle_set"] = fanTriangleSetName(options.triangles);
         out["boundary_points"] = r.boundaryPoints;
         out["components"] = r.components;
         out["seconds"] = secondsDict({{"neighbourhoods", r.secondsNeighbourhoods},
                                       {"normals", r.secondsNormals},
                                       {"orientation", r.secondsOrientation},
-                                      {"fans", r.secondsFans}});
+                                      {"fans", r.secondsFans},
+                                      {"selection", r.secondsCover}});
         return out;
       },
       py::arg("cloud"), py::arg("k") = NeighbourhoodOptions{}.k, py::arg("candidates") = 0,
       py::arg("max_angle_deg") = defaultMaxAngleDeg(), py::arg("orientation") = "mst",
-      py::arg("threads") = 0, py::arg("progress") = py::none(),
+      py::arg("triangles") = "select", py::arg("threads") = 0, py::arg("progress") = py::none(),
       "Neighbourhoods, oriented normals and deduplicated triangle fans (Section 3): a Mesh whose "
-      "vertices are the points with their normals.");
+      "vertices are the points with their normals; triangles = select (near a triangulation, "
+      "the default), cover or all (the paper's fans), as `pointfan fans --triangles`.");
 
   m.def(
       "smooth",

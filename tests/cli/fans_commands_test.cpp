@@ -48,9 +48,8 @@ TEST(FansCommand, WritesAMeshWithNormalsAndTheFigures) {
 
 // --cover leaves out the fan triangles that better ones cover (pointcloud/fan_cover.h); the
 // default, and --all-fans, keep every distinct fan triangle, from the same rings.
-TEST(FansCommand, CoverLeavesOutCoveredTrianglesAndAllFansKeepsThem) {
+TEST(FansCommand, TriangleSetsSelectByDefaultCoverAndAll) {
   TempDir dir;
-  // Evenly sampled (a uniformly random sample keeps about 3.3 n: its fans overlap in more ways).
   pointcloud::writePly(dir / "in.ply", fibonacciSphere(3000));
   auto run = [&](const std::string& name, std::vector<std::string> extra) {
     std::vector<std::string> args{"fans",   (dir / "in.ply").string(),
@@ -59,34 +58,63 @@ TEST(FansCommand, CoverLeavesOutCoveredTrianglesAndAllFansKeepsThem) {
     args.insert(args.end(), extra.begin(), extra.end());
     return parseJson(runPointfan(args));
   };
-  const auto near = run("near", {"--cover"});
-  const auto all = run("all", {"--all-fans"});
   const auto plain = run("plain", {});
+  const auto select = run("select", {"--triangles", "select"});
+  const auto near = run("near", {"--cover"});
+  const auto cover = run("cover", {"--triangles", "cover"});
+  const auto all = run("all", {"--all-fans"});
+  const auto allByName = run("all2", {"--triangles", "all"});
+  EXPECT_EQ(plain["triangle_set"], "select");
+  EXPECT_EQ(near["triangle_set"], "cover");
+  EXPECT_EQ(all["triangle_set"], "all");
   EXPECT_EQ(near["cover"], true);
   EXPECT_EQ(all["cover"], false);
   EXPECT_EQ(plain["cover"], false);
-  EXPECT_EQ(plain["triangles"], all["triangles"]) << "the paper's fans are the default";
-  constexpr double kMaxTrianglesPerPoint = 3.0;  // the bound, met on an even sampling
+  EXPECT_EQ(plain["triangles"], select["triangles"]) << "the selection is the default";
+  EXPECT_EQ(near["triangles"], cover["triangles"]);
+  EXPECT_EQ(all["triangles"], allByName["triangles"]);
+  constexpr double kMaxTrianglesPerPoint = 3.0;  // the bound
+  EXPECT_LE(plain["triangles_per_point"].get<double>(), kMaxTrianglesPerPoint);
   EXPECT_LE(near["triangles_per_point"].get<double>(), kMaxTrianglesPerPoint);
-  EXPECT_EQ(all["triangles"], near["triangles_before_cover"]);
+  // On this even sampling both reach a closed triangulation (2 n - 4).
+  EXPECT_LE(plain["triangles"].get<std::size_t>(), near["triangles"].get<std::size_t>());
+  for (const auto* j : {&plain, &near}) {
+    EXPECT_EQ(all["triangles"], (*j)["triangles_before_cover"]);
+    EXPECT_EQ(all["boundary_points"], (*j)["boundary_points"]);
+    EXPECT_EQ(all["triangles_before_dedup"], (*j)["triangles_before_dedup"]);
+  }
   EXPECT_EQ(all["triangles"], all["triangles_before_cover"]);
   EXPECT_EQ(near["cover_dropped"].get<std::size_t>() + near["triangles"].get<std::size_t>(),
             all["triangles"].get<std::size_t>());
   EXPECT_GT(near["cover_dropped"].get<std::size_t>(), 0u);
   EXPECT_FALSE(all.contains("cover_dropped"));
+  EXPECT_FALSE(all.contains("selection_greedy"));
   EXPECT_TRUE(near["seconds"].contains("cover"));
-  EXPECT_EQ(all["boundary_points"], near["boundary_points"]);
-  EXPECT_EQ(all["triangles_before_dedup"], near["triangles_before_dedup"]);
+  EXPECT_TRUE(plain["seconds"].contains("selection"));
+  EXPECT_EQ(
+      plain["selection_greedy"].get<std::size_t>() + plain["selection_filled"].get<std::size_t>(),
+      plain["triangles"].get<std::size_t>());
+  const auto plainMesh = pointcloud::readMesh(dir / "plain.ply");
   const auto nearMesh = pointcloud::readMesh(dir / "near.ply");
   const auto allMesh = pointcloud::readMesh(dir / "all.ply");
   EXPECT_EQ(allMesh.faces.size(), all["triangles"].get<std::size_t>());
   EXPECT_EQ(nearMesh.faces.size(), near["triangles"].get<std::size_t>());
+  EXPECT_EQ(plainMesh.faces.size(), plain["triangles"].get<std::size_t>());
   EXPECT_EQ(nearMesh.vertices.normals, allMesh.vertices.normals) << "the same normals";
-  // Both at once is a usage error.
-  const RunResult both = runPointfan({"fans", (dir / "in.ply").string(), "--out",
-                                      (dir / "both.ply").string(), "--cover", "--all-fans"});
-  EXPECT_EQ(both.exitCode, 2) << both.err;
-  EXPECT_FALSE(fs::exists(dir / "both.ply"));
+  EXPECT_EQ(plainMesh.vertices.normals, allMesh.vertices.normals) << "the same normals";
+  // Two sets at once, or an unknown one, is a usage error that writes nothing.
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"--cover", "--all-fans"},
+        std::vector<std::string>{"--triangles", "select", "--all-fans"},
+        std::vector<std::string>{"--triangles", "cover", "--cover"},
+        std::vector<std::string>{"--triangles", "some"}}) {
+    std::vector<std::string> args{"fans", (dir / "in.ply").string(), "--out",
+                                  (dir / "bad.ply").string()};
+    args.insert(args.end(), bad.begin(), bad.end());
+    const RunResult r = runPointfan(args);
+    EXPECT_EQ(r.exitCode, 2) << bad.back() << ": " << r.err;
+    EXPECT_FALSE(fs::exists(dir / "bad.ply"));
+  }
 }
 
 TEST(NormalsCommand, OrientsByMstOrTowardsAGivenScanner) {

@@ -3,7 +3,7 @@
 # spanning-tree walk, the towards-scanner rule and no orientation at all).
 foreach(t point_cloud atomic_file io ply_io off_io xyz_io pcd_io conf
           kd_tree knn query_distances mutable_knn parallel triangle_distance
-          angle neighbourhood local_ring normals fan_cover fans fan_distance sampling range_image
+          angle neighbourhood local_ring normals fan_cover fan_selection fans fan_distance sampling range_image
           tile_pipeline
           smoothing
           information reduction hierarchy refinement

@@ -393,9 +393,10 @@ TEST(FanCover, EqualsThePlainDefinition) {
 constexpr double kMaxTrianglesPerPoint = 3.0;
 
 void expectCoverOf(const PointCloud& cloud, const std::string& name, bool atMostThreeN) {
-  FanOptions coverOptions;
-  coverOptions.cover = true;
-  const FanResult paper = computeFans(cloud), near = computeFans(cloud, coverOptions);
+  FanOptions coverOptions, paperOptions;
+  coverOptions.triangles = FanTriangleSet::kCovered;
+  paperOptions.triangles = FanTriangleSet::kAll;
+  const FanResult paper = computeFans(cloud, paperOptions), near = computeFans(cloud, coverOptions);
   const double n = double(cloud.size());
   if (atMostThreeN) {
     EXPECT_LE(double(near.mesh.faces.size()), kMaxTrianglesPerPoint * n) << name;

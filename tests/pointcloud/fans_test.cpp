@@ -76,7 +76,7 @@ TEST(Fans, TriangleCountOnAClosedSurface) {
   for (int k = 4; k <= 6; ++k) {
     FanOptions o;
     o.normals.neighbourhood.k = k;
-    o.cover = false;  // the paper's fans
+    o.triangles = FanTriangleSet::kAll;  // the paper's fans
     const FanResult r = computeFans(c, o);
     const double ratio = double(r.mesh.faces.size()) / double(c.size());
     EXPECT_GE(ratio, kLowRatio) << "k " << k;
@@ -92,7 +92,7 @@ TEST(Fans, TriangleCountOnAClosedSurface) {
 TEST(Fans, RandomSamplesKeepAtMostEveryFanTriangle) {
   const PointCloud c = test::sphere(20000, 1.0, Eigen::Vector3d::Zero(), 9);
   FanOptions all;
-  all.cover = false;  // the paper's fans
+  all.triangles = FanTriangleSet::kAll;  // the paper's fans
   const FanResult r = computeFans(c, all);
   EXPECT_LT(r.mesh.faces.size(), r.trianglesBeforeDedup) << "some fans agree";
   EXPECT_GE(double(r.mesh.faces.size()), 2.0 * double(c.size())) << "at least a triangulation";
@@ -122,7 +122,7 @@ TEST(Fans, BoundaryFansSkipTheirOpenGap) {
   const PointCloud c = test::planeGrid(3, 3);
   FanOptions o;
   o.normals.neighbourhood.k = 4;
-  o.cover = false;  // every fan triangle, compared with allFanTriangles below
+  o.triangles = FanTriangleSet::kAll;  // every fan triangle, compared with allFanTriangles below
   const FanResult r = computeFans(c, o);
   EXPECT_EQ(r.boundaryPoints, 8u);
   const auto [keys, total] = allFanTriangles(computeOrientedNormals(c, o.normals).neighbourhoods);
@@ -200,7 +200,7 @@ TEST(Fans, StanfordBunnyAgreesWithTheReferenceMeshNormals) {
   EXPECT_GE(double(agree) / double(used), kBunnyAgreeShare);
   FanOptions six;
   six.normals.neighbourhood.k = 6;
-  six.cover = false;  // the paper's fans
+  six.triangles = FanTriangleSet::kAll;  // the paper's fans
   const double ratio = double(computeFans(cloud, six).mesh.faces.size()) / double(cloud.size());
   EXPECT_NEAR(ratio, kPaperRatio, kPaperRatioTolerance) << "k = 6 on a scan, as in the paper";
 }

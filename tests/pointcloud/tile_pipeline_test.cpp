@@ -20,6 +20,13 @@
 namespace pf::pointcloud {
 namespace {
 
+// The tiles make the paper's fans (every distinct fan triangle): the single-machine oracle too.
+FanOptions paperFans() {
+  FanOptions o;
+  o.triangles = FanTriangleSet::kAll;
+  return o;
+}
+
 using Key = test::TriangleKey;
 
 /// Normals of the same candidates fitted in the same order: equal up to float rounding.
@@ -67,7 +74,7 @@ TEST(TilePipeline, OwnTrianglesAndNormalsAreThoseOfTheWholeCloud) {
   const auto cloud = terrain(n, 7);
   PointCloud whole;
   whole.positions = cloud;
-  const FanResult single = computeFans(whole);
+  const FanResult single = computeFans(whole, paperFans());
   const double spacing = 1.0 / std::sqrt(double(n));
   Split s = leftTile(cloud, 0.5, kWideHaloSpacings * spacing);
   const TileFanResult tile = computeTileFans(s.positions, s.own, s.options);
@@ -219,7 +226,7 @@ TEST(TilePipeline, AnUnboundedTileIsTheWholeCloud) {
   const auto cloud = terrain(3000, 11);
   PointCloud whole;
   whole.positions = cloud;
-  const FanResult single = computeFans(whole);
+  const FanResult single = computeFans(whole, paperFans());
   const std::vector<std::uint8_t> own(cloud.size(), 1);
   const TileFanResult tile = computeTileFans(cloud, own, TileFanOptions{});
   EXPECT_EQ(tile.haloFailures, 0u);

@@ -271,7 +271,7 @@ def test_a_worker_killed_mid_run_leaves_the_single_machine_output(
         index = json.load(f)
     assert len(index["tiles"]) == CLUSTER_TILES
     assert {t["pid"] for t in index["tiles"]} == {survivor.pid}
-    single = pointfan.fans(bunny_cloud)
+    single = pointfan.fans(bunny_cloud, triangles="all")  # the tiles make the paper's fans
     tiled = pointfan.read_mesh(os.path.join(run_dir, "out.ply"))
     np.testing.assert_array_equal(tiled.vertices.positions, bunny_cloud.positions)
     cosine = np.einsum("ij,ij->i", tiled.vertices.normals, single.mesh.vertices.normals)

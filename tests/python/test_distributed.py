@@ -81,7 +81,7 @@ def test_normals_equal_the_single_machine_ones(bunny_cloud, distributed_normals)
 def test_fan_triangles_equal_the_single_machine_ones(dask_client, bunny_cloud, bunny_ply,
                                                      tmp_path, tile_points):
     out, index = _run(dask_client, "fans", bunny_ply, tmp_path, tile_points)
-    single = pointfan.fans(bunny_cloud)
+    single = pointfan.fans(bunny_cloud, triangles="all")  # the tiles make the paper's fans
     tiled = pointfan.read_mesh(out)
     a, b = sorted_rows(single.mesh.faces), sorted_rows(tiled.faces)
     common = common_rows(a, b)
