@@ -60,7 +60,10 @@ Scene& scene() {
       std::cerr << "fans of " << gPoints << " points on a sphere (" << bunny << " absent)\n";
     }
     points.normals.clear();
-    auto fans = pf::pointcloud::computeFans(std::move(points));
+    pf::pointcloud::FanOptions fanOptions;
+    // The paper's fans, every distinct triangle (as the published figures were measured).
+    fanOptions.triangles = pf::pointcloud::FanTriangleSet::kAll;
+    auto fans = pf::pointcloud::computeFans(std::move(points), fanOptions);
     s.triangles = fans.mesh.faces.size();
     std::cerr << s.triangles << " fan triangles\n";
     s.renderer = std::make_unique<pf::eval::Renderer>();
