@@ -35,6 +35,12 @@ constexpr int kGapUnits = 16;
 // After this many passes every candidate is kept at once: each pass keeps at least one, so the
 // passes end anyway, but a pathological input should not need one pass per triangle.
 constexpr std::size_t kMaxPasses = 64;
+// A star point counts as above a triangle's plane (on the side its normal points to) when its
+// elevation, seen from the corner, exceeds this sine (about 2.9 degrees): clearly outside the
+// triangle, not noise on a flat part.
+constexpr double kAboveSine = 0.05;
+// Per corner, the points above are capped so that three fit a byte, as the circumcircle counts.
+constexpr std::uint32_t kMaxAbove = 63;
 
 // A corner's sector: from (low 16 bits) and to (high 16 bits); from == to = no sector.
 using Sector = std::uint32_t;
@@ -129,11 +135,17 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
 
   // The order's parts and, per position in the stars, the corner's sector.
   std::vector<Sector> sector(stars.slots.size(), 0);
+  // Per triangle and corner, the corner's star points above the triangle's plane.
+  std::vector<std::array<std::uint8_t, 3>> above(count, {0, 0, 0});
   const std::vector<RankParts> parts = rankParts(
       x, triangles, stars, starOfThread, arena, /*full=*/true,
       [&](const Star& star, const Star::Slot& c, std::size_t position) {
         const StarPoint &q1 = star.points[c.first], &q2 = star.points[c.second];
         const Eigen::Vector3d facing = q1.d.cross(q2.d);
+        const double limit = kAboveSine * facing.norm();
+        std::uint32_t up = 0;
+        for (const StarPoint& q : star.points) up += q.d.dot(facing) > limit * q.d.norm();
+        above[c.slot / 3][c.slot % 3] = std::uint8_t(std::min(up, kMaxAbove));
         const double along = facing.dot(star.normal());
         if (!(cross(q1.p, q2.p) > 0 && along > 0 &&
               along * along > kMinFacingCosine * kMinFacingCosine * facing.squaredNorm()))
@@ -142,8 +154,10 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
       });
   auto better = [&](std::uint32_t s, std::uint32_t t) {
     const RankParts &p = parts[s], &q = parts[t];
-    const std::uint32_t cp = std::uint32_t(p.inCircle[0]) + p.inCircle[1] + p.inCircle[2];
-    const std::uint32_t cq = std::uint32_t(q.inCircle[0]) + q.inCircle[1] + q.inCircle[2];
+    const std::uint32_t cp = std::uint32_t(p.inCircle[0]) + p.inCircle[1] + p.inCircle[2] +
+                             above[s][0] + above[s][1] + above[s][2];
+    const std::uint32_t cq = std::uint32_t(q.inCircle[0]) + q.inCircle[1] + q.inCircle[2] +
+                             above[t][0] + above[t][1] + above[t][2];
     if (cp != cq) return cp < cq;
     if (p.longestBits != q.longestBits) return p.longestBits < q.longestBits;
     auto edge = [&](std::uint32_t i, const RankParts& r) {

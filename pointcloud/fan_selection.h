@@ -32,14 +32,18 @@ struct FanSelection {
 /// A near-triangulation out of fan triangles. Every triangle (a, b, c) is seen at each corner
 /// where it faces the corner's normal (within 60 degrees, counter-clockwise when projected along
 /// it) as the angular sector b-a-c of that corner's tangent plane; at a corner where it does not
-/// face, it has no sector. The triangles are ranked as fanCover ranks them (fan_cover.h: fewest
-/// star points inside the circumcircle in each corner's tangent plane, then the shortest longest
-/// edge, then that edge's vertices, then the input index). The first pass keeps, best first,
+/// face, it has no sector. The triangles are ranked by the star points, summed over their
+/// corners, that lie strictly inside the circumcircle in the corner's tangent plane (as fanCover
+/// counts them, fan_cover.h: the local Delaunay criterion) or clearly above the triangle's plane
+/// (elevation over 2.9 degrees seen from the corner: the surface passes outside the triangle, so
+/// that of two overlapping triangles the outer one, the one the paper's overlapping fans show, is
+/// kept), fewest first; then by the shortest longest
+/// edge, then that edge's vertices, then the input index. The first pass keeps, best first,
 /// every triangle whose sectors overlap no sector of a kept triangle at the same corner (by more
 /// than 1/16384 of a quarter turn): the kept ones then tile each point's tangent plane without
-/// overlaps, so that their angles at a point sum to at most a full turn and there are about 2 n
-/// of them, as in a triangulation. Where they leave part of a point's star uncovered (an arc
-/// of the union of all its triangles' sectors wider than 1/1000 of a quarter turn, about 0.1
+/// overlaps, so that their angles at a point sum to at most a full turn and there are at most
+/// about 2 n of them, as in a triangulation. Where they leave part of a point's star uncovered (an
+/// arc of the union of all its triangles' sectors wider than 1/1000 of a quarter turn, about 0.1
 /// degree), the triangles over that arc become candidates of the next pass, which keeps them by
 /// the same rule among themselves (they may overlap the kept ones); passes repeat until no
 /// point has a gap (after 64, every candidate is kept at once). Triangles that face none of

@@ -103,11 +103,13 @@ TEST(FanSelection, DegenerateAndBadInputs) {
 }
 
 // The definition in fan_selection.h computed plainly: one triangle after the other in the order
-// "better", every corner's sector and circumcircle count from scratch, passes until no gap.
+// "better", every corner's sector, circumcircle count and points above from scratch, passes
+// until no gap.
 namespace plain {
 
 constexpr double kFacing = 0.5;
 constexpr double kMargin = 1.0 - 0.99 * 0.99;
+constexpr double kAboveSine = 0.05;
 constexpr int kOverlap = 1, kGap = 16;
 constexpr std::size_t kMaxPasses = 64;
 
@@ -194,6 +196,12 @@ std::vector<Triangle> select(const std::vector<Eigen::Vector3d>& x,
       }
       const Eigen::Vector3d d1 = x[q1] - x[a], d2 = x[q2] - x[a];
       const Eigen::Vector3d facing = d1.cross(d2);
+      std::uint32_t up = 0;  // star points above the plane, the corner's own two included
+      for (std::uint32_t q : starPoints) {
+        const Eigen::Vector3d d = x[q] - x[a];
+        up += d.dot(facing) > kAboveSine * facing.norm() * d.norm();
+      }
+      circles[t] += std::min<std::uint32_t>(up, 63);
       const double along = facing.dot(nn);
       if (cross(p1, p2) > 0 && along > 0 &&
           along * along > kFacing * kFacing * facing.squaredNorm()) {
