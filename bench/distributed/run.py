@@ -84,7 +84,9 @@ def children_cpu():
 
 
 #: The single-machine command of each operator, with the options the tiled run gets too.
-SINGLE_OPTIONS = {"fans": [], "normals": [], "smooth": [], "reduce": ["--keep", "0.1"]}
+# The tiles make the paper's fans (every distinct fan triangle): the single machine too.
+SINGLE_OPTIONS = {"fans": ["--triangles", "all"], "normals": [], "smooth": [],
+                  "reduce": ["--keep", "0.1"]}
 TILED_OPTIONS = {"fans": {}, "normals": {}, "smooth": {}, "reduce": {"keep": 0.1}}
 
 
