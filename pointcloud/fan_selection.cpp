@@ -235,16 +235,16 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
     // In index order, in parallel: per block, then joined.
     constexpr std::size_t kBlock = 1 << 14;
     const std::size_t blocks = (size + kBlock - 1) / kBlock;
-    std::vector<std::vector<std::uint32_t>> parts(blocks);
+    std::vector<std::vector<std::uint32_t>> pieces(blocks);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& r) {
         for (std::size_t b = r.begin(); b != r.end(); ++b)
           for (std::size_t i = b * kBlock; i < std::min(size, (b + 1) * kBlock); ++i)
-            if (keep(i)) parts[b].push_back(std::uint32_t(i));
+            if (keep(i)) pieces[b].push_back(std::uint32_t(i));
       });
     });
     out.clear();
-    for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+    for (const auto& p : pieces) out.insert(out.end(), p.begin(), p.end());
   };
 
   // One greedy pass over the candidates: rounds until none is left.
