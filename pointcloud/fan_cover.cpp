@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <numeric>
 #include <string>
 
@@ -182,6 +183,11 @@ FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
                          " of a triangle is not one of " + std::to_string(n) + " points");
   FanCover result;
   if (count == 0) return result;
+  // The stars index their 3 count corners with 32 bits.
+  if (3 * std::uint64_t(count) > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("fan cover: " + std::to_string(count) +
+                     " triangles, more than one process indexes (at most " +
+                     std::to_string(std::numeric_limits<std::uint32_t>::max() / 3) + ")");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const Stars stars = starsOf(n, triangles);
   constexpr std::size_t kGrain = 1024;

@@ -11,6 +11,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <numeric>
 #include <string>
 #include <utility>
@@ -127,6 +128,11 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
                          " of a triangle is not one of " + std::to_string(n) + " points");
   FanSelection result;
   if (count == 0) return result;
+  // The stars index their 3 count corners with 32 bits.
+  if (3 * std::uint64_t(count) > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("fan selection: " + std::to_string(count) +
+                     " triangles, more than one process indexes (at most " +
+                     std::to_string(std::numeric_limits<std::uint32_t>::max() / 3) + ")");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const Stars stars = starsOf(n, triangles);
   constexpr std::size_t kGrain = 1024;
@@ -172,7 +178,7 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
   // Per point, the pairs of its corners whose sectors overlap (star positions relative to the
   // point's first, both below 256; a point with a larger star is a corner of over 255 triangles
   // and has its pairs found in every round instead): the rounds then read only those.
-  std::vector<std::uint32_t> pairOffsets(n + 1, 0);
+  std::vector<std::uint64_t> pairOffsets(n + 1, 0);
   // Two sweeps, counting and then writing in place: no growing buffers (first writes to fresh
   // pages are costly on a virtual machine).
   auto pairsAt = [&](std::size_t a, auto&& emit) {
@@ -200,7 +206,7 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const auto& r) {
       for (std::size_t a = r.begin(); a != r.end(); ++a) {
-        std::uint32_t q = pairOffsets[a];
+        std::uint64_t q = pairOffsets[a];
         pairsAt(a, [&](std::uint8_t i, std::uint8_t j) { pairs[q++] = {i, j}; });
       }
     });
@@ -292,7 +298,7 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
                   }
                   continue;
                 }
-                for (std::uint32_t q = pairOffsets[a]; q < pairOffsets[a + 1]; ++q) {
+                for (std::uint64_t q = pairOffsets[a]; q < pairOffsets[a + 1]; ++q) {
                   const std::uint32_t t = stars.slots[begin + pairs[q][0]] / 3;
                   const std::uint32_t u = stars.slots[begin + pairs[q][1]] / 3;
                   const std::uint8_t st = statusOf(t), su = statusOf(u);
