@@ -1,11 +1,11 @@
 """The allocator the benchmarks give pointfan's processes, named in their JSON.
 
 The programs' operator new (apps/pointfan/huge_pages.cpp) puts blocks of 4 MiB or more on
-transparent huge pages unless the kernel reports its free pages to the host (virtio-balloon
-free page reporting, where a huge page's first touch is the slow one); POINTFAN_ALLOCATOR
-("system" or "huge-pages") overrides that. The scripts set the variable explicitly to the
-machine's default as decided here (the rule of pf::allocator::freePageReporting in
-apps/pointfan/huge_pages.h), so that the name they record is the one the process used.
+transparent huge pages where a measurement at its first large block says they pay (fresh huge
+pages faster to fault in than 4 KiB pages: pf::allocator::hugePagesPay); POINTFAN_ALLOCATOR
+("system" or "huge-pages") overrides that. The scripts measure the same way once
+(python/pointfan/machine.py: huge_pages_pay) and set the variable explicitly, so that every
+process of a comparison gets the same allocator and the name they record is the one it used.
 """
 
 import importlib.util
@@ -22,8 +22,13 @@ _spec = importlib.util.spec_from_file_location(
 _machine = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_machine)
 free_page_reporting = _machine.free_page_reporting
+_default = None
 
 
 def machine_default():
-    """HUGE or SYSTEM: what pointfan's programs use here when POINTFAN_ALLOCATOR is unset."""
-    return SYSTEM if free_page_reporting() else HUGE
+    """HUGE or SYSTEM: what pointfan's programs would choose here with POINTFAN_ALLOCATOR unset,
+    measured once per script (huge_pages_pay)."""
+    global _default
+    if _default is None:
+        _default = HUGE if _machine.huge_pages_pay() else SYSTEM
+    return _default

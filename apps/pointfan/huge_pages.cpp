@@ -10,10 +10,14 @@
 // the hint took `pointfan fans` on 10^6 bunny points from 2.53-2.70 s to 3.70-4.89 s and the
 // neighbourhood phase of `pointfan reduce --keep 0.1` from 1.40 to 4.30-4.39 s (alternating,
 // POINTFAN_ALLOCATOR=system / huge-pages; perf: clear_page_erms under
-// do_huge_pmd_anonymous_page, 63 % of a reduce that deletes nothing). So the hint is given
-// where free page reporting is off: there the global operator new asks for 2 MiB alignment and
-// huge pages on every block of 4 MiB or more; smaller blocks, and every block where the hint
-// would cost, are plain malloc. Everything is malloc'd memory that the standard operator delete
+// do_huge_pmd_anonymous_page, 63 % of a reduce that deletes nothing). On the same kind of VM on
+// 2026-12-22 it was the other way round again: 4 KiB first touches the slow ones (a C probe:
+// 400 MiB in 0.84-0.86 s against 0.04-0.59 s on huge pages) and the whole `pointfan reduce
+// --keep 0.1` on 10^6 points 10.43-10.51 s with plain malloc, 9.87-9.90 s with the hint. So each
+// process measures, once, at its first block of 4 MiB or more (pf::allocator::hugePagesPay: two
+// fresh 2 MiB blocks of each kind written, a few milliseconds), and where huge pages pay the
+// global operator new asks for 2 MiB alignment and huge pages on every block of 4 MiB or more;
+// smaller blocks, and every block where the hint would cost, are plain malloc. Everything is malloc'd memory that the standard operator delete
 // (free) returns. Only the programs and the benchmarks that give the issues' figures carry
 // this, not the libraries; the sanitizer builds keep their own allocator. (Keeping freed large
 // blocks for reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
@@ -22,7 +26,7 @@
 //
 // POINTFAN_ALLOCATOR=system in the environment makes every block plain malloc (no 2 MiB
 // alignment, no huge-page hint), as in a program without this file; POINTFAN_ALLOCATOR=huge-pages
-// gives the hint even where pages are reported. Comparisons with an external program that
+// gives the hint whatever the measurement says. Comparisons with an external program that
 // cannot link this file (CloudCompare in bench/fans/run.py) run ours with "system", to give
 // both processes the same allocator. The variable is read at every block of 4 MiB or more (a
 // getenv beside a 4 MiB allocation costs nothing measurable), so a program may also set it for

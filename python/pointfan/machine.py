@@ -6,8 +6,11 @@ in C++, apps/pointfan/huge_pages.h).
 """
 
 import contextlib
+import ctypes
 import glob
+import mmap
 import os
+import time
 
 #: glibc malloc's settings for a process that runs one tile after another (a Dask worker): the
 #: memory a tile frees stays in the process for the next one. Dask's nanny starts its workers
@@ -73,3 +76,36 @@ def free_page_reporting():
         if len(bits) > 5 and bits[5] == "1":
             return True
     return False
+
+
+def _first_touch_seconds(huge):
+    """Seconds to write a fresh 2 MiB-aligned 2 MiB block once, one byte per 4 KiB page, on a
+    transparent huge page (``huge``) or on 4 KiB pages: as pf::allocator::firstTouchSeconds in
+    apps/pointfan/huge_pages.h."""
+    size = 2 << 20
+    with mmap.mmap(-1, 2 * size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS) as m:
+        address = ctypes.addressof(ctypes.c_char.from_buffer(m))
+        start = (-address) % size
+        advice = mmap.MADV_HUGEPAGE if huge else mmap.MADV_NOHUGEPAGE
+        m.madvise(advice, start, size)
+        t = time.perf_counter()
+        for offset in range(start, start + size, 4096):
+            m[offset] = 1
+        return time.perf_counter() - t
+
+
+def huge_pages_pay():
+    """Whether blocks on transparent huge pages are faster to fault in here than on 4 KiB pages:
+    two fresh 2 MiB blocks of each kind written in alternation, the rule of the programs'
+    allocator (pf::allocator::hugePagesPay in apps/pointfan/huge_pages.h, which says why it
+    measures instead of going by free_page_reporting)."""
+    if not hasattr(mmap, "MADV_HUGEPAGE"):
+        return False
+    try:
+        huge = small = 0.0
+        for _ in range(2):
+            small += _first_touch_seconds(False)
+            huge += _first_touch_seconds(True)
+    except (OSError, ValueError, TypeError):
+        return False
+    return huge < small

@@ -67,8 +67,8 @@ TEST(BenchReport, MachineMatchesThisMachine) {
 
 TEST(BenchReport, AllocatorFollowsTheSwitch) {
   // The switch of apps/pointfan/huge_pages.cpp: exactly "system" or "huge-pages"; otherwise the
-  // machine's default, huge pages unless the kernel reports its free pages to the host.
-  const std::string byDefault = pf::allocator::freePageReporting() ? "system" : "huge-pages";
+  // machine's default, huge pages where they measure faster to fault in (hugePagesPay).
+  const std::string byDefault = pf::allocator::hugePagesByDefault() ? "huge-pages" : "system";
   setenv("POINTFAN_ALLOCATOR", "system", 1);
   EXPECT_EQ(pf::bench::allocatorName(), "system");
   EXPECT_EQ(pf::bench::reportHeader(1)["allocator"], "system");

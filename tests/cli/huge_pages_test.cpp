@@ -1,7 +1,7 @@
 // The programs' global operator new (apps/pointfan/huge_pages.cpp): blocks of 4 MiB or more
 // aligned to 2 MiB and marked for transparent huge pages under POINTFAN_ALLOCATOR=huge-pages,
-// and by default where the kernel does not report its free pages to the host;
-// POINTFAN_ALLOCATOR=system, and the default where pages are reported, make every block plain
+// and by default where huge pages measure faster to fault in (pf::allocator::hugePagesPay);
+// POINTFAN_ALLOCATOR=system, and the default where they do not, make every block plain
 // malloc. The mark is read back from /proc/self/smaps (the
 // mapping's VmFlags carry "hg" after madvise(MADV_HUGEPAGE)), which does not depend on whether
 // the kernel found a free huge page.
@@ -99,14 +99,26 @@ TEST_F(HugePages, SystemAllocatorLeavesLargeBlocksUnmarked) {
   expectLargeBlock(false);
 }
 
-TEST_F(HugePages, TheDefaultFollowsFreePageReporting) {
+TEST_F(HugePages, TheDefaultFollowsTheMeasurement) {
   if (kSanitized) GTEST_SKIP() << "a sanitizer build keeps the sanitizer's allocator";
-  const bool reported = pf::allocator::freePageReporting();
-  if (!reported && !thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
+  const bool pay = pf::allocator::hugePagesByDefault();
+  EXPECT_EQ(pay, pf::allocator::hugePagesByDefault()) << "measured once a process";
+  if (pay && !thpAvailable()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
   unsetenv("POINTFAN_ALLOCATOR");
-  expectLargeBlock(!reported);
+  expectLargeBlock(pay);
   setenv("POINTFAN_ALLOCATOR", "System", 1);  // the switches are exact: this is the default
-  expectLargeBlock(!reported);
+  expectLargeBlock(pay);
+}
+
+TEST(FirstTouch, IsMeasuredOnFreshMemory) {
+  // Both kinds of block can be mapped and written, and take a positive time that is far from
+  // the failure value; without transparent huge pages the measurement must not prefer them.
+  for (const bool huge : {false, true}) {
+    const double s = pf::allocator::firstTouchSeconds(huge);
+    EXPECT_GT(s, 0.0);
+    EXPECT_LT(s, 1.0) << "2 MiB written in a second or more: the mapping failed";
+  }
+  if (!thpAvailable()) EXPECT_FALSE(pf::allocator::hugePagesPay());
 }
 
 }  // namespace
