@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 #include <numeric>
 #include <string>
 
@@ -173,21 +172,9 @@ FanCover fanCover(const std::vector<Eigen::Vector3d>& x,
                   const std::vector<Eigen::Vector3f>& normals,
                   const std::vector<Triangle>& triangles, const FanCoverOptions& options) {
   const std::size_t n = x.size(), count = triangles.size();
-  if (normals.size() != n)
-    throw InputError("fan cover: " + std::to_string(normals.size()) + " normals for " +
-                     std::to_string(n) + " points");
-  for (const Triangle& t : triangles)
-    for (std::uint32_t c : t)
-      if (c >= n)
-        throw InputError("fan cover: corner " + std::to_string(c) +
-                         " of a triangle is not one of " + std::to_string(n) + " points");
+  checkFanInput("fan cover", n, normals, triangles);
   FanCover result;
   if (count == 0) return result;
-  // The stars index their 3 count corners with 32 bits.
-  if (3 * std::uint64_t(count) > std::numeric_limits<std::uint32_t>::max())
-    throw InputError("fan cover: " + std::to_string(count) +
-                     " triangles, more than one process indexes (at most " +
-                     std::to_string(std::numeric_limits<std::uint32_t>::max() / 3) + ")");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const Stars stars = starsOf(n, triangles);
   constexpr std::size_t kGrain = 1024;

@@ -11,7 +11,6 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
-#include <limits>
 #include <numeric>
 #include <string>
 #include <utility>
@@ -118,21 +117,9 @@ FanSelection selectFanTriangles(const std::vector<Eigen::Vector3d>& x,
                                 const std::vector<Triangle>& triangles,
                                 const FanSelectionOptions& options) {
   const std::size_t n = x.size(), count = triangles.size();
-  if (normals.size() != n)
-    throw InputError("fan selection: " + std::to_string(normals.size()) + " normals for " +
-                     std::to_string(n) + " points");
-  for (const Triangle& t : triangles)
-    for (std::uint32_t c : t)
-      if (c >= n)
-        throw InputError("fan selection: corner " + std::to_string(c) +
-                         " of a triangle is not one of " + std::to_string(n) + " points");
+  checkFanInput("fan selection", n, normals, triangles);
   FanSelection result;
   if (count == 0) return result;
-  // The stars index their 3 count corners with 32 bits.
-  if (3 * std::uint64_t(count) > std::numeric_limits<std::uint32_t>::max())
-    throw InputError("fan selection: " + std::to_string(count) +
-                     " triangles, more than one process indexes (at most " +
-                     std::to_string(std::numeric_limits<std::uint32_t>::max() / 3) + ")");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const Stars stars = starsOf(n, triangles);
   constexpr std::size_t kGrain = 1024;

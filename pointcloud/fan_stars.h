@@ -4,6 +4,7 @@
 // the triangles by a local Delaunay criterion. Internal to those two .cpp files.
 
 #include "pointcloud/point_cloud.h"
+#include "pointcloud/progress.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -19,7 +20,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <numeric>
+#include <string>
 #include <vector>
 
 namespace pf::pointcloud::fan_stars {
@@ -52,6 +55,25 @@ inline double pseudoAngle(const Eigen::Vector2d& p) {
   if (s == 0) return 0;
   const double c = p.x() / s;
   return p.y() >= 0 ? 1 - c : 3 + c;
+}
+
+// Throws InputError, naming `what`, unless there is one normal per point, every corner is one of
+// the points, and the stars can index the triangles' 3 count corners with 32 bits.
+inline void checkFanInput(const std::string& what, std::size_t n,
+                          const std::vector<Eigen::Vector3f>& normals,
+                          const std::vector<Triangle>& triangles) {
+  if (normals.size() != n)
+    throw InputError(what + ": " + std::to_string(normals.size()) + " normals for " +
+                     std::to_string(n) + " points");
+  for (const Triangle& t : triangles)
+    for (std::uint32_t c : t)
+      if (c >= n)
+        throw InputError(what + ": corner " + std::to_string(c) + " of a triangle is not one of " +
+                         std::to_string(n) + " points");
+  if (3 * std::uint64_t(triangles.size()) > std::numeric_limits<std::uint32_t>::max())
+    throw InputError(what + ": " + std::to_string(triangles.size()) +
+                     " triangles, more than one process indexes (at most " +
+                     std::to_string(std::numeric_limits<std::uint32_t>::max() / 3) + ")");
 }
 
 // The triangles at each point: slot 3 t + j for the corner j of triangle t.

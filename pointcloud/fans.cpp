@@ -218,6 +218,13 @@ const char* fanTriangleSetName(FanTriangleSet set) {
   return "select";
 }
 
+FanTriangleSet fanTriangleSetOf(const std::string& name) {
+  for (FanTriangleSet set :
+       {FanTriangleSet::kSelected, FanTriangleSet::kCovered, FanTriangleSet::kAll})
+    if (name == fanTriangleSetName(set)) return set;
+  throw InputError("triangles = \"" + name + "\": must be select, cover or all");
+}
+
 FanResult computeFans(PointCloud cloud, const FanOptions& options) {
   FanResult result;
   // Everything runs in Morton order (see computeOrientedNormalsInMortonOrder for why). The

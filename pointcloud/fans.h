@@ -7,6 +7,7 @@
 #include "pointcloud/point_cloud.h"
 
 #include <cstddef>
+#include <string>
 #include <vector>
 
 namespace pf::pointcloud {
@@ -51,6 +52,9 @@ enum class FanTriangleSet {
 
 /// The name of a FanTriangleSet in commands and JSON: "select", "cover", "all".
 const char* fanTriangleSetName(FanTriangleSet set);
+
+/// The FanTriangleSet of a name fanTriangleSetName gives; throws InputError for any other.
+FanTriangleSet fanTriangleSetOf(const std::string& name);
 
 /// Options of computeFans.
 struct FanOptions {

@@ -26,11 +26,9 @@ struct FansArgs {
 int runFans(const FansArgs& a, Cli& cli) {
   pointcloud::FanOptions options;
   options.normals.neighbourhood = neighbourhoodOptions(a.nb, cli);  // first, as in smooth
-  options.triangles = a.allFans                ? pointcloud::FanTriangleSet::kAll
-                      : a.cover                ? pointcloud::FanTriangleSet::kCovered
-                      : a.triangles == "cover" ? pointcloud::FanTriangleSet::kCovered
-                      : a.triangles == "all"   ? pointcloud::FanTriangleSet::kAll
-                                               : pointcloud::FanTriangleSet::kSelected;
+  options.triangles = a.allFans ? pointcloud::FanTriangleSet::kAll
+                      : a.cover ? pointcloud::FanTriangleSet::kCovered
+                                : pointcloud::fanTriangleSetOf(a.triangles);
   const bool cover = options.triangles == pointcloud::FanTriangleSet::kCovered;
   const bool selected = options.triangles == pointcloud::FanTriangleSet::kSelected;
   requireInputAndOutput(a.input, a.out);

@@ -17,12 +17,12 @@
 // process measures, once, at its first block of 4 MiB or more (pf::allocator::hugePagesPay: two
 // fresh 2 MiB blocks of each kind written, a few milliseconds), and where huge pages pay the
 // global operator new asks for 2 MiB alignment and huge pages on every block of 4 MiB or more;
-// smaller blocks, and every block where the hint would cost, are plain malloc. Everything is malloc'd memory that the standard operator delete
-// (free) returns. Only the programs and the benchmarks that give the issues' figures carry
-// this, not the libraries; the sanitizer builds keep their own allocator. (Keeping freed large
-// blocks for reuse, to spare the kernel's zero-filling of fresh pages, was tried: it halved
-// clear_page_erms in `pointfan csg` on two 500,000-point clouds but not the wall time, within
-// the +-10 % of this machine, so it was left out.)
+// smaller blocks, and every block where the hint would cost, are plain malloc. Everything is
+// malloc'd memory that the standard operator delete (free) returns. Only the programs and the
+// benchmarks that give the issues' figures carry this, not the libraries; the sanitizer builds keep
+// their own allocator. (Keeping freed large blocks for reuse, to spare the kernel's zero-filling of
+// fresh pages, was tried: it halved clear_page_erms in `pointfan csg` on two 500,000-point clouds
+// but not the wall time, within the +-10 % of this machine, so it was left out.)
 //
 // POINTFAN_ALLOCATOR=system in the environment makes every block plain malloc (no 2 MiB
 // alignment, no huge-page hint), as in a program without this file; POINTFAN_ALLOCATOR=huge-pages

@@ -190,14 +190,7 @@ void registerAlgorithms(py::module_& m) {
         options.normals.neighbourhood =
             neighbourhoodOptions(k, candidates, maxAngleDeg, threads, makeProgress(progress));
         options.normals.orientation = parseOrientation(orientation);
-        if (triangles == "select")
-          options.triangles = FanTriangleSet::kSelected;
-        else if (triangles == "cover")
-          options.triangles = FanTriangleSet::kCovered;
-        else if (triangles == "all")
-          options.triangles = FanTriangleSet::kAll;
-        else
-          throw InputError("triangles = \"" + triangles + "\": must be select, cover or all");
+        options.triangles = fanTriangleSetOf(triangles);
         FanResult r;
         {
           py::gil_scoped_release release;

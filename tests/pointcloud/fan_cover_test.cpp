@@ -8,6 +8,7 @@
 #include "pointcloud/normals.h"
 #include "pointcloud/triangle_distance.h"
 
+#include "tests/support/fan_support.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -28,17 +29,11 @@ namespace {
 
 using Key = test::TriangleKey;
 
+using test::Fans;
+using test::fansOf;
 using test::sortedKey;
-
-std::set<std::uint32_t> usedPoints(const std::vector<Triangle>& triangles) {
-  std::set<std::uint32_t> used;
-  for (const Triangle& t : triangles) used.insert(t.begin(), t.end());
-  return used;
-}
-
-std::vector<Eigen::Vector3f> upNormals(std::size_t n) {
-  return std::vector<Eigen::Vector3f>(n, Eigen::Vector3f::UnitZ());
-}
+using test::upNormals;
+using test::usedPoints;
 
 // A rhombus whose short diagonal b-d is the Delaunay one: the four fan triangles of both
 // diagonals, counter-clockwise about +z.
@@ -99,18 +94,6 @@ TEST(FanCover, DegenerateAndBadInputs) {
   EXPECT_EQ(fanCover(line, upNormals(3), one).triangles, one);
   EXPECT_THROW(fanCover(x, upNormals(2), one), InputError);
   EXPECT_THROW(fanCover(x, upNormals(3), {{0, 1, 3}}), InputError);
-}
-
-// The fans of a random sampling, in the caller's order.
-struct Fans {
-  NormalResult normals;
-  FanTriangles all;
-};
-
-Fans fansOf(const PointCloud& c) {
-  Fans f{computeOrientedNormals(c), {}};
-  f.all = fanTriangles(f.normals.neighbourhoods, c.positions);
-  return f;
 }
 
 // Oracle for "no gap opens": points spread over every dropped triangle (centroid, edge

@@ -8,6 +8,7 @@
 #include "pointcloud/io.h"
 #include "pointcloud/normals.h"
 
+#include "tests/support/fan_support.h"
 #include "tests/support/test_data.h"
 
 #include <gtest/gtest.h>
@@ -28,29 +29,11 @@ namespace pf::pointcloud {
 namespace {
 
 using Key = test::TriangleKey;
+using test::Fans;
+using test::fansOf;
 using test::sortedKey;
-
-std::vector<Eigen::Vector3f> upNormals(std::size_t n) {
-  return std::vector<Eigen::Vector3f>(n, Eigen::Vector3f::UnitZ());
-}
-
-std::set<std::uint32_t> usedPoints(const std::vector<Triangle>& triangles) {
-  std::set<std::uint32_t> used;
-  for (const Triangle& t : triangles) used.insert(t.begin(), t.end());
-  return used;
-}
-
-// The fans of a cloud, in the caller's order.
-struct Fans {
-  NormalResult normals;
-  FanTriangles all;
-};
-
-Fans fansOf(const PointCloud& c) {
-  Fans f{computeOrientedNormals(c), {}};
-  f.all = fanTriangles(f.normals.neighbourhoods, c.positions);
-  return f;
-}
+using test::upNormals;
+using test::usedPoints;
 
 // A rhombus whose short diagonal b-d is the Delaunay one: the four fan triangles of both
 // diagonals; the pair over the short one is kept, the other pair overlaps it at every corner.
